@@ -1,0 +1,29 @@
+# make demo | make test | make extension | make bench
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test lint extension clean
+
+$(STAMP): requirements.txt
+	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || \
+	  { echo "bpy 5.0.1 needs Python 3.11: set PYTHON=/path/to/python3.11"; exit 1; }
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(PY) tools/check_bpy.py
+	touch $@
+
+demo: $(STAMP)
+	$(PY) -m addon demo --out out
+
+lint: $(STAMP)
+	$(PY) -m ruff check .
+	$(PY) -m ruff format --check .
+
+test: lint
+	$(PY) tools/check_bpy.py
+	$(PY) -m pytest
+
+clean:
+	rm -rf $(VENV) out dist .pytest_cache

@@ -1,0 +1,169 @@
+"""Analytic primitives in the seed's own parameters, and their bounds.
+
+A sphere is (C, r); a cylinder is its two end points (C1, C2) and radius r, capped
+with end discs or an open tube; a box is a parallelepiped: apex A and three edge
+vectors e1, e2, e3 of any orientation and handedness.
+
+Bounds come in two modes. ``"seed"`` uses the worked exercise's formulas (a box
+from min/max over its vertices, a cylinder from its end points +- r, a sphere
+C +- r); ``"tight"`` is the exact extent of the solid along the axis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+Bounds = Literal["seed", "tight"]
+BOUNDS_MODES: tuple[str, ...] = ("seed", "tight")
+
+
+def _vec(value, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=np.float64).reshape(3)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+@dataclass(frozen=True)
+class Sphere:
+    name: str
+    center: np.ndarray
+    radius: float
+    kind: str = field(default="sphere", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vec(self.center, "center"))
+        r = float(self.radius)
+        if not (np.isfinite(r) and r > 0):
+            raise ValueError(f"radius must be positive and finite, got {self.radius}")
+        object.__setattr__(self, "radius", r)
+
+    def params(self) -> dict:
+        return {"center": self.center.tolist(), "radius": self.radius}
+
+    def extent(self, axis: np.ndarray, bounds: Bounds = "tight") -> tuple[float, float]:
+        c = float(self.center @ axis)
+        return c - self.radius, c + self.radius
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        return self.center, self.radius
+
+    def offset(self, distance: float, ends: bool = True) -> Sphere:
+        """The sphere grown (distance > 0) or shrunk (< 0) by ``distance``."""
+        return Sphere(self.name, self.center, max(self.radius + distance, 0.0) or 1e-300)
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    name: str
+    c1: np.ndarray
+    c2: np.ndarray
+    radius: float
+    capped: bool = True
+    kind: str = field(default="cylinder", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "c1", _vec(self.c1, "c1"))
+        object.__setattr__(self, "c2", _vec(self.c2, "c2"))
+        r = float(self.radius)
+        if not (np.isfinite(r) and r > 0):
+            raise ValueError(f"radius must be positive and finite, got {self.radius}")
+        if not self.height > 0:
+            raise ValueError("c1 and c2 must differ")
+        object.__setattr__(self, "radius", r)
+        object.__setattr__(self, "capped", bool(self.capped))
+
+    @property
+    def height(self) -> float:
+        return float(np.linalg.norm(self.c2 - self.c1))
+
+    @property
+    def axis(self) -> np.ndarray:
+        """Unit vector from c1 to c2."""
+        return (self.c2 - self.c1) / self.height
+
+    def params(self) -> dict:
+        return {"c1": self.c1.tolist(), "c2": self.c2.tolist(), "radius": self.radius}
+
+    def extent(self, axis: np.ndarray, bounds: Bounds = "tight") -> tuple[float, float]:
+        a, b = float(self.c1 @ axis), float(self.c2 @ axis)
+        if bounds == "seed":
+            reach = self.radius
+        else:
+            # An end disc of unit normal k reaches r*sin(angle(k, axis)) = r*|k x axis|.
+            reach = self.radius * float(np.linalg.norm(np.cross(self.axis, axis)))
+        return min(a, b) - reach, max(a, b) + reach
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        return (self.c1 + self.c2) / 2, float(np.hypot(self.height / 2, self.radius))
+
+    def offset(self, distance: float, ends: bool = True) -> Cylinder:
+        """Grown or shrunk by ``distance`` in radius and, if ``ends``, at both ends."""
+        k = self.axis
+        d = max(distance, -0.49 * self.height) if ends else 0.0
+        r = max(self.radius + distance, 0.0) or 1e-300
+        return Cylinder(self.name, self.c1 - d * k, self.c2 + d * k, r, self.capped)
+
+
+@dataclass(frozen=True)
+class Box:
+    name: str
+    apex: np.ndarray
+    edges: np.ndarray  # rows e1, e2, e3
+    kind: str = field(default="box", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "apex", _vec(self.apex, "apex"))
+        e = np.asarray(self.edges, dtype=np.float64).reshape(3, 3)
+        if not np.all(np.isfinite(e)):
+            raise ValueError("edges must be finite")
+        scale = float(np.prod(np.linalg.norm(e, axis=1)))
+        if scale == 0 or abs(np.linalg.det(e)) <= 1e-12 * scale:
+            raise ValueError("edges must span a volume (they are degenerate)")
+        object.__setattr__(self, "edges", e)
+
+    def params(self) -> dict:
+        return {"apex": self.apex.tolist(), "edges": self.edges.tolist()}
+
+    def vertices(self) -> np.ndarray:
+        """The 8 corners, apex + any sum of edges."""
+        corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
+        return self.apex + corners @ self.edges
+
+    def is_axis_aligned(self) -> bool:
+        return bool(np.all(np.count_nonzero(self.edges, axis=1) <= 1))
+
+    def extent(self, axis: np.ndarray, bounds: Bounds = "tight") -> tuple[float, float]:
+        if bounds == "seed":
+            # The seed's definition: min/max over the vertices.
+            p = self.vertices() @ axis
+            return float(p.min()), float(p.max())
+        # Exact and cheaper: a + sum of the negative / positive edge projections.
+        # For axis-aligned edges this is the seed's a_x + min(x1, x2, x3).
+        a = float(self.apex @ axis)
+        x = self.edges @ axis
+        return a + float(np.minimum(x, 0).sum()), a + float(np.maximum(x, 0).sum())
+
+    def bounding_sphere(self) -> tuple[np.ndarray, float]:
+        centre = self.apex + self.edges.sum(axis=0) / 2
+        return centre, float(np.linalg.norm(self.vertices() - centre, axis=1).max())
+
+    def offset(self, distance: float, ends: bool = True) -> Box:
+        """Every face moved outward (distance > 0) or inward by ``distance``."""
+        inv_t = np.linalg.inv(self.edges.T)  # rows: gradients of the local coordinates
+        heights = 1.0 / np.linalg.norm(inv_t, axis=1)  # distance between opposite faces
+        d = np.maximum(distance, -0.49 * heights)
+        frac = d / heights
+        return Box(self.name, self.apex - frac @ self.edges, self.edges * (1 + 2 * frac)[:, None])
+
+
+Shape = Sphere | Cylinder | Box
+KINDS = {"sphere": Sphere, "cylinder": Cylinder, "box": Box}
+
+
+def rect(shape: Shape, u: np.ndarray, v: np.ndarray, bounds: Bounds = "tight") -> tuple:
+    """Bounding rectangle (x_min, x_max, y_min, y_max) in the image plane spanned by u, v."""
+    return (*shape.extent(u, bounds), *shape.extent(v, bounds))

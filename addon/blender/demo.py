@@ -1,0 +1,121 @@
+"""The seed exercise end to end: a Blender scene, read back, cast, printed beside ray_cast."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ..analytic import cull
+from ..analytic.shapes import BOUNDS_MODES, rect
+from ..compare import NO_HIT, STATUS
+from ..report import build_report, write_json
+from ..seed import seed_rays, seed_shapes
+from .analyse import Analysis, analyse_scene
+from .build import add_object
+from .files import quiet, save_copy
+
+SEGMENTS = 64  # the demo meshes' resolution: sagitta r (1 - cos(pi / 64)) ~ 1.2e-3 r
+
+
+def build_seed_scene(segments: int = SEGMENTS, cylinder2_capped: bool = False) -> None:
+    """A new, empty file holding the seed's five objects as Blender meshes."""
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    for shape in seed_shapes(cylinder2_capped):
+        add_object(shape, segments=segments)
+
+
+def _num(x: float) -> str:
+    """Six significant digits, as the tables are read; the report keeps every digit."""
+    text = f"{x:.6g}"
+    return "0" if text == "-0" else text
+
+
+def _vec(v) -> str:
+    return "(" + ", ".join(_num(c) for c in v) + ")"
+
+
+def _value(val) -> str:
+    """A parameter: a number, a vector or a list of vectors."""
+    depth = np.ndim(val)
+    if depth == 0:
+        return _num(val)
+    return _vec(val) if depth == 1 else "[" + ", ".join(_vec(e) for e in val) + "]"
+
+
+def format_tables(analysis: Analysis) -> str:
+    """The seed's tables, from the analysis of the scene Blender holds."""
+    tr, cmp = analysis.trace, analysis.comparison
+    rays = tr.rays
+    u, v, _ = rays.frame
+    pix = rays.pixels()
+    lines = [f"Seed scene read back from Blender {analysis.blender}:"]
+    for obj in analysis.objects:
+        s = obj.shape
+        if s is None:
+            lines.append(f"  {obj.name:<11} unsupported: {obj.reason}")
+            continue
+        params = ", ".join(f"{k}={_value(val)}" for k, val in s.params().items())
+        extra = f", {'capped' if s.capped else 'open'}" if s.kind == "cylinder" else ""
+        lines.append(f"  {obj.name:<11} {s.kind:<8} {params}{extra}")
+    lines += ["", "Bounding rectangles in the image (xy) plane: [x_min, x_max, y_min, y_max]"]
+    lines.append(f"  {'object':<11} {'seed':<28} tight")
+    for s in tr.shapes:
+        cells = ["[" + ", ".join(_num(c) for c in rect(s, u, v, b)) + "]" for b in BOUNDS_MODES]
+        lines.append(f"  {s.name:<11} {cells[0]:<28} {cells[1]}")
+    lines += ["", "Cull decisions (rays along +z):"]
+    header = "".join(
+        f"  ray {i + 1} at ({_num(p[0])}, {_num(p[1])})".ljust(44) for i, p in enumerate(pix)
+    )
+    lines.append(f"  {'object':<11}{header}")
+    for j, s in enumerate(tr.shapes):
+        cells = []
+        for i in range(len(rays)):
+            code = int(tr.cull_codes[i, j])
+            cells.append(
+                (
+                    "  could hit" if code == cull.CANDIDATE else f"  culled: {cull.REASONS[code]}"
+                ).ljust(44)
+            )
+        lines.append(f"  {s.name:<11}{''.join(cells)}")
+    lines += ["", "Hits, nearest first (analytic)                          Blender ray_cast"]
+    for i in range(len(rays)):
+        hits = tr.hits_of(i)
+        left = [
+            f"{tr.shapes[tr.hit_obj[k]].name:<11} t={_num(tr.hit_t[k]):<10} "
+            f"normal={_vec(tr.hit_normal[k])}"
+            for k in range(hits.start, hits.stop)
+        ] or ["no hit"]
+        right = "not compared"
+        if cmp is not None:
+            if cmp.other.obj[i] == NO_HIT:
+                right = "no hit"
+            else:
+                t_b = np.linalg.norm(cmp.other.point[i] - rays.origins[i])
+                right = f"{cmp.other.name[i]} t={_num(t_b)} normal={_vec(cmp.other.normal[i])}"
+            right += f"  [{STATUS[int(cmp.status[i])]}]"
+        lines.append(f"  ray {i + 1}: {left[0]:<54} {right}")
+        lines += [f"         {x}" for x in left[1:]]
+    return "\n".join(lines)
+
+
+def run_demo(out: str | Path = "out", segments: int = SEGMENTS) -> tuple[Analysis, dict]:
+    """Build, analyse, print and save the seed exercise. Returns the analysis and report."""
+    out = Path(out)
+    build_seed_scene(segments)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    analysis = analyse_scene(bpy.context.scene, depsgraph, seed_rays(), "tight")
+    report = build_report(
+        analysis.objects,
+        analysis.trace,
+        analysis.comparison,
+        analysis.blender,
+        analysis.timings,
+        source={"scene": "seed exercise (built by demo)", "rays": "seed rays along +z"},
+    )
+    print(format_tables(analysis))
+    write_json(out / "report.json", report)
+    save_copy(out / "seed.blend")
+    return analysis, report

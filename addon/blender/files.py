@@ -1,0 +1,75 @@
+"""Opening and saving .blend files without touching the user's own."""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import bpy
+
+from ..inputs import InputError
+
+# A .blend starts with "BLENDER", or is gzip- or zstd-compressed.
+MAGIC = (b"BLENDER", b"\x1f\x8b", b"\x28\xb5\x2f\xfd")
+
+
+@contextmanager
+def quiet():
+    """Silence what Blender itself prints on stdout/stderr (file loading chatter)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 1)
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+
+
+def check_blend(path: str | os.PathLike) -> Path:
+    """The path of a readable .blend file, or InputError naming what is wrong."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"scene file not found: {path}")
+    if not path.is_file():
+        raise InputError(f"scene is not a file: {path}")
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8)
+    except OSError as err:
+        raise InputError(f"cannot read scene file {path}: {err.strerror}") from None
+    if not head.startswith(MAGIC):
+        raise InputError(f"not a .blend file: {path}")
+    return path
+
+
+def open_blend(path: str | os.PathLike) -> Path:
+    """Load a .blend (never saved back; scripts inside it are not run)."""
+    path = check_blend(path).resolve()
+    try:
+        with quiet():
+            bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False, use_scripts=False)
+    except RuntimeError as err:
+        detail = str(err).strip().splitlines()[-1] if str(err).strip() else "unreadable"
+        raise InputError(f"cannot open {path}: {detail.removeprefix('Error: ')}") from None
+    return path
+
+
+def save_copy(path: str | os.PathLike) -> None:
+    """Write the current file to a new path, leaving the open file's own path alone."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.blend")
+    with quiet():
+        bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, compress=False)
+    os.replace(tmp, path)

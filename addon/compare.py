@@ -1,0 +1,213 @@
+"""Judge another ray caster's answers (Blender's ray_cast on the meshes) against the analytic ones.
+
+The meshes Blender casts against are inscribed in the ideal surfaces: vertices on the
+surface, faces inside it by at most the mesh's deviation (the sagitta), face normals
+turned by at most its normal spread. A difference those cannot explain is a
+disagreement; one they do explain is not:
+
+* a *silhouette* ray hits the ideal surface but passes through the thin gap between
+  it and the inscribed mesh. Exactly: it hits the ideal primitive but not the primitive
+  shrunk by the deviation (which the mesh contains);
+* an *occluded* ray meets an object that is not modelled (not a primitive) first.
+
+Single-precision rounding in Blender adds a slack proportional to the scene's
+coordinate magnitude. This module only compares arrays; bpy is not imported here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .analytic.distance import surface_parts
+from .analytic.intersect import Packed, intersect
+from .analytic.shapes import Box
+from .analytic.trace import Trace
+
+AGREE, SILHOUETTE, OCCLUDED, DISAGREE = 0, 1, 2, 3
+STATUS = {AGREE: "agree", SILHOUETTE: "silhouette", OCCLUDED: "occluded", DISAGREE: "disagree"}
+NO_HIT, UNMODELLED = -1, -2
+# Single-precision slack: Blender's ray_cast works in float32 (2^-24 relative); its
+# transforms and triangle tests lose a few dozen ulps of the coordinates' magnitude.
+FLOAT32_SLACK = 2.0**-17
+NORMAL_SLACK_DEG = 1e-3
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """Per-object allowances, from each mesh's own deviation from its ideal surface."""
+
+    surface: np.ndarray  # (m,) how far inside the mesh may lie
+    outside: np.ndarray  # (m,) how far outside (vertex rounding)
+    normal_deg: np.ndarray  # (m,) face-normal spread
+    slack: float  # single-precision allowance, scene units
+
+    @classmethod
+    def exact(cls, m: int, slack: float = 0.0) -> Tolerance:
+        z = np.zeros(m)
+        return cls(z, z, z, slack)
+
+
+@dataclass
+class OtherHits:
+    """Another caster's nearest hit per ray: object index (or NO_HIT / UNMODELLED)."""
+
+    obj: np.ndarray  # (n,)
+    name: list  # (n,) the hit object's name, None for no hit
+    point: np.ndarray  # (n, 3)
+    normal: np.ndarray  # (n, 3)
+    seconds: float = 0.0
+
+
+@dataclass
+class Comparison:
+    status: np.ndarray  # (n,) AGREE / SILHOUETTE / OCCLUDED / DISAGREE
+    reason: list  # (n,) None or why the ray disagrees
+    surface_error: np.ndarray  # (n,) distance of the other hit from the analytic surface
+    normal_error_deg: np.ndarray  # (n,) angle to the analytic normal at the same object
+    flipped: np.ndarray  # (n,) the other normal faces the opposite way
+    other: OtherHits
+    tolerance: Tolerance
+
+    @property
+    def agree(self) -> np.ndarray:
+        return self.status != DISAGREE
+
+
+def scene_slack(trace: Trace) -> float:
+    """Single-precision allowance: FLOAT32_SLACK times the scene's coordinate magnitude."""
+    mags = [np.abs(trace.rays.origins).max(initial=0.0)]
+    for s in trace.shapes:
+        c, r = s.bounding_sphere()
+        mags.append(np.abs(c).max() + r)
+    return FLOAT32_SLACK * float(max(mags))
+
+
+def _offset_packed(trace: Trace, by: np.ndarray, shell: bool = False) -> Packed:
+    """The primitives moved out (by > 0) or in along their normals.
+
+    For the shell around a mesh an open tube keeps its ends: only its wall has a mesh.
+    """
+    return Packed(
+        [s.offset(float(d), ends=not shell) for s, d in zip(trace.shapes, by, strict=True)]
+    )
+
+
+def _curvature_radius(trace: Trace) -> np.ndarray:
+    return np.array([np.inf if isinstance(s, Box) else s.radius for s in trace.shapes])
+
+
+def _hit_index(trace: Trace, rays_idx: np.ndarray, obj: np.ndarray) -> np.ndarray:
+    """Index into the trace's hits of each (ray, object) pair, -1 where it has none."""
+    m = len(trace.shapes)
+    key = trace.hit_ray * m + trace.hit_obj
+    if not len(key):
+        return np.full(len(rays_idx), -1)
+    order = np.argsort(key, kind="stable")
+    want = rays_idx * m + obj
+    pos = np.minimum(np.searchsorted(key[order], want), len(key) - 1)
+    return np.where(key[order][pos] == want, order[pos], -1)
+
+
+# Why a ray disagrees, in order of precedence.
+MISSED_IN_FRONT, NOT_ON_SURFACE, FLIPPED, OFF_SURFACE, NORMAL_OFF = 1, 2, 3, 4, 5
+
+
+def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
+    """Classify every ray's other answer against the analytic hits (all rays at once)."""
+    n = len(trace.rays)
+    o, d = trace.rays.origins, trace.rays.directions
+    slack = tol.slack
+    other_t = np.where(other.obj == NO_HIT, np.inf, np.linalg.norm(other.point - o, axis=1))
+    why = np.zeros(n, dtype=np.int8)
+    status = np.full(n, AGREE, dtype=np.int8)
+
+    # Each mesh lies in a shell between its primitive shrunk by the deviation and grown by
+    # the rounding. A ray that meets the inner surface (at t_in) and the outer one (t_out)
+    # crosses the shell, so it must cross the mesh by max(t_in, t_out): whether it starts
+    # outside (out, then in), inside (in, then out) or within the shell itself.
+    pr, po = trace.pair_ray, trace.pair_obj
+    t_in, _ = intersect(_offset_packed(trace, -(tol.surface + slack), True), o[pr], d[pr], po)
+    t_out, _ = intersect(_offset_packed(trace, tol.outside + slack, True), o[pr], d[pr], po)
+    must = np.where(np.isfinite(t_in), np.maximum(t_in, t_out), np.inf)
+    first_must = np.full(n, np.inf)
+    np.minimum.at(first_must, pr, must)
+    in_obj = np.full(n, -1)
+    first = np.isfinite(must) & (must == first_must[pr])
+    in_obj[pr[first]] = po[first]
+    why[first_must + slack < other_t] = MISSED_IN_FRONT
+
+    status[(other.obj == NO_HIT) & (trace.nearest >= 0)] = SILHOUETTE
+    status[other.obj == UNMODELLED] = OCCLUDED
+
+    # Rays where the other caster hit a modelled object X, and the analytic hit on X.
+    rows = np.flatnonzero(other.obj >= 0)
+    x = other.obj[rows]
+    at = _hit_index(trace, rows, x)
+    lost, found = at < 0, at >= 0
+    if lost.any():  # no exact hit on X: fine if X grown by its rounding is hit (grazing)
+        outer = _offset_packed(trace, tol.outside + slack)
+        r = rows[lost]
+        t_out, _ = intersect(outer, o[r], d[r], x[lost])
+        status[r[np.isfinite(t_out)]] = SILHOUETTE
+        grazing = np.isfinite(t_out)
+        why[r[~grazing & (why[r] == 0)]] = NOT_ON_SURFACE
+
+    surf_err = np.full(n, np.nan)
+    norm_err = np.full(n, np.nan)
+    flipped = np.zeros(n, bool)
+    allowed_s = np.full(n, np.nan)
+    allowed_n = np.full(n, np.nan)
+    rows, x, at = rows[found], x[found], at[found]
+    if len(rows):
+        p_a = trace.hit_point[at]
+        p_b, n_b = other.point[rows], other.normal[rows]
+        allowed_s[rows] = tol.surface[x] + tol.outside[x] + slack
+        gap = np.linalg.norm(p_a - p_b, axis=1)  # a curved normal turns by gap / r
+        allowed_n[rows] = (
+            tol.normal_deg[x] + np.degrees(gap / _curvature_radius(trace)[x]) + NORMAL_SLACK_DEG
+        )
+        for j in np.unique(x):  # one formula per object, vectorised over its rays
+            sel = np.flatnonzero(x == j)
+            dist, normals = surface_parts(trace.shapes[j], p_b[sel])
+            surf_err[rows[sel]] = dist.min(axis=1)
+            # Judge the normal against every part of the surface the hit is near (at a
+            # rim or an edge the mesh face may belong to either side), else the nearest.
+            near = dist <= allowed_s[rows[sel]][:, None]
+            near[np.arange(len(sel)), dist.argmin(axis=1)] = True
+            cos = np.einsum("ikj,ij->ik", normals, n_b[sel])
+            sin = np.linalg.norm(np.cross(normals, n_b[sel][:, None, :]), axis=2)
+            angle = np.where(near, np.degrees(np.arctan2(sin, cos)), np.inf)  # exact near 0
+            norm_err[rows[sel]] = angle.min(axis=1)
+        flipped[rows] = norm_err[rows] > 90
+        for code, bad in (
+            (FLIPPED, flipped[rows]),
+            (OFF_SURFACE, surf_err[rows] > allowed_s[rows]),
+            (NORMAL_OFF, norm_err[rows] > allowed_n[rows]),
+        ):
+            why[rows[bad & (why[rows] == 0)]] = code
+
+    status[why > 0] = DISAGREE
+    names = [s.name for s in trace.shapes]
+    reason: list = [None] * n
+    for i in np.flatnonzero(why):  # words only for the rays that disagree
+        hit = other.name[i] or "nothing"
+        code = int(why[i])
+        if code == MISSED_IN_FRONT:
+            reason[i] = f"ray_cast hit {hit} but {names[in_obj[i]]} is in front"
+        elif code == NOT_ON_SURFACE:
+            reason[i] = f"ray_cast hit {hit}, which the exact surface misses"
+        elif code == FLIPPED:
+            reason[i] = f"flipped face on {hit}: its normal points inward"
+        elif code == OFF_SURFACE:
+            reason[i] = (
+                f"ray_cast hit lies {surf_err[i]:.3g} from {hit}'s surface "
+                f"(allowed {allowed_s[i]:.3g})"
+            )
+        else:
+            reason[i] = (
+                f"ray_cast normal is {norm_err[i]:.3g} deg off on {hit} "
+                f"(allowed {allowed_n[i]:.3g})"
+            )
+    return Comparison(status, reason, surf_err, norm_err, flipped, other, tol)

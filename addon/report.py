@@ -1,0 +1,205 @@
+"""The JSON report: one writer for every entry point (demo, cast, validate, the operators).
+
+Floats keep full double precision: Python writes the shortest repr that reads back
+bit for bit. Values that are not finite (a ray that hit nothing) are written as null.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .analytic.cull import REASONS
+from .analytic.shapes import rect
+from .analytic.trace import Trace
+from .compare import NO_HIT, STATUS, Comparison
+from .model import SceneObject
+
+FORMAT = "analytic-raycast-report/1"
+
+
+def jsonable(value):
+    """Plain JSON types: numpy scalars and arrays become floats and lists, inf/NaN null."""
+    if isinstance(value, dict):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return jsonable(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer, int)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        f = float(value)
+        return f if np.isfinite(f) else None
+    return value
+
+
+def _max(values: np.ndarray) -> float | None:
+    values = values[np.isfinite(values)]
+    return float(values.max()) if len(values) else None
+
+
+def _hit(trace: Trace, k: int) -> dict:
+    return {
+        "object": trace.shapes[trace.hit_obj[k]].name,
+        "t": float(trace.hit_t[k]),
+        "point": trace.hit_point[k].tolist(),
+        "normal": trace.hit_normal[k].tolist(),
+    }
+
+
+def object_entries(objects: list[SceneObject], trace: Trace, cmp: Comparison | None) -> list:
+    index = {s.name: j for j, s in enumerate(trace.shapes)}
+    frame = trace.rays.frame
+    entries = []
+    for obj in objects:
+        entry = {"name": obj.name, "kind": obj.kind}
+        shape = obj.shape
+        if shape is None:
+            entry.update(params=None, rect=None, reason=obj.reason)
+            entries.append(entry)
+            continue
+        j = index[obj.name]
+        if shape.kind == "cylinder":
+            entry["capped"] = shape.capped
+        centre, radius = shape.bounding_sphere()
+        entry.update(
+            params=shape.params(),
+            rect=list(rect(shape, frame[0], frame[1], trace.bounds)) if frame else None,
+            reason=None,
+            bounding_sphere={"center": centre.tolist(), "radius": radius},
+            deviation=obj.deviation.as_dict() if obj.deviation else None,
+            mesh=obj.detail,
+            rays_hit=int(np.sum(trace.hit_obj == j)),
+            nearest_hits=int(np.sum(trace.hit_obj[trace.nearest[trace.nearest >= 0]] == j)),
+        )
+        if cmp is not None:
+            mine = cmp.other.obj == j
+            entry.update(
+                ray_cast_hits=int(mine.sum()),
+                max_surface_error=_max(cmp.surface_error[mine]),
+                max_normal_error_deg=_max(cmp.normal_error_deg[mine]),
+                flipped=int(cmp.flipped[mine].sum()),
+                disagreements=int(np.sum(~cmp.agree & mine)),
+            )
+        entries.append(entry)
+    return entries
+
+
+def ray_entry(trace: Trace, i: int, cmp: Comparison | None) -> dict:
+    names = [s.name for s in trace.shapes]
+    lo, hi = np.searchsorted(trace.pair_ray, [i, i + 1])
+    entry = {
+        "origin": trace.rays.origins[i].tolist(),
+        "direction": trace.rays.given[i].tolist(),
+        "candidates": [names[j] for j in trace.pair_obj[lo:hi]],
+    }
+    if trace.cull_codes is not None:
+        entry["culled"] = [
+            {"object": names[j], "reason": REASONS[int(c)]}
+            for j, c in enumerate(trace.cull_codes[i])
+            if c
+        ]
+    hits = trace.hits_of(i)
+    entry["hits"] = [_hit(trace, k) for k in range(hits.start, hits.stop)]
+    if cmp is None:
+        entry.update(ray_cast=None, agree=None, status="not compared", reason=None)
+        return entry
+    other = cmp.other
+    if other.obj[i] == NO_HIT:
+        entry["ray_cast"] = None
+    else:
+        p = other.point[i]
+        entry["ray_cast"] = {
+            "object": other.name[i],
+            "t": float(np.linalg.norm(p - trace.rays.origins[i])),
+            "point": p.tolist(),
+            "normal": other.normal[i].tolist(),
+        }
+    entry.update(
+        agree=bool(cmp.agree[i]),
+        status=STATUS[int(cmp.status[i])],
+        reason=cmp.reason[i],
+        surface_error=float(cmp.surface_error[i]),
+        normal_error_deg=float(cmp.normal_error_deg[i]),
+    )
+    return entry
+
+
+def summary(trace: Trace, cmp: Comparison | None) -> dict:
+    out = {
+        "rays": len(trace.rays),
+        "objects": len(trace.shapes),
+        "pairs": trace.pairs,
+        "pairs_culled": trace.pairs_culled,
+        "hits": int(np.sum(trace.nearest >= 0)),
+        "hit_pairs": len(trace.hit_t),
+    }
+    if cmp is None:
+        out.update(
+            ray_cast_hits=None,
+            disagreements=None,
+            max_surface_error=None,
+            max_normal_error_deg=None,
+            passed=True,
+        )
+        return out
+    disagreements = int(np.sum(~cmp.agree))
+    out.update(
+        ray_cast_hits=int(np.sum(cmp.other.obj != NO_HIT)),
+        disagreements=disagreements,
+        silhouette=int(np.sum(cmp.status == 1)),
+        occluded=int(np.sum(cmp.status == 2)),
+        flipped=int(cmp.flipped.sum()),
+        max_surface_error=_max(cmp.surface_error),
+        max_normal_error_deg=_max(cmp.normal_error_deg),
+        slack=cmp.tolerance.slack,
+        passed=disagreements == 0,
+    )
+    return out
+
+
+def build_report(
+    objects: list[SceneObject],
+    trace: Trace,
+    comparison: Comparison | None = None,
+    blender: str | None = None,
+    timings: dict | None = None,
+    source: dict | None = None,
+) -> dict:
+    """The report of one analysis (see README: the keys a caller can rely on)."""
+    report = {
+        "format": FORMAT,
+        "version": __version__,
+        "blender": blender,
+        "bounds": trace.bounds,
+        "source": source or {},
+        "parallel": trace.rays.parallel,
+        "objects": object_entries(objects, trace, comparison),
+        "rays": [ray_entry(trace, i, comparison) for i in range(len(trace.rays))],
+        "summary": summary(trace, comparison),
+        "timings_s": timings if timings is not None else dict(trace.timings),
+    }
+    return jsonable(report)
+
+
+def write_json(path: str | os.PathLike, data: dict) -> None:
+    """Write atomically: a reader never sees half a report, a failure leaves no file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w") as f:
+            json.dump(data, f, indent=1, allow_nan=False)
+            f.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
