@@ -60,8 +60,10 @@ def open_blend(path: str | os.PathLike) -> Path:
         with quiet():
             bpy.ops.wm.open_mainfile(filepath=str(path), load_ui=False, use_scripts=False)
     except RuntimeError as err:
-        detail = str(err).strip().splitlines()[-1] if str(err).strip() else "unreadable"
-        raise InputError(f"cannot open {path}: {detail.removeprefix('Error: ')}") from None
+        # Blender nests its messages ("Loading ... failed: Failed to read ...: Missing DNA
+        # block"): the innermost part is the one that says what is wrong.
+        lines = str(err).strip().splitlines() or ["unreadable"]
+        raise InputError(f"cannot open {path}: {lines[-1].split(': ')[-1]}") from None
     return path
 
 

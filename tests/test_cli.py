@@ -1,0 +1,214 @@
+"""The command line as a pipeline runs it: results, exit codes, and every bad input refused."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+import numpy as np
+import pytest
+from conftest import run_cli, write_json
+
+SEED_PRIMITIVES = {
+    "objects": [
+        {
+            "name": "Cylinder 1",
+            "kind": "cylinder",
+            "c1": [20, 50, 50],
+            "c2": [50, 50, 50],
+            "radius": 10,
+            "capped": False,
+        },
+        {
+            "name": "Cylinder 2",
+            "kind": "cylinder",
+            "c1": [35, 55, 40],
+            "c2": [35, 55, 60],
+            "radius": 5,
+            "capped": False,
+        },
+        {"name": "Sphere 1", "kind": "sphere", "center": [20, 50, 50], "radius": 10},
+        {
+            "name": "Box 1",
+            "kind": "box",
+            "apex": [35, 45, 40],
+            "edges": [[15, 0, 0], [0, 15, 0], [0, 0, 20]],
+        },
+        {
+            "name": "Box 2",
+            "kind": "box",
+            "apex": [30, 55, 40],
+            "edges": [[5, 0, 0], [0, -5, 0], [0, 0, 20]],
+        },
+    ]
+}
+SEED_RAYS = {
+    "rays": [
+        {"origin": [32, 52, 0], "direction": [0, 0, 1]},
+        {"origin": [32, 58, 0], "direction": [0, 0, 1]},
+    ]
+}
+
+
+def test_cast_reports_the_seed_in_full_precision(tmp_path):
+    prims = write_json(tmp_path / "p.json", SEED_PRIMITIVES)
+    rays = write_json(tmp_path / "r.json", SEED_RAYS)
+    out = tmp_path / "report.json"
+    done = run_cli("cast", prims, "--rays", rays, "--bounds", "seed", "--report", out)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(out.read_text())
+    assert report["format"] == "analytic-raycast-report/1" and report["blender"] is None
+    assert report["bounds"] == "seed"
+    rects = {o["name"]: o["rect"] for o in report["objects"]}
+    assert rects["Cylinder 1"] == [10, 60, 40, 60]
+    ray1, ray2 = report["rays"]
+    assert ray1["candidates"] == ["Cylinder 1", "Cylinder 2", "Box 2"]
+    assert [h["object"] for h in ray1["hits"]] == ["Box 2", "Cylinder 1"]
+    cyl = ray1["hits"][1]
+    assert cyl["t"] == 50 - np.sqrt(96)  # bit for bit: the report keeps every digit
+    assert cyl["normal"][2] == pytest.approx(-2 * np.sqrt(6) / 5, abs=1e-15)
+    assert ray2["hits"][0]["normal"] == pytest.approx([0, 0.8, -0.6], abs=1e-15)
+    assert report["summary"]["pairs_culled"] == 5 and report["summary"]["passed"]
+
+
+def test_validate_a_saved_scene_leaves_it_untouched(tmp_path):
+    import bpy
+
+    from addon.blender.build import add_object
+    from addon.blender.files import quiet, save_copy
+    from addon.seed import seed_shapes
+
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    for shape in seed_shapes():
+        add_object(shape)
+    bpy.ops.mesh.primitive_monkey_add(location=(0, 0, 0))
+    scene = tmp_path / "seed.blend"
+    save_copy(scene)
+    digest = hashlib.sha256(scene.read_bytes()).hexdigest()
+    rays = write_json(tmp_path / "r.json", SEED_RAYS)
+    out = tmp_path / "report.json"
+    done = run_cli("validate", scene, "--rays", rays, "--report", out)
+    assert done.returncode == 0, done.stderr
+    assert hashlib.sha256(scene.read_bytes()).hexdigest() == digest
+    assert not list(tmp_path.glob("*.blend1"))
+    report = json.loads(out.read_text())
+    assert report["blender"] == bpy.app.version_string
+    kinds = {o["name"]: o["kind"] for o in report["objects"]}
+    assert kinds["Suzanne"] == "unsupported" and kinds["Cylinder 1"] == "cylinder"
+    assert [r["agree"] for r in report["rays"]] == [True, True]
+    assert report["rays"][1]["ray_cast"]["object"] == "Cylinder 1"
+    # Refuses to overwrite the scene it reads, and leaves it alone.
+    done = run_cli("validate", scene, "--rays", rays, "--report", scene)
+    assert done.returncode == 2 and "overwrite" in done.stderr
+    assert hashlib.sha256(scene.read_bytes()).hexdigest() == digest
+
+
+def test_validate_exits_1_when_ray_cast_disagrees(tmp_path):
+    import bmesh
+    import bpy
+
+    from addon.blender.files import quiet, save_copy
+
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=2)
+    bm = bmesh.new()
+    bm.from_mesh(bpy.context.object.data)
+    for face in bm.faces:
+        face.normal_flip()
+    bm.to_mesh(bpy.context.object.data)
+    scene = tmp_path / "flipped.blend"
+    save_copy(scene)
+    rays = write_json(
+        tmp_path / "r.json", {"rays": [{"origin": [0, 0, -9], "direction": [0, 0, 3]}]}
+    )
+    done = run_cli("validate", scene, "--rays", rays, "--report", tmp_path / "o.json")
+    assert done.returncode == 1, done.stderr
+    report = json.loads((tmp_path / "o.json").read_text())
+    assert report["summary"]["flipped"] == 1 and not report["summary"]["passed"]
+
+
+def bad_cases(tmp_path):
+    prims = write_json(tmp_path / "p.json", SEED_PRIMITIVES)
+    rays = write_json(tmp_path / "r.json", SEED_RAYS)
+    text = tmp_path / "notes.txt"
+    text.write_text("not json {")
+    corrupt = tmp_path / "corrupt.blend"
+    corrupt.write_bytes(b"BLENDER-v500" + b"\x00garbage" * 40)
+    notblend = tmp_path / "image.blend"
+    notblend.write_bytes(b"\x89PNG\r\n" + bytes(100))
+
+    def rays_with(ray):
+        return write_json(tmp_path / f"r{abs(hash(json.dumps(ray)))}.json", {"rays": [ray]})
+
+    def prims_with(obj):
+        return write_json(tmp_path / f"p{abs(hash(json.dumps(obj)))}.json", {"objects": [obj]})
+
+    out = tmp_path / "out.json"
+    return out, [
+        (["cast", tmp_path / "missing.json", "--rays", rays], "not found"),
+        (["cast", text, "--rays", rays], "not valid JSON"),
+        (["cast", prims, "--rays", text], "not valid JSON"),
+        (
+            ["cast", prims, "--rays", rays_with({"origin": [0, 0, 0], "direction": [0, 0, 0]})],
+            "direction is zero",
+        ),
+        (
+            ["cast", prims, "--rays", rays_with({"origin": [0, 0, 0], "direction": [0, 0, 1e999]})],
+            "not finite",
+        ),
+        (
+            ["cast", prims, "--rays", rays_with({"origin": [0, "x", 0], "direction": [0, 0, 1]})],
+            "3 numbers",
+        ),
+        (["cast", prims, "--rays", write_json(tmp_path / "e.json", {"rays": []})], "empty"),
+        (["cast", prims_with({"name": "T", "kind": "torus"}), "--rays", rays], "unknown kind"),
+        (
+            [
+                "cast",
+                prims_with({"name": "S", "kind": "sphere", "center": [0, 0, 0], "radius": -1}),
+                "--rays",
+                rays,
+            ],
+            "radius",
+        ),
+        (
+            [
+                "cast",
+                prims_with(
+                    {
+                        "name": "B",
+                        "kind": "box",
+                        "apex": [0, 0, 0],
+                        "edges": [[1, 0, 0], [2, 0, 0], [0, 0, 1]],
+                    }
+                ),
+                "--rays",
+                rays,
+            ],
+            "degenerate",
+        ),
+        (["cast", prims, "--rays", rays, "--bounds", "loose"], "invalid choice"),
+        (["cast", prims], "required"),
+        (["validate", tmp_path / "missing.blend", "--rays", rays], "not found"),
+        (["validate", notblend, "--rays", rays], "not a .blend file"),
+        (["validate", corrupt, "--rays", rays], "cannot open"),
+        (
+            ["validate", corrupt, "--rays", rays_with({"origin": [0, 0], "direction": [0, 0, 1]})],
+            "3 numbers",
+        ),
+    ]
+
+
+def test_every_bad_input_gets_one_line_exit_2_and_no_output(tmp_path):
+    out, cases = bad_cases(tmp_path)
+    for args, words in cases:
+        extra = [] if "required" == words else ["--report", out]
+        done = run_cli(*args, *extra)
+        assert done.returncode == 2, (args, done.stderr)
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1 and words in lines[0], (args, done.stderr)
+        assert "Traceback" not in done.stderr
+        assert not out.exists(), args
+        assert not list(tmp_path.glob(".out.json*")), "no half-written report left behind"

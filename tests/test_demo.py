@@ -1,0 +1,67 @@
+"""make demo: the seed exercise built in Blender, read back, cast and compared."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import bpy
+import numpy as np
+import pytest
+from conftest import run_cli
+
+from addon.blender.analyse import analyse_scene
+from addon.blender.demo import build_seed_scene
+from addon.blender.files import open_blend
+from addon.compare import AGREE
+from addon.seed import seed_rays
+
+
+def test_demo_prints_the_seed_tables_and_writes_report_and_scene(tmp_path):
+    done = run_cli("demo", "--out", tmp_path / "out")
+    assert done.returncode == 0, done.stderr
+    text = done.stdout
+    # The rectangles in both modes, each cull decision, hits and normals.
+    assert "Cylinder 1  [10, 60, 40, 60]             [20, 50, 40, 60]" in text
+    assert "Box 2       [30, 35, 50, 55]             [30, 35, 50, 55]" in text
+    assert "Sphere 1     culled: outside the bounding rectangle" in text
+    assert "normal=(0, 0.2, -0.979796)" in text and "normal=(0, 0.8, -0.6)" in text
+
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["summary"]["passed"] and report["summary"]["disagreements"] == 0
+    objects = {o["name"]: o for o in report["objects"]}
+    assert set(objects) == {"Cylinder 1", "Cylinder 2", "Sphere 1", "Box 1", "Box 2"}
+    assert objects["Cylinder 1"]["capped"] is False
+    # Read back from single-precision meshes: the seed's numbers to float32 accuracy.
+    np.testing.assert_allclose(objects["Cylinder 1"]["rect"], [20, 50, 40, 60], rtol=1e-6)
+    np.testing.assert_allclose(
+        objects["Box 2"]["params"]["edges"], [[5, 0, 0], [0, -5, 0], [0, 0, 20]]
+    )
+    ray1, ray2 = report["rays"]
+    assert sorted(ray1["candidates"]) == ["Box 2", "Cylinder 1", "Cylinder 2"]
+    assert sorted(ray2["candidates"]) == ["Cylinder 1", "Cylinder 2"]
+    hits1 = {h["object"]: h for h in ray1["hits"]}
+    assert list(hits1) == ["Box 2", "Cylinder 1"]
+    assert hits1["Box 2"]["normal"] == pytest.approx([0, 0, -1], abs=1e-7)
+    assert hits1["Cylinder 1"]["normal"] == pytest.approx([0, 0.2, -2 * math.sqrt(6) / 5], abs=1e-6)
+    assert hits1["Cylinder 1"]["t"] == pytest.approx(50 - math.sqrt(96), rel=1e-6)
+    assert ray2["hits"][0]["normal"] == pytest.approx([0, 0.8, -0.6], abs=1e-6)
+    assert ray1["ray_cast"]["object"] == "Box 2" and ray2["ray_cast"]["object"] == "Cylinder 1"
+
+    # The saved scene opens and holds the five objects.
+    open_blend(tmp_path / "out" / "seed.blend")
+    assert sorted(o.name for o in bpy.data.objects) == sorted(objects)
+
+
+def test_capped_cylinder_2_is_hit_at_z_40_in_blender_too():
+    build_seed_scene(cylinder2_capped=True)
+    result = analyse_scene(bpy.context.scene, bpy.context.evaluated_depsgraph_get(), seed_rays())
+    tr = result.trace
+    j = [s.name for s in tr.shapes].index("Cylinder 2")
+    sel = tr.hit_obj == j
+    assert tr.hit_ray[sel].tolist() == [0, 1]
+    np.testing.assert_allclose(tr.hit_t[sel], [40, 40], rtol=1e-7)
+    np.testing.assert_allclose(tr.hit_normal[sel], [[0, 0, -1]] * 2, atol=1e-7)
+    assert np.all(result.comparison.status == AGREE)
+    # Ray 1 meets Box 2 and Cylinder 2 at the same z = 40: Blender may pick either.
+    assert result.comparison.other.name[1] == "Cylinder 2"
