@@ -4,7 +4,9 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint extension clean
+.PHONY: demo test lint extension docs clean
+
+BLENDER_EXT = $(PY) tools/blender_ext.py
 
 $(STAMP): requirements.txt
 	@$(PYTHON) -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))' || \
@@ -24,6 +26,15 @@ lint: $(STAMP)
 test: lint
 	$(PY) tools/check_bpy.py
 	$(PY) -m pytest
+
+# The README's picture: the demo's snapshot, made by this commit's code.
+docs: demo
+	cp out/snapshot.png docs/snapshot.png
+
+extension: $(STAMP)
+	mkdir -p dist
+	$(BLENDER_EXT) build --source-dir . --output-dir dist
+	$(BLENDER_EXT) validate dist/analytic_raycast-$$(sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml).zip
 
 clean:
 	rm -rf $(VENV) out dist .pytest_cache

@@ -60,7 +60,10 @@ def run_demo(args) -> int:
     from .blender.demo import run_demo as demo
 
     _, report = demo(args.out)
-    print(f"\nwrote {Path(args.out) / 'report.json'} and {Path(args.out) / 'seed.blend'}")
+    written = ", ".join(
+        str(Path(args.out) / f) for f in ("report.json", "seed.blend", "snapshot.png")
+    )
+    print(f"\nwrote {written}")
     return OK if report["summary"]["passed"] else DISAGREE
 
 
@@ -93,8 +96,7 @@ def run_validate(args) -> int:
     from .blender.files import open_blend
 
     path = open_blend(args.scene)
-    depsgraph = bpy.context.evaluated_depsgraph_get()
-    analysis = analyse_scene(bpy.context.scene, depsgraph, rays, args.bounds)
+    analysis = analyse_scene(bpy.context.scene, rays, args.bounds)
     report = build_report(
         analysis.objects,
         analysis.trace,

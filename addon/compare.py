@@ -28,6 +28,8 @@ from .analytic.trace import Trace
 AGREE, SILHOUETTE, OCCLUDED, DISAGREE = 0, 1, 2, 3
 STATUS = {AGREE: "agree", SILHOUETTE: "silhouette", OCCLUDED: "occluded", DISAGREE: "disagree"}
 NO_HIT, UNMODELLED = -1, -2
+# Why a ray disagrees, in order of precedence.
+MISSED_IN_FRONT, NOT_ON_SURFACE, FLIPPED, OFF_SURFACE, NORMAL_OFF = 1, 2, 3, 4, 5
 # Single-precision slack: Blender's ray_cast works in float32 (2^-24 relative); its
 # transforms and triangle tests lose a few dozen ulps of the coordinates' magnitude.
 FLOAT32_SLACK = 2.0**-17
@@ -69,6 +71,7 @@ class Comparison:
     flipped: np.ndarray  # (n,) the other normal faces the opposite way
     other: OtherHits
     tolerance: Tolerance
+    why: np.ndarray  # (n,) 0 or the first reason it disagrees (MISSED_IN_FRONT, ...)
 
     @property
     def agree(self) -> np.ndarray:
@@ -108,10 +111,6 @@ def _hit_index(trace: Trace, rays_idx: np.ndarray, obj: np.ndarray) -> np.ndarra
     want = rays_idx * m + obj
     pos = np.minimum(np.searchsorted(key[order], want), len(key) - 1)
     return np.where(key[order][pos] == want, order[pos], -1)
-
-
-# Why a ray disagrees, in order of precedence.
-MISSED_IN_FRONT, NOT_ON_SURFACE, FLIPPED, OFF_SURFACE, NORMAL_OFF = 1, 2, 3, 4, 5
 
 
 def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
@@ -210,4 +209,4 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
                 f"ray_cast normal is {norm_err[i]:.3g} deg off on {hit} "
                 f"(allowed {allowed_n[i]:.3g})"
             )
-    return Comparison(status, reason, surf_err, norm_err, flipped, other, tol)
+    return Comparison(status, reason, surf_err, norm_err, flipped, other, tol, why)

@@ -41,7 +41,7 @@ def random_rays(rng, n=800):
 
 
 def analyse(rays):
-    return analyse_scene(bpy.context.scene, bpy.context.evaluated_depsgraph_get(), rays)
+    return analyse_scene(bpy.context.scene, rays)
 
 
 def test_random_scene_agrees_within_each_meshs_deviation(empty_scene, rng):

@@ -13,6 +13,8 @@ from conftest import run_cli
 from addon.blender.analyse import analyse_scene
 from addon.blender.demo import build_seed_scene
 from addon.blender.files import open_blend
+from addon.blender.recognise import OVERLAY_COLLECTION
+from addon.blender.snapshot import read_png
 from addon.compare import AGREE
 from addon.seed import seed_rays
 
@@ -48,14 +50,23 @@ def test_demo_prints_the_seed_tables_and_writes_report_and_scene(tmp_path):
     assert ray2["hits"][0]["normal"] == pytest.approx([0, 0.8, -0.6], abs=1e-6)
     assert ray1["ray_cast"]["object"] == "Box 2" and ray2["ray_cast"]["object"] == "Cylinder 1"
 
-    # The saved scene opens and holds the five objects.
+    # The snapshot: the render size, overlays drawn by the gpu code.
+    assert report["snapshot"] == {"size": [960, 540], "overlays": "gpu"}
+    assert read_png(tmp_path / "out" / "snapshot.png").shape == (540, 960, 4)
+    # The saved scene opens with the five objects, its camera and the baked overlays.
     open_blend(tmp_path / "out" / "seed.blend")
-    assert sorted(o.name for o in bpy.data.objects) == sorted(objects)
+    names = {o.name for o in bpy.data.objects}
+    assert names == set(objects) | {"Snapshot Camera", "Bounds", "Rays", "Normals"}
+    assert sorted(o.name for o in bpy.data.collections[OVERLAY_COLLECTION].objects) == [
+        "Bounds",
+        "Normals",
+        "Rays",
+    ]
 
 
 def test_capped_cylinder_2_is_hit_at_z_40_in_blender_too():
     build_seed_scene(cylinder2_capped=True)
-    result = analyse_scene(bpy.context.scene, bpy.context.evaluated_depsgraph_get(), seed_rays())
+    result = analyse_scene(bpy.context.scene, seed_rays())
     tr = result.trace
     j = [s.name for s in tr.shapes].index("Cylinder 2")
     sel = tr.hit_obj == j

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Generator
 from dataclasses import dataclass, field
 
 import bpy
@@ -13,7 +14,7 @@ from ..analytic.shapes import Bounds
 from ..analytic.trace import Trace, trace
 from ..compare import Comparison, Tolerance, compare, scene_slack
 from ..model import SceneObject, supported
-from .raycast import scene_ray_cast
+from .raycast import iter_scene_ray_cast
 from .recognise import recognise_scene
 
 
@@ -37,26 +38,61 @@ def tolerance(objects: list[SceneObject], result: Trace) -> Tolerance:
     )
 
 
-def analyse_scene(
+def analysis_steps(
     scene: bpy.types.Scene,
-    depsgraph,
+    view_layer: bpy.types.ViewLayer,
     rays: Rays,
     bounds: Bounds = "tight",
     with_ray_cast: bool = True,
-    progress=None,
-) -> Analysis:
-    """Recognise, trace and (optionally) compare with Blender's ray_cast, on the same rays."""
+) -> Generator[float, None, Analysis]:
+    """The analysis in steps: yields the fraction done, returns the Analysis.
+
+    Nothing is kept or changed until it returns, so a caller that stops iterating
+    (Esc in the viewport) leaves no half result.
+    """
     clock = time.perf_counter
     t0 = clock()
-    objects = recognise_scene(scene, depsgraph)
+    view_layer.update()  # evaluate edits made since the last update
+    objects = recognise_scene(scene, view_layer.depsgraph, view_layer)
     t1 = clock()
     result = trace(rays, supported(objects), bounds)
-    comparison = None
     timings = {"recognise": t1 - t0, **{f"analytic_{k}": v for k, v in result.timings.items()}}
+    yield 0.05
+    comparison = None
     if with_ray_cast:
         names = [s.name for s in result.shapes]
-        other = scene_ray_cast(scene, depsgraph, rays, names, progress)
+        steps = iter_scene_ray_cast(scene, view_layer, rays, names)
+        try:
+            while True:
+                done = next(steps)
+                yield 0.05 + 0.9 * done / max(len(rays), 1)
+        except StopIteration as stop:
+            other = stop.value
         comparison = compare(result, other, tolerance(objects, result))
         timings["ray_cast"] = other.seconds
     timings["total"] = clock() - t0
     return Analysis(objects, result, comparison, bpy.app.version_string, timings)
+
+
+def run_steps(steps: Generator, progress: Callable[[float], None] | None = None):
+    """Drive a step generator to its end and return its value."""
+    try:
+        while True:
+            fraction = next(steps)
+            if progress is not None:
+                progress(fraction)
+    except StopIteration as stop:
+        return stop.value
+
+
+def analyse_scene(
+    scene: bpy.types.Scene,
+    rays: Rays,
+    bounds: Bounds = "tight",
+    with_ray_cast: bool = True,
+    view_layer: bpy.types.ViewLayer | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Analysis:
+    """Recognise, trace and (optionally) compare with Blender's ray_cast, on the same rays."""
+    view_layer = view_layer or bpy.context.view_layer
+    return run_steps(analysis_steps(scene, view_layer, rays, bounds, with_ray_cast), progress)

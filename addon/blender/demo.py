@@ -6,25 +6,46 @@ from pathlib import Path
 
 import bpy
 import numpy as np
+from mathutils import Vector
 
 from ..analytic import cull
 from ..analytic.shapes import BOUNDS_MODES, rect
 from ..compare import NO_HIT, STATUS
+from ..overlays import build_overlay
 from ..report import build_report, write_json
 from ..seed import seed_rays, seed_shapes
 from .analyse import Analysis, analyse_scene
+from .bake import bake
 from .build import add_object
 from .files import quiet, save_copy
+from .snapshot import snapshot
 
 SEGMENTS = 64  # the demo meshes' resolution: sagitta r (1 - cos(pi / 64)) ~ 1.2e-3 r
+SNAPSHOT_SIZE = (960, 540)
+# A camera looking at the seed scene from below and aside, so that rays along +z and
+# the rectangles in planes of constant z are seen in depth.
+SNAPSHOT_EYE, SNAPSHOT_TARGET = (-40.0, -55.0, -5.0), (34.0, 52.0, 28.0)
 
 
 def build_seed_scene(segments: int = SEGMENTS, cylinder2_capped: bool = False) -> None:
-    """A new, empty file holding the seed's five objects as Blender meshes."""
+    """A new, empty file holding the seed's five objects as Blender meshes, and a camera."""
     with quiet():
         bpy.ops.wm.read_factory_settings(use_empty=True)
     for shape in seed_shapes(cylinder2_capped):
         add_object(shape, segments=segments)
+    data = bpy.data.cameras.new("Snapshot Camera")
+    data.lens = 40
+    cam = bpy.data.objects.new("Snapshot Camera", data)
+    bpy.context.scene.collection.objects.link(cam)
+    cam.location = SNAPSHOT_EYE
+    look = Vector(SNAPSHOT_TARGET) - Vector(SNAPSHOT_EYE)
+    cam.rotation_euler = look.to_track_quat("-Z", "Y").to_euler()
+    bpy.context.scene.camera = cam
+    world = bpy.data.worlds.new("Demo World")
+    world.color = (0.12, 0.12, 0.13)
+    bpy.context.scene.world = world
+    r = bpy.context.scene.render
+    r.resolution_x, r.resolution_y = SNAPSHOT_SIZE
 
 
 def _num(x: float) -> str:
@@ -105,8 +126,7 @@ def run_demo(out: str | Path = "out", segments: int = SEGMENTS) -> tuple[Analysi
     """Build, analyse, print and save the seed exercise. Returns the analysis and report."""
     out = Path(out)
     build_seed_scene(segments)
-    depsgraph = bpy.context.evaluated_depsgraph_get()
-    analysis = analyse_scene(bpy.context.scene, depsgraph, seed_rays(), "tight")
+    analysis = analyse_scene(bpy.context.scene, seed_rays(), "tight")
     report = build_report(
         analysis.objects,
         analysis.trace,
@@ -115,7 +135,13 @@ def run_demo(out: str | Path = "out", segments: int = SEGMENTS) -> tuple[Analysi
         analysis.timings,
         source={"scene": "seed exercise (built by demo)", "rays": "seed rays along +z"},
     )
+    overlay = build_overlay(analysis.trace, analysis.comparison, normal_length=6.0)
+    shot = snapshot(bpy.context.scene, overlay, out / "snapshot.png", line_width=3.0)
+    report["snapshot"] = shot
     print(format_tables(analysis))
+    if shot["overlays"] != "gpu":
+        print(f"snapshot: overlays {shot['overlays']}")
     write_json(out / "report.json", report)
+    bake(bpy.context.scene, overlay, radius=0.15)  # seed.blend opens with the overlays
     save_copy(out / "seed.blend")
     return analysis, report

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Generator
+from contextlib import contextmanager
 
 import bpy
 import numpy as np
@@ -10,15 +12,34 @@ from mathutils import Vector
 
 from ..analytic.rays import Rays
 from ..compare import NO_HIT, UNMODELLED, OtherHits
+from .recognise import OVERLAY_COLLECTION
+
+CHUNK = 2048  # rays between progress reports
 
 
-def scene_ray_cast(
-    scene: bpy.types.Scene, depsgraph, rays: Rays, modelled: list[str], progress=None
-) -> OtherHits:
-    """Nearest hit of every ray by ``Scene.ray_cast`` (which has no batch form: one call per ray).
+@contextmanager
+def overlays_hidden(view_layer: bpy.types.ViewLayer):
+    """Our baked overlay objects have faces (to render): keep ray_cast from hitting them."""
+    coll = bpy.data.collections.get(OVERLAY_COLLECTION)
+    hide = coll is not None and not coll.hide_viewport
+    if hide:
+        coll.hide_viewport = True
+        view_layer.update()
+    try:
+        yield view_layer.depsgraph
+    finally:
+        if hide:
+            coll.hide_viewport = False
+            view_layer.update()
 
-    ``modelled`` names the analytic objects in order; a hit on any other object is UNMODELLED.
-    ``progress(done)`` is called now and then and may return True to stop.
+
+def iter_scene_ray_cast(
+    scene: bpy.types.Scene, view_layer: bpy.types.ViewLayer, rays: Rays, modelled: list[str]
+) -> Generator[int, None, OtherHits]:
+    """Nearest hit of every ray by ``Scene.ray_cast``, which has no batch form: one call per ray.
+
+    Yields the number of rays done every CHUNK rays; returns the hits. ``modelled`` names
+    the analytic objects in order; a hit on any other object is UNMODELLED.
     """
     start = time.perf_counter()
     n = len(rays)
@@ -28,15 +49,19 @@ def scene_ray_cast(
     point = np.full((n, 3), np.nan)
     normal = np.full((n, 3), np.nan)
     cast = scene.ray_cast
-    for i, (o, d) in enumerate(zip(rays.origins.tolist(), rays.directions.tolist(), strict=True)):
-        hit, loc, nrm, _face, ob, _m = cast(depsgraph, Vector(o), Vector(d))
-        if hit:
-            names[i] = ob.name
-            obj[i] = index.get(ob.name, UNMODELLED)
-            point[i] = loc
-            normal[i] = nrm
-        if progress is not None and i % 1024 == 1023 and progress(i + 1):
-            raise KeyboardInterrupt
+    origins, directions = rays.origins.tolist(), rays.directions.tolist()
+    with overlays_hidden(view_layer) as depsgraph:
+        for lo in range(0, n, CHUNK):
+            for i in range(lo, min(lo + CHUNK, n)):
+                hit, loc, nrm, _face, ob, _m = cast(
+                    depsgraph, Vector(origins[i]), Vector(directions[i])
+                )
+                if hit:
+                    names[i] = ob.name
+                    obj[i] = index.get(ob.name, UNMODELLED)
+                    point[i] = loc
+                    normal[i] = nrm
+            yield min(lo + CHUNK, n)
     # Blender's normals are single precision: renormalise in double for the comparison.
     hit = obj != NO_HIT
     normal[hit] /= np.linalg.norm(normal[hit], axis=1)[:, None]

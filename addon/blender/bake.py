@@ -1,0 +1,153 @@
+"""Baked overlays: the overlay lines as mesh objects in their own collection.
+
+One object per overlay kind (``Bounds``, ``Rays``, ``Normals``) whose edges are the
+segments, with a per-vertex ``category`` attribute. A Geometry Nodes modifier turns the
+edges into thin tubes so that renders show them, each category in its own material.
+Only datablocks made here are ever changed or removed: they are tagged with TAG.
+"""
+
+from __future__ import annotations
+
+import bpy
+import numpy as np
+
+from ..overlays import CATEGORIES, COLORS, KINDS, Overlay
+from .recognise import OVERLAY_COLLECTION
+
+TAG = "analytic_raycast_overlay"
+NODE_GROUP = "Analytic Raycast Lines"
+PROFILE_RESOLUTION = 6
+
+
+def _ours(idblock) -> bool:
+    return idblock is not None and idblock.get(TAG) is not None
+
+
+def _collection(scene: bpy.types.Scene) -> bpy.types.Collection:
+    coll = bpy.data.collections.get(OVERLAY_COLLECTION)
+    if coll is None or not _ours(coll):
+        coll = bpy.data.collections.new(OVERLAY_COLLECTION)
+        coll[TAG] = "collection"
+    if coll.name not in scene.collection.children:
+        scene.collection.children.link(coll)
+    return coll
+
+
+def _node_group() -> bpy.types.NodeTree:
+    """Edges -> tubes of the modifier's Radius, material index from ``category``."""
+    group = bpy.data.node_groups.get(NODE_GROUP)
+    if group is not None and _ours(group):
+        return group
+    group = bpy.data.node_groups.new(NODE_GROUP, "GeometryNodeTree")
+    group[TAG] = "node_group"
+    face = group.interface
+    face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    radius = face.new_socket("Radius", in_out="INPUT", socket_type="NodeSocketFloat")
+    radius.default_value, radius.min_value = 0.01, 0.0
+    face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    nodes, links = group.nodes, group.links
+    inputs, outputs = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    to_curve = nodes.new("GeometryNodeMeshToCurve")
+    profile = nodes.new("GeometryNodeCurvePrimitiveCircle")
+    profile.inputs["Resolution"].default_value = PROFILE_RESOLUTION
+    to_mesh = nodes.new("GeometryNodeCurveToMesh")
+    category = nodes.new("GeometryNodeInputNamedAttribute")
+    category.data_type = "INT"
+    category.inputs["Name"].default_value = "category"
+    material = nodes.new("GeometryNodeSetMaterialIndex")
+    links.new(inputs.outputs["Geometry"], to_curve.inputs["Mesh"])
+    links.new(inputs.outputs["Radius"], profile.inputs["Radius"])
+    links.new(to_curve.outputs["Curve"], to_mesh.inputs["Curve"])
+    links.new(profile.outputs["Curve"], to_mesh.inputs["Profile Curve"])
+    links.new(to_mesh.outputs["Mesh"], material.inputs["Geometry"])
+    links.new(category.outputs["Attribute"], material.inputs["Material Index"])
+    links.new(material.outputs["Geometry"], outputs.inputs["Geometry"])
+    return group
+
+
+def _material(kind: str, index: int) -> bpy.types.Material:
+    name = f"Analytic Raycast {kind} {CATEGORIES[kind][index]}"
+    mat = bpy.data.materials.get(name)
+    if mat is None or not _ours(mat):
+        mat = bpy.data.materials.new(name)
+        mat[TAG] = "material"
+    color = COLORS[kind][index]
+    mat.diffuse_color = color  # Workbench and solid view
+    tree = getattr(mat, "node_tree", None)
+    bsdf = tree.nodes.get("Principled BSDF") if tree is not None else None
+    if bsdf is not None:  # EEVEE and Cycles
+        bsdf.inputs["Base Color"].default_value = color
+    return mat
+
+
+def _mesh(name: str, start: np.ndarray, end: np.ndarray, category: np.ndarray) -> bpy.types.Mesh:
+    k = len(start)
+    mesh = bpy.data.meshes.new(name)
+    mesh[TAG] = "mesh"
+    co = np.empty((2 * k, 3), np.float32)
+    co[0::2], co[1::2] = start, end
+    mesh.vertices.add(2 * k)
+    mesh.vertices.foreach_set("co", co.ravel())
+    mesh.edges.add(k)
+    mesh.edges.foreach_set("vertices", np.arange(2 * k, dtype=np.int32))
+    attr = mesh.attributes.new("category", "INT", "POINT")
+    attr.data.foreach_set("value", np.repeat(category.astype(np.int32), 2))
+    mesh.update()
+    return mesh
+
+
+def remove_baked() -> int:
+    """Delete every baked overlay object and its mesh; returns how many objects went."""
+    coll = bpy.data.collections.get(OVERLAY_COLLECTION)
+    if coll is None or not _ours(coll):
+        return 0
+    count = 0
+    for obj in list(coll.objects):
+        if not _ours(obj):
+            continue
+        mesh = obj.data
+        bpy.data.objects.remove(obj)
+        if mesh is not None and _ours(mesh) and mesh.users == 0:
+            bpy.data.meshes.remove(mesh)
+        count += 1
+    return count
+
+
+def clear_all() -> int:
+    """Remove the baked overlays and every datablock made for them."""
+    count = remove_baked()
+    coll = bpy.data.collections.get(OVERLAY_COLLECTION)
+    if coll is not None and _ours(coll) and not coll.objects:
+        bpy.data.collections.remove(coll)
+    for mat in list(bpy.data.materials):
+        if _ours(mat) and mat.users == 0:
+            bpy.data.materials.remove(mat)
+    group = bpy.data.node_groups.get(NODE_GROUP)
+    if group is not None and _ours(group) and group.users == 0:
+        bpy.data.node_groups.remove(group)
+    return count
+
+
+def bake(scene: bpy.types.Scene, overlay: Overlay, radius: float) -> dict[str, bpy.types.Object]:
+    """Write the overlay as objects ``Bounds``, ``Rays``, ``Normals``, replacing the last bake."""
+    remove_baked()
+    coll = _collection(scene)
+    group = _node_group()
+    socket = next(s for s in group.interface.items_tree if s.name == "Radius")
+    made = {}
+    for kind in KINDS:
+        lines = overlay.of(kind)
+        obj = bpy.data.objects.new(kind, _mesh(kind, lines.start, lines.end, lines.category))
+        obj[TAG] = kind
+        coll.objects.link(obj)
+        for index in range(len(CATEGORIES[kind])):
+            obj.data.materials.append(None)
+            slot = obj.material_slots[index]
+            # Geometry Nodes output keeps no material list: the object's slots colour it.
+            slot.link = "OBJECT"
+            slot.material = _material(kind, index)
+        modifier = obj.modifiers.new("Analytic Raycast Lines", "NODES")
+        modifier.node_group = group
+        modifier[socket.identifier] = float(radius)
+        made[kind] = obj
+    return made

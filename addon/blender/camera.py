@@ -1,0 +1,126 @@
+"""Rays from Blender: a camera's pixels, or Empty objects marked as ray sources."""
+
+from __future__ import annotations
+
+import bpy
+import numpy as np
+
+from ..analytic.rays import Rays, make_rays, unit_rows
+from ..inputs import InputError
+from .recognise import matrix_array
+
+# The object property (an add-on PropertyGroup, stored with the file) marking ray sources.
+SOURCE_GROUP, SOURCE_FLAG = "analytic_raycast", "ray_source"
+# A frame this large would not fit in memory: refuse it before starting.
+MAX_RAYS = 50_000_000
+
+
+def render_size(scene: bpy.types.Scene) -> tuple[int, int]:
+    """The render resolution in pixels, with the resolution percentage applied."""
+    r = scene.render
+    return r.resolution_x * r.resolution_percentage // 100, (
+        r.resolution_y * r.resolution_percentage // 100
+    )
+
+
+def view_frame(scene, camera, size: tuple[int, int] | None = None) -> np.ndarray:
+    """The camera's frame corners (top-right, bottom-right, bottom-left, top-left), local.
+
+    For another resolution than the scene's, the frame is the one Blender would render at
+    that size: the resolution is set for the call and restored at once.
+    """
+    if size is None:
+        return np.array([list(c) for c in camera.data.view_frame(scene=scene)])
+    r = scene.render
+    saved = r.resolution_x, r.resolution_y, r.resolution_percentage
+    try:
+        r.resolution_x, r.resolution_y, r.resolution_percentage = size[0], size[1], 100
+        return np.array([list(c) for c in camera.data.view_frame(scene=scene)])
+    finally:
+        r.resolution_x, r.resolution_y, r.resolution_percentage = saved
+
+
+def camera_rays(
+    scene: bpy.types.Scene,
+    camera: bpy.types.Object | None = None,
+    stride: int = 1,
+    size: tuple[int, int] | None = None,
+) -> Rays:
+    """A ray through the centre of every ``stride``-th pixel of the frame, row 0 at the top.
+
+    ``Camera.view_frame`` gives the exact frame (sensor fit, shift, pixel aspect). An
+    orthographic camera casts parallel rays along its -Z from its own plane, with its
+    X and Y as the image-plane axes (the seed's case); a perspective camera casts from
+    its origin.
+    """
+    camera = camera or scene.camera
+    if camera is None or camera.type != "CAMERA":
+        raise InputError(f"scene {scene.name!r} has no camera to cast rays from")
+    if stride < 1:
+        raise InputError(f"stride must be at least 1, not {stride}")
+    width, height = size or render_size(scene)
+    cols, rows = range(0, width, stride), range(0, height, stride)
+    if len(cols) * len(rows) > MAX_RAYS:
+        raise InputError(
+            f"{width} x {height} pixels at stride {stride} is {len(cols) * len(rows):,} rays, "
+            f"more than the {MAX_RAYS:,} this can hold: use a larger stride"
+        )
+    if len(cols) == 0 or len(rows) == 0:
+        raise InputError(f"camera {camera.name!r} renders no pixels ({width} x {height})")
+    frame = view_frame(scene, camera, (width, height) if size else None)
+    top_right, _, bottom_left, top_left = frame
+    fx = (np.asarray(cols) + 0.5) / width
+    fy = (np.asarray(rows) + 0.5) / height
+    local = (
+        top_left
+        + fx[None, :, None] * (top_right - top_left)
+        + fy[:, None, None] * (bottom_left - top_left)
+    ).reshape(-1, 3)
+    m = matrix_array(camera.matrix_world)
+    m3, origin = m[:3, :3], m[:3, 3]
+    shape = (len(rows), len(cols))
+    if camera.data.type == "ORTHO":
+        local[:, 2] = 0.0
+        origins = local @ m3.T + origin
+        direction = unit_rows(m3 @ [0.0, 0.0, -1.0])
+        u, v = unit_rows(m3[:, 0]), unit_rows(m3[:, 1])
+        return make_rays(origins, direction, frame=(u, v), shape=shape)
+    if camera.data.type != "PERSP":
+        raise InputError(
+            f"camera {camera.name!r} is {camera.data.type.lower()}: only "
+            "perspective and orthographic cameras are supported"
+        )
+    return make_rays(np.broadcast_to(origin, local.shape), local @ m3.T, shape=shape)
+
+
+def is_ray_source(obj: bpy.types.Object) -> bool:
+    """An Empty marked as a ray source in its object properties (read even unregistered)."""
+    if obj.type != "EMPTY":
+        return False
+    group = getattr(obj, SOURCE_GROUP, None)
+    if group is not None and hasattr(group, SOURCE_FLAG):
+        return bool(getattr(group, SOURCE_FLAG))
+    stored = obj.get(SOURCE_GROUP)
+    return bool(stored and stored.get(SOURCE_FLAG))
+
+
+def empty_rays(scene: bpy.types.Scene, view_layer=None) -> Rays:
+    """A ray from every visible ray-source Empty, along its local +Z."""
+    view_layer = view_layer or scene.view_layers[0]
+    sources = sorted(
+        (o for o in scene.objects if is_ray_source(o) and o.visible_get(view_layer=view_layer)),
+        key=lambda o: o.name,
+    )
+    if not sources:
+        raise InputError(
+            "no Empty is marked as a ray source (Object properties > Analytic Raycast)"
+        )
+    origins, directions = [], []
+    for obj in sources:
+        m = matrix_array(obj.matrix_world)
+        d = m[:3, :3] @ [0.0, 0.0, 1.0]
+        if not np.all(np.isfinite(m)) or not np.any(d):
+            raise InputError(f"ray source {obj.name!r} has a degenerate transform")
+        origins.append(m[:3, 3])
+        directions.append(d)
+    return make_rays(np.array(origins), np.array(directions))

@@ -1,0 +1,181 @@
+"""Operators: cast (analyse and draw), bake (overlays as objects), clear. Each is undoable."""
+
+from __future__ import annotations
+
+import time
+
+import bpy
+
+from ..inputs import InputError, read_rays
+from ..overlays import scene_radius
+from ..report import summary
+from . import bake as baking
+from . import state
+from .analyse import Analysis, analysis_steps, run_steps
+from .camera import camera_rays, empty_rays
+
+# Each modal step runs for about this long before the viewport gets control back.
+STEP_SECONDS = 0.1
+
+
+def rays_for(context) -> object:
+    """The rays the panel asks for; InputError says why there are none."""
+    scene = context.scene
+    settings = scene.analytic_raycast
+    if settings.ray_source == "FILE":
+        if not settings.rays_file:
+            raise InputError("choose a ray file in the panel")
+        return read_rays(bpy.path.abspath(settings.rays_file))
+    if settings.ray_source == "EMPTIES":
+        return empty_rays(scene, context.view_layer)
+    return camera_rays(scene, scene.camera, settings.stride)
+
+
+def summary_line(analysis: Analysis, seconds: float) -> str:
+    s = summary(analysis.trace, analysis.comparison)
+    line = (
+        f"{s['rays']:,} rays, {s['hits']:,} hits, {s['pairs_culled']:,}/{s['pairs']:,} pairs culled"
+    )
+    if analysis.comparison is not None:
+        line += f", {s['disagreements']:,} disagree, {s['flipped']:,} flipped"
+    return f"{line}, {seconds:.2f} s"
+
+
+def store(context, analysis: Analysis, seconds: float) -> str:
+    """Keep a finished analysis and make the scene show it."""
+    settings = context.scene.analytic_raycast
+    line = summary_line(analysis, seconds)
+    run_id = state.add(state.Run(analysis, summary(analysis.trace, analysis.comparison)))
+    settings.run_id = run_id
+    settings.summary = line
+    for area in context.screen.areas if context.screen else []:
+        if area.type == "VIEW_3D":
+            area.tag_redraw()
+    return line
+
+
+def start_analysis(context):
+    settings = context.scene.analytic_raycast
+    rays = rays_for(context)
+    return analysis_steps(
+        context.scene, context.view_layer, rays, settings.bounds, settings.compare
+    )
+
+
+class ANALYTIC_RAYCAST_OT_cast(bpy.types.Operator):
+    """Cast rays at the visible scene's spheres, cylinders and cubes and draw what they hit"""
+
+    bl_idname = "analytic_raycast.cast"
+    bl_label = "Cast"
+    bl_options = {"REGISTER", "UNDO"}
+
+    _steps = None
+    _timer = None
+    _start = 0.0
+
+    def execute(self, context):
+        """All at once (scripts, background): progress in the window manager if there is one."""
+        start = time.perf_counter()
+        try:
+            steps = start_analysis(context)
+        except InputError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0, 1000)
+        try:
+            analysis = run_steps(steps, lambda f: wm.progress_update(int(f * 1000)))
+        finally:
+            wm.progress_end()
+        self.report({"INFO"}, store(context, analysis, time.perf_counter() - start))
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        if bpy.app.background or context.window is None:
+            return self.execute(context)
+        try:
+            self._steps = start_analysis(context)
+        except InputError as err:
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        self._start = time.perf_counter()
+        wm = context.window_manager
+        wm.progress_begin(0, 1000)
+        self._timer = wm.event_timer_add(0.01, window=context.window)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def _finish(self, context) -> None:
+        wm = context.window_manager
+        wm.progress_end()
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
+
+    def modal(self, context, event):
+        if event.type == "ESC":
+            self._steps.close()  # drop the half-done analysis: nothing was stored
+            self._finish(context)
+            self.report({"WARNING"}, "Cast cancelled: nothing changed")
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        deadline = time.perf_counter() + STEP_SECONDS
+        try:
+            while time.perf_counter() < deadline:
+                fraction = next(self._steps)
+                context.window_manager.progress_update(int(fraction * 1000))
+        except StopIteration as stop:
+            self._finish(context)
+            line = store(context, stop.value, time.perf_counter() - self._start)
+            self.report({"INFO"}, line)
+            return {"FINISHED"}
+        except InputError as err:
+            self._finish(context)
+            self.report({"ERROR"}, str(err))
+            return {"CANCELLED"}
+        return {"RUNNING_MODAL"}
+
+
+class ANALYTIC_RAYCAST_OT_bake(bpy.types.Operator):
+    """Write the overlays into the scene as objects (collection "Analytic Raycast Overlays")"""
+
+    bl_idname = "analytic_raycast.bake"
+    bl_label = "Bake"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        settings = context.scene.analytic_raycast
+        run = state.get(settings.run_id)
+        if run is None:  # nothing cast yet in this session: cast first
+            if bpy.ops.analytic_raycast.cast("EXEC_DEFAULT") != {"FINISHED"}:
+                return {"CANCELLED"}
+            run = state.get(settings.run_id)
+        overlay = state.overlay(run, settings.normal_length)
+        radius = 0.004 * scene_radius(run.analysis.trace)
+        made = baking.bake(context.scene, overlay, radius)
+        counts = ", ".join(f"{len(overlay.of(k)):,} {k.lower()}" for k in made)
+        self.report({"INFO"}, f"Baked {counts} into '{baking.OVERLAY_COLLECTION}'")
+        return {"FINISHED"}
+
+
+class ANALYTIC_RAYCAST_OT_clear(bpy.types.Operator):
+    """Remove the overlays: the drawn ones and the baked objects"""
+
+    bl_idname = "analytic_raycast.clear"
+    bl_label = "Clear"
+    bl_options = {"REGISTER", "UNDO"}
+
+    def execute(self, context):
+        settings = context.scene.analytic_raycast
+        settings.run_id = 0
+        settings.summary = ""
+        removed = baking.clear_all()
+        for area in context.screen.areas if context.screen else []:
+            if area.type == "VIEW_3D":
+                area.tag_redraw()
+        self.report({"INFO"}, f"Overlays cleared ({removed} baked objects removed)")
+        return {"FINISHED"}
+
+
+CLASSES = (ANALYTIC_RAYCAST_OT_cast, ANALYTIC_RAYCAST_OT_bake, ANALYTIC_RAYCAST_OT_clear)

@@ -1,0 +1,127 @@
+"""A picture: the scene rendered from a camera (Workbench), the overlays drawn on top by the
+viewport's own gpu code. Where gpu drawing is refused, the baked overlay objects are
+rendered instead, and the result says so."""
+
+from __future__ import annotations
+
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import bpy
+import numpy as np
+
+from ..overlays import Overlay
+from .camera import render_size
+from .draw import draw_offscreen, make_batches
+from .files import quiet
+from .recognise import matrix_array
+
+
+@contextmanager
+def render_settings(scene: bpy.types.Scene, camera, size: tuple[int, int], path: str):
+    """Workbench at ``size`` from ``camera`` for one render, the scene's own settings restored."""
+    r = scene.render
+    saved = (
+        r.engine,
+        r.resolution_x,
+        r.resolution_y,
+        r.resolution_percentage,
+        r.filepath,
+        r.image_settings.file_format,
+        r.film_transparent,
+        scene.camera,
+    )
+    try:
+        r.engine = "BLENDER_WORKBENCH"
+        r.resolution_x, r.resolution_y, r.resolution_percentage = size[0], size[1], 100
+        r.filepath, r.image_settings.file_format, r.film_transparent = path, "PNG", False
+        scene.camera = camera
+        yield
+    finally:
+        (
+            r.engine,
+            r.resolution_x,
+            r.resolution_y,
+            r.resolution_percentage,
+            r.filepath,
+            r.image_settings.file_format,
+            r.film_transparent,
+            scene.camera,
+        ) = saved
+
+
+def read_png(path: str | Path) -> np.ndarray:
+    """(h, w, 4) float RGBA, row 0 at the bottom (Blender's image order)."""
+    img = bpy.data.images.load(str(path), check_existing=False)
+    try:
+        w, h = img.size
+        px = np.empty(w * h * 4, np.float32)
+        img.pixels.foreach_get(px)
+        return px.reshape(h, w, 4)
+    finally:
+        bpy.data.images.remove(img)
+
+
+def write_png(path: str | Path, rgba: np.ndarray) -> None:
+    """Save (h, w, 4) float RGBA, row 0 at the bottom, as an 8-bit PNG."""
+    h, w = rgba.shape[:2]
+    img = bpy.data.images.new("analytic_raycast_png", w, h, alpha=True)
+    try:
+        img.pixels.foreach_set(np.clip(rgba, 0, 1).astype(np.float32).ravel())
+        img.filepath_raw = str(path)
+        img.file_format = "PNG"
+        img.save()
+    finally:
+        bpy.data.images.remove(img)
+
+
+def render(scene: bpy.types.Scene, camera, size: tuple[int, int]) -> np.ndarray:
+    """A Workbench render of the scene from ``camera``, as an RGBA array."""
+    with tempfile.TemporaryDirectory() as tmp:
+        path = str(Path(tmp) / "render.png")
+        with render_settings(scene, camera, size, path), quiet():
+            bpy.ops.render.render(write_still=True, scene=scene.name)
+        return read_png(path)
+
+
+def camera_matrices(scene, camera, size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """View and projection matrices of the camera for a frame of ``size`` pixels."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    projection = camera.calc_matrix_camera(depsgraph, x=size[0], y=size[1])
+    view = np.linalg.inv(matrix_array(camera.matrix_world))
+    return view, matrix_array(projection)
+
+
+def snapshot(
+    scene: bpy.types.Scene,
+    overlay: Overlay,
+    path: str | Path,
+    camera=None,
+    size: tuple[int, int] | None = None,
+    line_width: float = 2.0,
+    show: dict[str, bool] | None = None,
+) -> dict:
+    """Write ``path`` (PNG). Returns how it was made: {"size", "overlays": "gpu" | "baked"}."""
+    camera = camera or scene.camera
+    size = size or render_size(scene)
+    base = render(scene, camera, size)  # also makes gpu drawing available in background
+    try:
+        view, projection = camera_matrices(scene, camera, size)
+        batches = make_batches(overlay, show or {})
+        lines = draw_offscreen(batches, view, projection, size, line_width)
+        alpha = lines[..., 3:4]
+        picture = base * (1 - alpha) + lines * alpha
+        picture[..., 3] = 1.0
+        how = "gpu"
+    except (SystemError, RuntimeError, ValueError) as err:  # gpu drawing refused
+        from .bake import bake, clear_all
+
+        bake(scene, overlay, radius=overlay.normal_length * 0.03)
+        try:
+            picture = render(scene, camera, size)
+        finally:
+            clear_all()
+        how = f"baked (gpu drawing failed: {err})"
+    write_png(path, picture)
+    return {"size": list(size), "overlays": how}

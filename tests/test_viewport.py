@@ -1,0 +1,206 @@
+"""The add-on inside Blender: operators, overlays drawn and baked, undo, snapshot, hygiene."""
+
+from __future__ import annotations
+
+import bpy
+import numpy as np
+import pytest
+
+import addon
+from addon.analytic.distance import surface_distance
+from addon.blender import registration, state
+from addon.blender.bake import TAG
+from addon.blender.recognise import OVERLAY_COLLECTION
+from addon.blender.snapshot import camera_matrices, read_png, snapshot
+from addon.overlays import COLORS
+
+
+@pytest.fixture(scope="module", autouse=True)
+def registered():
+    addon.register()
+    yield
+    addon.unregister()
+
+
+def build(scene, camera_kind):
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=1, location=(0, 0, 0), segments=48, ring_count=24)
+    bpy.ops.mesh.primitive_cylinder_add(
+        vertices=48, radius=0.6, depth=2, location=(2.6, 0, 0.2), rotation=(0.4, 0.2, 0)
+    )
+    bpy.ops.mesh.primitive_cube_add(size=1.5, location=(-2.6, 0.5, 0), rotation=(0.3, 0.4, 0.5))
+    bpy.ops.mesh.primitive_monkey_add(location=(0, 4, 0))  # not a primitive
+    data = bpy.data.cameras.new("Camera")
+    data.type, data.ortho_scale = camera_kind, 9
+    cam = bpy.data.objects.new("Camera", data)
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0.3, -12, 1.5), (np.radians(84), 0, 0)
+    scene.camera = cam
+    scene.render.resolution_x, scene.render.resolution_y = 160, 120
+    scene.analytic_raycast.stride = 4
+    return cam
+
+
+def user_state() -> dict:
+    bpy.context.view_layer.update()
+    out = {}
+    for obj in bpy.data.objects:
+        if obj.get(TAG) is not None:
+            continue
+        co = None
+        if obj.type == "MESH":
+            co = np.empty(len(obj.data.vertices) * 3)
+            obj.data.vertices.foreach_get("co", co)
+            co = co.tobytes()
+        out[obj.name] = (tuple(map(tuple, obj.matrix_world)), co, tuple(obj.modifiers.keys()))
+    out["collections"] = sorted(c.name for c in bpy.data.collections if c.get(TAG) is None)
+    return out
+
+
+def current_run():
+    return state.get(bpy.context.scene.analytic_raycast.run_id)
+
+
+@pytest.mark.parametrize("camera_kind", ["ORTHO", "PERSP"])
+def test_cast_draws_what_the_analysis_found(empty_scene, camera_kind):
+    build(empty_scene, camera_kind)
+    before = user_state()
+    assert bpy.ops.analytic_raycast.cast() == {"FINISHED"}
+    assert user_state() == before
+    run = current_run()
+    tr, cmp = run.analysis.trace, run.analysis.comparison
+    assert len(tr.rays) == 40 * 30 and tr.rays.parallel == (camera_kind == "ORTHO")
+    overlay = state.overlay(run, 0.0)
+    counts = overlay.counts()
+    hits = int(np.sum(tr.nearest >= 0))
+    culled_everywhere = len(tr.rays) - len(np.unique(tr.pair_ray))
+    assert counts["Rays"] == {
+        "hit": hits,
+        "missed": len(tr.rays) - hits - culled_everywhere,
+        "culled": culled_everywhere,
+    }
+    assert hits > 100 and culled_everywhere > 100
+    assert sum(counts["Normals"].values()) == hits
+    assert counts["Normals"]["flipped"] == 0 and counts["Normals"]["agree"] > 0.9 * hits
+    per = 4 if camera_kind == "ORTHO" else 48  # a rectangle, or a sphere outline
+    assert sum(counts["Bounds"].values()) == 3 * per
+    assert "disagree" in empty_scene.analytic_raycast.summary
+    assert not np.any(cmp.status == 3)
+
+
+def test_bake_writes_the_overlays_as_objects_and_replaces_them(empty_scene):
+    build(empty_scene, "PERSP")
+    empty_scene.analytic_raycast.normal_length = 0.5
+    before = user_state()
+    assert bpy.ops.analytic_raycast.bake() == {"FINISHED"}  # casts first
+    coll = bpy.data.collections[OVERLAY_COLLECTION]
+    names = sorted(o.name for o in coll.objects)
+    assert names == ["Bounds", "Normals", "Rays"]
+    run = current_run()
+    tr = run.analysis.trace
+    normals = coll.objects["Normals"].data
+    co = np.empty(len(normals.vertices) * 3)
+    normals.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 2, 3)
+    first = tr.nearest[tr.nearest >= 0]
+    assert len(co) == len(first)
+    # Each normal starts on the analytic surface and points along the analytic normal.
+    for j, shape in enumerate(tr.shapes):
+        sel = tr.hit_obj[first] == j
+        assert surface_distance(shape, co[sel, 0]).max() < 1e-5
+    direction = (co[:, 1] - co[:, 0]) / 0.5
+    np.testing.assert_allclose(direction, tr.hit_normal[first], atol=1e-5)
+    np.testing.assert_allclose(co[:, 0], tr.hit_point[first], atol=1e-5)
+    # Bake again: the same objects, not more of them.
+    snapshot_1 = {o.name: len(o.data.vertices) for o in coll.objects}
+    assert bpy.ops.analytic_raycast.bake() == {"FINISHED"}
+    assert {o.name: len(o.data.vertices) for o in coll.objects} == snapshot_1
+    assert len([m for m in bpy.data.meshes if m.get(TAG)]) == 3
+    assert user_state() == before
+    # Baked overlays render: the Geometry Nodes tubes have faces.
+    rays = coll.objects["Rays"].evaluated_get(bpy.context.evaluated_depsgraph_get())
+    assert len(rays.to_mesh().polygons) > 0
+    rays.to_mesh_clear()
+    # A cast with baked overlays present is not disturbed by them (ray_cast ignores them).
+    assert bpy.ops.analytic_raycast.cast() == {"FINISHED"}
+    assert current_run().summary["disagreements"] == 0
+    assert bpy.ops.analytic_raycast.clear() == {"FINISHED"}
+    assert OVERLAY_COLLECTION not in bpy.data.collections
+    assert not [
+        d for d in (*bpy.data.meshes, *bpy.data.materials, *bpy.data.node_groups) if d.get(TAG)
+    ]
+    assert current_run() is None
+    assert user_state() == before
+
+
+def test_undo_after_bake_restores_the_scene(empty_scene):
+    build(empty_scene, "ORTHO")
+    bpy.ops.analytic_raycast.cast()
+    before = user_state()
+    objects = sorted(o.name for o in bpy.data.objects)
+    bpy.ops.ed.undo_push(message="before bake")
+    bpy.ops.analytic_raycast.bake()
+    bpy.ops.ed.undo_push(message="Bake")
+    assert OVERLAY_COLLECTION in bpy.data.collections
+    bpy.ops.ed.undo()
+    assert OVERLAY_COLLECTION not in bpy.data.collections
+    assert sorted(o.name for o in bpy.data.objects) == objects
+    assert user_state() == before
+    assert current_run() is not None  # the drawn overlay of the cast is still shown
+
+
+def test_a_stopped_cast_leaves_nothing(empty_scene):
+    from addon.blender.operators import start_analysis
+
+    build(empty_scene, "PERSP")
+    steps = start_analysis(bpy.context)
+    next(steps)
+    next(steps)
+    steps.close()  # what Esc does in the modal operator
+    assert empty_scene.analytic_raycast.run_id == 0 and not empty_scene.analytic_raycast.summary
+
+
+def test_snapshot_shows_the_overlays_where_they_project(empty_scene, tmp_path):
+    cam = build(empty_scene, "PERSP")
+    bpy.ops.analytic_raycast.cast()
+    overlay = state.overlay(current_run(), 0.0)
+    only_bounds = {"Bounds": True, "Rays": False, "Normals": False}
+    info = snapshot(empty_scene, overlay, tmp_path / "snap.png", line_width=3, show=only_bounds)
+    assert info == {"size": [160, 120], "overlays": "gpu"}
+    picture = read_png(tmp_path / "snap.png")
+    assert picture.shape == (120, 160, 4)
+    # Where a bounding outline projects, the picture has the outline's colour.
+    view, projection = camera_matrices(empty_scene, cam, (160, 120))
+    lines = overlay.bounds
+    mid = (lines.start + lines.end) / 2
+    clip = np.c_[mid, np.ones(len(mid))] @ (projection @ view).T
+    ndc = clip[:, :2] / clip[:, 3:]
+    px = np.floor((ndc + 1) / 2 * [160, 120]).astype(int)  # row 0 at the bottom, as stored
+    inside = np.all((px >= 1) & (px < [159, 119]), axis=1)
+    colours = np.asarray(COLORS["Bounds"])[lines.category[inside], :3]
+    found = 0
+    for (x, y), want in zip(px[inside], colours, strict=True):
+        patch = picture[y - 1 : y + 2, x - 1 : x + 2, :3].reshape(-1, 3)
+        found += np.min(np.abs(patch - want).max(axis=1)) < 0.08
+    assert found > 0.95 * inside.sum() > 20
+
+
+def test_register_unregister_register_again():
+    assert all(registration.registered().values())
+    addon.unregister()
+    assert not any(registration.registered().values())
+    with pytest.raises((AttributeError, RuntimeError)):
+        bpy.ops.analytic_raycast.cast()
+    addon.unregister()  # twice is harmless
+    addon.register()
+    assert all(registration.registered().values())
+
+
+def test_loading_a_file_clears_cached_overlays(empty_scene, tmp_path):
+    from addon.blender.files import open_blend, save_copy
+
+    build(empty_scene, "ORTHO")
+    bpy.ops.analytic_raycast.cast()
+    assert state.RUNS
+    save_copy(tmp_path / "s.blend")
+    open_blend(tmp_path / "s.blend")
+    assert not state.RUNS and current_run() is None
