@@ -1,4 +1,5 @@
-"""Command line: ``python -m addon demo | cast | validate``.
+"""Command line: ``python -m addon demo | cast | validate | merge``, and the same as
+``blender -b -c analytic_raycast ...`` when the extension is installed (one parser).
 
 Exit status: 0 all rays agree with Blender's ray_cast (or ``cast`` ran), 1 some
 disagree, 2 bad input (one line on stderr naming the problem, no output written).
@@ -36,15 +37,62 @@ def build_parser() -> Parser:
     cast.add_argument("primitives", help="PRIMITIVES.json")
     cast.set_defaults(run=run_cast)
 
-    validate = sub.add_parser("validate", help="a .blend scene against Blender's ray_cast")
-    validate.add_argument("scene", help="SCENE.blend (opened read-only)")
-    validate.set_defaults(run=run_validate)
+    cast.add_argument("--rays", required=True, help="RAYS.json")
+    cast.add_argument("--bounds", choices=BOUNDS_MODES, default="tight")
+    cast.add_argument("--report", required=True, help="OUT.json")
 
-    for p in (cast, validate):
-        p.add_argument("--rays", required=True, help="RAYS.json")
-        p.add_argument("--bounds", choices=BOUNDS_MODES, default="tight")
-        p.add_argument("--report", required=True, help="OUT.json")
+    v = sub.add_parser("validate", help=".blend scenes against Blender's ray_cast")
+    v.add_argument("scenes", nargs="+", metavar="SCENE.blend", help="opened read-only")
+    v.add_argument("--camera", help="camera object (default: the scene camera)")
+    v.add_argument("--resolution", nargs=2, type=_positive_int, metavar=("W", "H"))
+    v.add_argument("--stride", type=_positive_int, default=1, help="every k-th pixel")
+    v.add_argument("--rays", help="RAYS.json instead of camera rays")
+    v.add_argument("--bounds", choices=BOUNDS_MODES, default="tight")
+    v.add_argument("--compare", choices=("ray_cast", "none"), default="ray_cast")
+    v.add_argument(
+        "--tolerance-surface",
+        type=_tolerance,
+        metavar="X",
+        help="allowed distance from the exact surface (default: each mesh's own)",
+    )
+    v.add_argument(
+        "--tolerance-normal-deg",
+        type=_tolerance,
+        metavar="Y",
+        help="allowed normal angle (default: each mesh's own face-normal spread)",
+    )
+    v.add_argument("--report", required=True, help="OUT.json, or a folder for several scenes")
+    v.add_argument("--images", metavar="DIR", help="PNG maps per scene: DIR/<scene>/*.png")
+    v.add_argument("--save", metavar="OUT.blend|DIR", help="a copy with baked overlays")
+    v.add_argument("--jobs", type=_positive_int, default=1, help="worker processes")
+    v.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    v.set_defaults(run=run_validate)
+
+    merge = sub.add_parser("merge", help="merge per-file reports into a summary")
+    merge.add_argument("reports", nargs="+", metavar="REPORT.json")
+    merge.add_argument("--out", required=True, help="SUMMARY.json")
+    merge.set_defaults(run=run_merge)
     return parser
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
+    return value
+
+
+def _tolerance(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (value >= 0 and value != float("inf")):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, not {text}")
+    return value
 
 
 def _output(path: str, inputs: list[str]) -> Path:
@@ -79,55 +127,105 @@ def run_cast(args) -> int:
     result = trace(rays, shapes, args.bounds)
     objects = [SceneObject(s.name, s) for s in shapes]
     source = {"primitives": args.primitives, "rays": args.rays}
-    write_json(out, build_report(objects, result, source=source))
-    print(_summary_line(result, None, out))
+    report = build_report(objects, result, source=source)
+    write_json(out, report)
+    print(_summary_line(report, out))
     return OK
 
 
 def run_validate(args) -> int:
-    from .inputs import read_rays
-    from .report import build_report, write_json
+    from .batch import Options, entry_from_report, plan, run, stderr_progress, summarise
 
-    out = _output(args.report, [args.scene, args.rays])
-    rays = read_rays(args.rays)
-    import bpy  # the Blender part is only needed from here on
+    if args.jobs > 1 and args.inside_blender:
+        raise InputError("--jobs needs the bpy module: run `python -m addon validate` for that")
+    if args.rays:
+        from .inputs import read_rays
 
-    from .blender.analyse import analyse_scene
-    from .blender.files import open_blend
-
-    path = open_blend(args.scene)
-    analysis = analyse_scene(bpy.context.scene, rays, args.bounds)
-    report = build_report(
-        analysis.objects,
-        analysis.trace,
-        analysis.comparison,
-        analysis.blender,
-        analysis.timings,
-        source={"scene": str(path), "rays": args.rays},
+        read_rays(args.rays)  # bad rays are bad input for every file: refuse them up front
+        if args.images:
+            raise InputError("--images draws the camera's pixel grid: leave out --rays")
+        if args.camera or args.resolution or args.stride != 1:
+            raise InputError("--camera, --resolution and --stride are for camera rays, not --rays")
+    options = Options(
+        rays=args.rays,
+        camera=args.camera,
+        resolution=tuple(args.resolution) if args.resolution else None,
+        stride=args.stride,
+        bounds=args.bounds,
+        compare=args.compare == "ray_cast",
+        tolerance_surface=args.tolerance_surface,
+        tolerance_normal_deg=args.tolerance_normal_deg,
     )
-    write_json(out, report)
-    print(_summary_line(analysis.trace, report["summary"], out))
-    return OK if report["summary"]["passed"] else DISAGREE
+    tasks, summary_path = plan(args.scenes, args.report, args.images, args.save, options)
+    progress = None if args.quiet else stderr_progress
+    if summary_path is None:  # one scene, one report: a bad file is bad input
+        from .blender.validate import validate_file
+
+        report = validate_file(tasks[0])
+        if progress:
+            print(_summary_line(report, Path(tasks[0].report)))
+        return OK if report["summary"]["passed"] else DISAGREE
+    from .report import write_json
+
+    reports = run(tasks, args.jobs, progress)
+    for task, report in zip(tasks, reports, strict=True):
+        if report.get("error"):
+            write_json(task.report, report)  # so that merge sees every file
+            print(f"{PROG}: {report['error']}", file=sys.stderr)
+    summary = summarise(
+        [
+            entry_from_report(report, Path(task.report).name)
+            for task, report in zip(tasks, reports, strict=True)
+        ]
+    )
+    write_json(summary_path, summary)
+    t = summary["totals"]
+    if progress:
+        print(
+            f"{t['files']} files: {t['passed']} passed, {t['failed']} failed, "
+            f"{t['errors']} unreadable; summary: {summary_path}"
+        )
+    if t["errors"]:
+        return BAD_INPUT
+    return OK if summary["passed"] else DISAGREE
 
 
-def _summary_line(result, summary: dict | None, out: Path) -> str:
-    hits = int((result.nearest >= 0).sum())
-    line = f"{len(result.rays)} rays, {hits} hit, {result.pairs_culled}/{result.pairs} pairs culled"
-    if summary is not None:
-        line += f", {summary['disagreements']} disagree with ray_cast"
+def run_merge(args) -> int:
+    from .batch import merge
+    from .report import write_json
+
+    out = _output(args.out, args.reports)
+    summary = merge(args.reports)
+    write_json(out, summary)
+    t = summary["totals"]
+    print(
+        f"{t['files']} reports merged: {t['passed']} passed, {t['failed']} failed, "
+        f"{t['errors']} unreadable; summary: {out}"
+    )
+    return OK if summary["passed"] else (BAD_INPUT if t["errors"] else DISAGREE)
+
+
+def _summary_line(report: dict, out: Path) -> str:
+    s = report["summary"]
+    line = (
+        f"{s['rays']:,} rays, {s['hits']:,} hit, {s['pairs_culled']:,}/{s['pairs']:,} pairs culled"
+    )
+    if s.get("disagreements") is not None:
+        line += f", {s['disagreements']:,} disagree with ray_cast"
     return f"{line}; report: {out}"
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, inside_blender: bool = False) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
+        args.inside_blender = inside_blender
         return args.run(args)
     except InputError as err:
         print(f"{PROG}: {err}" if not str(err).startswith(PROG) else str(err), file=sys.stderr)
         return BAD_INPUT
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; nothing written", file=sys.stderr)
+        print(f"{PROG}: interrupted; nothing more written", file=sys.stderr)
         return 130
 
 

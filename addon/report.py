@@ -21,6 +21,9 @@ from .compare import NO_HIT, STATUS, Comparison
 from .model import SceneObject
 
 FORMAT = "analytic-raycast-report/1"
+# Up to this many rays every ray is listed; beyond it the disagreements (at most
+# LIST_DISAGREEMENTS) and an evenly spread sample of SAMPLE rays.
+LIST_ALL, LIST_DISAGREEMENTS, SAMPLE = 1000, 1000, 100
 
 
 def jsonable(value):
@@ -44,6 +47,11 @@ def jsonable(value):
 def _max(values: np.ndarray) -> float | None:
     values = values[np.isfinite(values)]
     return float(values.max()) if len(values) else None
+
+
+def _p99(values: np.ndarray) -> float | None:
+    values = values[np.isfinite(values)]
+    return float(np.percentile(values, 99)) if len(values) else None
 
 
 def _hit(trace: Trace, k: int) -> dict:
@@ -85,7 +93,9 @@ def object_entries(objects: list[SceneObject], trace: Trace, cmp: Comparison | N
             entry.update(
                 ray_cast_hits=int(mine.sum()),
                 max_surface_error=_max(cmp.surface_error[mine]),
+                surface_error_p99=_p99(cmp.surface_error[mine]),
                 max_normal_error_deg=_max(cmp.normal_error_deg[mine]),
+                normal_error_deg_p99=_p99(cmp.normal_error_deg[mine]),
                 flipped=int(cmp.flipped[mine].sum()),
                 disagreements=int(np.sum(~cmp.agree & mine)),
             )
@@ -96,7 +106,10 @@ def object_entries(objects: list[SceneObject], trace: Trace, cmp: Comparison | N
 def ray_entry(trace: Trace, i: int, cmp: Comparison | None) -> dict:
     names = [s.name for s in trace.shapes]
     lo, hi = np.searchsorted(trace.pair_ray, [i, i + 1])
-    entry = {
+    entry = {"index": i}
+    if trace.rays.shape is not None:
+        entry["pixel"] = trace.rays.grid_pixel(i).tolist()  # [row, column], row 0 at the top
+    entry |= {
         "origin": trace.rays.origins[i].tolist(),
         "direction": trace.rays.given[i].tolist(),
         "candidates": [names[j] for j in trace.pair_obj[lo:hi]],
@@ -131,6 +144,24 @@ def ray_entry(trace: Trace, i: int, cmp: Comparison | None) -> dict:
         normal_error_deg=float(cmp.normal_error_deg[i]),
     )
     return entry
+
+
+def rays_to_list(trace: Trace, cmp: Comparison | None) -> tuple[np.ndarray, dict]:
+    """Which rays the report lists: all of few; of many, the disagreements and a sample."""
+    n = len(trace.rays)
+    if n <= LIST_ALL:
+        return np.arange(n), {"total": n, "listed": n, "all": True}
+    bad = np.flatnonzero(~cmp.agree)[:LIST_DISAGREEMENTS] if cmp is not None else np.zeros(0, int)
+    sample = np.unique(np.linspace(0, n - 1, SAMPLE).round().astype(int))
+    listed = np.union1d(bad, sample)
+    info = {
+        "total": n,
+        "listed": len(listed),
+        "all": False,
+        "disagreements": len(bad),
+        "sample": len(sample),
+    }
+    return listed, info
 
 
 def summary(trace: Trace, cmp: Comparison | None) -> dict:
@@ -175,6 +206,7 @@ def build_report(
     source: dict | None = None,
 ) -> dict:
     """The report of one analysis (see README: the keys a caller can rely on)."""
+    listed, listing = rays_to_list(trace, comparison)
     report = {
         "format": FORMAT,
         "version": __version__,
@@ -183,7 +215,8 @@ def build_report(
         "source": source or {},
         "parallel": trace.rays.parallel,
         "objects": object_entries(objects, trace, comparison),
-        "rays": [ray_entry(trace, i, comparison) for i in range(len(trace.rays))],
+        "rays_listed": listing,
+        "rays": [ray_entry(trace, int(i), comparison) for i in listed],
         "summary": summary(trace, comparison),
         "timings_s": timings if timings is not None else dict(trace.timings),
     }

@@ -43,6 +43,7 @@ class Rays:
     given: np.ndarray  # (n, 3) directions as the caller gave them
     frame: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (u, v, w) if parallel
     shape: tuple[int, int] | None = None  # (rows, cols) when the rays form an image grid
+    stride: int = 1  # grid rays: every stride-th pixel of the frame
 
     def __len__(self) -> int:
         return len(self.origins)
@@ -50,6 +51,11 @@ class Rays:
     @property
     def parallel(self) -> bool:
         return self.frame is not None
+
+    def grid_pixel(self, index: np.ndarray) -> np.ndarray:
+        """(k, 2) frame pixel (row, column) of grid rays, row 0 at the top."""
+        rows, cols = np.divmod(np.asarray(index), self.shape[1])
+        return np.stack([rows, cols], axis=-1) * self.stride
 
     def pixels(self) -> np.ndarray:
         """(n, 2) image-plane coordinates (x_pix, y_pix) of the origins; parallel rays only."""
@@ -78,6 +84,7 @@ def make_rays(
     directions,
     frame: tuple[np.ndarray, np.ndarray] | None = None,
     shape: tuple[int, int] | None = None,
+    stride: int = 1,
 ) -> Rays:
     """A bundle from explicit rays; detects a common direction and gives it a frame.
 
@@ -95,4 +102,4 @@ def make_rays(
         w = d[0]
         u, v = frame if frame is not None else image_frame(w)
         full = (np.asarray(u, float), np.asarray(v, float), w)
-    return Rays(o, d, g, full, shape)
+    return Rays(o, d, g, full, shape, stride)

@@ -27,15 +27,27 @@ class Analysis:
     timings: dict = field(default_factory=dict)
 
 
-def tolerance(objects: list[SceneObject], result: Trace) -> Tolerance:
-    """Each modelled object's allowance from its own mesh deviation."""
+def tolerance(
+    objects: list[SceneObject],
+    result: Trace,
+    surface: float | None = None,
+    normal_deg: float | None = None,
+) -> Tolerance:
+    """Each modelled object's allowance: its own mesh deviation, unless the caller sets one.
+
+    ``surface`` (scene units) and ``normal_deg`` replace the mesh-derived allowances for
+    every object: the accuracy a pipeline demands of the meshes, however fine they are.
+    """
     devs = [o.deviation for o in objects if o.shape is not None]
-    return Tolerance(
-        surface=np.array([d.surface for d in devs]),
-        outside=np.array([d.outside for d in devs]),
-        normal_deg=np.array([d.normal_deg for d in devs]),
-        slack=scene_slack(result),
-    )
+    m = len(devs)
+    sagitta = np.array([d.surface for d in devs])
+    outside = np.array([d.outside for d in devs])
+    if surface is not None:
+        sagitta, outside = np.full(m, float(surface)), np.zeros(m)
+    spread = np.array([d.normal_deg for d in devs])
+    if normal_deg is not None:
+        spread = np.full(m, float(normal_deg))
+    return Tolerance(sagitta, outside, spread, slack=scene_slack(result))
 
 
 def analysis_steps(
@@ -44,6 +56,7 @@ def analysis_steps(
     rays: Rays,
     bounds: Bounds = "tight",
     with_ray_cast: bool = True,
+    tolerances: dict | None = None,
 ) -> Generator[float, None, Analysis]:
     """The analysis in steps: yields the fraction done, returns the Analysis.
 
@@ -68,7 +81,7 @@ def analysis_steps(
                 yield 0.05 + 0.9 * done / max(len(rays), 1)
         except StopIteration as stop:
             other = stop.value
-        comparison = compare(result, other, tolerance(objects, result))
+        comparison = compare(result, other, tolerance(objects, result, **(tolerances or {})))
         timings["ray_cast"] = other.seconds
     timings["total"] = clock() - t0
     return Analysis(objects, result, comparison, bpy.app.version_string, timings)
@@ -92,7 +105,9 @@ def analyse_scene(
     with_ray_cast: bool = True,
     view_layer: bpy.types.ViewLayer | None = None,
     progress: Callable[[float], None] | None = None,
+    tolerances: dict | None = None,
 ) -> Analysis:
     """Recognise, trace and (optionally) compare with Blender's ray_cast, on the same rays."""
     view_layer = view_layer or bpy.context.view_layer
-    return run_steps(analysis_steps(scene, view_layer, rays, bounds, with_ray_cast), progress)
+    steps = analysis_steps(scene, view_layer, rays, bounds, with_ray_cast, tolerances)
+    return run_steps(steps, progress)

@@ -84,13 +84,13 @@ def camera_rays(
         origins = local @ m3.T + origin
         direction = unit_rows(m3 @ [0.0, 0.0, -1.0])
         u, v = unit_rows(m3[:, 0]), unit_rows(m3[:, 1])
-        return make_rays(origins, direction, frame=(u, v), shape=shape)
+        return make_rays(origins, direction, frame=(u, v), shape=shape, stride=stride)
     if camera.data.type != "PERSP":
         raise InputError(
             f"camera {camera.name!r} is {camera.data.type.lower()}: only "
             "perspective and orthographic cameras are supported"
         )
-    return make_rays(np.broadcast_to(origin, local.shape), local @ m3.T, shape=shape)
+    return make_rays(np.broadcast_to(origin, local.shape), local @ m3.T, shape=shape, stride=stride)
 
 
 def is_ray_source(obj: bpy.types.Object) -> bool:

@@ -25,7 +25,7 @@ def _on_load_pre(*_args) -> None:
 def _cli(argv: list[str]) -> int:
     from ..cli import main
 
-    return main(argv)
+    return main(argv, inside_blender=True)
 
 
 def register() -> None:

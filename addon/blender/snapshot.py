@@ -12,6 +12,7 @@ import bpy
 import numpy as np
 
 from ..overlays import Overlay
+from ..png import write_png
 from .camera import render_size
 from .draw import draw_offscreen, make_batches
 from .files import quiet
@@ -63,19 +64,6 @@ def read_png(path: str | Path) -> np.ndarray:
         bpy.data.images.remove(img)
 
 
-def write_png(path: str | Path, rgba: np.ndarray) -> None:
-    """Save (h, w, 4) float RGBA, row 0 at the bottom, as an 8-bit PNG."""
-    h, w = rgba.shape[:2]
-    img = bpy.data.images.new("analytic_raycast_png", w, h, alpha=True)
-    try:
-        img.pixels.foreach_set(np.clip(rgba, 0, 1).astype(np.float32).ravel())
-        img.filepath_raw = str(path)
-        img.file_format = "PNG"
-        img.save()
-    finally:
-        bpy.data.images.remove(img)
-
-
 def render(scene: bpy.types.Scene, camera, size: tuple[int, int]) -> np.ndarray:
     """A Workbench render of the scene from ``camera``, as an RGBA array."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -123,5 +111,5 @@ def snapshot(
         finally:
             clear_all()
         how = f"baked (gpu drawing failed: {err})"
-    write_png(path, picture)
+    write_png(path, picture[::-1])  # rows top first, as the picture is seen
     return {"size": list(size), "overlays": how}

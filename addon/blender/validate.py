@@ -1,0 +1,60 @@
+"""One .blend file, headless: open it read-only, cast, compare, write what was asked for."""
+
+from __future__ import annotations
+
+import bpy
+
+from ..batch import Task
+from ..images import write_maps
+from ..inputs import InputError, read_rays
+from ..overlays import build_overlay, scene_radius
+from ..report import build_report, write_json
+from .analyse import analyse_scene
+from .bake import bake
+from .camera import camera_rays
+from .files import open_blend, save_copy
+
+
+def find_camera(name: str | None) -> bpy.types.Object | None:
+    if name is None:
+        return bpy.context.scene.camera
+    obj = bpy.data.objects.get(name)
+    if obj is None or obj.type != "CAMERA":
+        raise InputError(f"no camera named {name!r}")
+    return obj
+
+
+def validate_file(task: Task) -> dict:
+    """The file's report (also written to ``task.report``); InputError for a bad file."""
+    opts = task.options
+    path = open_blend(task.scene)
+    scene = bpy.context.scene
+    try:
+        if opts.rays:
+            rays = read_rays(opts.rays)
+        else:
+            rays = camera_rays(scene, find_camera(opts.camera), opts.stride, opts.resolution)
+    except InputError as err:
+        raise InputError(f"{path}: {err}") from None
+    tolerances = {"surface": opts.tolerance_surface, "normal_deg": opts.tolerance_normal_deg}
+    analysis = analyse_scene(scene, rays, opts.bounds, opts.compare, tolerances=tolerances)
+    camera = None if opts.rays else find_camera(opts.camera).name
+    source = {"scene": str(path), "rays": opts.rays or f"camera {camera}", "stride": opts.stride}
+    report = build_report(
+        analysis.objects, analysis.trace, analysis.comparison, analysis.blender,
+        analysis.timings, source=source,
+    )  # fmt: skip
+    report["tolerance"] = {
+        "surface": opts.tolerance_surface,
+        "normal_deg": opts.tolerance_normal_deg,
+    }
+    if task.images:
+        report["images"] = write_maps(task.images, analysis.trace, analysis.comparison)
+    if task.save:
+        overlay = build_overlay(analysis.trace, analysis.comparison)
+        bake(scene, overlay, radius=0.004 * scene_radius(analysis.trace))
+        save_copy(task.save)
+        report["saved"] = task.save
+    if task.report:
+        write_json(task.report, report)
+    return report

@@ -1,0 +1,96 @@
+"""Per-pixel maps of one analysis on a ray grid: what a person opens first.
+
+Each map is an (rows, cols, 3) array at the ray grid's size, row 0 at the top as Blender
+renders, with the scale that decodes it. Pixels whose ray hits nothing are black.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import zlib
+from pathlib import Path
+
+import numpy as np
+
+from .analytic.trace import Trace
+from .compare import Comparison
+from .png import write_png
+
+DEPTH_FLOOR = 0.1  # the farthest hit is this grey, so that it stays apart from a miss
+
+
+def palette(name: str) -> list[float]:
+    """A stable colour for an object: the same name gives the same colour in every file."""
+    hue = (zlib.crc32(name.encode("utf-8")) % 3600) / 3600
+    return list(colorsys.hsv_to_rgb(hue, 0.7, 0.95))
+
+
+def maps(trace: Trace, comparison: Comparison | None = None) -> tuple[dict, dict]:
+    """The maps as arrays, and the scales written into the report."""
+    rows, cols = trace.rays.shape
+    n = len(trace.rays)
+    hit = trace.nearest >= 0
+    k = trace.nearest[hit]
+
+    def image(values: np.ndarray) -> np.ndarray:
+        return values.reshape(rows, cols, 3)
+
+    normal = np.zeros((n, 3))
+    normal[hit] = (trace.hit_normal[k] + 1) / 2
+    t = trace.hit_t[k]
+    near, far = (float(t.min()), float(t.max())) if len(t) else (None, None)
+    depth = np.zeros(n)
+    if len(t):
+        span = (far - near) or 1.0
+        depth[hit] = DEPTH_FLOOR + (1 - DEPTH_FLOOR) * (far - t) / span
+    names = [s.name for s in trace.shapes]
+    colours = np.array([palette(nm) for nm in names]).reshape(-1, 3)
+    ids = np.zeros((n, 3))
+    ids[hit] = colours[trace.hit_obj[k]]
+    arrays = {
+        "normal": image(normal),
+        "depth": image(np.repeat(depth[:, None], 3, axis=1)),
+        "object_id": image(ids),
+        "hit_mask": image(np.repeat(hit[:, None].astype(float), 3, axis=1)),
+    }
+    scales = {
+        "normal": {"encoding": "RGB = (n + 1) / 2 of the unit outward normal; black: no hit"},
+        "depth": {
+            "encoding": f"grey = {DEPTH_FLOOR} + {1 - DEPTH_FLOOR} (far - t) / (far - near); "
+            "black: no hit",
+            "near": near,
+            "far": far,
+        },
+        "object_id": {
+            "encoding": "a colour per object; black: no hit",
+            "palette": dict(zip(names, colours.tolist(), strict=True)),
+        },
+        "hit_mask": {"encoding": "white: the analytic ray hits, black: it misses"},
+    }
+    if comparison is not None:
+        for key, values, unit in (
+            ("surface_diff", comparison.surface_error, "scene units"),
+            ("normal_diff", comparison.normal_error_deg, "degrees"),
+        ):
+            known = np.isfinite(values)
+            top = float(values[known].max()) if known.any() else 0.0
+            grey = np.zeros(n)
+            grey[known] = values[known] / top if top > 0 else 0.0
+            arrays[key] = image(np.repeat(grey[:, None], 3, axis=1))
+            scales[key] = {
+                "encoding": f"grey = difference / max, in {unit}, against Blender's ray_cast; "
+                "black: zero or not compared",
+                "max": top,
+            }
+    return arrays, scales
+
+
+def write_maps(folder: str | Path, trace: Trace, comparison: Comparison | None) -> dict:
+    """Write every map as FOLDER/<map>.png; returns the report's "images" entry."""
+    folder = Path(folder)
+    arrays, scales = maps(trace, comparison)
+    for key, arr in arrays.items():
+        write_png(folder / f"{key}.png", arr)
+        scales[key]["file"] = str(folder / f"{key}.png")
+    rows, cols = trace.rays.shape
+    return {"size": [cols, rows], "stride": trace.rays.stride, "maps": scales}
