@@ -20,8 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .analytic import cull
 from .analytic.distance import surface_parts
-from .analytic.intersect import Packed, intersect
+from .analytic.intersect import Packed, intersect, intersect_one, surface
 from .analytic.shapes import Box
 from .analytic.trace import Trace
 
@@ -101,56 +102,62 @@ def _curvature_radius(trace: Trace) -> np.ndarray:
     return np.array([np.inf if isinstance(s, Box) else s.radius for s in trace.shapes])
 
 
-def _hit_index(trace: Trace, rays_idx: np.ndarray, obj: np.ndarray) -> np.ndarray:
-    """Index into the trace's hits of each (ray, object) pair, -1 where it has none."""
-    m = len(trace.shapes)
-    key = trace.hit_ray * m + trace.hit_obj
-    if not len(key):
-        return np.full(len(rays_idx), -1)
-    order = np.argsort(key, kind="stable")
-    want = rays_idx * m + obj
-    pos = np.minimum(np.searchsorted(key[order], want), len(key) - 1)
-    return np.where(key[order][pos] == want, order[pos], -1)
+def _first_must(trace: Trace, tol: Tolerance) -> tuple[np.ndarray, np.ndarray]:
+    """Per ray, by when it must have met some mesh (inf: no such point) and which object.
+
+    Each mesh lies in a shell between its primitive shrunk by the deviation and grown by
+    the rounding. A ray that meets the inner surface (at t_in) and the outer one (t_out)
+    crosses the shell, so it must cross the mesh by max(t_in, t_out): whether it starts
+    outside (out, then in), inside (in, then out) or within the shell itself.
+    """
+    rays, n = trace.rays, len(trace.rays)
+    inner = _offset_packed(trace, -(tol.surface + tol.slack), True)
+    outer = _offset_packed(trace, tol.outside + tol.slack, True)
+    first = np.full(n, np.inf)
+    which = np.full(n, -1)
+    for j, idx in cull.candidate_rays(rays, trace.shapes, trace.bounds):  # inner within exact
+        if not len(idx):
+            continue
+        o, d = rays.o_at(idx), rays.d_at(idx)
+        t_in, _ = intersect_one(inner, j, o, d)
+        t_out, _ = intersect_one(outer, j, o, d)
+        must = np.where(np.isfinite(t_in), np.maximum(t_in, t_out), np.inf)
+        better = must < first[idx]
+        first[idx[better]], which[idx[better]] = must[better], j
+    return first, which
 
 
 def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
     """Classify every ray's other answer against the analytic hits (all rays at once)."""
-    n = len(trace.rays)
-    o, d = trace.rays.origins, trace.rays.directions
+    rays, n = trace.rays, len(trace.rays)
     slack = tol.slack
-    other_t = np.where(other.obj == NO_HIT, np.inf, np.linalg.norm(other.point - o, axis=1))
+    gap = np.linalg.norm(other.point - rays.origins, axis=1)
+    other_t = np.where(other.obj == NO_HIT, np.inf, gap)
     why = np.zeros(n, dtype=np.int8)
     status = np.full(n, AGREE, dtype=np.int8)
 
-    # Each mesh lies in a shell between its primitive shrunk by the deviation and grown by
-    # the rounding. A ray that meets the inner surface (at t_in) and the outer one (t_out)
-    # crosses the shell, so it must cross the mesh by max(t_in, t_out): whether it starts
-    # outside (out, then in), inside (in, then out) or within the shell itself.
-    pr, po = trace.pair_ray, trace.pair_obj
-    t_in, _ = intersect(_offset_packed(trace, -(tol.surface + slack), True), o[pr], d[pr], po)
-    t_out, _ = intersect(_offset_packed(trace, tol.outside + slack, True), o[pr], d[pr], po)
-    must = np.where(np.isfinite(t_in), np.maximum(t_in, t_out), np.inf)
-    first_must = np.full(n, np.inf)
-    np.minimum.at(first_must, pr, must)
-    in_obj = np.full(n, -1)
-    first = np.isfinite(must) & (must == first_must[pr])
-    in_obj[pr[first]] = po[first]
+    first_must, in_obj = _first_must(trace, tol)
     why[first_must + slack < other_t] = MISSED_IN_FRONT
 
     status[(other.obj == NO_HIT) & (trace.nearest >= 0)] = SILHOUETTE
     status[other.obj == UNMODELLED] = OCCLUDED
 
-    # Rays where the other caster hit a modelled object X, and the analytic hit on X.
+    # Rays where the other caster hit a modelled object X, and the exact hit on X itself.
+    packed = Packed(trace.shapes)
     rows = np.flatnonzero(other.obj >= 0)
     x = other.obj[rows]
-    at = _hit_index(trace, rows, x)
-    lost, found = at < 0, at >= 0
+    o_x, d_x = (
+        np.broadcast_to(rays.o_at(rows), (3, len(rows))),
+        np.broadcast_to(rays.d_at(rows), (3, len(rows))),
+    )
+    t_x, part_x = intersect(packed, o_x, d_x, x)
+    lost, found = ~np.isfinite(t_x), np.isfinite(t_x)
     if lost.any():  # no exact hit on X: fine if X grown by its rounding is hit (grazing)
         outer = _offset_packed(trace, tol.outside + slack)
         r = rows[lost]
-        t_out, _ = intersect(outer, o[r], d[r], x[lost])
-        status[r[np.isfinite(t_out)]] = SILHOUETTE
+        t_out, _ = intersect(outer, o_x[:, lost], d_x[:, lost], x[lost])
         grazing = np.isfinite(t_out)
+        status[r[grazing]] = SILHOUETTE
         why[r[~grazing & (why[r] == 0)]] = NOT_ON_SURFACE
 
     surf_err = np.full(n, np.nan)
@@ -158,9 +165,10 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
     flipped = np.zeros(n, bool)
     allowed_s = np.full(n, np.nan)
     allowed_n = np.full(n, np.nan)
-    rows, x, at = rows[found], x[found], at[found]
+    rows, x = rows[found], x[found]
     if len(rows):
-        p_a = trace.hit_point[at]
+        p_a, _ = surface(packed, o_x[:, found], d_x[:, found], t_x[found], x, part_x[found])
+        p_a = p_a.T
         p_b, n_b = other.point[rows], other.normal[rows]
         allowed_s[rows] = tol.surface[x] + tol.outside[x] + slack
         gap = np.linalg.norm(p_a - p_b, axis=1)  # a curved normal turns by gap / r

@@ -100,8 +100,7 @@ def bounds_lines(trace: Trace) -> Lines:
     shapes = trace.shapes
     if not shapes:
         return _empty()
-    candidate = np.zeros(len(shapes), bool)
-    candidate[np.unique(trace.pair_obj)] = True
+    candidate = trace.candidate_objects
     rays = trace.rays
     if rays.parallel:
         u, v, w = rays.frame
@@ -147,9 +146,7 @@ def ray_lines(trace: Trace) -> Lines:
     length = np.full(n, 2 * scene_radius(trace))
     length[hit] = trace.hit_t[trace.nearest[hit]]
     end = rays.origins + length[:, None] * rays.directions
-    candidates = np.zeros(n, bool)
-    candidates[trace.pair_ray] = True
-    category = np.where(hit, 0, np.where(candidates, 1, 2)).astype(np.int8)
+    category = np.where(hit, 0, np.where(trace.candidates_per_ray > 0, 1, 2)).astype(np.int8)
     return Lines(rays.origins.copy(), end, category)
 
 

@@ -14,9 +14,10 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .analytic.cull import REASONS
+from .analytic.cull import REASONS, code_matrix
 from .analytic.shapes import rect
 from .analytic.trace import Trace
+from .analytic.trace import trace as analytic_trace
 from .compare import NO_HIT, STATUS, Comparison
 from .model import SceneObject
 
@@ -103,25 +104,25 @@ def object_entries(objects: list[SceneObject], trace: Trace, cmp: Comparison | N
     return entries
 
 
-def ray_entry(trace: Trace, i: int, cmp: Comparison | None) -> dict:
+def ray_entry(trace: Trace, i: int, detail: Trace, k: int, cmp: Comparison | None) -> dict:
+    """Ray ``i`` of ``trace``: its cull decisions and hits from ``detail`` (ray ``k`` there),
+    a complete trace of the listed rays."""
     names = [s.name for s in trace.shapes]
-    lo, hi = np.searchsorted(trace.pair_ray, [i, i + 1])
     entry = {"index": i}
     if trace.rays.shape is not None:
         entry["pixel"] = trace.rays.grid_pixel(i).tolist()  # [row, column], row 0 at the top
     entry |= {
         "origin": trace.rays.origins[i].tolist(),
         "direction": trace.rays.given[i].tolist(),
-        "candidates": [names[j] for j in trace.pair_obj[lo:hi]],
-    }
-    if trace.cull_codes is not None:
-        entry["culled"] = [
+        "candidates": [names[j] for j, c in enumerate(detail.cull_codes[k]) if not c],
+        "culled": [
             {"object": names[j], "reason": REASONS[int(c)]}
-            for j, c in enumerate(trace.cull_codes[i])
+            for j, c in enumerate(detail.cull_codes[k])
             if c
-        ]
-    hits = trace.hits_of(i)
-    entry["hits"] = [_hit(trace, k) for k in range(hits.start, hits.stop)]
+        ],
+    }
+    hits = detail.hits_of(k)
+    entry["hits"] = [_hit(detail, h) for h in range(hits.start, hits.stop)]
     if cmp is None:
         entry.update(ray_cast=None, agree=None, status="not compared", reason=None)
         return entry
@@ -207,6 +208,12 @@ def build_report(
 ) -> dict:
     """The report of one analysis (see README: the keys a caller can rely on)."""
     listed, listing = rays_to_list(trace, comparison)
+    if trace.complete and trace.cull_codes is not None:
+        detail, pairs = trace, [(int(i), int(i)) for i in listed]
+    else:  # every hit and cull decision of the listed rays: trace them on their own
+        detail = analytic_trace(trace.rays.subset(listed), trace.shapes, trace.bounds, True)
+        detail.cull_codes = code_matrix(detail.rays, trace.shapes, trace.bounds)
+        pairs = [(int(i), k) for k, i in enumerate(listed)]
     report = {
         "format": FORMAT,
         "version": __version__,
@@ -216,7 +223,7 @@ def build_report(
         "parallel": trace.rays.parallel,
         "objects": object_entries(objects, trace, comparison),
         "rays_listed": listing,
-        "rays": [ray_entry(trace, int(i), comparison) for i in listed],
+        "rays": [ray_entry(trace, i, detail, k, comparison) for i, k in pairs],
         "summary": summary(trace, comparison),
         "timings_s": timings if timings is not None else dict(trace.timings),
     }

@@ -39,7 +39,7 @@ def test_seed_rays_are_parallel_along_z_in_the_xy_plane():
     assert rays.parallel
     u, v, w = rays.frame
     assert u.tolist() == [1, 0, 0] and v.tolist() == [0, 1, 0] and w.tolist() == [0, 0, 1]
-    assert rays.pixels().tolist() == [[32, 52], [32, 58]]
+    assert rays.pixels().T.tolist() == [[32, 52], [32, 58]]
 
 
 @pytest.mark.parametrize("bounds", ["seed", "tight"])

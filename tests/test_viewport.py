@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import addon
+from addon.analytic.cull import code_matrix
 from addon.analytic.distance import surface_distance
 from addon.blender import registration, state
 from addon.blender.bake import TAG
@@ -72,7 +73,9 @@ def test_cast_draws_what_the_analysis_found(empty_scene, camera_kind):
     overlay = state.overlay(run, 0.0)
     counts = overlay.counts()
     hits = int(np.sum(tr.nearest >= 0))
-    culled_everywhere = len(tr.rays) - len(np.unique(tr.pair_ray))
+    codes = code_matrix(tr.rays, tr.shapes, tr.bounds)  # every pair, no image-space blocks
+    culled_everywhere = int(np.sum(np.all(codes != 0, axis=1)))
+    assert tr.pairs_culled == int(np.sum(codes != 0))
     assert counts["Rays"] == {
         "hit": hits,
         "missed": len(tr.rays) - hits - culled_everywhere,

@@ -12,12 +12,19 @@ centre with r (on the circle = culled). In tight mode a sphere's disc is tested 
 Rays that are not parallel use the seed's Q4 bounding-sphere test: with unit d,
 mu = (C - S).d is the closest approach; reject when |C - S|^2 - mu^2 >= r^2, and
 reject a sphere wholly behind the origin.
+
+On a camera grid the tests run only on the pixels of each object's image-space
+block (``blocks``): every other pixel is outside it by construction.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
+from .blocks import block_indices
+from .intersect import dot
 from .rays import Rays
 from .shapes import Bounds, Cylinder, Shape, Sphere, rect
 
@@ -34,8 +41,8 @@ PARALLEL_AXIS = 1e-9
 
 
 def outside_rect(pix: np.ndarray, r: tuple) -> np.ndarray:
-    """The seed's rectangle test on (n, 2) pixel coordinates; True = culled."""
-    x, y = pix[:, 0], pix[:, 1]
+    """The seed's rectangle test on (2, k) pixel coordinates; True = culled."""
+    x, y = pix
     x_min, x_max, y_min, y_max = r
     return (x <= x_min) | (x_max <= x) | (y <= y_min) | (y_max <= y)
 
@@ -56,53 +63,51 @@ def image_disc(shape: Shape, rays: Rays, bounds: Bounds) -> tuple[np.ndarray, fl
 
 
 def cull_codes(
-    rays: Rays, shape: Shape, bounds: Bounds = "tight", pix: np.ndarray | None = None
+    rays: Rays, shape: Shape, bounds: Bounds = "tight", idx: np.ndarray | None = None
 ) -> np.ndarray:
-    """Per ray, why the pair (ray, shape) is culled (a code of REASONS); 0 = candidate."""
-    n = len(rays)
+    """Why each ray (of ``idx``, or all) cannot hit ``shape`` (a REASONS code); 0 = candidate."""
+    o = rays.o if idx is None else rays.o_at(idx)
+    n = len(rays) if idx is None else len(idx)
     codes = np.zeros(n, dtype=np.int8)
     if rays.parallel:
         u, v, w = rays.frame
-        pix = rays.pixels() if pix is None else pix
+        pix = np.broadcast_to(rays.pixels(idx), (2, n))
         codes[outside_rect(pix, rect(shape, u, v, bounds))] = RECT
         disc = image_disc(shape, rays, bounds)
         if disc is not None:
             centre, radius = disc
-            off = pix - centre
-            far = np.einsum("ij,ij->i", off, off) >= radius * radius
-            codes[(codes == 0) & far] = DISC
+            dx, dy = pix[0] - centre[0], pix[1] - centre[1]
+            codes[(codes == 0) & (dx * dx + dy * dy >= radius * radius)] = DISC
         ahead = shape.extent(w, bounds)[1]
-        codes[(codes == 0) & (ahead <= rays.origins @ w)] = BEHIND
+        codes[(codes == 0) & (ahead <= dot(o, w[:, None]))] = BEHIND
         return codes
+    d = rays.d if idx is None else rays.d_at(idx)
     centre, radius = shape.bounding_sphere()
-    m = centre - rays.origins  # C - S
-    mu = np.einsum("ij,ij->i", m, rays.directions)
+    m = centre[:, None] - o  # C - S
+    mu = dot(m, d)
     # |C - S - mu d|^2 rather than |C - S|^2 - mu^2: no cancellation far from the origin.
-    perp = m - mu[:, None] * rays.directions
+    perp = m - mu * d
     r2 = radius * radius
-    codes[np.einsum("ij,ij->i", perp, perp) >= r2] = SPHERE
-    outside = np.einsum("ij,ij->i", m, m) >= r2
-    codes[(codes == 0) & outside & (mu <= 0)] = BEHIND
+    codes[np.broadcast_to(dot(perp, perp) >= r2, (n,))] = SPHERE
+    outside = np.broadcast_to(dot(m, m) >= r2, (n,))
+    codes[(codes == 0) & outside & np.broadcast_to(mu <= 0, (n,))] = BEHIND
     return codes
 
 
-def candidates(
-    rays: Rays, shapes: list[Shape], bounds: Bounds = "tight", keep_codes: bool = False
-) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """Ray and object indices of every pair that survives culling, by ray then object.
-
-    With ``keep_codes`` also the (n_rays, n_objects) matrix of cull codes, for reports.
-    """
-    pix = rays.pixels() if rays.parallel else None
-    codes = np.zeros((len(rays), len(shapes)), np.int8) if keep_codes else None
-    ray_idx, obj_idx = [np.zeros(0, int)], [np.zeros(0, int)]
+def candidate_rays(
+    rays: Rays, shapes: list[Shape], bounds: Bounds = "tight"
+) -> Iterator[tuple[int, np.ndarray]]:
+    """For each object in turn, the indices of the rays that survive culling."""
     for j, shape in enumerate(shapes):
-        c = cull_codes(rays, shape, bounds, pix)
-        if codes is not None:
-            codes[:, j] = c
-        keep = np.flatnonzero(c == CANDIDATE)
-        ray_idx.append(keep)
-        obj_idx.append(np.full(len(keep), j))
-    ri, oi = np.concatenate(ray_idx), np.concatenate(obj_idx)
-    order = np.lexsort((oi, ri))
-    return ri[order], oi[order], codes
+        idx = block_indices(rays, shape, bounds) if rays.grid is not None else None
+        codes = cull_codes(rays, shape, bounds, idx)
+        keep = np.flatnonzero(codes == CANDIDATE)
+        yield j, (keep if idx is None else idx[keep])
+
+
+def code_matrix(rays: Rays, shapes: list[Shape], bounds: Bounds = "tight") -> np.ndarray:
+    """(n_rays, n_objects) cull codes of every pair (for reports on few rays)."""
+    codes = np.zeros((len(rays), len(shapes)), np.int8)
+    for j, shape in enumerate(shapes):
+        codes[:, j] = cull_codes(rays, shape, bounds)
+    return codes

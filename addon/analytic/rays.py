@@ -1,10 +1,15 @@
-"""Ray bundles: (n, 3) float64 origins and directions, all rays at once.
+"""Ray bundles: all rays at once, as float64 arrays.
 
-Directions may have any non-zero finite length; they are normalised once here
-so that every ray parameter ``t`` downstream is a distance in scene units.
+Directions may have any non-zero finite length; they are normalised once here so
+that every ray parameter ``t`` downstream is a distance in scene units. Storage is
+component-major, (3, n), and a vector shared by every ray (the direction of
+parallel rays, the origin of a pinhole camera) is stored once as (3, 1).
+
 Parallel bundles (orthographic cameras, the seed's rays along +z) carry an
-image-plane frame (u, v, w): w is the common direction and the bounding
-rectangles of the seed live in the plane spanned by u and v.
+image-plane frame (u, v, w): w is the common direction and the bounding rectangles
+of the seed live in the plane spanned by u and v. Camera bundles also carry their
+``Grid``: how pixels map to rays, which the image-space fast path uses to find the
+block of pixels an object can reach.
 """
 
 from __future__ import annotations
@@ -21,7 +26,9 @@ def unit_rows(v: np.ndarray) -> np.ndarray:
     v = np.asarray(v, dtype=np.float64)
     m = np.max(np.abs(v), axis=-1, keepdims=True)
     s = v / m
-    return s / np.sqrt(np.einsum("...i,...i->...", s, s))[..., None]
+    # Term by term, not einsum or a BLAS dot: the same bits for a vector and for rows.
+    length = np.sqrt(s[..., 0] * s[..., 0] + s[..., 1] * s[..., 1] + s[..., 2] * s[..., 2])
+    return s / length[..., None]
 
 
 def image_frame(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -37,34 +44,112 @@ def image_frame(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @dataclass(frozen=True)
+class Grid:
+    """A camera's pixel grid: pixel (row, col) of the frame is ray row * cols + col.
+
+    ``local`` maps frame pixels to camera-space points on its frame plane (for a
+    perspective camera, directions from its origin); ``matrix`` is the camera's 4x4
+    world matrix.
+    """
+
+    rows: int
+    cols: int
+    stride: int
+    width: int  # the frame's pixels (before the stride)
+    height: int
+    corners: np.ndarray  # (4, 3) camera-space frame: top-right, bottom-right, bottom-left, top-left
+    matrix: np.ndarray  # (4, 4)
+    ortho: bool
+
+    def local_points(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """(3, len(rows), len(cols)) camera-space frame points through the pixel centres."""
+        tr, _, bl, tl = self.corners
+        fx = (np.asarray(cols) * self.stride + 0.5) / self.width
+        fy = (np.asarray(rows) * self.stride + 0.5) / self.height
+        return (
+            tl[:, None, None]
+            + fx[None, None, :] * (tr - tl)[:, None, None]
+            + fy[None, :, None] * (bl - tl)[:, None, None]
+        )
+
+    def to_world(self, local: np.ndarray, point: bool) -> np.ndarray:
+        """Camera-space (3, ...) to world, term by term (the same bits for any block)."""
+        m = self.matrix
+        out = [m[i, 0] * local[0] + m[i, 1] * local[1] + m[i, 2] * local[2] for i in range(3)]
+        if point:
+            out = [out[i] + m[i, 3] for i in range(3)]
+        return np.stack(out)
+
+    def pixel_of(self, local_xy: np.ndarray) -> np.ndarray:
+        """Fractional (row, col) grid indices of camera-space frame-plane points (2, k)."""
+        tr, _, bl, tl = self.corners
+        fx = (local_xy[0] - tl[0]) / (tr[0] - tl[0])
+        fy = (local_xy[1] - tl[1]) / (bl[1] - tl[1])
+        rows = (fy * self.height - 0.5) / self.stride
+        return np.stack([rows, (fx * self.width - 0.5) / self.stride])
+
+
 class Rays:
-    origins: np.ndarray  # (n, 3)
-    directions: np.ndarray  # (n, 3) unit
-    given: np.ndarray  # (n, 3) directions as the caller gave them
-    frame: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # (u, v, w) if parallel
-    shape: tuple[int, int] | None = None  # (rows, cols) when the rays form an image grid
-    stride: int = 1  # grid rays: every stride-th pixel of the frame
+    """n rays: origins ``o`` and unit directions ``d``, each (3, n) or shared (3, 1)."""
+
+    def __init__(self, o, d, given=None, frame=None, shape=None, stride=1, grid=None):
+        self.o = np.asarray(o, dtype=np.float64)
+        self.d = np.asarray(d, dtype=np.float64)
+        self.given_d = self.d if given is None else np.asarray(given, dtype=np.float64)
+        self.n = max(self.o.shape[1], self.d.shape[1], self.given_d.shape[1])
+        self.frame = frame  # (u, v, w) if parallel
+        self.shape = shape  # (rows, cols) when the rays form an image grid
+        self.stride = stride  # grid rays: every stride-th pixel of the frame
+        self.grid = grid
 
     def __len__(self) -> int:
-        return len(self.origins)
+        return self.n
 
     @property
     def parallel(self) -> bool:
         return self.frame is not None
+
+    @property
+    def origins(self) -> np.ndarray:
+        """(n, 3), a read-only view when all rays share one origin."""
+        return np.broadcast_to(self.o.T, (self.n, 3))
+
+    @property
+    def directions(self) -> np.ndarray:
+        return np.broadcast_to(self.d.T, (self.n, 3))
+
+    @property
+    def given(self) -> np.ndarray:
+        """Directions as the caller gave them, (n, 3)."""
+        return np.broadcast_to(self.given_d.T, (self.n, 3))
+
+    def o_at(self, idx: np.ndarray) -> np.ndarray:
+        return self.o if self.o.shape[1] == 1 else self.o[:, idx]
+
+    def d_at(self, idx: np.ndarray) -> np.ndarray:
+        return self.d if self.d.shape[1] == 1 else self.d[:, idx]
+
+    def subset(self, idx: np.ndarray) -> Rays:
+        """The rays ``idx`` as a bundle of their own (no grid)."""
+        idx = np.asarray(idx)
+        g = self.given_d if self.given_d.shape[1] == 1 else self.given_d[:, idx]
+        return Rays(self.o_at(idx), self.d_at(idx), g, self.frame, None, self.stride, None)
 
     def grid_pixel(self, index: np.ndarray) -> np.ndarray:
         """(k, 2) frame pixel (row, column) of grid rays, row 0 at the top."""
         rows, cols = np.divmod(np.asarray(index), self.shape[1])
         return np.stack([rows, cols], axis=-1) * self.stride
 
-    def pixels(self) -> np.ndarray:
-        """(n, 2) image-plane coordinates (x_pix, y_pix) of the origins; parallel rays only."""
+    def pixels(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """(2, k) image-plane coordinates (x_pix, y_pix) of the origins; parallel rays only."""
         u, v, _ = self.frame
-        return np.stack([self.origins @ u, self.origins @ v], axis=1)
+        o = self.o if idx is None else self.o_at(idx)
+        return np.stack([o[0] * u[0] + o[1] * u[1] + o[2] * u[2],
+                         o[0] * v[0] + o[1] * v[1] + o[2] * v[2]])  # fmt: skip
 
 
 def check_rays(origins: np.ndarray, directions: np.ndarray) -> str | None:
-    """Why these arrays are not a valid bundle, or None."""
+    """Why these (n, 3) arrays are not a valid bundle, or None."""
     if origins.ndim != 2 or origins.shape[1:] != (3,) or directions.shape != origins.shape:
         return "origins and directions must both be (n, 3) arrays"
     bad = ~np.all(np.isfinite(origins), axis=1)
@@ -85,21 +170,47 @@ def make_rays(
     frame: tuple[np.ndarray, np.ndarray] | None = None,
     shape: tuple[int, int] | None = None,
     stride: int = 1,
+    grid: Grid | None = None,
 ) -> Rays:
-    """A bundle from explicit rays; detects a common direction and gives it a frame.
-
-    ``frame`` = (u, v) overrides the image-plane axes of a parallel bundle (a camera's).
-    """
-    o = np.ascontiguousarray(origins, dtype=np.float64).reshape(-1, 3)
-    g = np.ascontiguousarray(directions, dtype=np.float64)
-    g = np.broadcast_to(g, o.shape).copy() if g.ndim == 1 else g.reshape(-1, 3)
-    problem = check_rays(o, g)
+    """A bundle from explicit rays, (n, 3) or one (3,) shared by all; detects a common
+    direction and gives it a frame (``frame`` = (u, v) overrides its image-plane axes)."""
+    o = np.asarray(origins, dtype=np.float64)
+    g = np.asarray(directions, dtype=np.float64)
+    n = max(len(o) if o.ndim == 2 else 1, len(g) if g.ndim == 2 else 1)
+    problem = check_rays(np.broadcast_to(o, (n, 3)), np.broadcast_to(g, (n, 3)))
     if problem:
         raise ValueError(problem)
-    d = unit_rows(g)
+    o_cm = o.reshape(3, 1) if o.ndim == 1 else np.ascontiguousarray(o.T)
+    g_cm = g.reshape(3, 1) if g.ndim == 1 else np.ascontiguousarray(g.T)
+    d_cm = unit_rows(g_cm.T).T.copy()
     full = None
-    if len(d) and np.all(d == d[0]):  # exactly parallel, so the seed's tests are exact
-        w = d[0]
+    if d_cm.shape[1] == 1 or np.all(d_cm == d_cm[:, :1]):  # exactly parallel: exact tests
+        w = d_cm[:, 0].copy()
         u, v = frame if frame is not None else image_frame(w)
         full = (np.asarray(u, float), np.asarray(v, float), w)
-    return Rays(o, d, g, full, shape, stride)
+        d_cm = d_cm[:, :1]  # the shared direction, stored once
+        if g_cm.shape[1] > 1 and np.all(g_cm == g_cm[:, :1]):
+            g_cm = g_cm[:, :1]
+    return Rays(o_cm, d_cm, g_cm, full, shape, stride, grid)
+
+
+def grid_rays(grid: Grid) -> Rays:
+    """Every ray of a camera grid, row 0 at the top, through the pixel centres.
+
+    Orthographic: parallel rays along the camera's -Z from its own plane, with its X and
+    Y as the image-plane axes (the seed's case). Perspective: from the camera's origin.
+    """
+    local = grid.local_points(np.arange(grid.rows), np.arange(grid.cols)).reshape(3, -1)
+    m3 = grid.matrix[:3, :3]
+    if grid.ortho:
+        local = np.stack([local[0], local[1], np.zeros_like(local[0])])
+        origins = grid.to_world(local, point=True)
+        given = m3 @ [0.0, 0.0, -1.0]
+        w = unit_rows(given)
+        u, v = unit_rows(m3[:, 0]), unit_rows(m3[:, 1])
+        shape = (grid.rows, grid.cols)
+        return Rays(origins, w[:, None], given[:, None], (u, v, w), shape, grid.stride, grid)
+    given = grid.to_world(local, point=False)
+    origin = grid.matrix[:3, 3].reshape(3, 1).copy()
+    d = unit_rows(given.T).T.copy()
+    return Rays(origin, d, given, None, (grid.rows, grid.cols), grid.stride, grid)

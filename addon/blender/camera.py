@@ -5,7 +5,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..analytic.rays import Rays, make_rays, unit_rows
+from ..analytic.rays import Grid, Rays, grid_rays, make_rays
 from ..inputs import InputError
 from .recognise import matrix_array
 
@@ -67,30 +67,18 @@ def camera_rays(
         )
     if len(cols) == 0 or len(rows) == 0:
         raise InputError(f"camera {camera.name!r} renders no pixels ({width} x {height})")
-    frame = view_frame(scene, camera, (width, height) if size else None)
-    top_right, _, bottom_left, top_left = frame
-    fx = (np.asarray(cols) + 0.5) / width
-    fy = (np.asarray(rows) + 0.5) / height
-    local = (
-        top_left
-        + fx[None, :, None] * (top_right - top_left)
-        + fy[:, None, None] * (bottom_left - top_left)
-    ).reshape(-1, 3)
     m = matrix_array(camera.matrix_world)
-    m3, origin = m[:3, :3], m[:3, 3]
-    shape = (len(rows), len(cols))
-    if camera.data.type == "ORTHO":
-        local[:, 2] = 0.0
-        origins = local @ m3.T + origin
-        direction = unit_rows(m3 @ [0.0, 0.0, -1.0])
-        u, v = unit_rows(m3[:, 0]), unit_rows(m3[:, 1])
-        return make_rays(origins, direction, frame=(u, v), shape=shape, stride=stride)
-    if camera.data.type != "PERSP":
+    if camera.data.type not in ("ORTHO", "PERSP"):
         raise InputError(
             f"camera {camera.name!r} is {camera.data.type.lower()}: only "
             "perspective and orthographic cameras are supported"
         )
-    return make_rays(np.broadcast_to(origin, local.shape), local @ m3.T, shape=shape, stride=stride)
+    grid = Grid(
+        rows=len(rows), cols=len(cols), stride=stride, width=width, height=height,
+        corners=view_frame(scene, camera, (width, height) if size else None),
+        matrix=m, ortho=camera.data.type == "ORTHO",
+    )  # fmt: skip
+    return grid_rays(grid)
 
 
 def is_ray_source(obj: bpy.types.Object) -> bool:

@@ -1,0 +1,102 @@
+"""The image-space fast path against the simple path of the foundation (numpy only)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import random_rotation
+from test_intersect import random_shapes
+
+from addon.analytic.cull import code_matrix
+from addon.analytic.rays import Grid, grid_rays, make_rays
+from addon.analytic.shapes import Box, Cylinder, Sphere
+from addon.analytic.trace import trace
+
+
+def camera(rng, ortho: bool, width=160, height=90, stride=1) -> Grid:
+    """A camera 20 units out, looking at the origin, turned at random about its view axis."""
+    eye = rng.normal(size=3)
+    eye *= 20 / np.linalg.norm(eye)
+    forward = -eye / 20
+    up = np.cross(forward, rng.normal(size=3))
+    up /= np.linalg.norm(up)
+    right = np.cross(forward, up)
+    m = np.eye(4)
+    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, up, -forward, eye
+    half_w, z = (9.0, -1.0) if ortho else (0.45, -1.0)
+    half_h = half_w * height / width
+    corners = np.array([[half_w, half_h, z], [half_w, -half_h, z], [-half_w, -half_h, z],
+                        [-half_w, half_h, z]])  # fmt: skip
+    rows, cols = len(range(0, height, stride)), len(range(0, width, stride))
+    return Grid(rows, cols, stride, width, height, corners, m, ortho)
+
+
+def explicit(rays):
+    """The same rays without their grid: the simple path tests every pair."""
+    frame = rays.frame[:2] if rays.parallel else None
+    return make_rays(rays.origins, rays.given, frame=frame)
+
+
+def assert_same_nearest(fast, simple):
+    hit = fast.nearest >= 0
+    assert np.array_equal(hit, simple.nearest >= 0)
+    f, s = fast.nearest[hit], simple.nearest[hit]
+    assert np.array_equal(fast.hit_obj[f], simple.hit_obj[s])
+    # The same formulas on the same numbers: bit for bit.
+    assert np.array_equal(fast.hit_t[f], simple.hit_t[s])
+    assert np.array_equal(fast.hit_normal[f], simple.hit_normal[s])
+    assert np.array_equal(fast.hit_point[f], simple.hit_point[s])
+
+
+@pytest.mark.parametrize("ortho", [True, False])
+@pytest.mark.parametrize("bounds", ["seed", "tight"])
+@pytest.mark.parametrize("stride", [1, 3])
+def test_fast_path_equals_the_simple_path(rng, ortho, bounds, stride):
+    shapes = random_shapes(rng, 24)  # spread beyond the frame: many are partly outside
+    rays = grid_rays(camera(rng, ortho, stride=stride))
+    fast = trace(rays, shapes, bounds, complete=False)
+    simple = trace(explicit(rays), shapes, bounds, complete=True)
+    assert not fast.complete and simple.complete
+    assert (fast.nearest >= 0).sum() > 500
+    assert_same_nearest(fast, simple)
+    # The blocks skip only pairs the seed's tests cull: the same count of candidates.
+    assert np.array_equal(fast.candidates_per_ray, simple.candidates_per_ray)
+    assert fast.pairs_culled == int(np.sum(code_matrix(explicit(rays), shapes, bounds) != 0))
+
+
+@pytest.mark.parametrize("ortho", [True, False])
+def test_objects_on_the_frame_edges_and_beyond(rng, ortho):
+    grid = camera(rng, ortho, width=120, height=80)
+    m = grid.matrix
+    right, up, back, eye = m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3]
+    # Centres on the border of the view (at 20 units) and just outside it.
+    depth = 20.0
+    reach_x = 9.0 if ortho else 0.45 * depth
+    reach_y = reach_x * 80 / 120
+    shapes = []
+    for i, (sx, sy) in enumerate([(1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1.08, 0), (0, -1.1)]):
+        c = eye - depth * back + sx * reach_x * right + sy * reach_y * up
+        kind = i % 3
+        if kind == 0:
+            shapes.append(Sphere(f"s{i}", c, 1.3))
+        elif kind == 1:
+            shapes.append(Cylinder(f"c{i}", c - right, c + up, 0.7, capped=bool(i % 2)))
+        else:
+            shapes.append(Box(f"b{i}", c, random_rotation(rng) * 1.5))
+    rays = grid_rays(grid)
+    fast = trace(rays, shapes, "tight", complete=False)
+    simple = trace(explicit(rays), shapes, "tight", complete=True)
+    assert len(set(fast.hit_obj.tolist())) >= 5
+    assert_same_nearest(fast, simple)
+
+
+def test_a_camera_inside_a_sphere_and_objects_behind_it(rng):
+    grid = camera(rng, ortho=False)
+    eye, back = grid.matrix[:3, 3], grid.matrix[:3, 2]
+    shapes = [Sphere("around", eye, 3.0), Sphere("behind", eye + 10 * back, 2.0),
+              Box("straddling", eye - 0.5 * back, np.eye(3) * 2)]  # fmt: skip
+    rays = grid_rays(grid)
+    fast = trace(rays, shapes, complete=False)
+    simple = trace(explicit(rays), shapes, complete=True)
+    assert_same_nearest(fast, simple)
+    assert not np.any(fast.hit_obj == 1)  # nothing behind the camera is hit
