@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint extension docs clean
+.PHONY: demo test lint extension docs bench clean
 
 BLENDER_EXT = $(PY) tools/blender_ext.py
 
@@ -27,6 +27,19 @@ test: lint
 	$(PY) tools/check_bpy.py
 	$(PY) -m pytest
 
+BENCH_VENV := .venv-bench
+
+$(BENCH_VENV)/.installed: requirements-bench.txt
+	$(PYTHON) -m venv $(BENCH_VENV)
+	$(BENCH_VENV)/bin/pip install --quiet --disable-pip-version-check -r requirements-bench.txt
+	@$(BENCH_VENV)/bin/python -c 'import open3d' || \
+	  { echo "import open3d failed: on Debian, apt-get install -y libusb-1.0-0"; exit 1; }
+	touch $@
+
+# docs/BENCHMARKS.md and docs/benchmarks.png, every figure measured by this run.
+bench: $(STAMP) $(BENCH_VENV)/.installed
+	$(PY) tools/bench.py --out docs
+
 # The README's picture: the demo's snapshot, made by this commit's code.
 docs: demo
 	cp out/snapshot.png docs/snapshot.png
@@ -37,4 +50,4 @@ extension: $(STAMP)
 	$(BLENDER_EXT) validate dist/analytic_raycast-$$(sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml).zip
 
 clean:
-	rm -rf $(VENV) out dist .pytest_cache
+	rm -rf $(VENV) $(BENCH_VENV) out dist .pytest_cache

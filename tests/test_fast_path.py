@@ -8,7 +8,7 @@ from conftest import random_rotation
 from test_intersect import random_shapes
 
 from addon.analytic.cull import code_matrix
-from addon.analytic.rays import Grid, grid_rays, make_rays
+from addon.analytic.rays import Grid, grid_rays
 from addon.analytic.shapes import Box, Cylinder, Sphere
 from addon.analytic.trace import trace
 
@@ -33,8 +33,7 @@ def camera(rng, ortho: bool, width=160, height=90, stride=1) -> Grid:
 
 def explicit(rays):
     """The same rays without their grid: the simple path tests every pair."""
-    frame = rays.frame[:2] if rays.parallel else None
-    return make_rays(rays.origins, rays.given, frame=frame)
+    return rays.subset(np.arange(len(rays)))
 
 
 def assert_same_nearest(fast, simple):

@@ -10,9 +10,11 @@ no ray is tested against an object it cannot reach.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
-from .rays import Grid, Rays
+from .rays import CHUNK, Grid, Rays
 from .shapes import Bounds, Shape, rect
 
 MARGIN = 1  # pixels
@@ -72,8 +74,13 @@ def block(rays: Rays, shape: Shape, bounds: Bounds) -> tuple[int, int, int, int]
     return _block(grid, rows_f, cols_f)
 
 
-def block_indices(rays: Rays, shape: Shape, bounds: Bounds) -> np.ndarray:
-    """Ray indices of the pixels in the shape's block, row by row."""
+def block_pieces(rays: Rays, shape: Shape, bounds: Bounds) -> Iterator[np.ndarray]:
+    """Ray indices of the pixels in the shape's block, a few rows (about CHUNK rays) at a time."""
     r0, r1, c0, c1 = block(rays, shape, bounds)
-    cols = rays.grid.cols
-    return (np.arange(r0, r1)[:, None] * cols + np.arange(c0, c1)[None, :]).ravel()
+    if r1 <= r0 or c1 <= c0:
+        return
+    cols = np.arange(c0, c1)
+    step = max(1, CHUNK // len(cols))
+    for r in range(r0, r1, step):
+        rows = np.arange(r, min(r + step, r1))
+        yield (rows[:, None] * rays.grid.cols + cols[None, :]).ravel()

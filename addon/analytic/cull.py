@@ -23,9 +23,9 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from .blocks import block_indices
+from .blocks import block_pieces
 from .intersect import dot
-from .rays import Rays
+from .rays import Rays, chunks
 from .shapes import Bounds, Cylinder, Shape, Sphere, rect
 
 CANDIDATE, RECT, DISC, SPHERE, BEHIND = 0, 1, 2, 3, 4
@@ -94,15 +94,32 @@ def cull_codes(
     return codes
 
 
+def pieces(
+    rays: Rays, shapes: list[Shape], bounds: Bounds = "tight"
+) -> Iterator[tuple[int, np.ndarray]]:
+    """(object, ray indices) to test, at most about CHUNK rays at a time: on a camera grid
+    the pixels of the object's block, else every ray."""
+    for j, shape in enumerate(shapes):
+        if rays.grid is not None:
+            yield from ((j, idx) for idx in block_pieces(rays, shape, bounds))
+        else:
+            yield from ((j, np.arange(s.start, s.stop)) for s in chunks(len(rays)))
+
+
+def survivors(rays: Rays, shape: Shape, bounds: Bounds, idx: np.ndarray) -> np.ndarray:
+    """The rays of ``idx`` that the seed's tests do not rule out for ``shape``."""
+    return idx[cull_codes(rays, shape, bounds, idx) == CANDIDATE]
+
+
 def candidate_rays(
     rays: Rays, shapes: list[Shape], bounds: Bounds = "tight"
 ) -> Iterator[tuple[int, np.ndarray]]:
-    """For each object in turn, the indices of the rays that survive culling."""
-    for j, shape in enumerate(shapes):
-        idx = block_indices(rays, shape, bounds) if rays.grid is not None else None
-        codes = cull_codes(rays, shape, bounds, idx)
-        keep = np.flatnonzero(codes == CANDIDATE)
-        yield j, (keep if idx is None else idx[keep])
+    """For each object in turn, the indices of the rays that survive culling, in pieces
+    (an object may yield several, in increasing ray order)."""
+    for j, idx in pieces(rays, shapes, bounds):
+        keep = survivors(rays, shapes[j], bounds, idx)
+        if len(keep):
+            yield j, keep
 
 
 def code_matrix(rays: Rays, shapes: list[Shape], bounds: Bounds = "tight") -> np.ndarray:

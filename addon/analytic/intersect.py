@@ -18,6 +18,8 @@ import numpy as np
 
 from .shapes import Box, Cylinder, Shape, Sphere
 
+SPHERE, CYLINDER, BOX = 0, 1, 2  # kind codes
+KIND_CODE = {"sphere": SPHERE, "cylinder": CYLINDER, "box": BOX}
 # part codes: the sphere's surface; a cylinder's side, its disc at c1, its disc at c2;
 # a box face is +-(i + 1) for the face s_i = 1 (+) or s_i = 0 (-) of local axis i.
 SURFACE, SIDE, CAP1, CAP2 = 0, 0, 1, 2
@@ -55,11 +57,17 @@ def _roots(b, a, disc, k):
 
 
 def _first_positive(*ts):
-    """Smallest t > 0 over the candidate arrays (inf if none) and which one it was."""
-    stack = np.stack(np.broadcast_arrays(*ts))
-    stack = np.where(stack > 0, stack, np.inf)  # NaN compares False: becomes inf
-    which = np.argmin(stack, axis=0)
-    return np.take_along_axis(stack, which[None], 0)[0], which
+    """Smallest t > 0 over the candidate arrays (inf if none) and which one it was.
+
+    On a tie the first candidate wins (as argmin would have it).
+    """
+    best = np.where(ts[0] > 0, ts[0], np.inf)  # NaN compares False: becomes inf
+    which = np.zeros(best.shape, np.int8)
+    for i, t in enumerate(ts[1:], start=1):
+        better = (t > 0) & (t < best)
+        best = np.where(better, t, best)
+        which[better] = i
+    return best, which
 
 
 def sphere_t(o, d, center, radius):
@@ -130,10 +138,10 @@ def box_t(o, d, apex, grad):
 class Packed:
     """All objects' parameters as component-major arrays indexed by object."""
 
-    def __init__(self, shapes: list[Shape]):
+    def __init__(self, shapes: list[Shape], dtype=np.float64):
         m = len(shapes)
         self.shapes = list(shapes)
-        self.kind = np.array([s.kind for s in shapes], dtype=object)
+        self.kind = np.array([KIND_CODE[s.kind] for s in shapes], dtype=np.int8)
         self.center = np.zeros((3, m))  # sphere centre, cylinder c1, box apex
         self.radius = np.ones(m)
         self.axis = np.zeros((3, m))
@@ -151,6 +159,8 @@ class Packed:
                 self.grad[:, :, j] = np.linalg.inv(s.edges.T)
             else:
                 raise TypeError(f"not a primitive: {s!r}")
+        for name in ("center", "radius", "axis", "height", "grad"):
+            setattr(self, name, getattr(self, name).astype(dtype))
 
     def params(self, j):
         """The parameters of objects ``j`` (an index array, or one index for broadcasting)."""
@@ -167,9 +177,9 @@ class Packed:
 def intersect_one(packed: Packed, j: int, o, d):
     """t and part of one object against rays (o, d) given as (3, k) or (3, 1) arrays."""
     kind, c, r, axis, height, capped, grad = packed.params(j)
-    if kind == "sphere":
+    if kind == SPHERE:
         return sphere_t(o, d, c, r)
-    if kind == "cylinder":
+    if kind == CYLINDER:
         return cylinder_t(o, d, c, axis, height, r, capped)
     return box_t(o, d, c, grad)
 
@@ -179,15 +189,15 @@ def intersect(packed: Packed, o, d, obj) -> tuple[np.ndarray, np.ndarray]:
     t = np.full(len(obj), np.inf)
     part = np.zeros(len(obj), np.int8)
     kinds = packed.kind[obj]
-    for kind in ("sphere", "cylinder", "box"):
+    for kind in (SPHERE, CYLINDER, BOX):
         sel = np.flatnonzero(kinds == kind)
         if not len(sel):
             continue
         j = obj[sel]
         os, ds = o[:, sel], d[:, sel]
-        if kind == "sphere":
+        if kind == SPHERE:
             t[sel], part[sel] = sphere_t(os, ds, packed.center[:, j], packed.radius[j])
-        elif kind == "cylinder":
+        elif kind == CYLINDER:
             t[sel], part[sel] = cylinder_t(
                 os, ds, packed.center[:, j], packed.axis[:, j], packed.height[j],
                 packed.radius[j], packed.capped[j],
@@ -203,13 +213,13 @@ def surface(packed: Packed, o, d, t, obj, part) -> tuple[np.ndarray, np.ndarray]
     n = np.zeros(np.broadcast_shapes(p.shape, (3, len(obj))))
     p = np.array(np.broadcast_to(p, n.shape))
     kinds = packed.kind[obj]
-    sel = np.flatnonzero(kinds == "sphere")
+    sel = np.flatnonzero(kinds == SPHERE)
     if len(sel):
         j = obj[sel]
         c = packed.center[:, j]
         n[:, sel] = unit(p[:, sel] - c)
         p[:, sel] = c + packed.radius[j] * n[:, sel]
-    sel = np.flatnonzero(kinds == "cylinder")
+    sel = np.flatnonzero(kinds == CYLINDER)
     if len(sel):
         j = obj[sel]
         c1, k = packed.center[:, j], packed.axis[:, j]
@@ -223,7 +233,7 @@ def surface(packed: Packed, o, d, t, obj, part) -> tuple[np.ndarray, np.ndarray]
         n[:, sel] = np.where(on_side, side_n, np.where(pt == CAP1, -k, k))
         radial = np.where(on_side, packed.radius[j] * side_n, radial)
         p[:, sel] = c1 + z_snap * k + radial
-    sel = np.flatnonzero(kinds == "box")
+    sel = np.flatnonzero(kinds == BOX)
     if len(sel):
         j = obj[sel]
         face = part[sel].astype(int)

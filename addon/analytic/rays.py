@@ -19,6 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 
 X, Y, Z = np.eye(3)
+# Work on at most this many rays at a time: temporaries stay in the cache and in memory
+# the allocator keeps, instead of fresh pages for every array (which cost 10x here).
+CHUNK = 32768
+
+
+def chunks(n: int, size: int = CHUNK):
+    """Slices covering range(n) in pieces of ``size``."""
+    for start in range(0, n, size):
+        yield slice(start, min(start + size, n))
 
 
 def unit_rows(v: np.ndarray) -> np.ndarray:
@@ -129,6 +138,11 @@ class Rays:
     def d_at(self, idx: np.ndarray) -> np.ndarray:
         return self.d if self.d.shape[1] == 1 else self.d[:, idx]
 
+    def astype(self, dtype) -> Rays:
+        """The same rays in another floating-point type (single precision, on request)."""
+        return Rays(self.o.astype(dtype), self.d.astype(dtype), self.given_d, self.frame,
+                    self.shape, self.stride, self.grid)  # fmt: skip
+
     def subset(self, idx: np.ndarray) -> Rays:
         """The rays ``idx`` as a bundle of their own (no grid)."""
         idx = np.asarray(idx)
@@ -200,17 +214,24 @@ def grid_rays(grid: Grid) -> Rays:
     Orthographic: parallel rays along the camera's -Z from its own plane, with its X and
     Y as the image-plane axes (the seed's case). Perspective: from the camera's origin.
     """
-    local = grid.local_points(np.arange(grid.rows), np.arange(grid.cols)).reshape(3, -1)
     m3 = grid.matrix[:3, :3]
+    n = grid.rows * grid.cols
+    world = np.empty((3, n))
+    rows_per = max(1, CHUNK // max(grid.cols, 1))
+    for r0 in range(0, grid.rows, rows_per):
+        rows = np.arange(r0, min(r0 + rows_per, grid.rows))
+        local = grid.local_points(rows, np.arange(grid.cols)).reshape(3, -1)
+        if grid.ortho:
+            local[2] = 0.0  # ortho rays start on the camera's own plane
+        world[:, r0 * grid.cols : (rows[-1] + 1) * grid.cols] = grid.to_world(local, grid.ortho)
     if grid.ortho:
-        local = np.stack([local[0], local[1], np.zeros_like(local[0])])
-        origins = grid.to_world(local, point=True)
+        origins = world
         given = m3 @ [0.0, 0.0, -1.0]
         w = unit_rows(given)
         u, v = unit_rows(m3[:, 0]), unit_rows(m3[:, 1])
         shape = (grid.rows, grid.cols)
         return Rays(origins, w[:, None], given[:, None], (u, v, w), shape, grid.stride, grid)
-    given = grid.to_world(local, point=False)
     origin = grid.matrix[:3, 3].reshape(3, 1).copy()
-    d = unit_rows(given.T).T.copy()
-    return Rays(origin, d, given, None, (grid.rows, grid.cols), grid.stride, grid)
+    for s in chunks(n):  # normalised in place: a frame of 4K rays is 200 MB a copy
+        world[:, s] = unit_rows(world[:, s].T).T
+    return Rays(origin, world, None, None, (grid.rows, grid.cols), grid.stride, grid)

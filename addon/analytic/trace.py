@@ -11,14 +11,17 @@ same numbers for the same (ray, object) pair:
 
 from __future__ import annotations
 
+import os
 import time
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import cull
 from .intersect import Packed, intersect, intersect_one, surface
-from .rays import Rays
+from .rays import CHUNK, Rays, chunks
 from .shapes import Bounds, Shape
 
 
@@ -43,6 +46,7 @@ class Trace:
     candidates_per_ray: np.ndarray  # how many objects survived culling, per ray
     candidate_objects: np.ndarray  # (m,) bool: some ray survived culling for the object
     complete: bool
+    precision: str = "double"  # "single" only when asked for
     cull_codes: np.ndarray | None = None  # (n_rays, n_objects) cull.REASONS codes, small runs
     timings: dict = field(default_factory=dict)
 
@@ -73,22 +77,85 @@ def nearest_per_ray(n: int, hit_ray: np.ndarray) -> np.ndarray:
     return nearest
 
 
+THREADS = min(4, os.cpu_count() or 1)
+
+
+def in_order(work, items, threads: int = THREADS, ahead: int = 8):
+    """work(item) for each item, results in the items' order, ``threads`` at a time."""
+    if threads <= 1:
+        yield from map(work, items)
+        return
+    with ThreadPoolExecutor(threads) as pool:
+        window = deque()
+        for item in items:
+            window.append(pool.submit(work, item))
+            if len(window) >= ahead:
+                yield window.popleft().result()
+        while window:
+            yield window.popleft().result()
+
+
+def batches(pieces, size: int = CHUNK):
+    """Consecutive small pieces grouped until they hold about ``size`` rays; a large
+    piece goes on its own."""
+    batch, count = [], 0
+    for piece in pieces:
+        if len(piece[1]) >= size // 4:
+            if batch:
+                yield batch
+                batch, count = [], 0
+            yield [piece]
+            continue
+        batch.append(piece)
+        count += len(piece[1])
+        if count >= size:
+            yield batch
+            batch, count = [], 0
+    if batch:
+        yield batch
+
+
+def points_and_normals(packed: Packed, rays: Rays, ray_idx, t, obj, part):
+    """(k, 3) hit points and unit normals of the given hits, computed a chunk at a time."""
+    point, normal = np.empty((len(t), 3)), np.empty((len(t), 3))
+    for s in chunks(len(t)):
+        p, nrm = surface(
+            packed, rays.o_at(ray_idx[s]), rays.d_at(ray_idx[s]), t[s], obj[s], part[s]
+        )
+        point[s], normal[s] = p.T, nrm.T
+    return point, normal
+
+
+PRECISIONS = {"double": np.float64, "single": np.float32}
+
+
 def trace(
-    rays: Rays, shapes: list[Shape], bounds: Bounds = "tight", complete: bool | None = None
+    rays: Rays,
+    shapes: list[Shape],
+    bounds: Bounds = "tight",
+    complete: bool | None = None,
+    precision: str = "double",
 ) -> Trace:
     """Cull every (ray, object) pair, intersect the survivors, keep hits and nearest.
 
     ``complete`` None: every hit for runs of up to KEEP_CODES pairs, else nearest only.
+    ``precision`` "single" intersects in float32 (faster, less exact): only on request;
+    culling, points and normals stay in double, from the single-precision distances.
     """
     if bounds not in ("seed", "tight"):
         raise ValueError(f"bounds must be 'seed' or 'tight', not {bounds!r}")
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be 'double' or 'single', not {precision!r}")
     small = len(rays) * len(shapes) <= KEEP_CODES
     if complete is None:
         complete = small
-    return (_complete if complete else _nearest)(rays, shapes, bounds, small and complete)
+    run = _complete if complete else _nearest
+    result = run(rays, shapes, bounds, small and complete, PRECISIONS[precision])
+    result.precision = precision
+    return result
 
 
-def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool) -> Trace:
+def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, dtype) -> Trace:
     clock = time.perf_counter
     t0 = clock()
     n, m = len(rays), len(shapes)
@@ -97,59 +164,81 @@ def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool)
     pair_ray = np.concatenate([idx for _, idx in found] + [np.zeros(0, int)])
     pair_obj = np.concatenate([np.full(len(idx), j) for j, idx in found] + [np.zeros(0, int)])
     t1 = clock()
-    packed = Packed(shapes)
-    o, d = rays.o_at(pair_ray), rays.d_at(pair_ray)
-    t, part = intersect(packed, np.broadcast_to(o, (3, len(pair_ray))),
-                        np.broadcast_to(d, (3, len(pair_ray))), pair_obj)  # fmt: skip
+    packed = Packed(shapes, dtype)
+    exact = packed if dtype == np.float64 else Packed(shapes)
+    cast = rays if dtype == np.float64 else rays.astype(dtype)
+    t = np.empty(len(pair_ray))
+    part = np.empty(len(pair_ray), np.int8)
+    for s in chunks(len(pair_ray)):
+        k = s.stop - s.start
+        o = np.broadcast_to(cast.o_at(pair_ray[s]), (3, k))
+        d = np.broadcast_to(cast.d_at(pair_ray[s]), (3, k))
+        t[s], part[s] = intersect(packed, o, d, pair_obj[s])
     hit = np.flatnonzero(np.isfinite(t))
     order = hit[np.lexsort((pair_obj[hit], t[hit], pair_ray[hit]))]
     hit_ray = pair_ray[order]
-    point, normal = surface(
-        packed, rays.o_at(hit_ray), rays.d_at(hit_ray), t[order], pair_obj[order], part[order]
-    )
+    point, normal = points_and_normals(exact, rays, hit_ray, t[order], pair_obj[order], part[order])
     t2 = clock()
     candidates = np.bincount(pair_ray, minlength=n).astype(np.int32)
     result = Trace(
         rays, list(shapes), bounds, hit_ray, pair_obj[order], t[order],
-        np.ascontiguousarray(point.T), np.ascontiguousarray(normal.T),
-        nearest_per_ray(n, hit_ray), candidates,
-        np.bincount(pair_obj, minlength=m) > 0, True, codes,
+        point, normal, nearest_per_ray(n, hit_ray), candidates,
+        np.bincount(pair_obj, minlength=m) > 0, True, cull_codes=codes,
     )  # fmt: skip
     result.timings = {"cull": t1 - t0, "intersect": t2 - t1, "total": clock() - t0}
     return result
 
 
-def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool) -> Trace:
+def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, dtype) -> Trace:
     clock = time.perf_counter
     t0 = clock()
     n, m = len(rays), len(shapes)
-    packed = Packed(shapes)
+    packed = Packed(shapes, dtype)
+    exact = packed if dtype == np.float64 else Packed(shapes)
+    cast = rays if dtype == np.float64 else rays.astype(dtype)
     depth = np.full(n, np.inf)
     winner = np.full(n, -1, np.int32)
     part = np.zeros(n, np.int8)
     candidates = np.zeros(n, np.int32)
     candidate_objects = np.zeros(m, bool)
-    for j, idx in cull.candidate_rays(rays, shapes, bounds):
-        candidates[idx] += 1  # idx holds each ray once
-        candidate_objects[j] = len(idx) > 0
-        if not len(idx):
-            continue
-        t, pt = intersect_one(packed, j, rays.o_at(idx), rays.d_at(idx))
-        closer = t < depth[idx]  # strict: on a tie the earlier object keeps the pixel
-        won = idx[closer]
-        depth[won], winner[won], part[won] = t[closer], j, pt[closer]
+
+    def work(batch):  # culling and intersection of a few pieces, in a worker thread
+        kept = [(j, cull.survivors(rays, shapes[j], bounds, idx)) for j, idx in batch]
+        if len(kept) == 1:  # one object's parameters broadcast over its rays: cheapest
+            j, idx = kept[0]
+            return (kept, *intersect_one(packed, j, cast.o_at(idx), cast.d_at(idx)))
+        idx = np.concatenate([k for _, k in kept])
+        obj = np.concatenate([np.full(len(k), j) for j, k in kept])
+        o = np.broadcast_to(cast.o_at(idx), (3, len(idx)))
+        d = np.broadcast_to(cast.d_at(idx), (3, len(idx)))
+        t, pt = intersect(packed, o, d, obj)
+        return kept, t, pt
+
+    # Small pieces are batched (one kernel call per kind for many objects); numpy releases
+    # the GIL in its loops, so batches are culled and intersected in parallel. Results
+    # enter the depth buffer here, object by object in order, so that a tie goes to the
+    # earlier object as in the complete path.
+    for kept, t, pt in in_order(work, batches(cull.pieces(rays, shapes, bounds))):
+        at = 0
+        for j, idx in kept:
+            tj, pj = t[at : at + len(idx)], pt[at : at + len(idx)]
+            at += len(idx)
+            candidates[idx] += 1  # idx holds each ray once
+            candidate_objects[j] |= len(idx) > 0
+            closer = tj < depth[idx]  # strict: on a tie the earlier object keeps the pixel
+            won = idx[closer]
+            depth[won], winner[won], part[won] = tj[closer], j, pj[closer]
     t1 = clock()
     hit_ray = np.flatnonzero(winner >= 0)
     obj = winner[hit_ray].astype(np.int64)
-    point, normal = surface(
-        packed, rays.o_at(hit_ray), rays.d_at(hit_ray), depth[hit_ray], obj, part[hit_ray]
-    )
+    point, normal = points_and_normals(exact, rays, hit_ray, depth[hit_ray], obj, part[hit_ray])
     nearest = np.full(n, -1)
     nearest[hit_ray] = np.arange(len(hit_ray))
     result = Trace(
         rays, list(shapes), bounds, hit_ray, obj, depth[hit_ray],
-        np.ascontiguousarray(point.T), np.ascontiguousarray(normal.T), nearest, candidates,
-        candidate_objects, False, cull.code_matrix(rays, shapes, bounds) if keep_codes else None,
+        point, normal, nearest, candidates,
+        candidate_objects, False,
+        cull_codes=cull.code_matrix(rays, shapes, bounds) if keep_codes else None,
     )  # fmt: skip
     total = clock() - t0
     result.timings = {"cull_and_intersect": t1 - t0, "normals": total - (t1 - t0), "total": total}

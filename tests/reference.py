@@ -1,0 +1,136 @@
+"""A high-precision reference for ray-primitive hits (mpmath, 60 digits; tests and docs only).
+
+Deliberately the textbook formulas (the plain quadratic formula, slabs by division),
+evaluated with so many digits that their cancellation no longer matters: an
+independent check of the double-precision code, not a copy of it.
+"""
+
+from __future__ import annotations
+
+import mpmath as mp
+import numpy as np
+
+from addon.analytic.shapes import Box, Cylinder, Sphere
+
+mp.mp.dps = 60
+
+
+def _v(x) -> list:
+    return [mp.mpf(float(c)) for c in np.asarray(x, dtype=float).reshape(3)]
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _sub(a, b):
+    return [a[i] - b[i] for i in range(3)]
+
+
+def _axpy(a, x, y):
+    return [a * x[i] + y[i] for i in range(3)]
+
+
+def _unit(a):
+    n = mp.sqrt(_dot(a, a))
+    return [c / n for c in a]
+
+
+def hit(shape, origin, direction):
+    """(distance, point, normal) of the first hit with t > 0 (mpf), or None for a miss."""
+    o, d = _v(origin), _v(direction)
+    d = _unit(d)  # distances then are t
+    if isinstance(shape, Sphere):
+        f = _sub(o, _v(shape.center))
+        r = mp.mpf(float(shape.radius))
+        b, k = _dot(f, d), _dot(f, f) - r * r
+        disc = b * b - k
+        if disc <= 0:
+            return None
+        roots = sorted([-b - mp.sqrt(disc), -b + mp.sqrt(disc)])
+        t = next((x for x in roots if x > 0), None)
+        if t is None:
+            return None
+        p = _axpy(t, d, o)
+        return t, p, _unit(_sub(p, _v(shape.center)))
+    if isinstance(shape, Cylinder):
+        c1, c2 = _v(shape.c1), _v(shape.c2)
+        k = _unit(_sub(c2, c1))
+        h = mp.sqrt(_dot(_sub(c2, c1), _sub(c2, c1)))
+        r = mp.mpf(float(shape.radius))
+        f = _sub(o, c1)
+        fz, dz = _dot(f, k), _dot(d, k)
+        fp, dp = _axpy(-fz, k, f), _axpy(-dz, k, d)
+        a, b, q = _dot(dp, dp), _dot(fp, dp), _dot(fp, fp) - r * r
+        cands = []
+        if a > 0 and b * b - a * q > 0:
+            for sgn in (-1, 1):
+                t = (-b + sgn * mp.sqrt(b * b - a * q)) / a
+                z = fz + t * dz
+                if t > 0 and 0 < z < h:
+                    p = _axpy(t, d, o)
+                    rel = _sub(p, c1)
+                    cands.append((t, p, _unit(_axpy(-_dot(rel, k), k, rel))))
+        if shape.capped and dz != 0:
+            for z_cap, sign in ((mp.mpf(0), -1), (h, 1)):
+                t = (z_cap - fz) / dz
+                rho = _axpy(t, dp, fp)
+                if t > 0 and _dot(rho, rho) < r * r:
+                    cands.append((t, _axpy(t, d, o), [sign * c for c in k]))
+        return min(cands, key=lambda c: c[0]) if cands else None
+    if isinstance(shape, Box):
+        e = mp.matrix([_v(row) for row in shape.edges]).T  # columns = edges
+        inv = e**-1
+        rel = _sub(o, _v(shape.apex))
+        s0 = [sum(inv[i, j] * rel[j] for j in range(3)) for i in range(3)]
+        ds = [sum(inv[i, j] * d[j] for j in range(3)) for i in range(3)]
+        t_near, t_far, near_face, far_face = -mp.inf, mp.inf, None, None
+        for i in range(3):
+            if ds[i] == 0:
+                if not (0 < s0[i] < 1):
+                    return None
+                continue
+            ta, tb = -s0[i] / ds[i], (1 - s0[i]) / ds[i]
+            lo, hi = (ta, tb) if ta < tb else (tb, ta)
+            if lo > t_near:
+                t_near, near_face = lo, (i, -1 if ds[i] > 0 else 1)
+            if hi < t_far:
+                t_far, far_face = hi, (i, 1 if ds[i] > 0 else -1)
+        if not (t_near < t_far) or t_far <= 0:
+            return None
+        t, (i, sign) = (t_near, near_face) if t_near > 0 else (t_far, far_face)
+        grad = [inv[i, j] for j in range(3)]
+        return t, _axpy(t, d, o), [sign * c for c in _unit(grad)]
+    raise TypeError(shape)
+
+
+def errors(result, shape, origins, directions) -> dict:
+    """Largest errors of a trace's nearest hits against the reference, per ray set.
+
+    distance and point errors are relative to ``scale`` (the problem's coordinate size:
+    the largest of the origin, the object's reach and the distance), the normal error is
+    the angle in radians; ``mismatch`` counts rays hit by one and not the other.
+    """
+    out = {"distance": 0.0, "point": 0.0, "normal": 0.0, "unit": 0.0, "mismatch": 0,
+           "hits": 0, "finite": True}  # fmt: skip
+    centre, radius = shape.bounding_sphere()
+    for i, (o, d) in enumerate(zip(origins, directions, strict=True)):
+        ref = hit(shape, o, d)
+        k = result.nearest[i]
+        if (ref is None) != (k < 0):
+            out["mismatch"] += 1
+            continue
+        if ref is None:
+            continue
+        out["hits"] += 1
+        t, p, n = result.hit_t[k], result.hit_point[k], result.hit_normal[k]
+        out["finite"] &= bool(np.isfinite(t) and np.all(np.isfinite(p)) and np.all(np.isfinite(n)))
+        scale = max(float(np.abs(o).max()), float(np.abs(centre).max()) + radius, float(ref[0]))
+        out["distance"] = max(out["distance"], float(abs(mp.mpf(float(t)) - ref[0])) / scale)
+        dp = max(abs(mp.mpf(float(p[j])) - ref[1][j]) for j in range(3))
+        out["point"] = max(out["point"], float(dp) / scale)
+        cos = sum(mp.mpf(float(n[j])) * ref[2][j] for j in range(3))
+        cross = mp.sqrt(max(mp.mpf(0), 1 - cos * cos)) if cos <= 1 else mp.mpf(0)
+        out["normal"] = max(out["normal"], float(mp.atan2(cross, cos)))
+        out["unit"] = max(out["unit"], abs(float(np.linalg.norm(n)) - 1))
+    return out

@@ -1,0 +1,342 @@
+"""make bench: speed and the speed-accuracy trade, measured on this machine.
+
+Writes docs/bench/results.json, docs/benchmarks.png (drawn in .venv-bench) and
+docs/BENCHMARKS.md. Every figure there comes from one run of this script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+import bpy  # noqa: E402
+from bench_scenes import camera, primitives  # noqa: E402
+from mathutils import Vector  # noqa: E402
+from mathutils.bvhtree import BVHTree  # noqa: E402
+
+from addon.analytic.intersect import Packed, intersect  # noqa: E402
+from addon.analytic.rays import grid_rays, make_rays  # noqa: E402
+from addon.analytic.shapes import Cylinder, Sphere  # noqa: E402
+from addon.analytic.trace import trace  # noqa: E402
+from addon.blender.analyse import analyse_scene  # noqa: E402
+from addon.blender.build import add_object  # noqa: E402
+from addon.blender.files import quiet  # noqa: E402
+from addon.blender.recognise import mesh_arrays  # noqa: E402
+from addon.compare import SILHOUETTE  # noqa: E402
+
+BENCH_PY = ROOT / ".venv-bench" / "bin" / "python"
+
+
+# -- scenes and cameras ------------------------------------------------------------------
+
+
+def blender_scene(shapes: list, segments: int = 32) -> None:
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    for s in shapes:
+        add_object(s, segments=segments)
+    bpy.context.view_layer.update()
+
+
+def world_triangles() -> tuple[np.ndarray, np.ndarray]:
+    """Every mesh of the Blender scene as world-space vertices and triangles."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    verts, tris, offset = [], [], 0
+    for obj in bpy.context.scene.objects:
+        if obj.type != "MESH":
+            continue
+        ev = obj.evaluated_get(depsgraph)
+        v, t = mesh_arrays(ev.data)
+        m = np.array(ev.matrix_world)
+        verts.append(v @ m[:3, :3].T + m[:3, 3])
+        tris.append(t + offset)
+        offset += len(v)
+    return np.concatenate(verts), np.concatenate(tris)
+
+
+def sample(rays, count: int) -> np.ndarray:
+    return np.unique(np.linspace(0, len(rays) - 1, min(count, len(rays))).astype(int))
+
+
+# -- timers ------------------------------------------------------------------------------
+
+
+def best_of(fn, repeats: int = 3) -> tuple[float, float, object]:
+    """(first run, best of the warm runs, result): the first pays for fresh memory pages."""
+    start = time.perf_counter()
+    result = fn()
+    first = time.perf_counter() - start
+    warm = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = fn()
+        warm.append(time.perf_counter() - start)
+    return first, min(warm), result
+
+
+def scene_ray_cast_per_ray(rays, idx) -> float:
+    scene, depsgraph = bpy.context.scene, bpy.context.evaluated_depsgraph_get()
+    o, d = rays.origins[idx].tolist(), rays.directions[idx].tolist()
+    start = time.perf_counter()
+    for a, b in zip(o, d, strict=True):
+        scene.ray_cast(depsgraph, Vector(a), Vector(b))
+    return (time.perf_counter() - start) / len(idx)
+
+
+def bvhtree_per_ray(rays, idx, verts, tris) -> float:
+    tree = BVHTree.FromPolygons(verts.tolist(), tris.tolist(), all_triangles=True)
+    o, d = rays.origins[idx].tolist(), rays.directions[idx].tolist()
+    start = time.perf_counter()
+    for a, b in zip(o, d, strict=True):
+        tree.ray_cast(Vector(a), Vector(b))
+    return (time.perf_counter() - start) / len(idx)
+
+
+def embree(rays, verts, tris) -> dict | None:
+    if not BENCH_PY.exists():
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "scene.npz"
+        r = np.concatenate([rays.origins, rays.directions], axis=1).astype(np.float32)
+        np.savez(path, vertices=verts, triangles=tris, rays=r)
+        out = subprocess.run([str(BENCH_PY), str(ROOT / "tools" / "bench_embree.py"), str(path)],
+                             capture_output=True, text=True, check=True)  # fmt: skip
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+# -- the measurements --------------------------------------------------------------------
+
+
+def frame(width: int, height: int, count: int, with_blender: bool) -> dict:
+    """The whole analytic pass over a camera frame; Blender and Embree on the same scene."""
+    shapes = primitives(count, cover=1.5)
+    out = {"width": width, "height": height, "objects": count}
+    if with_blender:
+        blender_scene(shapes)
+        verts, tris = world_triangles()
+        out["triangles"] = len(tris)
+    for ortho in (True, False):
+        grid = camera(width, height, ortho)
+        first, best, result = best_of(lambda g=grid: trace(grid_rays(g), shapes, complete=False))
+        rays = result.rays
+        row = {"analytic_first_s": first, "analytic_s": best, "rays": len(rays),
+               "hits": int((result.nearest >= 0).sum()), "pairs_tested":
+               int(result.candidates_per_ray.sum()), "pairs": result.pairs}  # fmt: skip
+        if with_blender:
+            idx = sample(rays, 20000)
+            row["ray_cast_us_per_ray"] = 1e6 * scene_ray_cast_per_ray(rays, idx)
+            row["ray_cast_frame_s"] = row["ray_cast_us_per_ray"] * 1e-6 * len(rays)
+            row["bvhtree_us_per_ray"] = 1e6 * bvhtree_per_ray(rays, idx, verts, tris)
+            row["embree"] = embree(rays, verts, tris)
+        out["ortho" if ortho else "persp"] = row
+    return out
+
+
+def peak_memory(width: int, height: int, count: int) -> dict:
+    """Peak resident memory of the fast pass alone, in a fresh process."""
+    # VmHWM, not ru_maxrss: Linux carries ru_maxrss over from the forking parent.
+    code = (
+        "import sys; sys.path.insert(0, %r); sys.path.insert(0, %r)\n"
+        "hwm = lambda: next(int(x.split()[1]) for x in open('/proc/self/status')"
+        " if x.startswith('VmHWM'))\n"
+        "from bench_scenes import camera, primitives\n"
+        "from addon.analytic.trace import trace\n"
+        "from addon.analytic.rays import grid_rays\n"
+        "base = hwm()\n"
+        "shapes = primitives(%d, 1.5)\n"
+        "r = trace(grid_rays(camera(%d, %d, %s)), shapes, complete=False)\n"
+        "print(base, hwm())\n"
+    )
+    out = {}
+    for ortho in (True, False):
+        src = code % (str(ROOT), str(ROOT / "tools"), count, width, height, ortho)
+        done = subprocess.run([sys.executable, "-c", src], capture_output=True, text=True,
+                              check=True)  # fmt: skip
+        base, peak = map(int, done.stdout.split()[-2:])
+        out["ortho" if ortho else "persp"] = {"peak_mb": peak / 1024, "baseline_mb": base / 1024}
+    return out
+
+
+def culling_modes(width: int, height: int, count: int) -> list:
+    """Pairs tested and time for no culling, the seed's bounds, tight bounds, image space."""
+    shapes = primitives(count, cover=1.5)
+    grid = camera(width, height, ortho=True)
+    rays = grid_rays(grid)
+    flat = make_rays(rays.origins, rays.given, frame=rays.frame[:2])  # no grid: every pair
+    packed = Packed(shapes)
+    rows = []
+
+    def no_culling():
+        n = len(flat)
+        depth = np.full(n, np.inf)
+        for j in range(len(shapes)):
+            t, _ = intersect(packed, flat.o, np.broadcast_to(flat.d, (3, n)), np.full(n, j))
+            np.minimum(depth, t, out=depth)
+        return depth
+
+    first, best, _ = best_of(no_culling, 1)
+    rows.append({"mode": "none", "pairs_tested": len(flat) * len(shapes), "seconds": best})
+    for bounds in ("seed", "tight"):
+        first, best, r = best_of(lambda b=bounds: trace(flat, shapes, b, complete=False), 1)
+        rows.append({"mode": bounds, "pairs_tested": int(r.candidates_per_ray.sum()),
+                     "seconds": best})  # fmt: skip
+    first, best, r = best_of(lambda: trace(rays, shapes, "tight", complete=False), 1)
+    rows.append({"mode": "image-space (tight)", "pairs_tested": int(r.candidates_per_ray.sum()),
+                 "seconds": best})  # fmt: skip
+    return rows
+
+
+def precision(width: int, height: int, count: int) -> dict:
+    shapes = primitives(count, cover=1.5)
+    out = {}
+    for ortho in (True, False):
+        rays = grid_rays(camera(width, height, ortho))
+        _, t64, a = best_of(lambda r=rays: trace(r, shapes, complete=False), 2)
+        _, t32, b = best_of(lambda r=rays: trace(r, shapes, complete=False, precision="single"), 2)
+        both = (a.nearest >= 0) & (b.nearest >= 0)
+        ta, tb = a.hit_t[a.nearest[both]], b.hit_t[b.nearest[both]]
+        na, nb = a.hit_normal[a.nearest[both]], b.hit_normal[b.nearest[both]]
+        cos = np.clip(np.einsum("ij,ij->i", na, nb), -1, 1)
+        out["ortho" if ortho else "persp"] = {
+            "double_s": t64, "single_s": t32,
+            "max_rel_distance_error": float(np.max(np.abs(tb - ta) / ta)),
+            "max_normal_error_deg": float(np.degrees(np.arccos(cos)).max()),
+            "hit_mask_differences": int(np.sum((a.nearest >= 0) != (b.nearest >= 0))),
+            "different_object": int(
+                np.sum(a.hit_obj[a.nearest[both]] != b.hit_obj[b.nearest[both]])
+            ),
+        }  # fmt: skip
+    return out
+
+
+def objects_sweep(width: int, height: int, counts: list[int]) -> list:
+    rows = []
+    for count in counts:
+        shapes = primitives(count, cover=1.5)
+        rays = grid_rays(camera(width, height, ortho=False))
+        _, best, _ = best_of(lambda s=shapes, r=rays: trace(r, s, complete=False), 2)
+        blender_scene(shapes)
+        verts, tris = world_triangles()
+        idx = sample(rays, 5000)
+        e = embree(rays, verts, tris)
+        rows.append({
+            "objects": count, "analytic_us_per_ray": 1e6 * best / len(rays),
+            "ray_cast_us_per_ray": 1e6 * scene_ray_cast_per_ray(rays, idx),
+            "embree_us_per_ray": 1e6 * e["cast_s"] / len(rays) if e else None,
+        })  # fmt: skip
+    return rows
+
+
+def mesh_sweep(segments: list[int], rays_per: int = 20000) -> list:
+    """How fine must the mesh be: Blender's ray_cast on meshes of each resolution."""
+    rows = []
+    side = int(np.sqrt(rays_per))
+    g = np.linspace(-1.2, 1.2, side)
+    xy = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    rng = np.random.default_rng(3)
+    for kind in ("sphere", "cylinder"):
+        shape = (Sphere("mesh", (0, 0, 0), 1.0) if kind == "sphere"
+                 else Cylinder("mesh", (0, -1, 0), (0, 1, 0), 1.0, True))  # fmt: skip
+        tilt = rng.normal(size=(len(xy), 3)) * 0.15
+        rays = make_rays(np.c_[xy, np.full(len(xy), -5.0)], tilt + [0, 0, 1])
+        exact = trace(rays, [shape], complete=True)
+        _, analytic_s, _ = best_of(lambda r=rays, s=shape: trace(r, [s], complete=False), 2)
+        for n in segments:
+            with quiet():
+                bpy.ops.wm.read_factory_settings(use_empty=True)
+            if kind == "sphere":
+                bpy.ops.mesh.primitive_uv_sphere_add(segments=n, ring_count=max(3, n // 2))
+            else:
+                bpy.ops.mesh.primitive_cylinder_add(vertices=n, radius=1, depth=2,
+                                                    rotation=(np.pi / 2, 0, 0))  # fmt: skip
+            bpy.context.view_layer.update()
+            obj = bpy.context.object
+            verts, tris = world_triangles()
+            result = analyse_scene(bpy.context.scene, rays)
+            cmp = result.comparison
+            hits = exact.nearest >= 0
+            all_idx = np.arange(len(rays))
+            rows.append({
+                "kind": kind, "segments": n, "triangles": len(tris),
+                "ray_cast_us_per_ray": 1e6 * scene_ray_cast_per_ray(rays, all_idx[:5000]),
+                "bvhtree_us_per_ray": 1e6 * bvhtree_per_ray(rays, all_idx[:5000], verts, tris),
+                "analytic_us_per_ray": 1e6 * analytic_s / len(rays),
+                "silhouette_miss_rate": float(np.sum(cmp.status == SILHOUETTE) / hits.sum()),
+                "worst_surface_distance": float(np.nanmax(cmp.surface_error)),
+                "worst_normal_deg": float(np.nanmax(cmp.normal_error_deg)),
+                "sagitta": result.objects[0].deviation.surface,
+                "recognised": result.objects[0].kind, "name": obj.name,
+            })  # fmt: skip
+    return rows
+
+
+def machine() -> dict:
+    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
+                if line.startswith("model name")), platform.processor())  # fmt: skip
+    mem = next((int(line.split()[1]) for line in open("/proc/meminfo")
+                if line.startswith("MemTotal")), 0)  # fmt: skip
+    o3d = None
+    if BENCH_PY.exists():
+        o3d = subprocess.run([str(BENCH_PY), "-c", "import open3d; print(open3d.__version__)"],
+                             capture_output=True, text=True).stdout.strip() or None  # fmt: skip
+    return {
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "cpu": cpu, "cores": os.cpu_count(), "memory_gb": round(mem / 2**20, 1),
+        "os": platform.platform(), "python": platform.python_version(),
+        "numpy": np.__version__, "bpy": bpy.app.version_string, "open3d": o3d,
+    }  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--out", default=str(ROOT / "docs"))
+    parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
+    args = parser.parse_args()
+    out = Path(args.out)
+    (out / "bench").mkdir(parents=True, exist_ok=True)
+    q = args.quick
+    w, h = (480, 270) if q else (1920, 1080)
+    results = {"machine": machine()}
+    counts = [10, 30, 100] if q else [10, 30, 100, 300, 1000]
+    segments = [8, 32] if q else [8, 16, 32, 64, 128, 256, 512]
+    steps = [
+        ("frame_100", lambda: frame(w, h, 100, True)),
+        ("frame_1000", lambda: frame(w, h, 1000, False)),
+        ("memory_4k_1000", lambda: peak_memory(*((960, 540) if q else (3840, 2160)), 1000)),
+        ("culling", lambda: culling_modes(w // 2, h // 2, 100)),
+        ("precision", lambda: precision(w, h, 100)),
+        ("objects", lambda: objects_sweep(w // 2, h // 2, counts)),
+        ("mesh", lambda: mesh_sweep(segments, 2500 if q else 20000)),
+    ]  # fmt: skip
+    for name, step in steps:
+        start = time.perf_counter()
+        print(f"bench: {name} ...", file=sys.stderr, flush=True)
+        results[name] = step()
+        print(f"bench: {name} done in {time.perf_counter() - start:.0f} s", file=sys.stderr)
+    results["peak_rss_mb_of_bench"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    (out / "bench" / "results.json").write_text(json.dumps(results, indent=1))
+    if BENCH_PY.exists():
+        subprocess.run([str(BENCH_PY), str(ROOT / "tools" / "bench_plot.py"),
+                        str(out / "bench" / "results.json"), str(out / "benchmarks.png")],
+                       check=True)  # fmt: skip
+    from bench_report import write_markdown
+
+    write_markdown(results, out / "BENCHMARKS.md")
+    print(f"bench: wrote {out / 'BENCHMARKS.md'}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()

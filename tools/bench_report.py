@@ -1,0 +1,170 @@
+"""docs/BENCHMARKS.md from the results of tools/bench.py (nothing here is typed by hand)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+GOAL_FRAME_S = 0.15
+GOAL_RAY_CAST_RATIO = 300
+GOAL_SCALING = 2.0
+GOAL_MEMORY_MB = 1024
+
+
+def _f(x, digits: int = 3) -> str:
+    if x is None:
+        return "—"
+    if isinstance(x, int):
+        return f"{x:,}"
+    return f"{x:.{digits}g}"
+
+
+def _met(ok: bool) -> str:
+    return "met" if ok else "**not met**"
+
+
+def write_markdown(r: dict, path: Path) -> None:
+    m = r["machine"]
+    f100, f1000 = r["frame_100"], r["frame_1000"]
+    lines = [
+        "# Benchmarks",
+        "",
+        f"Written by `make bench` (tools/bench.py) on {m['date']}: {m['cpu']}, {m['cores']} "
+        f"cores, {m['memory_gb']} GB, {m['os']}; Python {m['python']}, numpy {m['numpy']}, "
+        f"bpy {m['bpy']}, Open3D {m['open3d'] or 'not installed'}. Double precision unless "
+        "said otherwise. A time is the best of three runs after a first one; the first run "
+        "is shown apart, as it also pays for fresh memory pages (slow on this virtual machine).",
+        "",
+        "![benchmarks](benchmarks.png)",
+        "",
+        "## A camera frame",
+        "",
+        f"{f100['width']} × {f100['height']} rays, {f100['objects']} mixed primitives (spheres, "
+        "capped cylinders, boxes) under random transforms covering the frame about 1.5 times; "
+        f"the Blender meshes have {f100.get('triangles', 0):,} triangles. The whole analytic "
+        "pass: rays, culling, intersection, nearest hit, normals of the visible hits.",
+        "",
+        "| | orthographic | perspective |",
+        "| --- | --- | --- |",
+    ]
+    o, p = f100["ortho"], f100["persp"]
+
+    def row(label, key):
+        lines.append(f"| {label} | {_f(o.get(key))} | {_f(p.get(key))} |")
+
+    row("analytic pass, s", "analytic_s")
+    row("analytic pass, first run, s", "analytic_first_s")
+    row("(ray, object) pairs tested", "pairs_tested")
+    row("of all pairs", "pairs")
+    row("Scene.ray_cast, µs per ray (20,000 rays)", "ray_cast_us_per_ray")
+    row("Scene.ray_cast, the frame, s (from the above)", "ray_cast_frame_s")
+    row("BVHTree.ray_cast (one tree of all meshes), µs per ray", "bvhtree_us_per_ray")
+    emb_o, emb_p = o.get("embree"), p.get("embree")
+    if emb_o and emb_p:
+        lines.append(f"| Embree (Open3D RaycastingScene), the frame, s | {_f(emb_o['cast_s'])} "
+                     f"| {_f(emb_p['cast_s'])} |")  # fmt: skip
+    ratio_o = o["ray_cast_frame_s"] / o["analytic_s"]
+    ratio_p = p["ray_cast_frame_s"] / p["analytic_s"]
+    lines.append(f"| speed-up over Scene.ray_cast | {ratio_o:.0f}× | {ratio_p:.0f}× |")
+    scale_o = f1000["ortho"]["analytic_s"] / o["analytic_s"]
+    scale_p = f1000["persp"]["analytic_s"] / p["analytic_s"]
+    mem = r["memory_4k_1000"]
+    worst = max(o["analytic_s"], p["analytic_s"])
+    lines += [
+        "",
+        "### Against the goals",
+        "",
+        "| goal | measured | |",
+        "| --- | --- | --- |",
+        f"| the pass in at most {GOAL_FRAME_S} s | {worst:.3g} s (worst projection) | "
+        f"{_met(worst <= GOAL_FRAME_S)} |",
+        f"| at least {GOAL_RAY_CAST_RATIO}× faster than Scene.ray_cast | "
+        f"{min(ratio_o, ratio_p):.0f}× | {_met(min(ratio_o, ratio_p) >= GOAL_RAY_CAST_RATIO)} |",
+    ]
+    if emb_o and emb_p:
+        e = max(o["analytic_s"] / emb_o["cast_s"], p["analytic_s"] / emb_p["cast_s"])
+        lines.append(f"| no slower than Embree | {e:.2g}× Embree's time | {_met(e <= 1)} |")
+    lines += [
+        f"| 1,000 primitives (same area) at most {GOAL_SCALING}× the time of 100 | "
+        f"{scale_o:.2g}× ortho, {scale_p:.2g}× persp | "
+        f"{_met(max(scale_o, scale_p) <= GOAL_SCALING)} |",
+        f"| peak memory at most 1 GB, 3840 × 2160, 1,000 primitives | "
+        f"{mem['ortho']['peak_mb']:.0f} MB ortho, {mem['persp']['peak_mb']:.0f} MB persp "
+        f"(of which {mem['ortho']['baseline_mb']:.0f} MB is Python, numpy and the module) | "
+        f"{_met(max(mem['ortho']['peak_mb'], mem['persp']['peak_mb']) <= GOAL_MEMORY_MB)} |",
+        "",
+        "Cost grows with the pixels each object covers: each object is tested only on the "
+        "block of pixels its bounding rectangle (orthographic) or its bounding sphere's "
+        "projection (perspective) covers, and normals are computed for the nearest hits only.",
+        "",
+        "## Culling modes",
+        "",
+        "Orthographic, half the frame's size, 100 primitives. *none* intersects every pair; "
+        "*seed* and *tight* test every pair against the bounds first; *image-space* tests each "
+        "object only on its block of pixels.",
+        "",
+        "| mode | pairs tested | time, s |",
+        "| --- | --- | --- |",
+    ]
+    for c in r["culling"]:
+        lines.append(f"| {c['mode']} | {c['pairs_tested']:,} | {_f(c['seconds'])} |")
+    lines += [
+        "",
+        "## Double against single precision",
+        "",
+        'The same frame intersected in float32 on request (`precision="single"`); culling, '
+        "points and normals stay in double. Errors are against the double-precision result.",
+        "",
+        "| | orthographic | perspective |",
+        "| --- | --- | --- |",
+    ]
+    pr = r["precision"]
+    for label, key in (("double, s", "double_s"), ("single, s", "single_s"),
+                       ("largest relative distance error", "max_rel_distance_error"),
+                       ("largest normal error, degrees", "max_normal_error_deg"),
+                       ("rays hit in one and not the other", "hit_mask_differences"),
+                       ("rays whose nearest object differs", "different_object")):  # fmt: skip
+        lines.append(f"| {label} | {_f(pr['ortho'][key])} | {_f(pr['persp'][key])} |")
+    lines += [
+        "",
+        "## Time per ray against the number of objects",
+        "",
+        "Perspective, half the frame's size, the objects covering it about 1.5 times.",
+        "",
+        "| objects | analytic, µs per ray | Scene.ray_cast, µs per ray | Embree, µs per ray |",
+        "| --- | --- | --- | --- |",
+    ]
+    for x in r["objects"]:
+        cells = [
+            _f(x[k]) for k in ("analytic_us_per_ray", "ray_cast_us_per_ray", "embree_us_per_ray")
+        ]
+        lines.append(f"| {x['objects']:,} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "## How fine must a mesh be?",
+        "",
+        "A unit sphere (UV, segments × segments/2) and a unit capped cylinder (height 2) as "
+        "Blender meshes, 20,000 rays aimed across them with random tilts. The worst gap is the "
+        "farthest Blender's hit lies from the exact surface; the silhouette-miss rate is the "
+        "share of the exact hits that the inscribed mesh misses; the worst normal angle is "
+        "between Blender's face normal and the exact normal. The analytic answer is exact by "
+        "construction (its own error is in docs/ACCURACY.md).",
+        "",
+        "| mesh | segments | triangles | worst gap | sagitta | silhouette misses | worst "
+        "normal, ° | Scene.ray_cast µs/ray | BVHTree µs/ray | analytic µs/ray |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for x in r["mesh"]:
+        lines.append(
+            f"| {x['kind']} | {x['segments']} | {x['triangles']:,} | "
+            f"{_f(x['worst_surface_distance'])} | {_f(x['sagitta'])} | "
+            f"{100 * x['silhouette_miss_rate']:.2g} % | {_f(x['worst_normal_deg'])} | "
+            f"{_f(x['ray_cast_us_per_ray'])} | {_f(x['bvhtree_us_per_ray'])} | "
+            f"{_f(x['analytic_us_per_ray'])} |"
+        )
+    lines += [
+        "",
+        "The gap falls as 1/segments² (the sagitta r(1 − cos π/n)), the normal error as "
+        "1/segments, while the cost of Blender's ray cast grows with the triangles.",
+        "",
+    ]
+    path.write_text("\n".join(lines))
