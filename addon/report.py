@@ -205,6 +205,7 @@ def build_report(
     blender: str | None = None,
     timings: dict | None = None,
     source: dict | None = None,
+    warnings: list[str] | None = None,
 ) -> dict:
     """The report of one analysis (see README: the keys a caller can rely on)."""
     listed, listing = rays_to_list(trace, comparison)
@@ -221,6 +222,8 @@ def build_report(
         "bounds": trace.bounds,
         "source": source or {},
         "parallel": trace.rays.parallel,
+        "precision": trace.precision,
+        "warnings": list(warnings or []),
         "objects": object_entries(objects, trace, comparison),
         "rays_listed": listing,
         "rays": [ray_entry(trace, i, detail, k, comparison) for i, k in pairs],

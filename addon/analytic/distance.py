@@ -60,3 +60,19 @@ def surface_distance(shape: Shape, points: np.ndarray) -> np.ndarray:
     sheared box, exact where the nearest point lies inside a face, close near its edges.
     """
     return surface_parts(shape, points)[0].min(axis=1)
+
+
+def contains(shape: Shape, points: np.ndarray) -> np.ndarray:
+    """Whether each (n, 3) point lies strictly inside the solid (never, for an open tube)."""
+    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if isinstance(shape, Sphere):
+        return np.linalg.norm(p - shape.center, axis=1) < shape.radius
+    if isinstance(shape, Cylinder):
+        if not shape.capped:
+            return np.zeros(len(p), bool)
+        rel = p - shape.c1
+        z = rel @ shape.axis
+        rho = np.linalg.norm(rel - z[:, None] * shape.axis, axis=1)
+        return (z > 0) & (z < shape.height) & (rho < shape.radius)
+    s = (p - shape.apex) @ np.linalg.inv(shape.edges.T).T
+    return np.all((s > 0) & (s < 1), axis=1)

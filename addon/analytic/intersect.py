@@ -77,7 +77,7 @@ def sphere_t(o, d, center, radius):
     # Closest approach l = f - (f.d) d: its length is accurate even when |f| >> r.
     disc = _diff_of_squares(radius, norm(f - b * d))  # r^2 - |l|^2
     k = _diff_of_squares(norm(f), radius)  # |f|^2 - r^2
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t0, t1 = _roots(b, 1.0, disc, k)
         t, _ = _first_positive(t0, t1)
     t = np.where(disc > 0, t, np.inf)
@@ -92,7 +92,7 @@ def cylinder_t(o, d, c1, axis, height, radius, capped):
     dp = d - dz * axis
     a = dot(dp, dp)  # 0 for a ray parallel to the axis: it never meets the side
     b = dot(fp, dp)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         disc = _diff_of_squares(radius, norm(fp - (b / a) * dp))
         k = _diff_of_squares(norm(fp), radius)
         side = []
@@ -119,7 +119,7 @@ def box_t(o, d, apex, grad):
     rel = o - apex
     s0 = np.stack([dot(grad[i], rel) for i in range(3)])
     ds = np.stack([dot(grad[i], d) for i in range(3)])
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         ta, tb = -s0 / ds, (1 - s0) / ds  # +-inf where ds = 0; NaN for 0/0 (ray in a face)
     # fmin/fmax drop the NaN of a ray lying in a face plane; that slab then is
     # (+inf, +inf) or (-inf, -inf), which makes the ray miss: on the face = no hit.

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import bpy
 import numpy as np
 
+from ..analytic.distance import contains
 from ..analytic.rays import Rays
 from ..analytic.shapes import Bounds
 from ..analytic.trace import Trace, trace
@@ -25,6 +26,7 @@ class Analysis:
     comparison: Comparison | None
     blender: str
     timings: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
 
 
 def tolerance(
@@ -84,7 +86,21 @@ def analysis_steps(
         comparison = compare(result, other, tolerance(objects, result, **(tolerances or {})))
         timings["ray_cast"] = other.seconds
     timings["total"] = clock() - t0
-    return Analysis(objects, result, comparison, bpy.app.version_string, timings)
+    return Analysis(objects, result, comparison, bpy.app.version_string, timings,
+                    origin_warnings(result))  # fmt: skip
+
+
+def origin_warnings(result: Trace) -> list[str]:
+    """A camera (or ray source) inside an object: every ray from it starts inside."""
+    rays = result.rays
+    if rays.o.shape[1] != 1:  # rays from many origins (orthographic, ray files)
+        return []
+    eye = rays.o[:, 0]
+    return [
+        f"the rays start inside {s.name}: each hits its inside surface first"
+        for s in result.shapes
+        if contains(s, eye[None])[0]
+    ]
 
 
 def run_steps(steps: Generator, progress: Callable[[float], None] | None = None):

@@ -11,8 +11,20 @@ from .recognise import matrix_array
 
 # The object property (an add-on PropertyGroup, stored with the file) marking ray sources.
 SOURCE_GROUP, SOURCE_FLAG = "analytic_raycast", "ray_source"
-# A frame this large would not fit in memory: refuse it before starting.
-MAX_RAYS = 50_000_000
+# What one ray costs in memory through the analysis (rays, depth buffer, hits, normals).
+BYTES_PER_RAY = 300
+
+
+def available_memory() -> int:
+    """Bytes this machine can still give (MemAvailable), or 8 GB if it does not say."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 8 * 2**30
 
 
 def render_size(scene: bpy.types.Scene) -> tuple[int, int]:
@@ -60,10 +72,13 @@ def camera_rays(
         raise InputError(f"stride must be at least 1, not {stride}")
     width, height = size or render_size(scene)
     cols, rows = range(0, width, stride), range(0, height, stride)
-    if len(cols) * len(rows) > MAX_RAYS:
+    n, free = len(cols) * len(rows), available_memory()
+    if n * BYTES_PER_RAY > 0.8 * free:  # refused before anything is allocated
+        need = int(np.ceil(np.sqrt(n * BYTES_PER_RAY / (0.8 * free)) * stride))
         raise InputError(
-            f"{width} x {height} pixels at stride {stride} is {len(cols) * len(rows):,} rays, "
-            f"more than the {MAX_RAYS:,} this can hold: use a larger stride"
+            f"{width:,} x {height:,} pixels at stride {stride} is {n:,} rays, about "
+            f"{n * BYTES_PER_RAY / 2**30:,.0f} GB, and {free / 2**30:,.0f} GB are free: "
+            f"use a stride of {need} or more"
         )
     if len(cols) == 0 or len(rows) == 0:
         raise InputError(f"camera {camera.name!r} renders no pixels ({width} x {height})")

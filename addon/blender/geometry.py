@@ -355,7 +355,10 @@ def recognise_mesh(verts: np.ndarray, tris: np.ndarray, matrix: np.ndarray) -> F
     """The primitive these triangles form under ``matrix`` (4x4), or why they form none."""
     matrix = np.asarray(matrix, dtype=np.float64)
     if not np.all(np.isfinite(matrix)):
-        return Found(None, "its transform is not finite")
+        return Found(None, "its transform is not finite (NaN or inf)")
+    singular = np.linalg.svd(matrix[:3, :3], compute_uv=False)
+    if singular[-1] <= 1e-12 * max(singular[0], 1e-300):
+        return Found(None, "its transform is singular (a zero scale flattens it)")
     mesh = Mesh(verts, tris)
     try:
         mesh.check_basic()

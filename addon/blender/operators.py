@@ -88,6 +88,8 @@ class ANALYTIC_RAYCAST_OT_cast(bpy.types.Operator):
         finally:
             wm.progress_end()
         self.report({"INFO"}, store(context, analysis, time.perf_counter() - start))
+        for warning in analysis.warnings:
+            self.report({"WARNING"}, warning)
         return {"FINISHED"}
 
     def invoke(self, context, event):
@@ -129,6 +131,8 @@ class ANALYTIC_RAYCAST_OT_cast(bpy.types.Operator):
             self._finish(context)
             line = store(context, stop.value, time.perf_counter() - self._start)
             self.report({"INFO"}, line)
+            for warning in stop.value.warnings:
+                self.report({"WARNING"}, warning)
             return {"FINISHED"}
         except InputError as err:
             self._finish(context)

@@ -50,15 +50,21 @@ def iter_scene_ray_cast(
     normal = np.full((n, 3), np.nan)
     cast = scene.ray_cast
     origins, directions = rays.origins.tolist(), rays.directions.tolist()
+    # A hit on an instance (of an instanced collection) names the instanced object but
+    # comes with the instance's matrix: that geometry is not the modelled object.
+    own = {name: scene.objects[name].matrix_world.copy() for name in modelled}
     with overlays_hidden(view_layer) as depsgraph:
         for lo in range(0, n, CHUNK):
             for i in range(lo, min(lo + CHUNK, n)):
-                hit, loc, nrm, _face, ob, _m = cast(
+                hit, loc, nrm, _face, ob, matrix = cast(
                     depsgraph, Vector(origins[i]), Vector(directions[i])
                 )
                 if hit:
                     names[i] = ob.name
-                    obj[i] = index.get(ob.name, UNMODELLED)
+                    j = index.get(ob.name, UNMODELLED)
+                    if j >= 0 and matrix != own[ob.name]:
+                        j = UNMODELLED
+                    obj[i] = j
                     point[i] = loc
                     normal[i] = nrm
             yield min(lo + CHUNK, n)

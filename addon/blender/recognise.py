@@ -53,19 +53,34 @@ def recognise_object(obj: bpy.types.Object, depsgraph) -> SceneObject:
     return SceneObject(obj.name, shape, reason, found.deviation, found.detail)
 
 
-def scene_objects(scene: bpy.types.Scene, view_layer=None) -> list[bpy.types.Object]:
-    """The objects Blender's ray_cast sees: visible in the view layer, ours left out."""
-    view_layer = view_layer or scene.view_layers[0]
-    return [
-        obj
-        for obj in scene.objects
-        if obj.type not in NOT_GEOMETRY
-        and obj.visible_get(view_layer=view_layer)
-        and not is_overlay(obj)
-    ]
+def not_seen(obj: bpy.types.Object, view_layer) -> str | None:
+    """Why Blender's ray_cast does not see ``obj`` (so neither do we), or None if it does."""
+    if obj.name not in view_layer.objects:
+        return "excluded from the view layer: not analysed (ray_cast does not see it either)"
+    if not obj.visible_get(view_layer=view_layer):
+        return "hidden in the viewport: not analysed (ray_cast does not see it either)"
+    return None
 
 
 def recognise_scene(scene: bpy.types.Scene, depsgraph, view_layer=None) -> list[SceneObject]:
-    """Every visible object of the scene, in name order, recognised or not."""
-    objects = sorted(scene_objects(scene, view_layer), key=lambda o: o.name)
-    return [recognise_object(obj, depsgraph) for obj in objects]
+    """Every object of the scene but cameras, lights and our overlays, in name order:
+    recognised, or with the reason it is not analysed."""
+    view_layer = view_layer or scene.view_layers[0]
+    out = []
+    for obj in sorted(scene.objects, key=lambda o: o.name):
+        if obj.type in NOT_GEOMETRY or is_overlay(obj):
+            continue
+        hidden = not_seen(obj, view_layer)
+        if hidden:
+            out.append(SceneObject(obj.name, None, hidden))
+        elif obj.type == "EMPTY" and obj.instance_type == "COLLECTION" and obj.instance_collection:
+            out.append(SceneObject(obj.name, None, (
+                f"instances collection {obj.instance_collection.name!r}: instanced geometry is "
+                "not analysed (ray_cast hits on it count as occluded)")))  # fmt: skip
+        else:
+            found = recognise_object(obj, depsgraph)
+            if obj.library is not None and found.shape is not None:
+                found = replace(found, detail={**(found.detail or {}),
+                                               "library": obj.library.filepath})  # fmt: skip
+            out.append(found)
+    return out

@@ -42,7 +42,7 @@ def validate_file(task: Task) -> dict:
     source = {"scene": str(path), "rays": opts.rays or f"camera {camera}", "stride": opts.stride}
     report = build_report(
         analysis.objects, analysis.trace, analysis.comparison, analysis.blender,
-        analysis.timings, source=source,
+        analysis.timings, source=source, warnings=analysis.warnings,
     )  # fmt: skip
     report["tolerance"] = {
         "surface": opts.tolerance_surface,
