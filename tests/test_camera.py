@@ -60,7 +60,7 @@ def test_no_camera_or_a_huge_frame_is_refused(empty_scene):
     with pytest.raises(InputError, match="no camera"):
         camera_rays(empty_scene)
     cam = add_camera(empty_scene, "PERSP")
-    with pytest.raises(InputError, match="larger stride"):
+    with pytest.raises(InputError, match="use a stride of"):
         camera_rays(empty_scene, cam, size=(50_000, 50_000))
 
 

@@ -173,7 +173,9 @@ def test_a_square_prism_is_a_box_and_hidden_objects_are_skipped(empty_scene):
     bpy.ops.mesh.primitive_cube_add(location=(5, 0, 0))
     bpy.context.object.hide_set(True)
     found = read(empty_scene)
-    assert list(found) == [prism] and found[prism].kind == "box"
+    assert found[prism].kind == "box"
+    hidden = next(o for name, o in found.items() if name != prism)
+    assert hidden.kind == "unsupported" and "hidden" in hidden.reason
 
 
 def test_applied_rotation_and_a_mesh_not_centred_on_its_origin(empty_scene):
