@@ -1,10 +1,10 @@
-# make demo | make test | make extension | make bench
+# make demo | make test | make test-all | make extension | make bench | make accuracy | make docs
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint extension docs bench clean
+.PHONY: demo test lint extension docs bench accuracy test-all clean
 
 BLENDER_EXT = $(PY) tools/blender_ext.py
 
@@ -40,8 +40,12 @@ $(BENCH_VENV)/.installed: requirements-bench.txt
 bench: $(STAMP) $(BENCH_VENV)/.installed
 	$(PY) tools/bench.py --out docs
 
-# The README's picture: the demo's snapshot, made by this commit's code.
-docs: demo
+# docs/ACCURACY.md, every figure measured by this run.
+accuracy: $(STAMP)
+	$(PY) tools/accuracy.py docs/ACCURACY.md
+
+# The README's picture (the demo's snapshot) and docs/ACCURACY.md, made by this commit's code.
+docs: demo accuracy
 	cp out/snapshot.png docs/snapshot.png
 
 extension: $(STAMP)
@@ -49,5 +53,9 @@ extension: $(STAMP)
 	$(BLENDER_EXT) build --source-dir . --output-dir dist
 	$(BLENDER_EXT) validate dist/analytic_raycast-$$(sed -n 's/^version = "\(.*\)"/\1/p' blender_manifest.toml).zip
 
+# The suite on bpy 4.2 LTS, 4.5 LTS, 5.0 (.venv) and the newest 5.x (Python 3.13).
+test-all: test
+	bash tools/test_matrix.sh
+
 clean:
-	rm -rf $(VENV) $(BENCH_VENV) out dist .pytest_cache
+	rm -rf $(VENV) $(BENCH_VENV) .venv-bpy* out dist .pytest_cache

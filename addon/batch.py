@@ -38,6 +38,7 @@ class Options:
     compare: bool = True
     tolerance_surface: float | None = None
     tolerance_normal_deg: float | None = None
+    precision: str = "double"
 
 
 @dataclass(frozen=True)

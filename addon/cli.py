@@ -39,6 +39,7 @@ def build_parser() -> Parser:
 
     cast.add_argument("--rays", required=True, help="RAYS.json")
     cast.add_argument("--bounds", choices=BOUNDS_MODES, default="tight")
+    cast.add_argument("--precision", choices=("double", "single"), default="double")
     cast.add_argument("--report", required=True, help="OUT.json")
 
     v = sub.add_parser("validate", help=".blend scenes against Blender's ray_cast")
@@ -49,6 +50,12 @@ def build_parser() -> Parser:
     v.add_argument("--rays", help="RAYS.json instead of camera rays")
     v.add_argument("--bounds", choices=BOUNDS_MODES, default="tight")
     v.add_argument("--compare", choices=("ray_cast", "none"), default="ray_cast")
+    v.add_argument(
+        "--precision",
+        choices=("double", "single"),
+        default="double",
+        help="of the analytic pass (single: faster, less exact; only if asked)",
+    )
     v.add_argument(
         "--tolerance-surface",
         type=_tolerance,
@@ -124,7 +131,7 @@ def run_cast(args) -> int:
     out = _output(args.report, [args.primitives, args.rays])
     shapes = read_primitives(args.primitives)
     rays = read_rays(args.rays)
-    result = trace(rays, shapes, args.bounds)
+    result = trace(rays, shapes, args.bounds, precision=args.precision)
     objects = [SceneObject(s.name, s) for s in shapes]
     source = {"primitives": args.primitives, "rays": args.rays}
     report = build_report(objects, result, source=source)
@@ -155,6 +162,7 @@ def run_validate(args) -> int:
         compare=args.compare == "ray_cast",
         tolerance_surface=args.tolerance_surface,
         tolerance_normal_deg=args.tolerance_normal_deg,
+        precision=args.precision,
     )
     tasks, summary_path = plan(args.scenes, args.report, args.images, args.save, options)
     progress = None if args.quiet else stderr_progress

@@ -129,8 +129,9 @@ def errors(result, shape, origins, directions) -> dict:
         out["distance"] = max(out["distance"], float(abs(mp.mpf(float(t)) - ref[0])) / scale)
         dp = max(abs(mp.mpf(float(p[j])) - ref[1][j]) for j in range(3))
         out["point"] = max(out["point"], float(dp) / scale)
-        cos = sum(mp.mpf(float(n[j])) * ref[2][j] for j in range(3))
-        cross = mp.sqrt(max(mp.mpf(0), 1 - cos * cos)) if cos <= 1 else mp.mpf(0)
-        out["normal"] = max(out["normal"], float(mp.atan2(cross, cos)))
+        a, b = [mp.mpf(float(c)) for c in n], ref[2]
+        cos = _dot(a, b)
+        cross = [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+        out["normal"] = max(out["normal"], float(mp.atan2(mp.sqrt(_dot(cross, cross)), cos)))
         out["unit"] = max(out["unit"], abs(float(np.linalg.norm(n)) - 1))
     return out

@@ -212,3 +212,18 @@ def test_every_bad_input_gets_one_line_exit_2_and_no_output(tmp_path):
         assert "Traceback" not in done.stderr
         assert not out.exists(), args
         assert not list(tmp_path.glob(".out.json*")), "no half-written report left behind"
+
+
+def test_single_precision_only_when_asked(tmp_path):
+    prims = write_json(tmp_path / "p.json", SEED_PRIMITIVES)
+    rays = write_json(tmp_path / "r.json", SEED_RAYS)
+    reports = {}
+    for precision in ("double", "single"):
+        out = tmp_path / f"{precision}.json"
+        extra = [] if precision == "double" else ["--precision", "single"]
+        assert run_cli("cast", prims, "--rays", rays, "--report", out, *extra).returncode == 0
+        reports[precision] = json.loads(out.read_text())
+    assert reports["double"]["precision"] == "double"  # the default, and said so
+    assert reports["single"]["precision"] == "single"
+    t = [[h["t"] for r in reports[p]["rays"] for h in r["hits"]] for p in ("double", "single")]
+    assert t[0] != t[1] and np.allclose(t[0], t[1], rtol=1e-6)

@@ -207,3 +207,20 @@ def test_loading_a_file_clears_cached_overlays(empty_scene, tmp_path):
     save_copy(tmp_path / "s.blend")
     open_blend(tmp_path / "s.blend")
     assert not state.RUNS and current_run() is None
+
+
+def test_baked_tubes_have_the_radius_asked_for(empty_scene):
+    from addon.analytic.rays import make_rays
+    from addon.analytic.shapes import Sphere
+    from addon.analytic.trace import trace
+    from addon.blender.bake import bake
+    from addon.overlays import build_overlay
+
+    result = trace(make_rays([(0, 0, -5)], (0, 0, 1)), [Sphere("s", (0, 0, 0), 1)])
+    for radius in (0.05, 0.2):
+        made = bake(empty_scene, build_overlay(result), radius)
+        ev = made["Rays"].evaluated_get(bpy.context.evaluated_depsgraph_get())
+        co = np.array([v.co[:] for v in ev.to_mesh().vertices])
+        ev.to_mesh_clear()
+        # The ray runs along z from (0, 0, -5): its tube's vertices lie at the radius.
+        np.testing.assert_allclose(np.hypot(co[:, 0], co[:, 1]), radius, rtol=1e-6)

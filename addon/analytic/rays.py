@@ -98,13 +98,17 @@ class Grid:
         return np.stack([rows, (fx * self.width - 0.5) / self.stride])
 
 
+def _floats(a) -> np.ndarray:
+    a = np.asarray(a)
+    return a if a.dtype in (np.float64, np.float32) else a.astype(np.float64)
+
+
 class Rays:
     """n rays: origins ``o`` and unit directions ``d``, each (3, n) or shared (3, 1)."""
 
     def __init__(self, o, d, given=None, frame=None, shape=None, stride=1, grid=None):
-        self.o = np.asarray(o, dtype=np.float64)
-        self.d = np.asarray(d, dtype=np.float64)
-        self.given_d = self.d if given is None else np.asarray(given, dtype=np.float64)
+        self.o, self.d = _floats(o), _floats(d)  # float64, or float32 when asked for
+        self.given_d = self.d if given is None else _floats(given)
         self.n = max(self.o.shape[1], self.d.shape[1], self.given_d.shape[1])
         self.frame = frame  # (u, v, w) if parallel
         self.shape = shape  # (rows, cols) when the rays form an image grid

@@ -59,6 +59,7 @@ def analysis_steps(
     bounds: Bounds = "tight",
     with_ray_cast: bool = True,
     tolerances: dict | None = None,
+    precision: str = "double",
 ) -> Generator[float, None, Analysis]:
     """The analysis in steps: yields the fraction done, returns the Analysis.
 
@@ -70,7 +71,7 @@ def analysis_steps(
     view_layer.update()  # evaluate edits made since the last update
     objects = recognise_scene(scene, view_layer.depsgraph, view_layer)
     t1 = clock()
-    result = trace(rays, supported(objects), bounds)
+    result = trace(rays, supported(objects), bounds, precision=precision)
     timings = {"recognise": t1 - t0, **{f"analytic_{k}": v for k, v in result.timings.items()}}
     yield 0.05
     comparison = None
@@ -122,8 +123,9 @@ def analyse_scene(
     view_layer: bpy.types.ViewLayer | None = None,
     progress: Callable[[float], None] | None = None,
     tolerances: dict | None = None,
+    precision: str = "double",
 ) -> Analysis:
     """Recognise, trace and (optionally) compare with Blender's ray_cast, on the same rays."""
     view_layer = view_layer or bpy.context.view_layer
-    steps = analysis_steps(scene, view_layer, rays, bounds, with_ray_cast, tolerances)
+    steps = analysis_steps(scene, view_layer, rays, bounds, with_ray_cast, tolerances, precision)
     return run_steps(steps, progress)

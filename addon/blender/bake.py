@@ -133,7 +133,10 @@ def bake(scene: bpy.types.Scene, overlay: Overlay, radius: float) -> dict[str, b
     remove_baked()
     coll = _collection(scene)
     group = _node_group()
+    # The tube radius is the group input's default, taken by each new modifier (setting a
+    # modifier's input as an ID property stopped working in Blender 5.3).
     socket = next(s for s in group.interface.items_tree if s.name == "Radius")
+    socket.default_value = float(radius)
     made = {}
     for kind in KINDS:
         lines = overlay.of(kind)
@@ -148,6 +151,5 @@ def bake(scene: bpy.types.Scene, overlay: Overlay, radius: float) -> dict[str, b
             slot.material = _material(kind, index)
         modifier = obj.modifiers.new("Analytic Raycast Lines", "NODES")
         modifier.node_group = group
-        modifier[socket.identifier] = float(radius)
         made[kind] = obj
     return made

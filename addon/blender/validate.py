@@ -37,7 +37,9 @@ def validate_file(task: Task) -> dict:
     except InputError as err:
         raise InputError(f"{path}: {err}") from None
     tolerances = {"surface": opts.tolerance_surface, "normal_deg": opts.tolerance_normal_deg}
-    analysis = analyse_scene(scene, rays, opts.bounds, opts.compare, tolerances=tolerances)
+    analysis = analyse_scene(
+        scene, rays, opts.bounds, opts.compare, tolerances=tolerances, precision=opts.precision
+    )
     camera = None if opts.rays else find_camera(opts.camera).name
     source = {"scene": str(path), "rays": opts.rays or f"camera {camera}", "stride": opts.stride}
     report = build_report(
