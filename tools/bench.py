@@ -207,8 +207,10 @@ def precision(width: int, height: int, count: int) -> dict:
         _, t64, a = best_of(lambda r=rays: trace(r, shapes, complete=False), 2)
         _, t32, b = best_of(lambda r=rays: trace(r, shapes, complete=False, precision="single"), 2)
         both = (a.nearest >= 0) & (b.nearest >= 0)
-        ta, tb = a.hit_t[a.nearest[both]], b.hit_t[b.nearest[both]]
-        na, nb = a.hit_normal[a.nearest[both]], b.hit_normal[b.nearest[both]]
+        same = both.copy()  # errors where both found the same object's surface
+        same[both] = a.hit_obj[a.nearest[both]] == b.hit_obj[b.nearest[both]]
+        ta, tb = a.hit_t[a.nearest[same]], b.hit_t[b.nearest[same]]
+        na, nb = a.hit_normal[a.nearest[same]], b.hit_normal[b.nearest[same]]
         cos = np.clip(np.einsum("ij,ij->i", na, nb), -1, 1)
         out["ortho" if ortho else "persp"] = {
             "double_s": t64, "single_s": t32,

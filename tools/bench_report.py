@@ -112,7 +112,9 @@ def write_markdown(r: dict, path: Path) -> None:
         "## Double against single precision",
         "",
         'The same frame intersected in float32 on request (`precision="single"`); culling, '
-        "points and normals stay in double. Errors are against the double-precision result.",
+        "points and normals stay in double. Errors are against the double-precision result, "
+        "on the rays where both hit the same object (the others are counted below); a "
+        "normal error of tens of degrees is a ray at an edge that enters by the other face.",
         "",
         "| | orthographic | perspective |",
         "| --- | --- | --- |",
