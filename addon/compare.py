@@ -22,9 +22,9 @@ import numpy as np
 
 from .analytic import cull
 from .analytic.distance import surface_parts
-from .analytic.intersect import Packed, intersect, intersect_one, surface
+from .analytic.intersect import Packed, intersect_one
 from .analytic.shapes import Box
-from .analytic.trace import Trace
+from .analytic.trace import Trace, intersect_pairs, points_and_normals
 
 AGREE, SILHOUETTE, OCCLUDED, DISAGREE = 0, 1, 2, 3
 STATUS = {AGREE: "agree", SILHOUETTE: "silhouette", OCCLUDED: "occluded", DISAGREE: "disagree"}
@@ -45,11 +45,6 @@ class Tolerance:
     outside: np.ndarray  # (m,) how far outside (vertex rounding)
     normal_deg: np.ndarray  # (m,) face-normal spread
     slack: float  # single-precision allowance, scene units
-
-    @classmethod
-    def exact(cls, m: int, slack: float = 0.0) -> Tolerance:
-        z = np.zeros(m)
-        return cls(z, z, z, slack)
 
 
 @dataclass
@@ -146,16 +141,12 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
     packed = Packed(trace.shapes)
     rows = np.flatnonzero(other.obj >= 0)
     x = other.obj[rows]
-    o_x, d_x = (
-        np.broadcast_to(rays.o_at(rows), (3, len(rows))),
-        np.broadcast_to(rays.d_at(rows), (3, len(rows))),
-    )
-    t_x, part_x = intersect(packed, o_x, d_x, x)
+    t_x, part_x = intersect_pairs(packed, rays, rows, x)
     lost, found = ~np.isfinite(t_x), np.isfinite(t_x)
     if lost.any():  # no exact hit on X: fine if X grown by its rounding is hit (grazing)
         outer = _offset_packed(trace, tol.outside + slack)
         r = rows[lost]
-        t_out, _ = intersect(outer, o_x[:, lost], d_x[:, lost], x[lost])
+        t_out, _ = intersect_pairs(outer, rays, r, x[lost])
         grazing = np.isfinite(t_out)
         status[r[grazing]] = SILHOUETTE
         why[r[~grazing & (why[r] == 0)]] = NOT_ON_SURFACE
@@ -167,8 +158,7 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
     allowed_n = np.full(n, np.nan)
     rows, x = rows[found], x[found]
     if len(rows):
-        p_a, _ = surface(packed, o_x[:, found], d_x[:, found], t_x[found], x, part_x[found])
-        p_a = p_a.T
+        p_a, _ = points_and_normals(packed, rays, rows, t_x[found], x, part_x[found])
         p_b, n_b = other.point[rows], other.normal[rows]
         allowed_s[rows] = tol.surface[x] + tol.outside[x] + slack
         gap = np.linalg.norm(p_a - p_b, axis=1)  # a curved normal turns by gap / r

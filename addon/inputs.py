@@ -25,7 +25,7 @@ def load_json(path: str | Path, what: str) -> object:
     except (OSError, UnicodeDecodeError) as err:
         raise InputError(f"cannot read {what} file {path}: {err}") from None
     try:
-        return json.loads(text, parse_constant=lambda c: float(c))
+        return json.loads(text)  # NaN and Infinity read as floats: checked entry by entry
     except json.JSONDecodeError as err:
         raise InputError(f"{path}: not valid JSON ({err.msg} at line {err.lineno})") from None
 

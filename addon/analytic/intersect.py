@@ -20,9 +20,9 @@ from .shapes import Box, Cylinder, Shape, Sphere
 
 SPHERE, CYLINDER, BOX = 0, 1, 2  # kind codes
 KIND_CODE = {"sphere": SPHERE, "cylinder": CYLINDER, "box": BOX}
-# part codes: the sphere's surface; a cylinder's side, its disc at c1, its disc at c2;
+# part codes: a cylinder's side, its disc at c1, its disc at c2 (a sphere has one part, 0);
 # a box face is +-(i + 1) for the face s_i = 1 (+) or s_i = 0 (-) of local axis i.
-SURFACE, SIDE, CAP1, CAP2 = 0, 0, 1, 2
+SIDE, CAP1, CAP2 = 0, 1, 2
 
 
 def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -115,6 +115,18 @@ def batches(pieces, size: int = CHUNK):
         yield batch
 
 
+def intersect_pairs(packed: Packed, rays: Rays, ray_idx, obj) -> tuple[np.ndarray, np.ndarray]:
+    """t and part of (ray, object) pairs given by index arrays, a chunk at a time."""
+    t = np.empty(len(ray_idx))
+    part = np.empty(len(ray_idx), np.int8)
+    for s in chunks(len(ray_idx)):
+        k = s.stop - s.start
+        o = np.broadcast_to(rays.o_at(ray_idx[s]), (3, k))
+        d = np.broadcast_to(rays.d_at(ray_idx[s]), (3, k))
+        t[s], part[s] = intersect(packed, o, d, obj[s])
+    return t, part
+
+
 def points_and_normals(packed: Packed, rays: Rays, ray_idx, t, obj, part):
     """(k, 3) hit points and unit normals of the given hits, computed a chunk at a time."""
     point, normal = np.empty((len(t), 3)), np.empty((len(t), 3))
@@ -167,13 +179,7 @@ def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool,
     packed = Packed(shapes, dtype)
     exact = packed if dtype == np.float64 else Packed(shapes)
     cast = rays if dtype == np.float64 else rays.astype(dtype)
-    t = np.empty(len(pair_ray))
-    part = np.empty(len(pair_ray), np.int8)
-    for s in chunks(len(pair_ray)):
-        k = s.stop - s.start
-        o = np.broadcast_to(cast.o_at(pair_ray[s]), (3, k))
-        d = np.broadcast_to(cast.d_at(pair_ray[s]), (3, k))
-        t[s], part[s] = intersect(packed, o, d, pair_obj[s])
+    t, part = intersect_pairs(packed, cast, pair_ray, pair_obj)
     hit = np.flatnonzero(np.isfinite(t))
     order = hit[np.lexsort((pair_obj[hit], t[hit], pair_ray[hit]))]
     hit_ray = pair_ray[order]

@@ -54,17 +54,20 @@ def _add_cylinder(cyl: Cylinder, segments: int, fill: str) -> bpy.types.Object:
     axis = cyl.axis
     mid = ((cyl.c1 + cyl.c2) / 2).tolist()
     along = np.flatnonzero(axis)
-    if len(along) == 1:
-        # Along a world axis: turn the mesh by permuting its coordinates, which is exact
-        # (an object rotation of 90 degrees is not: cos(pi/2) is -4.4e-8 in float32).
-        bpy.ops.mesh.primitive_cylinder_add(
-            vertices=segments,
-            radius=cyl.radius,
-            depth=cyl.height,
-            end_fill_type=fill,
-            location=mid,
-        )
-        obj = bpy.context.object
+    # Along a world axis the mesh is turned by permuting its coordinates, which is exact
+    # (an object rotation of 90 degrees is not: cos(pi/2) is -4.4e-8 in float32).
+    exact = len(along) == 1
+    rotation = (0, 0, 0) if exact else Vector((0, 0, 1)).rotation_difference(Vector(axis.tolist()))
+    bpy.ops.mesh.primitive_cylinder_add(
+        vertices=segments,
+        radius=cyl.radius,
+        depth=cyl.height,
+        end_fill_type=fill,
+        location=mid,
+        rotation=rotation if exact else rotation.to_euler(),
+    )
+    obj = bpy.context.object
+    if exact:
         i = int(along[0])
         sign = float(np.sign(axis[i]))
         perm = np.zeros((4, 4))
@@ -73,17 +76,7 @@ def _add_cylinder(cyl: Cylinder, segments: int, fill: str) -> bpy.types.Object:
         others = [a for a in range(3) if a != i]
         perm[others[0], 0], perm[others[1], 1] = 1, sign  # keep the turn proper
         obj.data.transform(Matrix(perm.tolist()))
-        return obj
-    rotation = Vector((0, 0, 1)).rotation_difference(Vector(axis.tolist()))
-    bpy.ops.mesh.primitive_cylinder_add(
-        vertices=segments,
-        radius=cyl.radius,
-        depth=cyl.height,
-        end_fill_type=fill,
-        location=mid,
-        rotation=rotation.to_euler(),
-    )
-    return bpy.context.object
+    return obj
 
 
 def _add_box(box: Box) -> bpy.types.Object:

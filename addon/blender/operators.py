@@ -13,6 +13,7 @@ from . import bake as baking
 from . import state
 from .analyse import Analysis, analysis_steps, run_steps
 from .camera import camera_rays, empty_rays
+from .props import redraw_viewports
 
 # Each modal step runs for about this long before the viewport gets control back.
 STEP_SECONDS = 0.1
@@ -48,9 +49,7 @@ def store(context, analysis: Analysis, seconds: float) -> str:
     run_id = state.add(state.Run(analysis, summary(analysis.trace, analysis.comparison)))
     settings.run_id = run_id
     settings.summary = line
-    for area in context.screen.areas if context.screen else []:
-        if area.type == "VIEW_3D":
-            area.tag_redraw()
+    redraw_viewports(context)
     return line
 
 
@@ -175,9 +174,7 @@ class ANALYTIC_RAYCAST_OT_clear(bpy.types.Operator):
         settings.run_id = 0
         settings.summary = ""
         removed = baking.clear_all()
-        for area in context.screen.areas if context.screen else []:
-            if area.type == "VIEW_3D":
-                area.tag_redraw()
+        redraw_viewports(context)
         self.report({"INFO"}, f"Overlays cleared ({removed} baked objects removed)")
         return {"FINISHED"}
 

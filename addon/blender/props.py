@@ -6,11 +6,16 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 
 
-def _redraw(self, context) -> None:
+def redraw_viewports(context) -> None:
+    """Ask every 3D viewport to draw again (the overlays changed)."""
     for window in getattr(context.window_manager, "windows", []):
         for area in window.screen.areas:
             if area.type == "VIEW_3D":
                 area.tag_redraw()
+
+
+def _redraw(self, context) -> None:
+    redraw_viewports(context)
 
 
 class AnalyticRaycastSettings(bpy.types.PropertyGroup):

@@ -18,38 +18,27 @@ from .draw import draw_offscreen, make_batches
 from .files import quiet
 from .recognise import matrix_array
 
+# What a snapshot render changes for a moment, and restores.
+RENDER_SETTINGS = ("engine", "resolution_x", "resolution_y", "resolution_percentage", "filepath",
+                   "film_transparent")  # fmt: skip
+
 
 @contextmanager
 def render_settings(scene: bpy.types.Scene, camera, size: tuple[int, int], path: str):
     """Workbench at ``size`` from ``camera`` for one render, the scene's own settings restored."""
     r = scene.render
-    saved = (
-        r.engine,
-        r.resolution_x,
-        r.resolution_y,
-        r.resolution_percentage,
-        r.filepath,
-        r.image_settings.file_format,
-        r.film_transparent,
-        scene.camera,
-    )
+    saved = [getattr(r, k) for k in RENDER_SETTINGS]
+    saved_format, saved_camera = r.image_settings.file_format, scene.camera
     try:
-        r.engine = "BLENDER_WORKBENCH"
-        r.resolution_x, r.resolution_y, r.resolution_percentage = size[0], size[1], 100
-        r.filepath, r.image_settings.file_format, r.film_transparent = path, "PNG", False
-        scene.camera = camera
+        for key, value in zip(RENDER_SETTINGS, ("BLENDER_WORKBENCH", *size, 100, path, False),
+                              strict=True):  # fmt: skip
+            setattr(r, key, value)
+        r.image_settings.file_format, scene.camera = "PNG", camera
         yield
     finally:
-        (
-            r.engine,
-            r.resolution_x,
-            r.resolution_y,
-            r.resolution_percentage,
-            r.filepath,
-            r.image_settings.file_format,
-            r.film_transparent,
-            scene.camera,
-        ) = saved
+        for key, value in zip(RENDER_SETTINGS, saved, strict=True):
+            setattr(r, key, value)
+        r.image_settings.file_format, scene.camera = saved_format, saved_camera
 
 
 def read_png(path: str | Path) -> np.ndarray:
