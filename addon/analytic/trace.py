@@ -80,8 +80,9 @@ def nearest_per_ray(n: int, hit_ray: np.ndarray) -> np.ndarray:
 THREADS = min(4, os.cpu_count() or 1)
 
 
-def in_order(work, items, threads: int = THREADS, ahead: int = 8):
+def in_order(work, items, threads: int | None = None, ahead: int = 8):
     """work(item) for each item, results in the items' order, ``threads`` at a time."""
+    threads = THREADS if threads is None else threads
     if threads <= 1:
         yield from map(work, items)
         return
@@ -128,14 +129,15 @@ def intersect_pairs(packed: Packed, rays: Rays, ray_idx, obj) -> tuple[np.ndarra
 
 
 def points_and_normals(packed: Packed, rays: Rays, ray_idx, t, obj, part):
-    """(k, 3) hit points and unit normals of the given hits, computed a chunk at a time."""
-    point, normal = np.empty((len(t), 3)), np.empty((len(t), 3))
+    """(k, 3) hit points and unit normals of the given hits, computed a chunk at a time.
+
+    Stored component-major and returned as (k, 3) views: rows are copied, not transposed.
+    """
+    point, normal = np.empty((3, len(t))), np.empty((3, len(t)))
     for s in chunks(len(t)):
-        p, nrm = surface(
-            packed, rays.o_at(ray_idx[s]), rays.d_at(ray_idx[s]), t[s], obj[s], part[s]
-        )
-        point[s], normal[s] = p.T, nrm.T
-    return point, normal
+        o, d = rays.o_at(ray_idx[s]), rays.d_at(ray_idx[s])
+        point[:, s], normal[:, s] = surface(packed, o, d, t[s], obj[s], part[s])
+    return point.T, normal.T
 
 
 PRECISIONS = {"double": np.float64, "single": np.float32}
@@ -205,7 +207,7 @@ def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, 
     depth = np.full(n, np.inf)
     winner = np.full(n, -1, np.int32)
     part = np.zeros(n, np.int8)
-    candidates = np.zeros(n, np.int32)
+    tested = []  # each piece's candidate rays, counted once at the end
     candidate_objects = np.zeros(m, bool)
 
     def work(batch):  # culling and intersection of a few pieces, in a worker thread
@@ -229,12 +231,14 @@ def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, 
         for j, idx in kept:
             tj, pj = t[at : at + len(idx)], pt[at : at + len(idx)]
             at += len(idx)
-            candidates[idx] += 1  # idx holds each ray once
+            tested.append(idx)
             candidate_objects[j] |= len(idx) > 0
             closer = tj < depth[idx]  # strict: on a tie the earlier object keeps the pixel
             won = idx[closer]
             depth[won], winner[won], part[won] = tj[closer], j, pj[closer]
     t1 = clock()
+    candidates = np.bincount(np.concatenate([np.zeros(0, int), *tested]), minlength=n)
+    candidates = candidates.astype(np.int32)
     hit_ray = np.flatnonzero(winner >= 0)
     obj = winner[hit_ray].astype(np.int64)
     point, normal = points_and_normals(exact, rays, hit_ray, depth[hit_ray], obj, part[hit_ray])
