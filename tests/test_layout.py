@@ -1,0 +1,21 @@
+"""The analytic part runs without Blender: importing it (and the report) pulls in no bpy."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from conftest import ROOT
+
+
+def test_the_analytic_package_and_the_report_import_numpy_only():
+    code = (
+        "import sys\n"
+        "import addon.analytic.trace, addon.analytic.distance, addon.compare, addon.report\n"
+        "import addon.overlays, addon.images, addon.batch, addon.cli\n"
+        "bad = sorted(m for m in sys.modules if m.split('.')[0] in ('bpy', 'mathutils', 'gpu'))\n"
+        "print(bad)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
