@@ -54,9 +54,26 @@ def read_rays(path: str | Path) -> Rays:
     entries = _entries(load_json(path, "rays"), "rays", path)
     if not entries:
         raise InputError(f"{path}: the rays list is empty")
+    try:  # the whole file as arrays at once; a malformed file is read entry by entry below
+        origins = np.array([ray["origin"] for ray in entries], dtype=np.float64)
+        directions = np.array([ray["direction"] for ray in entries], dtype=np.float64)
+        good = (
+            origins.shape == directions.shape == (len(entries), 3)
+            and np.isfinite(origins).all()
+            and np.isfinite(directions).all()
+            and np.any(directions != 0, axis=1).all()
+            # numbers only: numpy would take True or "1.5" for a coordinate
+            and all(
+                type(c) in (int, float) for r in entries for c in (*r["origin"], *r["direction"])
+            )
+        )
+    except (TypeError, KeyError, ValueError):
+        good = False
+    if good:
+        return make_rays(origins, directions)
     origins = np.empty((len(entries), 3))
     directions = np.empty((len(entries), 3))
-    for i, ray in enumerate(entries):
+    for i, ray in enumerate(entries):  # find and name the first bad entry
         where = f"{path}: ray {i}"
         if not isinstance(ray, dict):
             raise InputError(f"{where} must be an object with origin and direction")
