@@ -31,5 +31,5 @@ for spec in "4.2 python3.11" "4.5 python3.11" "5.3 python3.13"; do
     touch "$venv/.installed"
   fi
   echo "== bpy $version ($("$venv/bin/python" -c 'import bpy; print(bpy.app.version_string)'), $("$venv/bin/python" --version))"
-  "$venv/bin/python" -m pytest -q -p no:cacheprovider
+  "$venv/bin/python" -m pytest -p no:cacheprovider  # pyproject adds -q
 done

@@ -30,7 +30,7 @@ def _block(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> tuple[int, int
 
 
 def _camera_axes(grid: Grid) -> tuple[np.ndarray, np.ndarray] | None:
-    """World unit x and y of the camera and their lengths, if its matrix has no shear."""
+    """The camera's world unit axes (columns) and their lengths, if its matrix has no shear."""
     m3 = grid.matrix[:3, :3]
     gram = m3.T @ m3
     scale = np.sqrt(np.diag(gram))
