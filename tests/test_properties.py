@@ -30,7 +30,9 @@ def shapes(draw):
         axis = np.array(draw(direction)) * draw(size)
         return Cylinder("c", c, c + axis, draw(size), capped=kind == "capped")
     edges = np.array([draw(direction) for _ in range(3)]) * draw(size)
-    if abs(np.linalg.det(edges)) < 1e-6 * np.prod(np.linalg.norm(edges, axis=1)):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        det = np.linalg.det(edges)
+    if not abs(det) >= 1e-6 * np.prod(np.linalg.norm(edges, axis=1)):
         edges = np.eye(3) * draw(size)
     return Box("b", c, edges)
 

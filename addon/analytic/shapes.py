@@ -121,7 +121,9 @@ class Box:
         if not np.all(np.isfinite(e)):
             raise ValueError("edges must be finite")
         scale = float(np.prod(np.linalg.norm(e, axis=1)))
-        if scale == 0 or abs(np.linalg.det(e)) <= 1e-12 * scale:
+        with np.errstate(divide="ignore", invalid="ignore"):  # singular: no warning, a reason
+            det = np.linalg.det(e)
+        if scale == 0 or not abs(det) > 1e-12 * scale:
             raise ValueError("edges must span a volume (they are degenerate)")
         object.__setattr__(self, "edges", e)
 
