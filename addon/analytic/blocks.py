@@ -29,7 +29,7 @@ def _block(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> tuple[int, int
     return r0, max(r1, r0), c0, max(c1, c0)
 
 
-def _camera_axes(grid: Grid) -> tuple[np.ndarray, np.ndarray] | None:
+def camera_axes(grid: Grid) -> tuple[np.ndarray, np.ndarray] | None:
     """The camera's world unit axes (columns) and their lengths, if its matrix has no shear."""
     m3 = grid.matrix[:3, :3]
     gram = m3.T @ m3
@@ -43,7 +43,7 @@ def block(rays: Rays, shape: Shape, bounds: Bounds) -> tuple[int, int, int, int]
     """The pixel block [r0, r1) x [c0, c1) of a camera grid that may reach ``shape``."""
     grid = rays.grid
     full = (0, grid.rows, 0, grid.cols)
-    axes = _camera_axes(grid)
+    axes = camera_axes(grid)
     if axes is None:  # a sheared camera: no shortcut, every pixel is tested
         return full
     unit_axes, scale = axes

@@ -40,11 +40,21 @@ REASONS = {
 PARALLEL_AXIS = 1e-9
 
 
+def outside(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """One axis of the seed's rectangle test: culled if x <= lo or hi <= x."""
+    return (x <= lo) | (hi <= x)
+
+
 def outside_rect(pix: np.ndarray, r: tuple) -> np.ndarray:
     """The seed's rectangle test on (2, k) pixel coordinates; True = culled."""
     x, y = pix
     x_min, x_max, y_min, y_max = r
-    return (x <= x_min) | (x_max <= x) | (y <= y_min) | (y_max <= y)
+    return outside(x, x_min, x_max) | outside(y, y_min, y_max)
+
+
+def outside_disc(dx: np.ndarray, dy: np.ndarray, radius: float) -> np.ndarray:
+    """The seed's disc test on offsets from the disc's centre (on the circle = culled)."""
+    return dx * dx + dy * dy >= radius * radius
 
 
 def image_disc(shape: Shape, rays: Rays, bounds: Bounds) -> tuple[np.ndarray, float] | None:
@@ -67,30 +77,36 @@ def cull_codes(
 ) -> np.ndarray:
     """Why each ray (of ``idx``, or all) cannot hit ``shape`` (a REASONS code); 0 = candidate."""
     o = rays.o if idx is None else rays.o_at(idx)
-    n = len(rays) if idx is None else len(idx)
-    codes = np.zeros(n, dtype=np.int8)
+    d = rays.d if idx is None else rays.d_at(idx)
+    return codes_at(rays, shape, bounds, o, d, (len(rays) if idx is None else len(idx),))
+
+
+def codes_at(rays: Rays, shape: Shape, bounds: Bounds, o, d, size: tuple) -> np.ndarray:
+    """cull_codes() for rays given as component-major arrays (3, *size), or shared (3, 1...)
+    (a camera frame's block of pixels is (3, rows, cols))."""
+    codes = np.zeros(size, dtype=np.int8)
+    col = (3,) + (1,) * len(size)  # a vector broadcast over the rays
     if rays.parallel:
         u, v, w = rays.frame
-        pix = np.broadcast_to(rays.pixels(idx), (2, n))
+        pix = np.broadcast_to(rays.image_xy(o), (2, *size))
         codes[outside_rect(pix, rect(shape, u, v, bounds))] = RECT
         disc = image_disc(shape, rays, bounds)
         if disc is not None:
             centre, radius = disc
-            dx, dy = pix[0] - centre[0], pix[1] - centre[1]
-            codes[(codes == 0) & (dx * dx + dy * dy >= radius * radius)] = DISC
+            out = outside_disc(pix[0] - centre[0], pix[1] - centre[1], radius)
+            codes[(codes == 0) & out] = DISC
         ahead = shape.extent(w, bounds)[1]
-        codes[(codes == 0) & (ahead <= dot(o, w[:, None]))] = BEHIND
+        codes[(codes == 0) & (ahead <= dot(o, w.reshape(col)))] = BEHIND
         return codes
-    d = rays.d if idx is None else rays.d_at(idx)
     centre, radius = shape.bounding_sphere()
-    m = centre[:, None] - o  # C - S
+    m = centre.reshape(col) - o  # C - S
     mu = dot(m, d)
     # |C - S - mu d|^2 rather than |C - S|^2 - mu^2: no cancellation far from the origin.
     perp = m - mu * d
     r2 = radius * radius
-    codes[np.broadcast_to(dot(perp, perp) >= r2, (n,))] = SPHERE
-    outside = np.broadcast_to(dot(m, m) >= r2, (n,))
-    codes[(codes == 0) & outside & np.broadcast_to(mu <= 0, (n,))] = BEHIND
+    codes[np.broadcast_to(dot(perp, perp) >= r2, size)] = SPHERE
+    outside = np.broadcast_to(dot(m, m) >= r2, size)
+    codes[(codes == 0) & outside & np.broadcast_to(mu <= 0, size)] = BEHIND
     return codes
 
 

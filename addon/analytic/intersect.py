@@ -162,21 +162,25 @@ class Packed:
         for name in ("center", "radius", "axis", "height", "grad"):
             setattr(self, name, getattr(self, name).astype(dtype))
 
-    def params(self, j):
-        """The parameters of objects ``j`` (an index array, or one index for broadcasting)."""
+    def params(self, j, ndim: int = 2):
+        """The parameters of objects ``j``: an index array (one object per pair), or one
+        index broadcast over ray arrays of ``ndim`` dimensions ((3, k), or (3, h, w) blocks)."""
         if np.ndim(j) == 0:
-            j = np.array([j])  # (3, 1): one object broadcast over many rays
-            one = True
+            ones = (1,) * (ndim - 1)  # one object broadcast over many rays
+            vec = lambda a: a[..., j].reshape(a.shape[:-1] + ones)  # noqa: E731
+            scalar = lambda a: a[j]  # noqa: E731
+            kind = self.kind[j]
         else:
-            one = False
-        c, r = self.center[:, j], self.radius[j]
-        kind = self.kind[j[0]] if one else None
-        return kind, c, r, self.axis[:, j], self.height[j], self.capped[j], self.grad[:, :, j]
+            vec = lambda a: a[..., j]  # noqa: E731
+            scalar = vec
+            kind = None
+        return (kind, vec(self.center), scalar(self.radius), vec(self.axis),
+                scalar(self.height), scalar(self.capped), vec(self.grad))  # fmt: skip
 
 
 def intersect_one(packed: Packed, j: int, o, d):
-    """t and part of one object against rays (o, d) given as (3, k) or (3, 1) arrays."""
-    kind, c, r, axis, height, capped, grad = packed.params(j)
+    """t and part of one object against rays (o, d) given as (3, ...) arrays or shared (3, 1...)."""
+    kind, c, r, axis, height, capped, grad = packed.params(j, max(np.ndim(o), np.ndim(d)))
     if kind == SPHERE:
         return sphere_t(o, d, c, r)
     if kind == CYLINDER:
@@ -207,36 +211,57 @@ def intersect(packed: Packed, o, d, obj) -> tuple[np.ndarray, np.ndarray]:
     return t, part
 
 
+def sphere_surface(p, c, r):
+    """Point re-projected onto the sphere and its unit outward normal."""
+    n = unit(p - c)
+    return c + r * n, n
+
+
+def cylinder_surface(p, c1, k, height, r, part):
+    """Point snapped onto the part that was hit (side or end disc) and its outward normal."""
+    rel = p - c1
+    z = dot(rel, k)
+    radial = rel - z * k
+    on_side = part == SIDE
+    z_snap = np.where(on_side, z, np.where(part == CAP1, 0.0, height))
+    side_n = unit(np.where(on_side, radial, 1.0))
+    n = np.where(on_side, side_n, np.where(part == CAP1, -k, k))
+    radial = np.where(on_side, r * side_n, radial)
+    return c1 + z_snap * k + radial, n
+
+
+def box_normal(grad, face):
+    """Unit outward normal of the hit face: ``grad`` (3, 3, k) or (3, 3, 1) per object."""
+    face = face.astype(int)
+    axis = np.abs(face) - 1
+    rows = np.take_along_axis(np.broadcast_to(grad, (3, 3, len(face))), axis[None, None], 0)[0]
+    return np.sign(face) * unit(rows)
+
+
+def surface_of(kind, params, p, part) -> tuple[np.ndarray, np.ndarray]:
+    """Points and normals of hits p (3, k) on objects of one kind with these parameters."""
+    _, c, r, axis, height, _, grad = params
+    if kind == SPHERE:
+        return sphere_surface(p, c, r)
+    if kind == CYLINDER:
+        return cylinder_surface(p, c, axis, height, r, part)
+    return p, box_normal(grad, part)
+
+
 def surface(packed: Packed, o, d, t, obj, part) -> tuple[np.ndarray, np.ndarray]:
     """Hit points, re-projected onto the exact surface, and unit outward normals: (3, k) each."""
-    p = o + t * d
-    n = np.zeros(np.broadcast_shapes(p.shape, (3, len(obj))))
-    p = np.array(np.broadcast_to(p, n.shape))
+    p = np.array(np.broadcast_to(o + t * d, (3, len(obj))))
+    n = np.zeros(p.shape)
     kinds = packed.kind[obj]
-    sel = np.flatnonzero(kinds == SPHERE)
-    if len(sel):
-        j = obj[sel]
-        c = packed.center[:, j]
-        n[:, sel] = unit(p[:, sel] - c)
-        p[:, sel] = c + packed.radius[j] * n[:, sel]
-    sel = np.flatnonzero(kinds == CYLINDER)
-    if len(sel):
-        j = obj[sel]
-        c1, k = packed.center[:, j], packed.axis[:, j]
-        rel = p[:, sel] - c1
-        z = dot(rel, k)
-        radial = rel - z * k
-        pt = part[sel]
-        on_side = pt == SIDE
-        z_snap = np.where(on_side, z, np.where(pt == CAP1, 0.0, packed.height[j]))
-        side_n = unit(np.where(on_side, radial, 1.0))
-        n[:, sel] = np.where(on_side, side_n, np.where(pt == CAP1, -k, k))
-        radial = np.where(on_side, packed.radius[j] * side_n, radial)
-        p[:, sel] = c1 + z_snap * k + radial
-    sel = np.flatnonzero(kinds == BOX)
-    if len(sel):
-        j = obj[sel]
-        face = part[sel].astype(int)
-        rows = packed.grad[np.abs(face) - 1, :, j].T  # gradient of the hit face's coordinate
-        n[:, sel] = np.sign(face) * unit(rows)
+    for kind in (SPHERE, CYLINDER, BOX):
+        sel = np.flatnonzero(kinds == kind)
+        if len(sel):
+            p[:, sel], n[:, sel] = surface_of(kind, packed.params(obj[sel]), p[:, sel], part[sel])
     return p, n + 0.0  # + 0.0 turns -0.0 into 0.0
+
+
+def surface_one(packed: Packed, j: int, o, d, t, part) -> tuple[np.ndarray, np.ndarray]:
+    """surface() for hits on the one object ``j``, its parameters broadcast."""
+    p = np.array(np.broadcast_to(o + t * d, (3, len(t))))
+    p, n = surface_of(packed.kind[j], packed.params(j), p, part)
+    return np.array(np.broadcast_to(p, (3, len(t)))), n + 0.0

@@ -70,24 +70,28 @@ class Grid:
     matrix: np.ndarray  # (4, 4)
     ortho: bool
 
-    def local_points(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
-        """(3, len(rows), len(cols)) camera-space frame points through the pixel centres."""
-        tr, _, bl, tl = self.corners
-        fx = (np.asarray(cols) * self.stride + 0.5) / self.width
-        fy = (np.asarray(rows) * self.stride + 0.5) / self.height
-        return (
-            tl[:, None, None]
-            + fx[None, None, :] * (tr - tl)[:, None, None]
-            + fy[None, :, None] * (bl - tl)[:, None, None]
-        )
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World (3, cols) and (3, rows) parts of the frame points through the pixel centres,
+        and the world point of the frame's corner: point(row, col) = cols[:, col] + rows[:, row].
 
-    def to_world(self, local: np.ndarray, point: bool) -> np.ndarray:
-        """Camera-space (3, ...) to world, term by term (the same bits for any block)."""
+        The frame is affine in the pixel indices, so a point is the sum of a column part
+        and a row part: one addition per component and pixel, and the same bits for any
+        block of pixels as for the whole frame. An orthographic frame is taken on the
+        camera's own plane (z = 0), where its rays start.
+        """
+        tr, _, bl, tl = self.corners
+        fx = (np.arange(self.cols) * self.stride + 0.5) / self.width
+        fy = (np.arange(self.rows) * self.stride + 0.5) / self.height
+        across, down = (tr - tl)[:, None] * fx, (bl - tl)[:, None] * fy  # (3, cols), (3, rows)
+        start = tl[:, None] + across
+        if self.ortho:
+            start[2], down[2] = 0.0, 0.0
         m = self.matrix
-        out = [m[i, 0] * local[0] + m[i, 1] * local[1] + m[i, 2] * local[2] for i in range(3)]
-        if point:
-            out = [out[i] + m[i, 3] for i in range(3)]
-        return np.stack(out)
+        world_cols = np.stack([m[i, 0] * start[0] + m[i, 1] * start[1] + m[i, 2] * start[2]
+                               + (m[i, 3] if self.ortho else 0.0) for i in range(3)])  # fmt: skip
+        world_rows = np.stack([m[i, 0] * down[0] + m[i, 1] * down[1] + m[i, 2] * down[2]
+                               for i in range(3)])  # fmt: skip
+        return world_cols, world_rows
 
     def pixel_of(self, local_xy: np.ndarray) -> np.ndarray:
         """Fractional (row, col) grid indices of camera-space frame-plane points (2, k)."""
@@ -160,8 +164,11 @@ class Rays:
 
     def pixels(self, idx: np.ndarray | None = None) -> np.ndarray:
         """(2, k) image-plane coordinates (x_pix, y_pix) of the origins; parallel rays only."""
+        return self.image_xy(self.o if idx is None else self.o_at(idx))
+
+    def image_xy(self, o: np.ndarray) -> np.ndarray:
+        """(2, ...) image-plane coordinates of component-major points (3, ...)."""
         u, v, _ = self.frame
-        o = self.o if idx is None else self.o_at(idx)
         return np.stack([o[0] * u[0] + o[1] * u[1] + o[2] * u[2],
                          o[0] * v[0] + o[1] * v[1] + o[2] * v[2]])  # fmt: skip
 
@@ -217,25 +224,27 @@ def grid_rays(grid: Grid) -> Rays:
 
     Orthographic: parallel rays along the camera's -Z from its own plane, with its X and
     Y as the image-plane axes (the seed's case). Perspective: from the camera's origin.
+    Origins (or directions) are stored as (3, rows * cols) and built a few rows at a time.
     """
     m3 = grid.matrix[:3, :3]
     n = grid.rows * grid.cols
-    world = np.empty((3, n))
-    rows_per = max(1, CHUNK // max(grid.cols, 1))
-    for r0 in range(0, grid.rows, rows_per):
-        rows = np.arange(r0, min(r0 + rows_per, grid.rows))
-        local = grid.local_points(rows, np.arange(grid.cols)).reshape(3, -1)
-        if grid.ortho:
-            local[2] = 0.0  # ortho rays start on the camera's own plane
-        world[:, r0 * grid.cols : (rows[-1] + 1) * grid.cols] = grid.to_world(local, grid.ortho)
+    world = np.empty((3, grid.rows, grid.cols))
+    cols, rows = grid.axes()
+    if not grid.ortho:  # a power of two scales directions exactly: no under/overflow
+        scale = 2.0 ** -np.frexp(max(np.abs(cols).max(), np.abs(rows).max()))[1]
+        cols, rows = cols * scale, rows * scale
+    step = max(1, CHUNK // max(grid.cols, 1))
+    for r0 in range(0, grid.rows, step):
+        band = world[:, r0 : r0 + step]
+        np.add(cols[:, None, :], rows[:, r0 : r0 + step, None], out=band)
+        if not grid.ortho:
+            band *= 1.0 / np.sqrt(band[0] * band[0] + band[1] * band[1] + band[2] * band[2])
+    world = world.reshape(3, n)
     if grid.ortho:
-        origins = world
         given = m3 @ [0.0, 0.0, -1.0]
         w = unit_rows(given)
         u, v = unit_rows(m3[:, 0]), unit_rows(m3[:, 1])
         shape = (grid.rows, grid.cols)
-        return Rays(origins, w[:, None], given[:, None], (u, v, w), shape, grid.stride, grid)
+        return Rays(world, w[:, None], given[:, None], (u, v, w), shape, grid.stride, grid)
     origin = grid.matrix[:3, 3].reshape(3, 1).copy()
-    for s in chunks(n):  # normalised in place: a frame of 4K rays is 200 MB a copy
-        world[:, s] = unit_rows(world[:, s].T).T
     return Rays(origin, world, None, None, (grid.rows, grid.cols), grid.stride, grid)

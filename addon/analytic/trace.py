@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import cull
+from . import cull, frame
 from .intersect import Packed, intersect, intersect_one, surface
 from .rays import CHUNK, Rays, chunks
 from .shapes import Bounds, Shape
@@ -197,6 +197,27 @@ def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool,
     return result
 
 
+def _on_frame(rays, shapes, bounds, keep_codes, packed, exact, cast, t0) -> Trace:
+    """_nearest() on a camera frame: blocks of pixel images (``frame``)."""
+    clock = time.perf_counter
+    f = frame.nearest(rays, shapes, bounds, packed, cast, run=in_order)
+    t1 = clock()
+    winner = f.winner.ravel()
+    hit_ray = np.flatnonzero(winner >= 0)
+    point, normal = frame.normals(rays, exact, f)
+    nearest = np.full(len(rays), -1)
+    nearest[hit_ray] = np.arange(len(hit_ray))
+    result = Trace(
+        rays, list(shapes), bounds, hit_ray, winner[hit_ray].astype(np.int64),
+        f.depth.ravel()[hit_ray], point.T, normal.T, nearest, f.candidates.ravel(),
+        f.candidate_objects, False,
+        cull_codes=cull.code_matrix(rays, shapes, bounds) if keep_codes else None,
+    )  # fmt: skip
+    total = clock() - t0
+    result.timings = {"cull_and_intersect": t1 - t0, "normals": total - (t1 - t0), "total": total}
+    return result
+
+
 def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, dtype) -> Trace:
     clock = time.perf_counter
     t0 = clock()
@@ -204,6 +225,8 @@ def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, 
     packed = Packed(shapes, dtype)
     exact = packed if dtype == np.float64 else Packed(shapes)
     cast = rays if dtype == np.float64 else rays.astype(dtype)
+    if rays.grid is not None:
+        return _on_frame(rays, shapes, bounds, keep_codes, packed, exact, cast, t0)
     depth = np.full(n, np.inf)
     winner = np.full(n, -1, np.int32)
     part = np.zeros(n, np.int8)
