@@ -36,15 +36,23 @@ def explicit(rays):
     return rays.subset(np.arange(len(rays)))
 
 
-def assert_same_nearest(fast, simple):
+def assert_same_nearest(fast, simple, exact: bool):
+    """The same hits on the same objects; bit for bit where the formulas are the same
+    (perspective frames), else within 1e-12 relative (the orthographic kernels use the
+    frame's affine structure)."""
     hit = fast.nearest >= 0
     assert np.array_equal(hit, simple.nearest >= 0)
     f, s = fast.nearest[hit], simple.nearest[hit]
     assert np.array_equal(fast.hit_obj[f], simple.hit_obj[s])
-    # The same formulas on the same numbers: bit for bit.
-    assert np.array_equal(fast.hit_t[f], simple.hit_t[s])
-    assert np.array_equal(fast.hit_normal[f], simple.hit_normal[s])
-    assert np.array_equal(fast.hit_point[f], simple.hit_point[s])
+    if exact:
+        assert np.array_equal(fast.hit_t[f], simple.hit_t[s])
+        assert np.array_equal(fast.hit_normal[f], simple.hit_normal[s])
+        assert np.array_equal(fast.hit_point[f], simple.hit_point[s])
+        return
+    scale = np.abs(fast.hit_point[f]).max()
+    np.testing.assert_allclose(fast.hit_t[f], simple.hit_t[s], rtol=1e-12, atol=0)
+    np.testing.assert_allclose(fast.hit_point[f], simple.hit_point[s], rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(fast.hit_normal[f], simple.hit_normal[s], rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("ortho", [True, False])
@@ -57,7 +65,7 @@ def test_fast_path_equals_the_simple_path(rng, ortho, bounds, stride):
     simple = trace(explicit(rays), shapes, bounds, complete=True)
     assert not fast.complete and simple.complete
     assert (fast.nearest >= 0).sum() > 500
-    assert_same_nearest(fast, simple)
+    assert_same_nearest(fast, simple, exact=not ortho)
     # The blocks skip only pairs the seed's tests cull: the same count of candidates.
     assert np.array_equal(fast.candidates_per_ray, simple.candidates_per_ray)
     assert fast.pairs_culled == int(np.sum(code_matrix(explicit(rays), shapes, bounds) != 0))
@@ -86,7 +94,7 @@ def test_objects_on_the_frame_edges_and_beyond(rng, ortho):
     fast = trace(rays, shapes, "tight", complete=False)
     simple = trace(explicit(rays), shapes, "tight", complete=True)
     assert len(set(fast.hit_obj.tolist())) >= 5
-    assert_same_nearest(fast, simple)
+    assert_same_nearest(fast, simple, exact=not ortho)
 
 
 def test_a_camera_inside_a_sphere_and_objects_behind_it(rng):
@@ -97,5 +105,5 @@ def test_a_camera_inside_a_sphere_and_objects_behind_it(rng):
     rays = grid_rays(grid)
     fast = trace(rays, shapes, complete=False)
     simple = trace(explicit(rays), shapes, complete=True)
-    assert_same_nearest(fast, simple)
+    assert_same_nearest(fast, simple, exact=True)
     assert not np.any(fast.hit_obj == 1)  # nothing behind the camera is hit

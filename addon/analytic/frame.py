@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import cull
-from .blocks import block, camera_axes
+from . import affine, cull
+from .blocks import block
 from .intersect import Packed, intersect_one, surface_one
 from .rays import CHUNK, Rays
 from .shapes import Bounds, Shape, rect
@@ -47,17 +47,20 @@ def bands(b: tuple[int, int, int, int], size: int = 16000):
         yield slice(r, min(r + step, r1)), slice(c0, c1)
 
 
+def shared(a: np.ndarray) -> bool:
+    """Whether a frame image from images() is one vector shared by every pixel."""
+    return a.shape[1:] == (1, 1)
+
+
 def at(a: np.ndarray, rs: slice, cs: slice) -> np.ndarray:
-    """A block of a (3, rows, cols) image, or the shared (3, 1, 1) vector itself."""
-    return a if a.shape[1] == 1 else a[:, rs, cs]
+    """A block of a (3, rows, cols) frame image, or the shared (3, 1, 1) vector itself."""
+    return a if shared(a) else a[:, rs, cs]
 
 
 def take(a: np.ndarray, mask: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """The (3, k) vectors of a (3, h, w) image where ``mask`` (h, w) is set, a shared
-    (3, 1, 1) vector as (3, 1). Component by component: a 2-D mask on a 2-D array is
-    numpy's fast boolean path, a (3, h, w)[:, mask] is not."""
-    if a.shape[1] == 1:
-        return a.reshape(3, 1)
+    """The (3, k) vectors of a (3, h, w) block where ``mask`` (h, w) is set. Component
+    by component: a 2-D mask on a 2-D array is numpy's fast boolean path, a
+    (3, h, w)[:, mask] is not."""
     if out is None:
         out = np.empty((3, int(np.count_nonzero(mask))), a.dtype)
     for i in range(3):
@@ -65,41 +68,9 @@ def take(a: np.ndarray, mask: np.ndarray, out: np.ndarray | None = None) -> np.n
     return out
 
 
-def put(a: np.ndarray, mask: np.ndarray, values: np.ndarray) -> None:
-    """The inverse of take(): write (3, k) ``values`` where ``mask`` is set."""
-    for i in range(3):
-        a[i][mask] = values[i]
-
-
-@dataclass
-class Image:
-    """Image-plane coordinates of an orthographic frame, one per column and one per row.
-
-    For an unsheared camera with an axis-aligned frame, a pixel's x_pix depends on its
-    column only and y_pix on its row only (the frame's rows run along the camera's X):
-    the seed's rectangle test becomes an interval of columns and one of rows, and the
-    disc test one addition per pixel. The values are those of the pixel centres to the
-    last bits of the camera's rounding.
-    """
-
-    x: np.ndarray  # (cols,)
-    y: np.ndarray  # (rows,)
-    plane: float  # the largest o.w of the frame's origins (all on the camera's plane)
-
-
-def image_axes(rays: Rays) -> Image | None:
-    """The frame's separable image coordinates, or None when they are not separable."""
-    grid = rays.grid
-    tr, _, bl, tl = grid.corners
-    if not (tr[1] == tl[1] and bl[0] == tl[0]) or camera_axes(grid) is None:
-        return None
-    cols, rows = grid.axes()
-    x = rays.image_xy(cols + rows[:, :1])[0]
-    y = rays.image_xy(cols[:, :1] + rows)[1]
-    w = rays.frame[2]
-    corners = cols[:, [0, -1, 0, -1]] + rows[:, [0, 0, -1, -1]]
-    plane = float((w @ corners).max())
-    return Image(x, y, plane + 1e-12 * (1.0 + float(np.abs(corners).max())))
+def pick(a: np.ndarray, rs: slice, cs: slice, mask: np.ndarray) -> np.ndarray:
+    """take() from a frame image's block, or the shared vector as (3, 1)."""
+    return a.reshape(3, 1) if shared(a) else take(a[:, rs, cs], mask)
 
 
 def span(inside: np.ndarray) -> tuple[int, int]:
@@ -108,7 +79,7 @@ def span(inside: np.ndarray) -> tuple[int, int]:
     return (int(idx[0]), int(idx[-1]) + 1) if len(idx) else (0, 0)
 
 
-def plan(rays: Rays, shape: Shape, bounds: Bounds, image: Image | None):
+def plan(rays: Rays, shape: Shape, bounds: Bounds, image: affine.Axes | None):
     """The object's block and how its pixels are culled there: None (every pixel of the
     block is a candidate), ("disc", dx, dy, r) for the seed's disc test, or "codes" for
     the per-pixel tests."""
@@ -140,12 +111,18 @@ def nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed, cas
     part = np.zeros((rows, cols), np.int8)
     candidates = np.zeros((rows, cols), np.int32)
     candidate_objects = np.zeros(len(shapes), bool)
-    image = image_axes(rays) if rays.parallel else None
+    image = affine.axes_of(rays)
     plans = [plan(rays, s, bounds, image) for s in shapes]
+    exact = cast.o.dtype == np.float64  # the specialised kernels work in double
+    kernels = [affine.choose(rays, s, bounds, image, how) if exact else None
+               for s, (_, how) in zip(shapes, plans, strict=True)]  # fmt: skip
 
     def work(item):
         j, rs, cs = item
         how = plans[j][1]
+        kernel = kernels[j]
+        if kernel is not None and kernel[1]:  # culls its own pixels
+            return (item, *kernel[0](rs, cs))
         if how == "codes":
             size = (rs.stop - rs.start, cs.stop - cs.start)
             codes = cull.codes_at(rays, shapes[j], bounds, at(o, rs, cs), at(d, rs, cs), size)
@@ -155,7 +132,10 @@ def nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed, cas
             ok = ~cull.outside_disc(dx[None, cs], dy[rs, None], radius)
         else:
             ok = None
-        t, pt = intersect_one(packed, j, at(co, rs, cs), at(cd, rs, cs))
+        if kernel is not None:
+            t, pt = kernel[0](rs, cs)
+        else:
+            t, pt = intersect_one(packed, j, at(co, rs, cs), at(cd, rs, cs))
         if ok is not None:
             t[~ok] = np.inf
         return item, t, pt, ok
@@ -176,38 +156,44 @@ def nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed, cas
     return Frame(depth, winner, part, candidates, candidate_objects, [b for b, _ in plans])
 
 
-def normals(rays: Rays, packed: Packed, frame: Frame, size: int = 4 * CHUNK):
-    """(3, k) points and normals of the winning pixels, in pixel order.
+@dataclass
+class Hits:
+    """The winning pixels, grouped by object (row by row within it): what a nearest-only
+    Trace of a frame holds; ``nearest`` finds a pixel's hit."""
 
-    A band of frame rows at a time: each object whose block meets the band fills its
-    winning pixels of a band-sized buffer (its parameters broadcast, no gathers), and the
-    band's hits are then packed into the output in pixel order.
-    """
+    ray: np.ndarray  # flat pixel index
+    obj: np.ndarray
+    t: np.ndarray
+    point: np.ndarray  # (3, k)
+    normal: np.ndarray  # (3, k)
+    nearest: np.ndarray  # per pixel: index into the hits, -1 for none
+
+
+def hits(rays: Rays, packed: Packed, frame: Frame) -> Hits:
+    """The winning pixels with their points and normals, object by object over its block
+    (its parameters broadcast, no gathers), each written to one stretch of the output."""
     o, d = images(rays, rays.o), images(rays, rays.d)
     rows, cols = frame.depth.shape
-    hit = frame.winner >= 0
-    count = int(np.count_nonzero(hit))
-    point, normal = np.empty((3, count)), np.empty((3, count))
-    r0s, r1s = (np.array([b[i] for b in frame.blocks], int).reshape(-1) for i in (0, 1))
-    step = max(1, size // max(cols, 1))
-    buf_p, buf_n = np.empty((3, step, cols)), np.empty((3, step, cols))
+    count = int(np.count_nonzero(frame.winner >= 0))
+    out = Hits(np.empty(count, np.int64), np.empty(count, np.int64), np.empty(count),
+               np.empty((3, count)), np.empty((3, count)), np.full(rows * cols, -1))  # fmt: skip
+    nearest = out.nearest.reshape(rows, cols)
     done = 0
-    for b0 in range(0, rows, step):
-        b1 = min(b0 + step, rows)
-        for j in np.flatnonzero((r0s < b1) & (r1s > b0) & frame.candidate_objects):
-            _, _, c0, c1 = frame.blocks[j]
-            rs, cs = slice(max(r0s[j], b0), min(r1s[j], b1)), slice(c0, c1)
+    for j in np.flatnonzero(frame.candidate_objects):
+        for rs, cs in bands(frame.blocks[j], 2 * CHUNK):
             mine = frame.winner[rs, cs] == j
-            if not mine.any():
+            k = int(np.count_nonzero(mine))
+            if not k:
                 continue
-            p, n = surface_one(packed, j, take(at(o, rs, cs), mine), take(at(d, rs, cs), mine),
-                               frame.depth[rs, cs][mine], frame.part[rs, cs][mine])  # fmt: skip
-            local = slice(rs.start - b0, rs.stop - b0)
-            put(buf_p[:, local, cs], mine, p)
-            put(buf_n[:, local, cs], mine, n)
-        band = hit[b0:b1]
-        k = int(np.count_nonzero(band))
-        take(buf_p[:, : b1 - b0], band, point[:, done : done + k])
-        take(buf_n[:, : b1 - b0], band, normal[:, done : done + k])
-        done += k
-    return point, normal
+            here = slice(done, done + k)
+            done += k
+            r, c = np.nonzero(mine)
+            out.ray[here] = (r + rs.start) * cols + (c + cs.start)
+            out.obj[here] = j
+            out.t[here] = frame.depth[rs, cs][mine]
+            nearest[rs, cs][mine] = np.arange(here.start, here.stop)
+            out.point[:, here], out.normal[:, here] = surface_one(
+                packed, j, pick(o, rs, cs, mine), pick(d, rs, cs, mine), out.t[here],
+                frame.part[rs, cs][mine],
+            )  # fmt: skip
+    return out

@@ -212,8 +212,12 @@ def intersect(packed: Packed, o, d, obj) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sphere_surface(p, c, r):
-    """Point re-projected onto the sphere and its unit outward normal."""
-    n = unit(p - c)
+    """Point re-projected onto the sphere and its unit outward normal.
+
+    (p - c) / r has length about 1 at a hit: normalised without under- or overflow.
+    """
+    a = (p - c) / r
+    n = a / norm(a)
     return c + r * n, n
 
 
@@ -223,9 +227,12 @@ def cylinder_surface(p, c1, k, height, r, part):
     z = dot(rel, k)
     radial = rel - z * k
     on_side = part == SIDE
-    z_snap = np.where(on_side, z, np.where(part == CAP1, 0.0, height))
-    side_n = unit(np.where(on_side, radial, 1.0))
-    n = np.where(on_side, side_n, np.where(part == CAP1, -k, k))
+    on_cap1 = part == CAP1
+    with np.errstate(invalid="ignore", divide="ignore"):  # a cap's centre: replaced below
+        a = radial / r  # length about 1 on the side
+        side_n = a / norm(a)
+    n = np.where(on_side, side_n, np.where(on_cap1, -1.0, 1.0) * k)
+    z_snap = np.where(on_side, z, np.where(on_cap1, 0.0, height))
     radial = np.where(on_side, r * side_n, radial)
     return c1 + z_snap * k + radial, n
 
@@ -238,6 +245,9 @@ def box_normal(grad, face):
     return np.sign(face) * unit(rows)
 
 
+FACES = np.array([-3, -2, -1, 1, 2, 3], np.int8)  # box part codes; index = code + 3 - (code > 0)
+
+
 def surface_of(kind, params, p, part) -> tuple[np.ndarray, np.ndarray]:
     """Points and normals of hits p (3, k) on objects of one kind with these parameters."""
     _, c, r, axis, height, _, grad = params
@@ -245,6 +255,9 @@ def surface_of(kind, params, p, part) -> tuple[np.ndarray, np.ndarray]:
         return sphere_surface(p, c, r)
     if kind == CYLINDER:
         return cylinder_surface(p, c, axis, height, r, part)
+    if grad.shape[-1] == 1 and len(part) > len(FACES):  # one box: its six normals, looked up
+        table = box_normal(grad, FACES)
+        return p, table[:, part + 3 - (part > 0)]
     return p, box_normal(grad, part)
 
 
@@ -261,7 +274,6 @@ def surface(packed: Packed, o, d, t, obj, part) -> tuple[np.ndarray, np.ndarray]
 
 
 def surface_one(packed: Packed, j: int, o, d, t, part) -> tuple[np.ndarray, np.ndarray]:
-    """surface() for hits on the one object ``j``, its parameters broadcast."""
-    p = np.array(np.broadcast_to(o + t * d, (3, len(t))))
-    p, n = surface_of(packed.kind[j], packed.params(j), p, part)
-    return np.array(np.broadcast_to(p, (3, len(t)))), n + 0.0
+    """surface() for hits on the one object ``j`` (o or d per hit), its parameters broadcast."""
+    p, n = surface_of(packed.kind[j], packed.params(j), o + t * d, part)
+    return p, n + 0.0

@@ -29,9 +29,10 @@ from .shapes import Bounds, Shape
 class Trace:
     """What the analytic pass found; reports and overlays read it, never recompute it.
 
-    Hits are ordered by ray and then by distance, so the first hit of a ray is its
-    nearest. A complete trace holds every hit of every ray, a nearest-only trace just
-    the first.
+    A complete trace holds every hit of every ray, ordered by ray and then by distance,
+    so the first hit of a ray is its nearest. A nearest-only trace holds just the first
+    (on a camera frame grouped by object, not by ray); ``nearest`` finds a ray's hit in
+    either.
     """
 
     rays: Rays
@@ -60,6 +61,9 @@ class Trace:
 
     def hits_of(self, ray: int) -> slice:
         """The hits of one ray, nearest first, as a slice of the hit arrays."""
+        if not self.complete:
+            k = int(self.nearest[ray])
+            return slice(k, k + 1) if k >= 0 else slice(0, 0)
         lo, hi = np.searchsorted(self.hit_ray, [ray, ray + 1])
         return slice(int(lo), int(hi))
 
@@ -202,15 +206,10 @@ def _on_frame(rays, shapes, bounds, keep_codes, packed, exact, cast, t0) -> Trac
     clock = time.perf_counter
     f = frame.nearest(rays, shapes, bounds, packed, cast, run=in_order)
     t1 = clock()
-    winner = f.winner.ravel()
-    hit_ray = np.flatnonzero(winner >= 0)
-    point, normal = frame.normals(rays, exact, f)
-    nearest = np.full(len(rays), -1)
-    nearest[hit_ray] = np.arange(len(hit_ray))
+    h = frame.hits(rays, exact, f)
     result = Trace(
-        rays, list(shapes), bounds, hit_ray, winner[hit_ray].astype(np.int64),
-        f.depth.ravel()[hit_ray], point.T, normal.T, nearest, f.candidates.ravel(),
-        f.candidate_objects, False,
+        rays, list(shapes), bounds, h.ray, h.obj, h.t, h.point.T, h.normal.T, h.nearest,
+        f.candidates.ravel(), f.candidate_objects, False,
         cull_codes=cull.code_matrix(rays, shapes, bounds) if keep_codes else None,
     )  # fmt: skip
     total = clock() - t0
