@@ -36,23 +36,29 @@ def explicit(rays):
     return rays.subset(np.arange(len(rays)))
 
 
-def assert_same_nearest(fast, simple, exact: bool):
-    """The same hits on the same objects; bit for bit where the formulas are the same
-    (perspective frames), else within 1e-12 relative (the orthographic kernels use the
-    frame's affine structure)."""
+# Kinds whose frame kernels do the generic kernel's arithmetic (same bits): spheres and boxes
+# seen from a perspective camera. The others use the frame's affine structure (1e-12).
+SAME_BITS = {False: {"sphere", "box"}, True: set()}
+
+
+def assert_same_nearest(fast, simple, exact: set):
+    """The same hits on the same objects; bit for bit for the kinds in ``exact``, within
+    1e-12 relative otherwise."""
     hit = fast.nearest >= 0
     assert np.array_equal(hit, simple.nearest >= 0)
     f, s = fast.nearest[hit], simple.nearest[hit]
     assert np.array_equal(fast.hit_obj[f], simple.hit_obj[s])
-    if exact:
-        assert np.array_equal(fast.hit_t[f], simple.hit_t[s])
-        assert np.array_equal(fast.hit_normal[f], simple.hit_normal[s])
-        assert np.array_equal(fast.hit_point[f], simple.hit_point[s])
-        return
+    kinds = np.array([fast.shapes[j].kind for j in fast.hit_obj[f]])
+    same = np.isin(kinds, list(exact))
+    fs, ss = f[same], s[same]
+    assert np.array_equal(fast.hit_t[fs], simple.hit_t[ss])
+    assert np.array_equal(fast.hit_normal[fs], simple.hit_normal[ss])
+    assert np.array_equal(fast.hit_point[fs], simple.hit_point[ss])
     scale = np.abs(fast.hit_point[f]).max()
     np.testing.assert_allclose(fast.hit_t[f], simple.hit_t[s], rtol=1e-12, atol=0)
     np.testing.assert_allclose(fast.hit_point[f], simple.hit_point[s], rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(fast.hit_normal[f], simple.hit_normal[s], rtol=0, atol=1e-12)
+    return int(same.sum())
 
 
 @pytest.mark.parametrize("ortho", [True, False])
@@ -65,7 +71,8 @@ def test_fast_path_equals_the_simple_path(rng, ortho, bounds, stride):
     simple = trace(explicit(rays), shapes, bounds, complete=True)
     assert not fast.complete and simple.complete
     assert (fast.nearest >= 0).sum() > 500
-    assert_same_nearest(fast, simple, exact=not ortho)
+    exact = assert_same_nearest(fast, simple, SAME_BITS[ortho])
+    assert exact > 200 or ortho  # bit for bit on many hits, not vacuously
     # The blocks skip only pairs the seed's tests cull: the same count of candidates.
     assert np.array_equal(fast.candidates_per_ray, simple.candidates_per_ray)
     assert fast.pairs_culled == int(np.sum(code_matrix(explicit(rays), shapes, bounds) != 0))
@@ -94,7 +101,7 @@ def test_objects_on_the_frame_edges_and_beyond(rng, ortho):
     fast = trace(rays, shapes, "tight", complete=False)
     simple = trace(explicit(rays), shapes, "tight", complete=True)
     assert len(set(fast.hit_obj.tolist())) >= 5
-    assert_same_nearest(fast, simple, exact=not ortho)
+    assert_same_nearest(fast, simple, SAME_BITS[ortho])
 
 
 def test_a_camera_inside_a_sphere_and_objects_behind_it(rng):
@@ -105,5 +112,5 @@ def test_a_camera_inside_a_sphere_and_objects_behind_it(rng):
     rays = grid_rays(grid)
     fast = trace(rays, shapes, complete=False)
     simple = trace(explicit(rays), shapes, complete=True)
-    assert_same_nearest(fast, simple, exact=True)
+    assert_same_nearest(fast, simple, SAME_BITS[False])
     assert not np.any(fast.hit_obj == 1)  # nothing behind the camera is hit

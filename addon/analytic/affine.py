@@ -23,14 +23,14 @@ generic kernel runs.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .blocks import camera_axes
-from .intersect import dot, norm
+from .blocks import block_around, camera_axes
+from .intersect import CAP1, CAP2, SIDE, dot, norm
 from .rays import Rays
-from .shapes import Box, Shape, Sphere
+from .shapes import Box, Cylinder, Shape, Sphere, cross
 
 # A box slab this close to parallel to the rays (|grad.w| / |grad|) goes to the generic
 # kernel: the column and row parts of its crossing distance would cancel.
@@ -58,6 +58,18 @@ class Axes:
     z: float  # o.w of the origins (the camera's plane)
     plane: float  # the largest o.w of any origin, with room for rounding
 
+    def within(self, block: tuple) -> Axes:
+        """The parts of a block's rows and columns only (kernels index them from 0)."""
+        r0, r1, c0, c1 = block
+        return replace(self, cols=self.cols[:, c0:c1], rows=self.rows[:, r0:r1],
+                       x=self.x[c0:c1], y=self.y[r0:r1])  # fmt: skip
+
+
+def shifted(f, block: tuple):
+    """f over a block's own indices as a function of frame slices."""
+    r0, c0 = block[0], block[2]
+    return lambda rs, cs: f(slice(rs.start - r0, rs.stop - r0), slice(cs.start - c0, cs.stop - c0))
+
 
 def axes_of(rays: Rays) -> Axes | None:
     """The separable parts of an orthographic camera frame, or None when it has none."""
@@ -73,6 +85,96 @@ def axes_of(rays: Rays) -> Axes | None:
     on_plane = w @ corners
     room = 1e-12 * (1.0 + float(np.abs(corners).max()))
     return Axes(cols, rows, x, y, u, v, w, float(on_plane[0]), float(on_plane.max()) + room)
+
+
+@dataclass
+class Pinhole:
+    """A perspective frame's separable parts: the ray of pixel (r, c) runs along
+    M (x[c], y[r], z) from the camera's origin, M the camera's (unsheared) axes."""
+
+    x: np.ndarray  # (cols,) camera-space frame x per column
+    y: np.ndarray  # (rows,)
+    z: float  # the frame plane
+    axes: np.ndarray  # (3, 3) unit camera axes (columns)
+    scale: np.ndarray  # their lengths
+    origin: np.ndarray
+
+    def within(self, block: tuple) -> Pinhole:
+        """The parts of a block's rows and columns only (tests index them from 0)."""
+        r0, r1, c0, c1 = block
+        return replace(self, x=self.x[c0:c1], y=self.y[r0:r1])
+
+
+def pinhole_of(rays: Rays) -> Pinhole | None:
+    """The separable parts of a perspective camera frame, or None when it has none."""
+    grid = rays.grid
+    if rays.parallel or grid is None:
+        return None
+    tr, _, bl, tl = grid.corners
+    axes = camera_axes(grid)
+    if not (tr[1] == tl[1] and bl[0] == tl[0]) or axes is None:
+        return None
+    fx = (np.arange(grid.cols) * grid.stride + 0.5) / grid.width
+    fy = (np.arange(grid.rows) * grid.stride + 0.5) / grid.height
+    x, y = tl[0] + fx * (tr[0] - tl[0]), tl[1] + fy * (bl[1] - tl[1])
+    return Pinhole(x, y, float(tl[2]), axes[0], axes[1], grid.matrix[:3, 3].copy())
+
+
+def conic(pin: Pinhole, shape: Shape, block: tuple):
+    """The seed's bounding-sphere test over a frame block as f(rs, cs) -> survivors.
+
+    With m = C - S and d = L / |L|, a ray survives when m.d > 0 and |m|^2 - (m.d)^2 < r^2,
+    i.e. m.L > 0 and (m.L)^2 > (|m|^2 - r^2) |L|^2: for L = M (x, y, z) both m.L and |L|^2
+    are a column part plus a row part. None when the test needs the per-pixel form (the
+    camera on or inside the bounding sphere)."""
+    centre, radius = shape.bounding_sphere()
+    m = centre - pin.origin
+    k = m @ m - radius * radius
+    if not k > 1e-9 * radius * radius:
+        return None
+    pin = pin.within(block)
+    mc = (pin.axes.T @ m) * pin.scale  # m.L = mc . (x, y, z)
+    s2 = pin.scale * pin.scale
+    ml_c, ml_r = mc[0] * pin.x + mc[2] * pin.z, mc[1] * pin.y
+    l2_c, l2_r = s2[0] * pin.x * pin.x + s2[2] * pin.z * pin.z, s2[1] * pin.y * pin.y
+
+    def survivors(rs: slice, cs: slice) -> np.ndarray:
+        ml = ml_c[None, cs] + ml_r[rs, None]
+        return (ml > 0) & (ml * ml > k * (l2_c[None, cs] + l2_r[rs, None]))
+
+    return shifted(survivors, block)
+
+
+def corners_of(shape: Shape) -> np.ndarray:
+    """(3, 8) corners of a box around the shape (its own vertices for a box)."""
+    if isinstance(shape, Box):
+        return shape.vertices().T
+    if isinstance(shape, Sphere):
+        c, r = shape.center, shape.radius
+        e = np.eye(3) * r
+        ends, e1, e2 = np.stack([c - e[2], c + e[2]]), e[0], e[1]
+    else:
+        k = shape.axis
+        e1 = cross(k, [1.0, 0.0, 0.0] if abs(k[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 *= shape.radius / np.linalg.norm(e1)
+        e2 = cross(k, e1)
+        ends = np.stack([shape.c1, shape.c2])
+    return np.array([p + i * e1 + j * e2 for p in ends for i in (-1, 1) for j in (-1, 1)]).T
+
+
+def inner_block(rays: Rays, pin: Pinhole, shape: Shape, block: tuple) -> tuple:
+    """The pixels of ``block`` whose rays may hit the shape: the bounding box of the
+    projection of a box around it (within the block), or the block itself when some
+    corner is not well in front of the camera."""
+    local = pin.axes.T @ (corners_of(shape) - pin.origin[:, None]) / pin.scale[:, None]
+    if not np.all(local[2] < 0.01 * pin.z):
+        return block
+    grid = rays.grid
+    rows_f, cols_f = grid.pixel_of(local[:2] * (pin.z / local[2]))
+    r0, r1, c0, c1 = block_around(grid, rows_f, cols_f)
+    b0, b1, d0, d1 = block
+    r0, r1, c0, c1 = max(r0, b0), min(r1, b1), max(c0, d0), min(c1, d1)
+    return r0, max(r1, r0), c0, max(c1, c0)
 
 
 def ortho_sphere(axes: Axes, s: Sphere, rs: slice, cs: slice):
@@ -150,27 +252,165 @@ def persp_sphere(o, d, s: Sphere):
     return np.where(ok & (disc > 0), t, np.inf), np.int8(0), ok
 
 
-def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, how):
+# Rays this close to parallel to a cylinder's axis (|axis x w|^2) go to the generic kernel.
+ALONG_AXIS = 1e-6
+
+
+def side(q, a, z0, dz, h, disc):
+    """A root t = q / a of a cylinder's side where the ray meets it at 0 < z < h, else inf."""
+    t = q / a
+    z = z0 + t * dz
+    return np.where((disc > 0) & (z > 0) & (z < h) & (t > 0), t, np.inf)
+
+
+def ortho_cylinder(axes: Axes, cyl: Cylinder):
+    """Near hit of parallel rays with a cylinder wholly in front of the camera's plane, as
+    f(rs, cs) -> (t, part), or None when the rays run (nearly) along its axis.
+
+    With dp the part of w across the axis (a = |dp|^2), the ray line passes the axis line
+    at the signed distance s = f.n (n the unit normal to both) and the side's roots are
+    t = (-b -+ sqrt(a (r^2 - s^2))) / a with b = f.dp; the entry cap's t is (z_cap - f.k) / dz
+    and the ray is inside that disc when |b + a t| < sqrt(a (r^2 - s^2)). s, b, f.k and the
+    cap's t and b + a t are all a column part plus a row part. An outside origin enters
+    through the near root or through the entry cap; an open tube may also be met from
+    inside, at the far root.
+    """
+    k, r, h = cyl.axis, cyl.radius, cyl.height
+    dz = float(k @ axes.w)
+    dp = axes.w - dz * k
+    a = float(dp @ dp)
+    if a < ALONG_AXIS:
+        return None
+    n = cross(k, dp)
+    n /= np.linalg.norm(n)
+    f_c, f_r = axes.cols - cyl.c1[:, None], axes.rows
+    s_c, s_r = n @ f_c, n @ f_r
+    nb_c, nb_r = -(dp @ f_c), -(dp @ f_r)  # -b
+    z_c, z_r = k @ f_c, k @ f_r
+    caps = cyl.capped and dz != 0
+    if caps:
+        z_cap, code = (0.0, CAP1) if dz > 0 else (h, CAP2)
+        tc_c, tc_r = (z_cap - z_c) / dz, -z_r / dz
+        u_c, u_r = a * tc_c - nb_c, a * tc_r - nb_r  # b + a t at the cap
+
+    def kernel(rs: slice, cs: slice):
+        s = s_c[None, cs] + s_r[rs, None]
+        disc = (r - s) * (r + s)
+        with np.errstate(invalid="ignore"):
+            root = np.sqrt(a * disc)  # NaN where the line misses the tube
+            nb, z0 = nb_c[None, cs] + nb_r[rs, None], z_c[None, cs] + z_r[rs, None]
+            t = side(nb - root, a, z0, dz, h, disc)
+            if not cyl.capped:
+                return np.fmin(t, side(nb + root, a, z0, dz, h, disc)), np.int8(SIDE)
+            if not caps:
+                return t, np.int8(SIDE)
+            tc = tc_c[None, cs] + tc_r[rs, None]
+            cap = (np.abs(u_c[None, cs] + u_r[rs, None]) < root) & (tc > 0) & (tc < t)
+        return np.where(cap, tc, t), np.where(cap, np.int8(code), np.int8(SIDE))
+
+    return kernel
+
+
+def persp_cylinder(o, d_image, cyl: Cylinder):
+    """Near hit of rays from one origin outside a cylinder, as f(rs, cs) -> (t, part).
+
+    The same geometry as ortho_cylinder() with the origin shared: s sqrt(a) = d.(f x k)
+    (a triple product), b = f.d - (f.k) dz, and only the cap facing the origin can be
+    entered (none when the origin lies between the caps' planes).
+    """
+    k, r, h = cyl.axis, cyl.radius, cyl.height
+    f = o.reshape(3) - cyl.c1
+    fz = float(f @ k)
+    g = cross(f, k).reshape(3, 1, 1)
+    kk, ff = k.reshape(3, 1, 1), f.reshape(3, 1, 1)
+    cap = None
+    if cyl.capped and fz < 0:
+        cap = (0.0 - fz, CAP1)
+    elif cyl.capped and fz > h:
+        cap = (h - fz, CAP2)
+
+    def kernel(rs: slice, cs: slice):
+        d = d_image[:, rs, cs]
+        dz = dot(kk, d)
+        dp = d - dz * kk
+        a = dot(dp, dp)
+        b = dot(ff, d) - fz * dz
+        ss = dot(g, d)  # s sqrt(a)
+        ra = np.sqrt(a) * r
+        adisc = (ra - ss) * (ra + ss)  # a (r^2 - s^2)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            root = np.sqrt(adisc)
+            t = side(-b - root, a, fz, dz, h, adisc)
+            if not cyl.capped:
+                return np.fmin(t, side(-b + root, a, fz, dz, h, adisc)), np.int8(SIDE)
+            if cap is None:
+                return t, np.int8(SIDE)
+            tc = cap[0] / dz
+            inside = (np.abs(b + a * tc) < root) & (tc > 0) & (tc < t)
+        return np.where(inside, tc, t), np.where(inside, np.int8(cap[1]), np.int8(SIDE))
+
+    return kernel
+
+
+def persp_box(o, d, box: Box, grad: np.ndarray):
+    """Near hit of rays from one origin outside a box: the generic slabs with the origin's
+    local coordinates shared and every hit an entry (the generic kernel's bits)."""
+    rel = o - box.apex.reshape(3, 1, 1)
+    near = far = part = None
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        for i in range(3):
+            g = grad[i].reshape(3, 1, 1)
+            s0, ds = dot(g, rel), dot(g, d)
+            ta, tb = -s0 / ds, (1 - s0) / ds  # +-inf where ds = 0; NaN on the face plane
+            lo, hi = np.fmin(ta, tb), np.fmax(ta, tb)
+            entry = np.where(ds > 0, np.int8(-(i + 1)), np.int8(i + 1))
+            if near is None:
+                near, far, part = lo, hi, entry
+                continue
+            part = np.where(lo > near, entry, part)  # the first axis on a tie, as argmax
+            near, far = np.maximum(near, lo), np.minimum(far, hi)
+    return np.where((near < far) & (near > 0), near, np.inf), part
+
+
+def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, pin: Pinhole | None, how,
+           block: tuple):  # fmt: skip
     """The specialised kernel for this object on this frame, or None for the generic one.
 
-    Returns (f, culls): f(rs, cs) -> (t, part) and, if ``culls``, (t, part, ok) with
-    the seed's cull survivors of the block (the caller culls otherwise).
+    Returns (f, culls): f(rs, cs) -> (t, part) over frame slices of ``block`` and, if
+    ``culls``, (t, part, ok) with the seed's cull survivors (the caller culls otherwise).
     """
     if axes is not None:
         if how == "codes":
             return None
         front = shape.extent(axes.w, bounds)[0] - axes.z  # how far beyond the camera plane
+        sub = axes.within(block)
+        kernel = None
         if isinstance(shape, Sphere) and front >= shape.radius:
-            return (lambda rs, cs: ortho_sphere(axes, shape, rs, cs)), False
-        if isinstance(shape, Box) and front > 1e-9 * (1 + abs(axes.z)):
-            slabs = box_slabs(axes, shape)
+            kernel = lambda rs, cs: ortho_sphere(sub, shape, rs, cs)  # noqa: E731
+        elif isinstance(shape, Box) and front > 1e-9 * (1 + abs(axes.z)):
+            slabs = box_slabs(sub, shape)
             if slabs is not None:
-                return (lambda rs, cs: ortho_box(slabs, rs, cs)), False
-        return None
-    if rays.parallel or rays.grid is None or not isinstance(shape, Sphere):
+                kernel = lambda rs, cs: ortho_box(slabs, rs, cs)  # noqa: E731
+        elif isinstance(shape, Cylinder) and front >= shape.bounding_sphere()[1]:
+            kernel = ortho_cylinder(sub, shape)
+        return (shifted(kernel, block), False) if kernel is not None else None
+    if pin is None:
         return None
     o = rays.o.reshape(3, 1, 1)
-    if norm(o - shape.center.reshape(3, 1, 1)).item() <= shape.radius * (1 + 1e-9):
-        return None  # the camera inside (or on) the sphere: the far root, generic kernel
     d = rays.d.reshape(3, *rays.shape)
-    return (lambda rs, cs: persp_sphere(o, d[:, rs, cs], shape)), True
+    if isinstance(shape, Sphere):
+        if norm(o - shape.center.reshape(3, 1, 1)).item() <= shape.radius * (1 + 1e-9):
+            return None  # the camera inside (or on) the sphere: the far root, generic kernel
+        return (lambda rs, cs: persp_sphere(o, d[:, rs, cs], shape)), True
+    if isinstance(shape, Box):
+        grad = np.linalg.inv(shape.edges.T)
+        local = grad @ (pin.origin - shape.apex)
+        if np.all((local > -1e-9) & (local < 1 + 1e-9)):
+            return None  # the camera inside (or on) the box: exits too, generic kernel
+        return (lambda rs, cs: persp_box(o, d[:, rs, cs], shape, grad)), False
+    f = pin.origin - shape.c1
+    z, rho = f @ shape.axis, np.linalg.norm(f - (f @ shape.axis) * shape.axis)
+    margin = 1e-9 * (1 + shape.height + shape.radius)
+    if rho <= shape.radius + margin and -margin <= z <= shape.height + margin:
+        return None  # the camera inside (or on) the cylinder: generic kernel
+    return persp_cylinder(o, d, shape), False

@@ -20,7 +20,7 @@ from .shapes import Bounds, Shape, rect
 MARGIN = 1  # pixels
 
 
-def _block(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> tuple[int, int, int, int]:
+def block_around(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> tuple[int, int, int, int]:
     """Integer [r0, r1) x [c0, c1) around fractional pixel coordinates, clipped."""
     r0 = int(max(np.floor(rows_f.min()) - MARGIN, 0))
     r1 = int(min(np.ceil(rows_f.max()) + MARGIN + 1, grid.rows))
@@ -55,7 +55,7 @@ def block(rays: Rays, shape: Shape, bounds: Bounds) -> tuple[int, int, int, int]
         lx = (np.array([x0, x1]) - origin @ u) / scale[0]
         ly = (np.array([y0, y1]) - origin @ v) / scale[1]
         rows_f, cols_f = grid.pixel_of(np.stack([np.repeat(lx, 2), np.tile(ly, 2)]))
-        return _block(grid, rows_f, cols_f)
+        return block_around(grid, rows_f, cols_f)
     centre, radius = shape.bounding_sphere()
     local = unit_axes.T @ (centre - origin) / scale  # camera space
     r_local = radius / scale.min()
@@ -71,7 +71,7 @@ def block(rays: Rays, shape: Shape, bounds: Bounds) -> tuple[int, int, int, int]
     )
     xy = corners[:2] * (z_plane / corners[2])
     rows_f, cols_f = grid.pixel_of(xy)
-    return _block(grid, rows_f, cols_f)
+    return block_around(grid, rows_f, cols_f)
 
 
 def block_pieces(rays: Rays, shape: Shape, bounds: Bounds) -> Iterator[np.ndarray]:

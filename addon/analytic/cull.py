@@ -26,7 +26,7 @@ import numpy as np
 from .blocks import block_pieces
 from .intersect import dot
 from .rays import Rays, chunks
-from .shapes import Bounds, Cylinder, Shape, Sphere, rect
+from .shapes import Bounds, Cylinder, Shape, Sphere, cross, rect
 
 CANDIDATE, RECT, DISC, SPHERE, BEHIND = 0, 1, 2, 3, 4
 REASONS = {
@@ -61,7 +61,7 @@ def image_disc(shape: Shape, rays: Rays, bounds: Bounds) -> tuple[np.ndarray, fl
     """Centre (2,) and radius of a disc that holds the shape's projection, when the seed has one."""
     u, v, w = rays.frame
     if isinstance(shape, Cylinder):
-        tilt = float(np.linalg.norm(np.cross(shape.axis, w)))
+        tilt = float(np.linalg.norm(cross(shape.axis, w)))
         if tilt > PARALLEL_AXIS:
             return None
         mid = (shape.c1 + shape.c2) / 2

@@ -161,6 +161,7 @@ class Packed:
                 raise TypeError(f"not a primitive: {s!r}")
         for name in ("center", "radius", "axis", "height", "grad"):
             setattr(self, name, getattr(self, name).astype(dtype))
+        self.exact = dtype == np.float64
 
     def params(self, j, ndim: int = 2):
         """The parameters of objects ``j``: an index array (one object per pair), or one
@@ -211,18 +212,19 @@ def intersect(packed: Packed, o, d, obj) -> tuple[np.ndarray, np.ndarray]:
     return t, part
 
 
-def sphere_surface(p, c, r):
-    """Point re-projected onto the sphere and its unit outward normal.
+def sphere_surface(p, c, r, out=None):
+    """Point re-projected onto the sphere (into ``out`` if given) and its unit outward normal.
 
     (p - c) / r has length about 1 at a hit: normalised without under- or overflow.
     """
     a = (p - c) / r
     n = a / norm(a)
-    return c + r * n, n
+    return np.add(c, r * n, out=out), n
 
 
-def cylinder_surface(p, c1, k, height, r, part):
-    """Point snapped onto the part that was hit (side or end disc) and its outward normal."""
+def cylinder_surface(p, c1, k, height, r, part, out=None):
+    """Point snapped onto the part that was hit (side or end disc; into ``out`` if given)
+    and its outward normal."""
     rel = p - c1
     z = dot(rel, k)
     radial = rel - z * k
@@ -234,7 +236,7 @@ def cylinder_surface(p, c1, k, height, r, part):
     n = np.where(on_side, side_n, np.where(on_cap1, -1.0, 1.0) * k)
     z_snap = np.where(on_side, z, np.where(on_cap1, 0.0, height))
     radial = np.where(on_side, r * side_n, radial)
-    return c1 + z_snap * k + radial, n
+    return np.add(c1 + z_snap * k, radial, out=out), n
 
 
 def box_normal(grad, face):
@@ -248,13 +250,14 @@ def box_normal(grad, face):
 FACES = np.array([-3, -2, -1, 1, 2, 3], np.int8)  # box part codes; index = code + 3 - (code > 0)
 
 
-def surface_of(kind, params, p, part) -> tuple[np.ndarray, np.ndarray]:
-    """Points and normals of hits p (3, k) on objects of one kind with these parameters."""
+def surface_of(kind, params, p, part, out=None) -> tuple[np.ndarray, np.ndarray]:
+    """Points (into ``out`` if given; a box's are p itself) and normals of hits p (3, k)
+    on objects of one kind with these parameters."""
     _, c, r, axis, height, _, grad = params
     if kind == SPHERE:
-        return sphere_surface(p, c, r)
+        return sphere_surface(p, c, r, out)
     if kind == CYLINDER:
-        return cylinder_surface(p, c, axis, height, r, part)
+        return cylinder_surface(p, c, axis, height, r, part, out)
     if grad.shape[-1] == 1 and len(part) > len(FACES):  # one box: its six normals, looked up
         table = box_normal(grad, FACES)
         return p, table[:, part + 3 - (part > 0)]
@@ -273,7 +276,10 @@ def surface(packed: Packed, o, d, t, obj, part) -> tuple[np.ndarray, np.ndarray]
     return p, n + 0.0  # + 0.0 turns -0.0 into 0.0
 
 
-def surface_one(packed: Packed, j: int, o, d, t, part) -> tuple[np.ndarray, np.ndarray]:
-    """surface() for hits on the one object ``j`` (o or d per hit), its parameters broadcast."""
-    p, n = surface_of(packed.kind[j], packed.params(j), o + t * d, part)
-    return p, n + 0.0
+def surface_one(packed: Packed, j: int, o, d, t, part, point, normal) -> None:
+    """surface() for hits on the one object ``j`` (o or d per hit), its parameters
+    broadcast, written into ``point`` and ``normal`` (3, k)."""
+    kind = packed.kind[j]
+    p = np.add(o, t * d, out=point if kind == BOX else None)
+    _, n = surface_of(kind, packed.params(j), p, part, point)
+    np.add(n, 0.0, out=normal)  # + 0.0 turns -0.0 into 0.0

@@ -20,6 +20,13 @@ Bounds = Literal["seed", "tight"]
 BOUNDS_MODES: tuple[str, ...] = ("seed", "tight")
 
 
+def cross(a, b) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs tens of microseconds a call)."""
+    a0, a1, a2 = (float(x) for x in a)
+    b0, b1, b2 = (float(x) for x in b)
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def _vec(value, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64).reshape(3)
     if not np.all(np.isfinite(arr)):
@@ -71,19 +78,21 @@ class Cylinder:
         r = float(self.radius)
         if not (np.isfinite(r) and r > 0):
             raise ValueError(f"radius must be positive and finite, got {self.radius}")
+        object.__setattr__(self, "_height", float(np.linalg.norm(self.c2 - self.c1)))
         if not self.height > 0:
             raise ValueError("c1 and c2 must differ")
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "capped", bool(self.capped))
+        object.__setattr__(self, "_axis", (self.c2 - self.c1) / self.height)
 
     @property
     def height(self) -> float:
-        return float(np.linalg.norm(self.c2 - self.c1))
+        return self._height
 
     @property
     def axis(self) -> np.ndarray:
         """Unit vector from c1 to c2."""
-        return (self.c2 - self.c1) / self.height
+        return self._axis
 
     def params(self) -> dict:
         return {"c1": self.c1.tolist(), "c2": self.c2.tolist(), "radius": self.radius}
@@ -94,7 +103,7 @@ class Cylinder:
             reach = self.radius
         else:
             # An end disc of unit normal k reaches r*sin(angle(k, axis)) = r*|k x axis|.
-            reach = self.radius * float(np.linalg.norm(np.cross(self.axis, axis)))
+            reach = self.radius * float(np.linalg.norm(cross(self.axis, axis)))
         return min(a, b) - reach, max(a, b) + reach
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
