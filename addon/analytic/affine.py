@@ -27,7 +27,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .blocks import block_around, camera_axes
 from .intersect import CAP1, CAP2, SIDE, dot, norm
 from .rays import Rays
 from .shapes import Box, Cylinder, Shape, Sphere, cross
@@ -75,9 +74,9 @@ def axes_of(rays: Rays) -> Axes | None:
     """The separable parts of an orthographic camera frame, or None when it has none."""
     grid = rays.grid
     tr, _, bl, tl = grid.corners
-    if not rays.parallel or not (tr[1] == tl[1] and bl[0] == tl[0]) or camera_axes(grid) is None:
+    if not rays.parallel or not (tr[1] == tl[1] and bl[0] == tl[0]) or grid.unit_axes is None:
         return None
-    cols, rows = grid.axes()
+    cols, rows = grid.parts()
     u, v, w = rays.frame
     x = rays.image_xy(cols + rows[:, :1])[0]
     y = rays.image_xy(cols[:, :1] + rows)[1]
@@ -111,7 +110,7 @@ def pinhole_of(rays: Rays) -> Pinhole | None:
     if rays.parallel or grid is None:
         return None
     tr, _, bl, tl = grid.corners
-    axes = camera_axes(grid)
+    axes = grid.unit_axes
     if not (tr[1] == tl[1] and bl[0] == tl[0]) or axes is None:
         return None
     fx = (np.arange(grid.cols) * grid.stride + 0.5) / grid.width
@@ -145,38 +144,6 @@ def conic(pin: Pinhole, shape: Shape, block: tuple):
     return shifted(survivors, block)
 
 
-def corners_of(shape: Shape) -> np.ndarray:
-    """(3, 8) corners of a box around the shape (its own vertices for a box)."""
-    if isinstance(shape, Box):
-        return shape.vertices().T
-    if isinstance(shape, Sphere):
-        c, r = shape.center, shape.radius
-        e = np.eye(3) * r
-        ends, e1, e2 = np.stack([c - e[2], c + e[2]]), e[0], e[1]
-    else:
-        k = shape.axis
-        e1 = cross(k, [1.0, 0.0, 0.0] if abs(k[0]) < 0.9 else [0.0, 1.0, 0.0])
-        e1 *= shape.radius / np.linalg.norm(e1)
-        e2 = cross(k, e1)
-        ends = np.stack([shape.c1, shape.c2])
-    return np.array([p + i * e1 + j * e2 for p in ends for i in (-1, 1) for j in (-1, 1)]).T
-
-
-def inner_block(rays: Rays, pin: Pinhole, shape: Shape, block: tuple) -> tuple:
-    """The pixels of ``block`` whose rays may hit the shape: the bounding box of the
-    projection of a box around it (within the block), or the block itself when some
-    corner is not well in front of the camera."""
-    local = pin.axes.T @ (corners_of(shape) - pin.origin[:, None]) / pin.scale[:, None]
-    if not np.all(local[2] < 0.01 * pin.z):
-        return block
-    grid = rays.grid
-    rows_f, cols_f = grid.pixel_of(local[:2] * (pin.z / local[2]))
-    r0, r1, c0, c1 = block_around(grid, rows_f, cols_f)
-    b0, b1, d0, d1 = block
-    r0, r1, c0, c1 = max(r0, b0), min(r1, b1), max(c0, d0), min(c1, d1)
-    return r0, max(r1, r0), c0, max(c1, c0)
-
-
 def ortho_sphere(axes: Axes, s: Sphere, rs: slice, cs: slice):
     """Near hit of parallel rays with a sphere wholly in front of the camera's plane."""
     u_c, v_c = s.center @ axes.u, s.center @ axes.v
@@ -193,7 +160,7 @@ def ortho_sphere(axes: Axes, s: Sphere, rs: slice, cs: slice):
 def box_slabs(axes: Axes, box: Box):
     """Per local axis: (column part, row part) of the slab entry and exit distances, and
     the entry face's part code; None if a slab is too close to parallel to the rays."""
-    grad = np.linalg.inv(box.edges.T)
+    grad = box.grad
     slabs = []
     for i in range(3):
         ds = grad[i] @ axes.w
@@ -403,7 +370,7 @@ def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, pin: Pinhole | N
             return None  # the camera inside (or on) the sphere: the far root, generic kernel
         return (lambda rs, cs: persp_sphere(o, d[:, rs, cs], shape)), True
     if isinstance(shape, Box):
-        grad = np.linalg.inv(shape.edges.T)
+        grad = shape.grad
         local = grad @ (pin.origin - shape.apex)
         if np.all((local > -1e-9) & (local < 1 + 1e-9)):
             return None  # the camera inside (or on) the box: exits too, generic kernel

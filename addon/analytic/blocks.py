@@ -15,7 +15,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from .rays import CHUNK, Grid, Rays
-from .shapes import Bounds, Shape, rect
+from .shapes import Bounds, Box, Shape, Sphere, cross, rect
 
 MARGIN = 1  # pixels
 
@@ -29,21 +29,86 @@ def block_around(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> tuple[in
     return r0, max(r1, r0), c0, max(c1, c0)
 
 
-def camera_axes(grid: Grid) -> tuple[np.ndarray, np.ndarray] | None:
-    """The camera's world unit axes (columns) and their lengths, if its matrix has no shear."""
-    m3 = grid.matrix[:3, :3]
-    gram = m3.T @ m3
-    scale = np.sqrt(np.diag(gram))
-    if np.abs(gram - np.diag(np.diag(gram))).max() > 1e-6 * scale.max() ** 2:
-        return None
-    return m3 / scale, scale
+def blocks_around(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> np.ndarray:
+    """block_around() for many objects: (m, k) fractional coordinates -> (m, 4) blocks."""
+    r0 = np.maximum(np.floor(rows_f.min(axis=1)) - MARGIN, 0)
+    r1 = np.minimum(np.ceil(rows_f.max(axis=1)) + MARGIN + 1, grid.rows)
+    c0 = np.maximum(np.floor(cols_f.min(axis=1)) - MARGIN, 0)
+    c1 = np.minimum(np.ceil(cols_f.max(axis=1)) + MARGIN + 1, grid.cols)
+    return np.stack([r0, np.maximum(r1, r0), c0, np.maximum(c1, c0)], axis=1).astype(int)
+
+
+def corners_around(shape: Shape) -> np.ndarray:
+    """(8, 3) corners of a box around the shape (a box's own vertices)."""
+    if isinstance(shape, Box):
+        return shape.vertices()
+    if isinstance(shape, Sphere):
+        c, e1, e2, e3 = shape.center, *np.eye(3) * shape.radius
+        ends = np.stack([c - e3, c + e3])
+    else:
+        k = shape.axis
+        e1 = cross(k, [1.0, 0.0, 0.0] if abs(k[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 *= shape.radius / np.linalg.norm(e1)
+        e2 = cross(k, e1)
+        ends = np.stack([shape.c1, shape.c2])
+    return np.array([p + i * e1 + j * e2 for p in ends for i in (-1, 1) for j in (-1, 1)])
+
+
+def perspective_blocks(rays: Rays, shapes: list[Shape]) -> tuple[np.ndarray, np.ndarray]:
+    """(m, 4) blocks of a perspective frame for every object at once: where its bounding
+    sphere projects (the seed's test may pass there), and within that where a box around
+    it projects (a ray may hit it there).
+
+    A sphere's projection is bounded along the frame's x by the two planes through the
+    camera and its Y axis that touch the sphere, x = k z with
+    k = (x z -+ r sqrt(x^2 + z^2 - r^2)) / (z^2 - r^2) in camera space; likewise along y.
+    """
+    grid = rays.grid
+    m = len(shapes)
+    full = np.tile([0, grid.rows, 0, grid.cols], (m, 1))
+    if grid.unit_axes is None or not m:  # a sheared camera: every pixel is tested
+        return full, full.copy()
+    unit_axes, scale = grid.unit_axes
+    origin = grid.matrix[:3, 3]
+    z_plane = grid.corners[0, 2]  # the frame plane, z < 0 in front of the camera
+    spheres = [s.bounding_sphere() for s in shapes]
+    centre = np.array([c for c, _ in spheres])
+    local = (centre - origin) @ unit_axes / scale  # camera space
+    r = np.array([radius for _, radius in spheres]) / scale.min()
+    x, y, z = local.T
+    ahead = z + r <= 0.01 * z_plane  # well in front: the projection is bounded
+    with np.errstate(invalid="ignore", divide="ignore"):
+        denom = z * z - r * r
+        ends = []
+        for a in (x, y):
+            root = r * np.sqrt(a * a + denom)
+            ends.append(np.stack([(a * z - root) / denom, (a * z + root) / denom], 1) * z_plane)
+    ends = [np.where(ahead[:, None], e, 0.0) for e in ends]
+    rows_f, cols_f = grid.pixel_of(np.stack([ends[0].ravel(), ends[1].ravel()]))
+    outer = blocks_around(grid, rows_f.reshape(m, 2), cols_f.reshape(m, 2))
+    outer[~ahead] = full[~ahead]
+    outer[z - r >= 0] = 0  # wholly behind the camera
+    corners = (np.stack([corners_around(s) for s in shapes]) - origin) @ unit_axes / scale
+    in_front = np.all(corners[..., 2] < 0.01 * z_plane, axis=1)
+    depth = np.where(in_front[:, None], corners[..., 2], -1.0)
+    xy = corners[..., :2] * (z_plane / depth)[..., None]
+    rows_f, cols_f = grid.pixel_of(np.stack([xy[..., 0].ravel(), xy[..., 1].ravel()]))
+    inner = blocks_around(grid, rows_f.reshape(m, 8), cols_f.reshape(m, 8))
+    inner[~in_front] = outer[~in_front]
+    inner[:, 0] = np.maximum(inner[:, 0], outer[:, 0])
+    inner[:, 1] = np.minimum(inner[:, 1], outer[:, 1])
+    inner[:, 2] = np.maximum(inner[:, 2], outer[:, 2])
+    inner[:, 3] = np.minimum(inner[:, 3], outer[:, 3])
+    inner[:, 1] = np.maximum(inner[:, 1], inner[:, 0])
+    inner[:, 3] = np.maximum(inner[:, 3], inner[:, 2])
+    return outer, inner
 
 
 def block(rays: Rays, shape: Shape, bounds: Bounds) -> tuple[int, int, int, int]:
     """The pixel block [r0, r1) x [c0, c1) of a camera grid that may reach ``shape``."""
     grid = rays.grid
     full = (0, grid.rows, 0, grid.cols)
-    axes = camera_axes(grid)
+    axes = grid.unit_axes
     if axes is None:  # a sheared camera: no shortcut, every pixel is tested
         return full
     unit_axes, scale = axes

@@ -38,7 +38,7 @@ def surface_parts(shape: Shape, points: np.ndarray) -> tuple[np.ndarray, np.ndar
         normals = np.stack([side_n, np.broadcast_to(-k, p.shape), np.broadcast_to(k, p.shape)], 1)
         return dist, normals
     if isinstance(shape, Box):
-        grad = np.linalg.inv(shape.edges.T)  # row i: gradient of the local coordinate s_i
+        grad = shape.grad  # row i: gradient of the local coordinate s_i
         height = 1.0 / np.linalg.norm(grad, axis=1)  # distance between opposite faces
         s = (p - shape.apex) @ grad.T
         excess = np.maximum(np.maximum(-s, s - 1), 0) * height  # outside the slab, per axis
@@ -74,5 +74,5 @@ def contains(shape: Shape, points: np.ndarray) -> np.ndarray:
         z = rel @ shape.axis
         rho = np.linalg.norm(rel - z[:, None] * shape.axis, axis=1)
         return (z > 0) & (z < shape.height) & (rho < shape.radius)
-    s = (p - shape.apex) @ np.linalg.inv(shape.edges.T).T
+    s = (p - shape.apex) @ shape.grad.T
     return np.all((s > 0) & (s < 1), axis=1)

@@ -3,22 +3,22 @@
 The frame's rays are viewed as (3, rows, cols) images (or one shared origin or
 direction), so an object's block is a slice of them: no ray is gathered, and the depth
 buffer, the winning object and the hit part are (rows, cols) images updated through
-the same slices. The seed's culling tests and the intersection run on the block's
-pixels with the object's parameters broadcast, with the formulas of the simple path,
-hence the same bits. Normals are computed at the end for the winning pixels only,
-object by object.
+the same slices. Per object a Plan says which block the seed's tests may pass (its
+candidates), where inside it a ray may hit, how the block is culled (the seed's tests,
+in the separable forms of ``affine`` where the frame allows) and which kernel intersects
+it (``affine``'s, or the generic one of ``intersect``). Points and normals are computed
+at the end for the winning pixels only, a band of rows and a kind of object at a time.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import affine, cull
-from .blocks import block
-from .intersect import Packed, intersect_one, surface_one
+from .blocks import block, perspective_blocks
+from .intersect import Packed, intersect_one, surface_kind
 from .rays import CHUNK, Rays
 from .shapes import Bounds, Shape, Sphere, rect
 
@@ -33,7 +33,6 @@ class Frame:
     candidates: np.ndarray
     candidate_objects: np.ndarray  # (m,) bool: some pixel survived culling for the object
     blocks: list  # (r0, r1, c0, c1) per object: where its hits may be
-    tiles: list  # the bands of rows the work was shared in
 
 
 def images(rays: Rays, a: np.ndarray) -> np.ndarray:
@@ -76,9 +75,11 @@ def pick(a: np.ndarray, rs: slice, cs: slice, mask: np.ndarray) -> np.ndarray:
 
 
 def span(inside: np.ndarray) -> tuple[int, int]:
-    """[first, last + 1) of the set entries of a monotone mask (an interval)."""
-    idx = np.flatnonzero(inside)
-    return (int(idx[0]), int(idx[-1]) + 1) if len(idx) else (0, 0)
+    """[first, last + 1) of the set entries of a mask that holds one interval."""
+    if not inside.any():
+        return 0, 0
+    first = int(inside.argmax())
+    return first, len(inside) - int(inside[::-1].argmax())
 
 
 @dataclass
@@ -93,7 +94,7 @@ class Plan:
 
 
 def plan(rays: Rays, shapes: list[Shape], j: int, bounds: Bounds, packed: Packed, views,
-         axes, pin) -> Plan:  # fmt: skip
+         axes, pin, blocks) -> Plan:  # fmt: skip
     """Blocks, culling and kernel of object ``j``: the frame's structure where it helps,
     the seed's per-pixel tests and the generic kernel elsewhere."""
     shape = shapes[j]
@@ -126,14 +127,12 @@ def plan(rays: Rays, shapes: list[Shape], j: int, bounds: Bounds, packed: Packed
 
                 survivors = affine.shifted(survivors, b)
     else:
-        b = block(rays, shape, bounds)
+        b = tuple(blocks[0][j]) if blocks is not None else block(rays, shape, bounds)
         if pin is not None and (test := affine.conic(pin, shape, b)) is not None:
             how, survivors = "conic", test
     chosen = affine.choose(rays, shape, bounds, axes, pin, how, b) if packed.exact else None
     kernel, culls = chosen if chosen is not None else (generic, False)
-    inner = b
-    if pin is not None and not isinstance(shape, Sphere):
-        inner = affine.inner_block(rays, pin, shape, b)
+    inner = tuple(blocks[1][j]) if blocks is not None and not isinstance(shape, Sphere) else b
     return Plan(b, inner, None if culls else survivors, kernel, culls)
 
 
@@ -142,35 +141,6 @@ def overlap(rs: slice, cs: slice, b: tuple) -> tuple[slice, slice] | None:
     r0, r1 = max(rs.start, b[0]), min(rs.stop, b[1])
     c0, c1 = max(cs.start, b[2]), min(cs.stop, b[3])
     return (slice(r0, r1), slice(c0, c1)) if r0 < r1 and c0 < c1 else None
-
-
-def clip(b: tuple, lo: int, hi: int) -> tuple:
-    """Block ``b`` within rows [lo, hi)."""
-    r0, r1 = max(b[0], lo), min(b[1], hi)
-    return r0, max(r1, r0), b[2], b[3]
-
-
-def tiles(blocks: list, rows: int, count: int) -> list[tuple[int, int]]:
-    """Row ranges of about the same work (pixels of blocks), one per thread."""
-    change = np.zeros(rows + 1)
-    for r0, r1, c0, c1 in blocks:
-        if r1 > r0 and c1 > c0:
-            change[r0] += c1 - c0
-            change[r1] -= c1 - c0
-    work = np.cumsum(np.cumsum(change[:-1]))
-    if count <= 1 or not len(work) or work[-1] <= 0:
-        return [(0, rows)]
-    cuts = [0, *(int(np.searchsorted(work, work[-1] * i / count)) for i in range(1, count)), rows]
-    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:], strict=True) if b > a]
-
-
-def each(work, items, threads: int):
-    """work(item) for every item, on up to ``threads`` threads; the results in order."""
-    items = list(items)
-    if threads <= 1 or len(items) <= 1:
-        return [work(i) for i in items]
-    with ThreadPoolExecutor(min(threads, len(items))) as pool:
-        return list(pool.map(work, items))
 
 
 class DepthPass:
@@ -186,7 +156,8 @@ class DepthPass:
         self.part = np.zeros((rows, cols), np.int8)
         self.candidates = np.zeros((rows, cols), np.int32)
         axes, pin = affine.axes_of(rays), affine.pinhole_of(rays)
-        self.plans = [plan(rays, shapes, j, bounds, packed, views, axes, pin)
+        blocks = perspective_blocks(rays, shapes) if not rays.parallel else None
+        self.plans = [plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
                       for j in range(len(shapes))]  # fmt: skip
 
     def band(self, j: int, rs: slice, cs: slice) -> bool:
@@ -215,31 +186,33 @@ class DepthPass:
         self.candidates[rs, cs] += ok
         return bool(ok.any())
 
-    def tile(self, rows: tuple[int, int]) -> np.ndarray:
-        """Every object over rows [lo, hi) of the frame; which had candidates there."""
+    def run(self) -> np.ndarray:
+        """Every object over its block, in order; which had candidates."""
         seen = np.zeros(len(self.plans), bool)
         for j, p in enumerate(self.plans):
-            for rs, cs in bands(clip(p.block, *rows)):
+            for rs, cs in bands(p.block):
                 seen[j] |= self.band(j, rs, cs)
         return seen
 
 
-def nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed, cast: Rays,
-            threads: int = 1) -> Frame:  # fmt: skip
+def nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
+            cast: Rays) -> Frame:  # fmt: skip
     """The depth pass: every object on its block, in object order (a tie keeps the earlier
-    object). ``cast`` holds the rays in the working precision. With threads the frame is
-    cut into bands of rows of about equal work, one per thread: each owns its pixels."""
+    object). ``cast`` holds the rays in the working precision.
+
+    One thread: numpy's calls on blocks of this size hold the GIL long enough that two
+    threads were measured slower than one here (the benchmark's notes).
+    """
     run = DepthPass(rays, shapes, bounds, packed, cast)
-    parts = tiles([p.block for p in run.plans], rays.shape[0], threads)
-    seen = each(run.tile, parts, threads)
-    return Frame(run.depth, run.winner, run.part, run.candidates, np.logical_or.reduce(seen),
-                 [p.inner for p in run.plans], parts)  # fmt: skip
+    seen = run.run()
+    return Frame(run.depth, run.winner, run.part, run.candidates, seen,
+                 [p.inner for p in run.plans])  # fmt: skip
 
 
 @dataclass
 class Hits:
-    """The winning pixels, grouped by object (row by row within it): what a nearest-only
-    Trace of a frame holds; ``nearest`` finds a pixel's hit."""
+    """The winning pixels, a band of rows at a time and grouped by kind within it: what a
+    nearest-only Trace of a frame holds; ``nearest`` finds a pixel's hit."""
 
     ray: np.ndarray  # flat pixel index
     obj: np.ndarray
@@ -249,37 +222,40 @@ class Hits:
     nearest: np.ndarray  # per pixel: index into the hits, -1 for none
 
 
-def hits(rays: Rays, packed: Packed, frame: Frame, threads: int = 1) -> Hits:
-    """The winning pixels with their points and normals, object by object over its block
-    (its parameters broadcast, no gathers), each written to one stretch of the output;
-    the frame's bands of rows of the depth pass in turn, one per thread."""
+def hits(rays: Rays, packed: Packed, frame: Frame, size: int = 4 * CHUNK) -> Hits:
+    """The winning pixels with their points and normals.
+
+    A band of frame rows at a time and one kind of object at a time, so the cost follows
+    the pixels, not the objects: the kind's winning pixels are picked out of the band by
+    a mask and each hit's parameters looked up by its object.
+    """
     o, d = images(rays, rays.o), images(rays, rays.d)
     rows, cols = frame.depth.shape
-    counts = [int(np.count_nonzero(frame.winner[a:b] >= 0)) for a, b in frame.tiles]
-    count = sum(counts)
+    count = int(np.count_nonzero(frame.winner >= 0))
     out = Hits(np.empty(count, np.int64), np.empty(count, np.int64), np.empty(count),
                np.empty((3, count)), np.empty((3, count)), np.full(rows * cols, -1))  # fmt: skip
     nearest = out.nearest.reshape(rows, cols)
-    index = np.arange(rows * cols).reshape(rows, cols)  # flat pixel index
-
-    def tile(item) -> None:
-        (lo, hi), done = item
-        for j in np.flatnonzero(frame.candidate_objects):
-            for rs, cs in bands(clip(frame.blocks[j], lo, hi), 2 * CHUNK):
-                mine = frame.winner[rs, cs] == j
-                k = int(np.count_nonzero(mine))
-                if not k:
-                    continue
-                here = slice(done, done + k)
-                done += k
-                out.ray[here] = index[rs, cs][mine]
-                out.obj[here] = j
-                out.t[here] = frame.depth[rs, cs][mine]
-                nearest[rs, cs][mine] = np.arange(here.start, here.stop)
-                surface_one(packed, j, pick(o, rs, cs, mine), pick(d, rs, cs, mine),
-                            out.t[here], frame.part[rs, cs][mine],
-                            out.point[:, here], out.normal[:, here])  # fmt: skip
-
-    starts = np.cumsum([0, *counts[:-1]]).tolist()
-    each(tile, zip(frame.tiles, starts, strict=True), threads)
+    kind_of = np.append(packed.kind, -1).astype(np.int8)  # winner -1 (no hit) is kind -1
+    step = max(1, size // max(cols, 1))
+    done = 0
+    for r0 in range(0, rows, step):
+        rs, cs = slice(r0, min(r0 + step, rows)), slice(0, cols)
+        winner = frame.winner[rs]
+        kinds = kind_of.take(winner)
+        for kind in np.unique(packed.kind):
+            mine = kinds == kind
+            k = int(np.count_nonzero(mine))
+            if not k:
+                continue
+            here = slice(done, done + k)
+            done += k
+            out.ray[here] = np.flatnonzero(mine)
+            out.ray[here] += r0 * cols
+            obj = out.obj[here]
+            obj[:] = winner[mine]
+            out.t[here] = frame.depth[rs][mine]
+            nearest[rs][mine] = np.arange(here.start, here.stop)
+            surface_kind(packed, kind, obj, pick(o, rs, cs, mine), pick(d, rs, cs, mine),
+                         out.t[here], frame.part[rs][mine],
+                         out.point[:, here], out.normal[:, here])  # fmt: skip
     return out

@@ -156,12 +156,29 @@ class Packed:
                 self.axis[:, j], self.height[j], self.capped[j] = s.axis, s.height, s.capped
             elif isinstance(s, Box):
                 self.center[:, j] = s.apex
-                self.grad[:, :, j] = np.linalg.inv(s.edges.T)
+                self.grad[:, :, j] = s.grad
             else:
                 raise TypeError(f"not a primitive: {s!r}")
         for name in ("center", "radius", "axis", "height", "grad"):
             setattr(self, name, getattr(self, name).astype(dtype))
         self.exact = dtype == np.float64
+        # Every box face's unit normal, (3, 6 m): column 6 j + face_index(part).
+        self.face_normals = np.zeros((3, len(FACES) * m))
+        boxes = np.flatnonzero(self.kind == BOX)
+        if len(boxes):
+            grads = np.repeat(self.grad[:, :, boxes], len(FACES), axis=2)
+            cols = (len(FACES) * boxes[:, None] + np.arange(len(FACES))).ravel()
+            self.face_normals[:, cols] = box_normal(grads, np.tile(FACES, len(boxes))) + 0.0
+
+    def gathered(self, kind, obj):
+        """params() of one kind's objects per hit, only what that kind's surface needs."""
+        take = lambda a: a.take(obj, axis=-1)  # noqa: E731
+        if kind == SPHERE:
+            return kind, take(self.center), take(self.radius), None, None, None, None
+        if kind == CYLINDER:
+            return (kind, take(self.center), take(self.radius), take(self.axis),
+                    take(self.height), None, None)  # fmt: skip
+        return kind, None, None, None, None, None, None
 
     def params(self, j, ndim: int = 2):
         """The parameters of objects ``j``: an index array (one object per pair), or one
@@ -250,6 +267,11 @@ def box_normal(grad, face):
 FACES = np.array([-3, -2, -1, 1, 2, 3], np.int8)  # box part codes; index = code + 3 - (code > 0)
 
 
+def face_index(part: np.ndarray) -> np.ndarray:
+    """Index of box part codes in FACES."""
+    return part + 3 - (part > 0)
+
+
 def surface_of(kind, params, p, part, out=None) -> tuple[np.ndarray, np.ndarray]:
     """Points (into ``out`` if given; a box's are p itself) and normals of hits p (3, k)
     on objects of one kind with these parameters."""
@@ -260,7 +282,7 @@ def surface_of(kind, params, p, part, out=None) -> tuple[np.ndarray, np.ndarray]
         return cylinder_surface(p, c, axis, height, r, part, out)
     if grad.shape[-1] == 1 and len(part) > len(FACES):  # one box: its six normals, looked up
         table = box_normal(grad, FACES)
-        return p, table[:, part + 3 - (part > 0)]
+        return p, table[:, face_index(part)]
     return p, box_normal(grad, part)
 
 
@@ -276,10 +298,11 @@ def surface(packed: Packed, o, d, t, obj, part) -> tuple[np.ndarray, np.ndarray]
     return p, n + 0.0  # + 0.0 turns -0.0 into 0.0
 
 
-def surface_one(packed: Packed, j: int, o, d, t, part, point, normal) -> None:
-    """surface() for hits on the one object ``j`` (o or d per hit), its parameters
-    broadcast, written into ``point`` and ``normal`` (3, k)."""
-    kind = packed.kind[j]
+def surface_kind(packed: Packed, kind, obj, o, d, t, part, point, normal) -> None:
+    """surface() for hits on objects of one kind, written into ``point`` and ``normal``."""
     p = np.add(o, t * d, out=point if kind == BOX else None)
-    _, n = surface_of(kind, packed.params(j), p, part, point)
+    if kind == BOX:
+        np.take(packed.face_normals, 6 * obj + face_index(part), axis=1, out=normal)
+        return
+    _, n = surface_of(kind, packed.gathered(kind, obj), p, part, point)
     np.add(n, 0.0, out=normal)  # + 0.0 turns -0.0 into 0.0

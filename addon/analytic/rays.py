@@ -15,6 +15,7 @@ block of pixels an object can reach.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -70,9 +71,19 @@ class Grid:
     matrix: np.ndarray  # (4, 4)
     ortho: bool
 
-    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World (3, cols) and (3, rows) parts of the frame points through the pixel centres,
-        and the world point of the frame's corner: point(row, col) = cols[:, col] + rows[:, row].
+    @cached_property
+    def unit_axes(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The camera's world unit axes (columns) and their lengths, if it has no shear."""
+        m3 = self.matrix[:3, :3]
+        gram = m3.T @ m3
+        scale = np.sqrt(np.diag(gram))
+        if np.abs(gram - np.diag(np.diag(gram))).max() > 1e-6 * scale.max() ** 2:
+            return None
+        return m3 / scale, scale
+
+    def parts(self) -> tuple[np.ndarray, np.ndarray]:
+        """World (3, cols) and (3, rows) parts of the frame points through the pixel centres:
+        point(row, col) = cols[:, col] + rows[:, row].
 
         The frame is affine in the pixel indices, so a point is the sum of a column part
         and a row part: one addition per component and pixel, and the same bits for any
@@ -229,7 +240,7 @@ def grid_rays(grid: Grid) -> Rays:
     m3 = grid.matrix[:3, :3]
     n = grid.rows * grid.cols
     world = np.empty((3, grid.rows, grid.cols))
-    cols, rows = grid.axes()
+    cols, rows = grid.parts()
     if not grid.ortho:  # a power of two scales directions exactly: no under/overflow
         scale = 2.0 ** -np.frexp(max(np.abs(cols).max(), np.abs(rows).max()))[1]
         cols, rows = cols * scale, rows * scale

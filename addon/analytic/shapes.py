@@ -135,14 +135,21 @@ class Box:
         if scale == 0 or not abs(det) > 1e-12 * scale:
             raise ValueError("edges must span a volume (they are degenerate)")
         object.__setattr__(self, "edges", e)
+        object.__setattr__(self, "_grad", np.linalg.inv(e.T))
+        corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
+        object.__setattr__(self, "_vertices", self.apex + corners @ e)
+
+    @property
+    def grad(self) -> np.ndarray:
+        """Rows: the gradients of the local coordinates s (the box is 0 < s < 1)."""
+        return self._grad
 
     def params(self) -> dict:
         return {"apex": self.apex.tolist(), "edges": self.edges.tolist()}
 
     def vertices(self) -> np.ndarray:
         """The 8 corners, apex + any sum of edges."""
-        corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
-        return self.apex + corners @ self.edges
+        return self._vertices
 
     def is_axis_aligned(self) -> bool:
         return bool(np.all(np.count_nonzero(self.edges, axis=1) <= 1))
@@ -164,7 +171,7 @@ class Box:
 
     def offset(self, distance: float, ends: bool = True) -> Box:
         """Every face moved outward (distance > 0) or inward by ``distance``."""
-        inv_t = np.linalg.inv(self.edges.T)  # rows: gradients of the local coordinates
+        inv_t = self.grad  # rows: gradients of the local coordinates
         heights = 1.0 / np.linalg.norm(inv_t, axis=1)  # distance between opposite faces
         d = np.maximum(distance, -0.49 * heights)
         frac = d / heights

@@ -204,9 +204,9 @@ def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool,
 def _on_frame(rays, shapes, bounds, keep_codes, packed, exact, cast, t0) -> Trace:
     """_nearest() on a camera frame: blocks of pixel images (``frame``)."""
     clock = time.perf_counter
-    f = frame.nearest(rays, shapes, bounds, packed, cast, THREADS)
+    f = frame.nearest(rays, shapes, bounds, packed, cast)
     t1 = clock()
-    h = frame.hits(rays, exact, f, THREADS)
+    h = frame.hits(rays, exact, f)
     result = Trace(
         rays, list(shapes), bounds, h.ray, h.obj, h.t, h.point.T, h.normal.T, h.nearest,
         f.candidates.ravel(), f.candidate_objects, False,
