@@ -114,3 +114,40 @@ def test_a_camera_inside_a_sphere_and_objects_behind_it(rng):
     simple = trace(explicit(rays), shapes, complete=True)
     assert_same_nearest(fast, simple, SAME_BITS[False])
     assert not np.any(fast.hit_obj == 1)  # nothing behind the camera is hit
+
+
+@pytest.mark.parametrize("bounds", ["seed", "tight"])
+def test_objects_across_and_behind_an_orthographic_cameras_plane(rng, bounds):
+    """Rays start on the camera's plane: objects it cuts take the generic kernels with the
+    seed's per-pixel tests (some origins are in front of their far side: BEHIND)."""
+    grid = camera(rng, ortho=True)
+    right, up, back, eye = (grid.matrix[:3, i] for i in range(4))
+    shapes = [
+        Sphere("cut", eye + 2 * right, 2.5),
+        Cylinder("cut tube", eye - 3 * right - back, eye - 3 * right + back + up, 1.5, False),
+        Box("cut box", eye + up * 2 - back, random_rotation(rng) * 2.5),
+        Sphere("behind", eye + 8 * back, 3.0),
+        Cylinder("along the rays", eye - 20 * back + 4 * up, eye - 12 * back + 4 * up, 1.0),
+        Sphere("ahead", eye - 15 * back - 4 * right, 3.0),
+    ]
+    rays = grid_rays(grid)
+    fast = trace(rays, shapes, bounds, complete=False)
+    simple = trace(explicit(rays), shapes, bounds, complete=True)
+    assert_same_nearest(fast, simple, SAME_BITS[True])
+    assert np.array_equal(fast.candidates_per_ray, simple.candidates_per_ray)
+    assert set(fast.hit_obj.tolist()) == {0, 1, 2, 4, 5}  # all but the one behind the plane
+
+
+def test_hits_of_a_frame_trace_are_found_by_ray(rng):
+    """A frame trace groups its hits by kind, not by ray; hits_of() and nearest still
+    find each ray's hit."""
+    shapes = random_shapes(rng, 12)
+    rays = grid_rays(camera(rng, ortho=False, width=64, height=36))
+    fast = trace(rays, shapes, complete=False)
+    hit = np.flatnonzero(fast.nearest >= 0)
+    assert len(hit) > 100
+    assert np.array_equal(fast.hit_ray[fast.nearest[hit]], hit)
+    for ray in hit[:: max(1, len(hit) // 50)]:
+        s = fast.hits_of(int(ray))
+        assert s.stop - s.start == 1 and fast.hit_ray[s.start] == ray
+    assert fast.hits_of(int(np.flatnonzero(fast.nearest < 0)[0])) == slice(0, 0)

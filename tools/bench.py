@@ -75,16 +75,19 @@ def sample(rays, count: int) -> np.ndarray:
 
 
 def best_of(fn, repeats: int = 3) -> tuple[float, float, object]:
-    """(first run, best of the warm runs, result): the first pays for fresh memory pages."""
+    """(first run, best of the warm runs, the last result): the first pays for fresh memory
+    pages. A run's result is dropped before the next starts, as a pipeline that consumes
+    one frame before the next would."""
     start = time.perf_counter()
     result = fn()
     first = time.perf_counter() - start
-    warm = []
+    best = float("inf")
     for _ in range(repeats):
+        result = None
         start = time.perf_counter()
         result = fn()
-        warm.append(time.perf_counter() - start)
-    return first, min(warm), result
+        best = min(best, time.perf_counter() - start)
+    return first, best, result
 
 
 def scene_ray_cast_per_ray(rays, idx) -> float:
@@ -120,6 +123,16 @@ def embree(rays, verts, tris) -> dict | None:
 # -- the measurements --------------------------------------------------------------------
 
 
+def traced(grid, shapes):
+    """trace() of a camera frame's rays, the time spent making the rays in its timings."""
+    start = time.perf_counter()
+    rays = grid_rays(grid)
+    made = time.perf_counter() - start
+    result = trace(rays, shapes, complete=False)
+    result.timings["rays"] = made
+    return result
+
+
 def frame(width: int, height: int, count: int, with_blender: bool) -> dict:
     """The whole analytic pass over a camera frame; Blender and Embree on the same scene."""
     shapes = primitives(count, cover=1.5)
@@ -130,9 +143,12 @@ def frame(width: int, height: int, count: int, with_blender: bool) -> dict:
         out["triangles"] = len(tris)
     for ortho in (True, False):
         grid = camera(width, height, ortho)
-        first, best, result = best_of(lambda g=grid: trace(grid_rays(g), shapes, complete=False))
+        first, best, result = best_of(lambda g=grid: traced(g, shapes))
         rays = result.rays
         row = {"analytic_first_s": first, "analytic_s": best, "rays": len(rays),
+               "rays_s": result.timings["rays"],
+               "depth_s": result.timings["cull_and_intersect"],
+               "normals_s": result.timings["normals"],
                "hits": int((result.nearest >= 0).sum()), "pairs_tested":
                int(result.candidates_per_ray.sum()), "pairs": result.pairs}  # fmt: skip
         if with_blender:

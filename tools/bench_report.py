@@ -52,6 +52,9 @@ def write_markdown(r: dict, path: Path) -> None:
         lines.append(f"| {label} | {_f(o.get(key))} | {_f(p.get(key))} |")
 
     row("analytic pass, s", "analytic_s")
+    row("of which the rays, s", "rays_s")
+    row("of which culling, intersection and the depth buffer, s", "depth_s")
+    row("of which points and normals of the visible hits, s", "normals_s")
     row("analytic pass, first run, s", "analytic_first_s")
     row("(ray, object) pairs tested", "pairs_tested")
     row("of all pairs", "pairs")
@@ -94,7 +97,13 @@ def write_markdown(r: dict, path: Path) -> None:
         "",
         "Cost grows with the pixels each object covers: each object is tested only on the "
         "block of pixels its bounding rectangle (orthographic) or its bounding sphere's "
-        "projection (perspective) covers, and normals are computed for the nearest hits only.",
+        "projection (perspective) covers, its rays are slices of the frame's ray images, "
+        "the intersection coefficients are a column part plus a row part where the frame "
+        "allows (addon/analytic/affine.py), and points and normals are computed for the "
+        "nearest hits only, a kind of object at a time. All of it runs on one core: numpy "
+        "holds the GIL between its many small calls, and when the frame was split between "
+        "two threads during development it was barely faster with 100 objects and slower "
+        "with 1,000, so the pass has no threads.",
         "",
         "## Culling modes",
         "",
@@ -112,7 +121,9 @@ def write_markdown(r: dict, path: Path) -> None:
         "## Double against single precision",
         "",
         'The same frame intersected in float32 on request (`precision="single"`); culling, '
-        "points and normals stay in double. Errors are against the double-precision result, "
+        "points and normals stay in double. The frame kernels that use the frame's structure "
+        "are double only, so single precision runs the generic kernels, in float32: on numpy "
+        "it is slower, not faster. Errors are against the double-precision result, "
         "on the rays where both hit the same object (the others are counted below); a "
         "normal error of tens of degrees is a ray at an edge that enters by the other face.",
         "",

@@ -200,8 +200,8 @@ def nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
     """The depth pass: every object on its block, in object order (a tie keeps the earlier
     object). ``cast`` holds the rays in the working precision.
 
-    One thread: numpy's calls on blocks of this size hold the GIL long enough that two
-    threads were measured slower than one here (the benchmark's notes).
+    One thread: numpy holds the GIL between its many small calls; two threads sharing
+    the frame were barely faster with 100 objects and slower with 1,000.
     """
     run = DepthPass(rays, shapes, bounds, packed, cast)
     seen = run.run()
