@@ -151,3 +151,21 @@ def test_hits_of_a_frame_trace_are_found_by_ray(rng):
         s = fast.hits_of(int(ray))
         assert s.stop - s.start == 1 and fast.hit_ray[s.start] == ray
     assert fast.hits_of(int(np.flatnonzero(fast.nearest < 0)[0])) == slice(0, 0)
+
+
+@pytest.mark.parametrize("ortho", [True, False])
+def test_single_precision_on_a_frame(rng, ortho):
+    """On request the frame is intersected in float32 (the generic kernels): nearly the
+    same hits, distances to float32 accuracy, and the trace says so."""
+    shapes = random_shapes(rng, 16)
+    rays = grid_rays(camera(rng, ortho))
+    double = trace(rays, shapes, complete=False)
+    single = trace(rays, shapes, complete=False, precision="single")
+    assert single.precision == "single" and double.precision == "double"
+    both = (double.nearest >= 0) & (single.nearest >= 0)
+    assert np.mean((double.nearest >= 0) != (single.nearest >= 0)) < 1e-3
+    a, b = double.nearest[both], single.nearest[both]
+    same = double.hit_obj[a] == single.hit_obj[b]
+    assert same.mean() > 0.999
+    np.testing.assert_allclose(single.hit_t[b[same]], double.hit_t[a[same]], rtol=1e-4)
+    assert not np.array_equal(single.hit_t[b[same]], double.hit_t[a[same]])

@@ -1,24 +1,29 @@
 """Kernels for one object over a block of a camera frame, using the frame's structure.
 
 The generic kernels of ``intersect`` treat every pixel as an arbitrary ray. On a
-camera frame most of their work is shared by the whole block:
+camera frame much of their work is shared by the whole block:
 
 * orthographic frame: the direction w is common and the origins are affine in the
-  pixel (a column part plus a row part), so everything a ray meets is affine or
-  quadratic in the column and the row. A sphere's squared distance from the ray is
-  dx(col)^2 + dy(row)^2 and its distance along w a constant; a box's slab entry and
-  exit distances are a column part plus a row part. A few operations per pixel
-  instead of tens. Rounding differs from the generic kernel by a few ulps (the issue
-  allows 1e-12 relative; the tests hold them to that).
+  pixel (a column part plus a row part), so what a ray meets is affine or quadratic in
+  the column and the row. A sphere's squared distance from the ray is
+  dx(col)^2 + dy(row)^2 and its distance along w a constant; a box's slab entry and exit
+  distances, and a cylinder's distance from its axis line, its side's linear term and
+  its entry cap's distance, are a column part plus a row part: a few operations per
+  pixel instead of tens. Rounding differs from the generic kernel by a few ulps (the
+  issue allows 1e-12 relative; the tests hold them to that).
 * perspective frame: the origin is common. For a sphere with the camera outside it,
-  the generic quadratic's near root is min(q, k/q) with q = sqrt(disc) - b and the
-  bounding-sphere cull is |l|^2 >= r^2 or b >= 0 on the same numbers: the generic
-  kernel's arithmetic without its branches, hence its bits.
+  the generic quadratic's near root is min(q, k/q) with q = sqrt(disc) - b, and the
+  bounding-sphere cull is |l|^2 >= r^2 or b >= 0 on the same numbers; for a box the
+  origin's slab coordinates are shared and every hit is an entry: the generic kernels'
+  arithmetic without their branches, hence their bits. A cylinder's side and caps use
+  the orthographic geometry with the origin shared (within 1e-12). The seed's
+  bounding-sphere test is a conic in the pixel (``conic``).
 
-Each kernel returns (t, part, ok): t = inf where the ray misses, part the hit surface
-(a scalar when it is the only one), ok the seed's cull survivors (None: all).
-Conditions under which a kernel is exact are checked by ``choose``; otherwise the
-generic kernel runs.
+A kernel returns (t, part), or (t, part, ok) when it culls its own pixels: t = inf where
+the ray misses, part the surface hit (a scalar when there is one), ok the seed's cull
+survivors. ``choose`` checks the conditions a kernel relies on (the object in front of
+the camera's plane, the camera outside it, no slab or axis along the rays); otherwise
+the generic kernel runs.
 """
 
 from __future__ import annotations
