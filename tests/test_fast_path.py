@@ -54,7 +54,7 @@ def assert_same_nearest(fast, simple, exact: set):
     assert np.array_equal(fast.hit_t[fs], simple.hit_t[ss])
     assert np.array_equal(fast.hit_normal[fs], simple.hit_normal[ss])
     assert np.array_equal(fast.hit_point[fs], simple.hit_point[ss])
-    scale = np.abs(fast.hit_point[f]).max()
+    scale = np.abs(fast.hit_point[f]).max(initial=1.0)
     np.testing.assert_allclose(fast.hit_t[f], simple.hit_t[s], rtol=1e-12, atol=0)
     np.testing.assert_allclose(fast.hit_point[f], simple.hit_point[s], rtol=0, atol=1e-12 * scale)
     np.testing.assert_allclose(fast.hit_normal[f], simple.hit_normal[s], rtol=0, atol=1e-12)
@@ -169,3 +169,29 @@ def test_single_precision_on_a_frame(rng, ortho):
     assert same.mean() > 0.999
     np.testing.assert_allclose(single.hit_t[b[same]], double.hit_t[a[same]], rtol=1e-4)
     assert not np.array_equal(single.hit_t[b[same]], double.hit_t[a[same]])
+
+
+@pytest.mark.parametrize("ortho", [True, False])
+def test_far_from_the_origin(rng, ortho):
+    """Camera and scene 1e7 from the origin: the frame kernels cancel the large
+    coordinates first and see exactly the stored origins, so they stay within 1e-12 of
+    the simple path (a half-ulp shift of an origin there would move grazing hits 1e-8)."""
+    shift = np.array([1e7, -0.6e7, 0.3e7])
+    grid = camera(rng, ortho)
+    m = grid.matrix.copy()
+    m[:3, 3] += shift
+    grid = Grid(grid.rows, grid.cols, grid.stride, grid.width, grid.height, grid.corners, m,
+                grid.ortho)  # fmt: skip
+    shapes = []
+    for s in random_shapes(rng, 16):
+        if isinstance(s, Sphere):
+            shapes.append(Sphere(s.name, s.center + shift, s.radius))
+        elif isinstance(s, Cylinder):
+            shapes.append(Cylinder(s.name, s.c1 + shift, s.c2 + shift, s.radius, s.capped))
+        else:
+            shapes.append(Box(s.name, s.apex + shift, s.edges))
+    rays = grid_rays(grid)
+    fast = trace(rays, shapes, complete=False)
+    simple = trace(explicit(rays), shapes, complete=True)
+    assert (fast.nearest >= 0).sum() > 500
+    assert_same_nearest(fast, simple, SAME_BITS[ortho])

@@ -149,17 +149,30 @@ def conic(pin: Pinhole, shape: Shape, block: tuple):
     return shifted(survivors, block)
 
 
-def ortho_sphere(axes: Axes, s: Sphere, rs: slice, cs: slice):
-    """Near hit of parallel rays with a sphere wholly in front of the camera's plane."""
-    u_c, v_c = s.center @ axes.u, s.center @ axes.v
-    dx, dy = axes.x[None, cs] - u_c, axes.y[rs, None] - v_c
+def ortho_sphere(axes: Axes, s: Sphere):
+    """Near hit of parallel rays with a sphere wholly in front of the camera's plane, as
+    f(rs, cs) -> (t, part).
+
+    o - c is the column part less the centre (the large coordinates cancel first) plus
+    the row part, so its components along u, v and w are each a column part plus a row
+    part; along w it is b = (o - c).w, the same for every pixel to the rounding of the
+    origins (kept, as the origins are the rays')."""
+    f_c = axes.cols - s.center[:, None]  # (3, block columns)
+    xc, xr = axes.u @ f_c, axes.u @ axes.rows
+    yc, yr = axes.v @ f_c, axes.v @ axes.rows
+    bc, br = axes.w @ f_c, axes.w @ axes.rows
     r2 = s.radius * s.radius
-    disc = r2 - (dx * dx + dy * dy)  # r^2 - |l|^2, l the closest approach
-    b = axes.z - s.center @ axes.w  # (o - c).w, the same for every pixel
-    with np.errstate(invalid="ignore"):
-        q = np.sqrt(disc) - b  # the far root; the near one is k/q (no cancellation)
-    t = (b * b - disc) / q  # k = |o - c|^2 - r^2 = b^2 - disc
-    return np.where(disc > 0, t, np.inf), np.int8(0)
+
+    def kernel(rs: slice, cs: slice):
+        dx, dy = xc[None, cs] + xr[rs, None], yc[None, cs] + yr[rs, None]
+        b = bc[None, cs] + br[rs, None]
+        disc = r2 - (dx * dx + dy * dy)  # r^2 - |l|^2, l the closest approach
+        with np.errstate(invalid="ignore"):
+            q = np.sqrt(disc) - b  # the far root; the near one is k/q (no cancellation)
+        t = (b * b - disc) / q  # k = |o - c|^2 - r^2 = b^2 - disc
+        return np.where(disc > 0, t, np.inf), np.int8(0)
+
+    return kernel
 
 
 def box_slabs(axes: Axes, box: Box):
@@ -351,6 +364,8 @@ def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, pin: Pinhole | N
     Returns (f, culls): f(rs, cs) -> (t, part) over frame slices of ``block`` and, if
     ``culls``, (t, part, ok) with the seed's cull survivors (the caller culls otherwise).
     """
+    if block[1] <= block[0] or block[3] <= block[2]:
+        return None  # nothing to intersect
     if axes is not None:
         if how == "codes":
             return None
@@ -358,7 +373,7 @@ def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, pin: Pinhole | N
         sub = axes.within(block)
         kernel = None
         if isinstance(shape, Sphere) and front >= shape.radius:
-            kernel = lambda rs, cs: ortho_sphere(sub, shape, rs, cs)  # noqa: E731
+            kernel = ortho_sphere(sub, shape)
         elif isinstance(shape, Box) and front > 1e-9 * (1 + abs(axes.z)):
             slabs = box_slabs(sub, shape)
             if slabs is not None:

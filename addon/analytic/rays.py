@@ -88,7 +88,9 @@ class Grid:
         The frame is affine in the pixel indices, so a point is the sum of a column part
         and a row part: one addition per component and pixel, and the same bits for any
         block of pixels as for the whole frame. An orthographic frame is taken on the
-        camera's own plane (z = 0), where its rays start.
+        camera's own plane (z = 0), where its rays start; there both parts are rounded to
+        one power-of-two grid, a half ulp of the largest coordinate, so that every sum is
+        exact and kernels working on the parts see exactly the stored origins.
         """
         tr, _, bl, tl = self.corners
         fx = (np.arange(self.cols) * self.stride + 0.5) / self.width
@@ -102,6 +104,11 @@ class Grid:
                                + (m[i, 3] if self.ortho else 0.0) for i in range(3)])  # fmt: skip
         world_rows = np.stack([m[i, 0] * down[0] + m[i, 1] * down[1] + m[i, 2] * down[2]
                                for i in range(3)])  # fmt: skip
+        if self.ortho:
+            top = np.abs(world_cols).max(initial=0.0) + np.abs(world_rows).max(initial=0.0)
+            if top > 0:  # multiples of q below 2^53 q add exactly
+                q = 2.0 ** (np.frexp(top)[1] - 52)
+                world_cols, world_rows = np.round(world_cols / q) * q, np.round(world_rows / q) * q
         return world_cols, world_rows
 
     def pixel_of(self, local_xy: np.ndarray) -> np.ndarray:
