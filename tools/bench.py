@@ -161,6 +161,27 @@ def frame(width: int, height: int, count: int, with_blender: bool) -> dict:
     return out
 
 
+def scaling(width: int, height: int, counts=(100, 1000), rounds: int = 5) -> dict:
+    """The frame pass with 100 and with 1,000 primitives covering the same area, runs of
+    the two taken in turn so that both see the same machine; the best of each."""
+    out = {}
+    for ortho in (True, False):
+        grid = camera(width, height, ortho)
+        scenes = {m: primitives(m, cover=1.5) for m in counts}
+        best = dict.fromkeys(counts, float("inf"))
+        for _ in range(rounds):
+            for m in counts:
+                start = time.perf_counter()
+                result = trace(grid_rays(grid), scenes[m], complete=False)
+                best[m] = min(best[m], time.perf_counter() - start)
+                del result
+        out["ortho" if ortho else "persp"] = {
+            "seconds": {str(m): best[m] for m in counts},
+            "ratio": best[counts[1]] / best[counts[0]],
+        }
+    return out
+
+
 def peak_memory(width: int, height: int, count: int) -> dict:
     """Peak resident memory of the fast pass alone, in a fresh process."""
     # VmHWM, not ru_maxrss: Linux carries ru_maxrss over from the forking parent.
@@ -332,7 +353,7 @@ def main() -> None:
     segments = [8, 32] if q else [8, 16, 32, 64, 128, 256, 512]
     steps = [
         ("frame_100", lambda: frame(w, h, 100, True)),
-        ("frame_1000", lambda: frame(w, h, 1000, False)),
+        ("scaling", lambda: scaling(w, h)),
         ("memory_4k_1000", lambda: peak_memory(*((960, 540) if q else (3840, 2160)), 1000)),
         ("culling", lambda: culling_modes(w // 2, h // 2, 100)),
         ("precision", lambda: precision(w, h, 100)),

@@ -24,7 +24,7 @@ def _met(ok: bool) -> str:
 
 def write_markdown(r: dict, path: Path) -> None:
     m = r["machine"]
-    f100, f1000 = r["frame_100"], r["frame_1000"]
+    f100, sc = r["frame_100"], r["scaling"]
     lines = [
         "# Benchmarks",
         "",
@@ -68,8 +68,7 @@ def write_markdown(r: dict, path: Path) -> None:
     ratio_o = o["ray_cast_frame_s"] / o["analytic_s"]
     ratio_p = p["ray_cast_frame_s"] / p["analytic_s"]
     lines.append(f"| speed-up over Scene.ray_cast | {ratio_o:.0f}× | {ratio_p:.0f}× |")
-    scale_o = f1000["ortho"]["analytic_s"] / o["analytic_s"]
-    scale_p = f1000["persp"]["analytic_s"] / p["analytic_s"]
+    scale_o, scale_p = sc["ortho"]["ratio"], sc["persp"]["ratio"]
     mem = r["memory_4k_1000"]
     worst = max(o["analytic_s"], p["analytic_s"])
     lines += [
@@ -88,7 +87,9 @@ def write_markdown(r: dict, path: Path) -> None:
         lines.append(f"| no slower than Embree | {e:.2g}× Embree's time | {_met(e <= 1)} |")
     lines += [
         f"| 1,000 primitives (same area) at most {GOAL_SCALING}× the time of 100 | "
-        f"{scale_o:.2g}× ortho, {scale_p:.2g}× persp | "
+        f"{scale_o:.2g}× ortho ({_f(sc['ortho']['seconds']['1000'])} s), "
+        f"{scale_p:.2g}× persp ({_f(sc['persp']['seconds']['1000'])} s); runs of the two "
+        "in turn, best of five | "
         f"{_met(max(scale_o, scale_p) <= GOAL_SCALING)} |",
         f"| peak memory at most 1 GB, 3840 × 2160, 1,000 primitives | "
         f"{mem['ortho']['peak_mb']:.0f} MB ortho, {mem['persp']['peak_mb']:.0f} MB persp "
