@@ -2,8 +2,9 @@
 
 For an orthographic grid the block is the object's bounding rectangle mapped to pixel
 rows and columns; for a perspective grid it is the bounding box of its bounding
-sphere's projection (conservative: the projections of the corners of a box around
-the sphere). Blocks are a pixel wider than needed on every side, so that rounding
+sphere's projection (exact: the planes through the camera that touch the sphere), and
+inside it the bounding box of the projection of a box around the object, where a ray
+may hit it. Blocks are a pixel wider than needed on every side, so that rounding
 never loses a pixel: the seed's exact tests then run on the block's pixels only, and
 no ray is tested against an object it cannot reach.
 """
@@ -111,7 +112,7 @@ def block(rays: Rays, shape: Shape, bounds: Bounds) -> tuple[int, int, int, int]
     axes = grid.unit_axes
     if axes is None:  # a sheared camera: no shortcut, every pixel is tested
         return full
-    unit_axes, scale = axes
+    _, scale = axes
     origin = grid.matrix[:3, 3]
     if grid.ortho:
         u, v, _ = rays.frame
@@ -121,22 +122,7 @@ def block(rays: Rays, shape: Shape, bounds: Bounds) -> tuple[int, int, int, int]
         ly = (np.array([y0, y1]) - origin @ v) / scale[1]
         rows_f, cols_f = grid.pixel_of(np.stack([np.repeat(lx, 2), np.tile(ly, 2)]))
         return block_around(grid, rows_f, cols_f)
-    centre, radius = shape.bounding_sphere()
-    local = unit_axes.T @ (centre - origin) / scale  # camera space
-    r_local = radius / scale.min()
-    z_plane = grid.corners[0, 2]  # the frame plane, z < 0 in front of the camera
-    if local[2] - r_local >= 0:
-        return (0, 0, 0, 0)  # wholly behind the camera
-    if local[2] + r_local > 0.01 * z_plane:
-        return full  # around the camera's plane: projected bounds are unbounded
-    corners = (
-        local[:, None]
-        + r_local
-        * np.array([[i, j, k] for i in (-1, 1) for j in (-1, 1) for k in (-1, 1)], float).T
-    )
-    xy = corners[:2] * (z_plane / corners[2])
-    rows_f, cols_f = grid.pixel_of(xy)
-    return block_around(grid, rows_f, cols_f)
+    return tuple(int(x) for x in perspective_blocks(rays, [shape])[0][0])
 
 
 def block_pieces(rays: Rays, shape: Shape, bounds: Bounds) -> Iterator[np.ndarray]:

@@ -280,9 +280,6 @@ def surface_of(kind, params, p, part, out=None) -> tuple[np.ndarray, np.ndarray]
         return sphere_surface(p, c, r, out)
     if kind == CYLINDER:
         return cylinder_surface(p, c, axis, height, r, part, out)
-    if grad.shape[-1] == 1 and len(part) > len(FACES):  # one box: its six normals, looked up
-        table = box_normal(grad, FACES)
-        return p, table[:, face_index(part)]
     return p, box_normal(grad, part)
 
 

@@ -31,8 +31,8 @@ class Trace:
 
     A complete trace holds every hit of every ray, ordered by ray and then by distance,
     so the first hit of a ray is its nearest. A nearest-only trace holds just the first
-    (on a camera frame grouped by object, not by ray); ``nearest`` finds a ray's hit in
-    either.
+    (on a camera frame grouped by bands of rows and kinds of object, not ordered by ray);
+    ``nearest`` finds a ray's hit in either.
     """
 
     rays: Rays
