@@ -233,27 +233,42 @@ def sphere_surface(p, c, r, out=None):
     """Point re-projected onto the sphere (into ``out`` if given) and its unit outward normal.
 
     (p - c) / r has length about 1 at a hit: normalised without under- or overflow.
+    Worked in place: temporaries cost more than the arithmetic here.
     """
-    a = (p - c) / r
-    n = a / norm(a)
-    return np.add(c, r * n, out=out), n
+    n = np.subtract(p, c)
+    n /= r
+    length = n[0] * n[0]
+    length += n[1] * n[1]
+    length += n[2] * n[2]
+    np.sqrt(length, out=length)
+    n /= length
+    point = np.multiply(n, r, out=out)
+    point += c
+    return point, n
 
 
 def cylinder_surface(p, c1, k, height, r, part, out=None):
     """Point snapped onto the part that was hit (side or end disc; into ``out`` if given)
-    and its outward normal."""
-    rel = p - c1
-    z = dot(rel, k)
-    radial = rel - z * k
+    and its outward normal. Worked in place, like sphere_surface()."""
+    radial = np.subtract(p, c1)
+    z = dot(radial, k)
+    radial -= z * k
     on_side = part == SIDE
     on_cap1 = part == CAP1
+    n = radial / r  # length about 1 on the side
     with np.errstate(invalid="ignore", divide="ignore"):  # a cap's centre: replaced below
-        a = radial / r  # length about 1 on the side
-        side_n = a / norm(a)
-    n = np.where(on_side, side_n, np.where(on_cap1, -1.0, 1.0) * k)
+        length = n[0] * n[0]
+        length += n[1] * n[1]
+        length += n[2] * n[2]
+        np.sqrt(length, out=length)
+        n /= length
+    np.copyto(radial, n * r, where=on_side)  # on the side: snapped to the radius
+    np.copyto(n, np.where(on_cap1, -1.0, 1.0) * k, where=~on_side)  # on a cap: its normal
     z_snap = np.where(on_side, z, np.where(on_cap1, 0.0, height))
-    radial = np.where(on_side, r * side_n, radial)
-    return np.add(c1 + z_snap * k, radial, out=out), n
+    point = np.multiply(k, z_snap, out=out)
+    point += c1
+    point += radial
+    return point, n
 
 
 def box_normal(grad, face):
@@ -297,7 +312,8 @@ def surface(packed: Packed, o, d, t, obj, part) -> tuple[np.ndarray, np.ndarray]
 
 def surface_kind(packed: Packed, kind, obj, o, d, t, part, point, normal) -> None:
     """surface() for hits on objects of one kind, written into ``point`` and ``normal``."""
-    p = np.add(o, t * d, out=point if kind == BOX else None)
+    p = np.multiply(d, t, out=point if kind == BOX else None)
+    p += o  # o + t d
     if kind == BOX:
         np.take(packed.face_normals, 6 * obj + face_index(part), axis=1, out=normal)
         return
