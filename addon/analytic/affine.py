@@ -118,8 +118,7 @@ def pinhole_of(rays: Rays) -> Pinhole | None:
     axes = grid.unit_axes
     if not (tr[1] == tl[1] and bl[0] == tl[0]) or axes is None:
         return None
-    fx = (np.arange(grid.cols) * grid.stride + 0.5) / grid.width
-    fy = (np.arange(grid.rows) * grid.stride + 0.5) / grid.height
+    fx, fy = grid.fractions()
     x, y = tl[0] + fx * (tr[0] - tl[0]), tl[1] + fy * (bl[1] - tl[1])
     return Pinhole(x, y, float(tl[2]), axes[0], axes[1], grid.matrix[:3, 3].copy())
 

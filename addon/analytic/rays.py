@@ -81,6 +81,13 @@ class Grid:
             return None
         return m3 / scale, scale
 
+    def fractions(self) -> tuple[np.ndarray, np.ndarray]:
+        """Where the pixel centres lie across the frame (0 left, 1 right) per column, and
+        down it (0 top, 1 bottom) per row."""
+        fx = (np.arange(self.cols) * self.stride + 0.5) / self.width
+        fy = (np.arange(self.rows) * self.stride + 0.5) / self.height
+        return fx, fy
+
     def parts(self) -> tuple[np.ndarray, np.ndarray]:
         """World (3, cols) and (3, rows) parts of the frame points through the pixel centres:
         point(row, col) = cols[:, col] + rows[:, row].
@@ -93,8 +100,7 @@ class Grid:
         exact and kernels working on the parts see exactly the stored origins.
         """
         tr, _, bl, tl = self.corners
-        fx = (np.arange(self.cols) * self.stride + 0.5) / self.width
-        fy = (np.arange(self.rows) * self.stride + 0.5) / self.height
+        fx, fy = self.fractions()
         across, down = (tr - tl)[:, None] * fx, (bl - tl)[:, None] * fy  # (3, cols), (3, rows)
         start = tl[:, None] + across
         if self.ortho:
