@@ -21,17 +21,9 @@ from .shapes import Bounds, Box, Shape, Sphere, cross, rect
 MARGIN = 1  # pixels
 
 
-def block_around(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> tuple[int, int, int, int]:
-    """Integer [r0, r1) x [c0, c1) around fractional pixel coordinates, clipped."""
-    r0 = int(max(np.floor(rows_f.min()) - MARGIN, 0))
-    r1 = int(min(np.ceil(rows_f.max()) + MARGIN + 1, grid.rows))
-    c0 = int(max(np.floor(cols_f.min()) - MARGIN, 0))
-    c1 = int(min(np.ceil(cols_f.max()) + MARGIN + 1, grid.cols))
-    return r0, max(r1, r0), c0, max(c1, c0)
-
-
 def blocks_around(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> np.ndarray:
-    """block_around() for many objects: (m, k) fractional coordinates -> (m, 4) blocks."""
+    """Integer blocks [r0, r1) x [c0, c1) around fractional pixel coordinates, clipped:
+    (m, k) coordinates of m objects -> (m, 4) blocks."""
     r0 = np.maximum(np.floor(rows_f.min(axis=1)) - MARGIN, 0)
     r1 = np.minimum(np.ceil(rows_f.max(axis=1)) + MARGIN + 1, grid.rows)
     c0 = np.maximum(np.floor(cols_f.min(axis=1)) - MARGIN, 0)
@@ -47,10 +39,8 @@ def corners_around(shape: Shape) -> np.ndarray:
         c, e1, e2, e3 = shape.center, *np.eye(3) * shape.radius
         ends = np.stack([c - e3, c + e3])
     else:
-        k = shape.axis
-        e1 = cross(k, [1.0, 0.0, 0.0] if abs(k[0]) < 0.9 else [0.0, 1.0, 0.0])
-        e1 *= shape.radius / np.linalg.norm(e1)
-        e2 = cross(k, e1)
+        e1 = shape.across() * shape.radius
+        e2 = cross(shape.axis, e1)
         ends = np.stack([shape.c1, shape.c2])
     return np.array([p + i * e1 + j * e2 for p in ends for i in (-1, 1) for j in (-1, 1)])
 
@@ -121,7 +111,7 @@ def block(rays: Rays, shape: Shape, bounds: Bounds) -> tuple[int, int, int, int]
         lx = (np.array([x0, x1]) - origin @ u) / scale[0]
         ly = (np.array([y0, y1]) - origin @ v) / scale[1]
         rows_f, cols_f = grid.pixel_of(np.stack([np.repeat(lx, 2), np.tile(ly, 2)]))
-        return block_around(grid, rows_f, cols_f)
+        return tuple(int(x) for x in blocks_around(grid, rows_f[None], cols_f[None])[0])
     return tuple(int(x) for x in perspective_blocks(rays, [shape])[0][0])
 
 

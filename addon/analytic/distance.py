@@ -29,7 +29,7 @@ def surface_parts(shape: Shape, points: np.ndarray) -> tuple[np.ndarray, np.ndar
         rho = np.linalg.norm(radial, axis=1)
         beyond = np.maximum(np.maximum(-z, z - h), 0)  # past the ends, along the axis
         side = np.hypot(rho - r, beyond)
-        on_axis = np.cross(k, [1.0, 0, 0] if abs(k[0]) < 0.9 else [0, 1.0, 0])  # any radial
+        on_axis = shape.across()  # any radial
         side_n = unit_rows(np.where(rho[:, None] > 0, radial, on_axis))
         if not shape.capped:
             return side[:, None], side_n[:, None, :]

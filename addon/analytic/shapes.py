@@ -94,6 +94,11 @@ class Cylinder:
         """Unit vector from c1 to c2."""
         return self._axis
 
+    def across(self) -> np.ndarray:
+        """A unit vector perpendicular to the axis (any one)."""
+        a = cross(self.axis, [1.0, 0.0, 0.0] if abs(self.axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+        return a / np.linalg.norm(a)
+
     def params(self) -> dict:
         return {"c1": self.c1.tolist(), "c2": self.c2.tolist(), "radius": self.radius}
 
