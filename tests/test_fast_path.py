@@ -36,20 +36,16 @@ def explicit(rays):
     return rays.subset(np.arange(len(rays)))
 
 
-# Kinds whose frame kernels do the generic kernel's arithmetic (same bits): spheres and boxes
-# seen from a perspective camera. The others use the frame's affine structure (1e-12).
-SAME_BITS = {False: {"sphere", "box"}, True: set()}
-
-
-def assert_same_nearest(fast, simple, exact: set):
-    """The same hits on the same objects; bit for bit for the kinds in ``exact``, within
-    1e-12 relative otherwise."""
+def assert_same_nearest(fast, simple, exact=()) -> int:
+    """The same hits on the same objects, within 1e-12 relative (the frame kernels use the
+    frame's column and row parts, the simple path every ray on its own); bit for bit on
+    the objects ``exact``, which take the generic kernel on the frame too. How many hits
+    were compared bit for bit."""
     hit = fast.nearest >= 0
     assert np.array_equal(hit, simple.nearest >= 0)
     f, s = fast.nearest[hit], simple.nearest[hit]
     assert np.array_equal(fast.hit_obj[f], simple.hit_obj[s])
-    kinds = np.array([fast.shapes[j].kind for j in fast.hit_obj[f]])
-    same = np.isin(kinds, list(exact))
+    same = np.isin(fast.hit_obj[f], list(exact))
     fs, ss = f[same], s[same]
     assert np.array_equal(fast.hit_t[fs], simple.hit_t[ss])
     assert np.array_equal(fast.hit_normal[fs], simple.hit_normal[ss])
@@ -71,8 +67,7 @@ def test_fast_path_equals_the_simple_path(rng, ortho, bounds, stride):
     simple = trace(explicit(rays), shapes, bounds, complete=True)
     assert not fast.complete and simple.complete
     assert (fast.nearest >= 0).sum() > 500
-    exact = assert_same_nearest(fast, simple, SAME_BITS[ortho])
-    assert exact > 200 or ortho  # bit for bit on many hits, not vacuously
+    assert_same_nearest(fast, simple)
     # The blocks skip only pairs the seed's tests cull: the same count of candidates.
     assert np.array_equal(fast.candidates_per_ray, simple.candidates_per_ray)
     assert fast.pairs_culled == int(np.sum(code_matrix(explicit(rays), shapes, bounds) != 0))
@@ -101,7 +96,7 @@ def test_objects_on_the_frame_edges_and_beyond(rng, ortho):
     fast = trace(rays, shapes, "tight", complete=False)
     simple = trace(explicit(rays), shapes, "tight", complete=True)
     assert len(set(fast.hit_obj.tolist())) >= 5
-    assert_same_nearest(fast, simple, SAME_BITS[ortho])
+    assert_same_nearest(fast, simple)
 
 
 def test_a_camera_inside_a_sphere_and_objects_behind_it(rng):
@@ -112,7 +107,8 @@ def test_a_camera_inside_a_sphere_and_objects_behind_it(rng):
     rays = grid_rays(grid)
     fast = trace(rays, shapes, complete=False)
     simple = trace(explicit(rays), shapes, complete=True)
-    assert_same_nearest(fast, simple, SAME_BITS[False])
+    # The camera inside "around": the generic kernel's far root on the frame, same bits.
+    assert assert_same_nearest(fast, simple, exact={0}) > 1000
     assert not np.any(fast.hit_obj == 1)  # nothing behind the camera is hit
 
 
@@ -133,7 +129,7 @@ def test_objects_across_and_behind_an_orthographic_cameras_plane(rng, bounds):
     rays = grid_rays(grid)
     fast = trace(rays, shapes, bounds, complete=False)
     simple = trace(explicit(rays), shapes, bounds, complete=True)
-    assert_same_nearest(fast, simple, SAME_BITS[True])
+    assert_same_nearest(fast, simple)
     assert np.array_equal(fast.candidates_per_ray, simple.candidates_per_ray)
     assert set(fast.hit_obj.tolist()) == {0, 1, 2, 4, 5}  # all but the one behind the plane
 
@@ -194,4 +190,4 @@ def test_far_from_the_origin(rng, ortho):
     fast = trace(rays, shapes, complete=False)
     simple = trace(explicit(rays), shapes, complete=True)
     assert (fast.nearest >= 0).sum() > 500
-    assert_same_nearest(fast, simple, SAME_BITS[ortho])
+    assert_same_nearest(fast, simple)

@@ -28,11 +28,11 @@ the generic kernel runs.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
-from .intersect import CAP1, CAP2, SIDE, dot, norm
+from .intersect import CAP1, CAP2, SIDE
 from .rays import Rays
 from .shapes import Box, Cylinder, Shape, Sphere, cross
 
@@ -65,8 +65,8 @@ class Axes:
     def within(self, block: tuple) -> Axes:
         """The parts of a block's rows and columns only (kernels index them from 0)."""
         r0, r1, c0, c1 = block
-        return replace(self, cols=self.cols[:, c0:c1], rows=self.rows[:, r0:r1],
-                       x=self.x[c0:c1], y=self.y[r0:r1])  # fmt: skip
+        return Axes(self.cols[:, c0:c1], self.rows[:, r0:r1], self.x[c0:c1], self.y[r0:r1],
+                    self.u, self.v, self.w, self.z, self.plane)  # fmt: skip
 
 
 def shifted(f, block: tuple):
@@ -94,7 +94,7 @@ def axes_of(rays: Rays) -> Axes | None:
 @dataclass
 class Pinhole:
     """A perspective frame's separable parts: the ray of pixel (r, c) runs along
-    M (x[c], y[r], z) from the camera's origin, M the camera's (unsheared) axes."""
+    L = M (x[c], y[r], z) from the camera's origin, M the camera's (unsheared) axes."""
 
     x: np.ndarray  # (cols,) camera-space frame x per column
     y: np.ndarray  # (rows,)
@@ -102,11 +102,25 @@ class Pinhole:
     axes: np.ndarray  # (3, 3) unit camera axes (columns)
     scale: np.ndarray  # their lengths
     origin: np.ndarray
+    n: tuple  # |L|^2 as (column, row) parts: M's columns are orthogonal
 
     def within(self, block: tuple) -> Pinhole:
-        """The parts of a block's rows and columns only (tests index them from 0)."""
+        """The parts of a block's rows and columns only (kernels index them from 0)."""
         r0, r1, c0, c1 = block
-        return replace(self, x=self.x[c0:c1], y=self.y[r0:r1])
+        n = (self.n[0][c0:c1], self.n[1][r0:r1])
+        return Pinhole(self.x[c0:c1], self.y[r0:r1], self.z, self.axes, self.scale,
+                       self.origin, n)  # fmt: skip
+
+    def linear(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """g.L as (column, row) parts; for k vectors g (k, 3) at once, (k, cols) and (k, rows)."""
+        gc = (g @ self.axes) * self.scale
+        return gc[..., 0:1] * self.x + gc[..., 2:3] * self.z, gc[..., 1:2] * self.y
+
+
+def summed(parts: tuple[np.ndarray, np.ndarray], rs: slice, cs: slice) -> np.ndarray:
+    """A (column part, row part) pair over a block's slices: (rows, cols)."""
+    c, r = parts
+    return c[None, cs] + r[rs, None]
 
 
 def pinhole_of(rays: Rays) -> Pinhole | None:
@@ -119,33 +133,42 @@ def pinhole_of(rays: Rays) -> Pinhole | None:
     if not (tr[1] == tl[1] and bl[0] == tl[0]) or axes is None:
         return None
     fx, fy = grid.fractions()
-    x, y = tl[0] + fx * (tr[0] - tl[0]), tl[1] + fy * (bl[1] - tl[1])
-    return Pinhole(x, y, float(tl[2]), axes[0], axes[1], grid.matrix[:3, 3].copy())
+    x, y, z = tl[0] + fx * (tr[0] - tl[0]), tl[1] + fy * (bl[1] - tl[1]), float(tl[2])
+    s2 = axes[1] * axes[1]
+    n = (s2[0] * x * x + s2[2] * z * z, s2[1] * y * y)
+    return Pinhole(x, y, z, axes[0], axes[1], grid.matrix[:3, 3].copy(), n)
 
 
-def conic(pin: Pinhole, shape: Shape, block: tuple):
-    """The seed's bounding-sphere test over a frame block as f(rs, cs) -> survivors.
+@dataclass
+class Conic:
+    """The seed's bounding-sphere test over a perspective block, f(rs, cs) -> survivors.
 
     With m = C - S and d = L / |L|, a ray survives when m.d > 0 and |m|^2 - (m.d)^2 < r^2,
-    i.e. m.L > 0 and (m.L)^2 > (|m|^2 - r^2) |L|^2: for L = M (x, y, z) both m.L and |L|^2
-    are a column part plus a row part. None when the test needs the per-pixel form (the
-    camera on or inside the bounding sphere)."""
-    centre, radius = shape.bounding_sphere()
+    i.e. m.L > 0 and (m.L)^2 > (|m|^2 - r^2) |L|^2: m.L and |L|^2 are each a column part
+    plus a row part."""
+
+    k: float  # |m|^2 - r^2 > 0: the camera outside the sphere
+    ml: tuple  # parts of m.L
+    n: tuple  # parts of |L|^2
+
+    def parts(self, rs: slice, cs: slice) -> tuple[np.ndarray, np.ndarray]:
+        return summed(self.ml, rs, cs), summed(self.n, rs, cs)
+
+    def test(self, ml: np.ndarray, n: np.ndarray) -> np.ndarray:
+        return (ml > 0) & (ml * ml > self.k * n)
+
+    def __call__(self, rs: slice, cs: slice) -> np.ndarray:
+        return self.test(*self.parts(rs, cs))
+
+
+def conic(pin: Pinhole, centre: np.ndarray, radius: float) -> Conic | None:
+    """The test for a sphere over the block of ``pin`` (Pinhole.within), or None when it
+    needs the per-pixel form (the camera on or inside the sphere)."""
     m = centre - pin.origin
-    k = m @ m - radius * radius
+    k = float(m @ m) - radius * radius
     if not k > 1e-9 * radius * radius:
         return None
-    pin = pin.within(block)
-    mc = (pin.axes.T @ m) * pin.scale  # m.L = mc . (x, y, z)
-    s2 = pin.scale * pin.scale
-    ml_c, ml_r = mc[0] * pin.x + mc[2] * pin.z, mc[1] * pin.y
-    l2_c, l2_r = s2[0] * pin.x * pin.x + s2[2] * pin.z * pin.z, s2[1] * pin.y * pin.y
-
-    def survivors(rs: slice, cs: slice) -> np.ndarray:
-        ml = ml_c[None, cs] + ml_r[rs, None]
-        return (ml > 0) & (ml * ml > k * (l2_c[None, cs] + l2_r[rs, None]))
-
-    return shifted(survivors, block)
+    return Conic(k, pin.linear(m), pin.n)
 
 
 def ortho_sphere(axes: Axes, s: Sphere):
@@ -218,22 +241,31 @@ def ortho_box(slabs, rs: slice, cs: slice):
     return np.where(hit, near, np.inf), part
 
 
-def persp_sphere(o, d, s: Sphere):
-    """Near hit of rays from one origin outside a sphere: the generic kernel's bits."""
-    f = o - s.center.reshape(3, 1, 1)
-    b = dot(f, d)
-    lc = f - b * d  # the closest approach
-    l2 = dot(lc, lc)
-    r = s.radius
-    nl = np.sqrt(l2)
-    disc = (r - nl) * (r + nl)
-    nf = norm(f)
-    k = (nf - r) * (nf + r)
-    ok = ~(l2 >= r * r) & ~(b >= 0)  # the bounding-sphere test: a sphere bounds itself
-    with np.errstate(invalid="ignore", divide="ignore"):
-        q = np.sqrt(np.maximum(disc, 0)) - b
-        t = np.minimum(q, k / q)
-    return np.where(ok & (disc > 0), t, np.inf), np.int8(0), ok
+def skew(m: np.ndarray) -> np.ndarray:
+    """[m]x: (m x L)_i = skew(m)[i] . L."""
+    return np.array([[0.0, -m[2], m[1]], [m[2], 0.0, -m[0]], [-m[1], m[0], 0.0]])
+
+
+def persp_sphere(pin: Pinhole, s: Sphere, test: Conic):
+    """Near hit of rays from one origin outside a sphere, as f(rs, cs) -> (t, part, ok).
+
+    A sphere is its own bounding sphere: ``test`` culls and the hit needs
+    r^2 |L|^2 - |m x L|^2 = |L|^2 (r^2 - l^2) > 0 (l the closest approach; m x L a column
+    part plus a row part, accurate for far spheres where m.L nearly equals |m| |L|). The
+    near root k / (m.d + sqrt(r^2 - l^2)) adds two positive numbers: no cancellation."""
+    cross_parts = list(zip(*pin.linear(skew(s.center - pin.origin)), strict=True))
+    r2 = s.radius * s.radius
+
+    def kernel(rs: slice, cs: slice):
+        ml, n = test.parts(rs, cs)
+        ok = test.test(ml, n)
+        cx, cy, cz = (summed(p, rs, cs) for p in cross_parts)
+        disc = r2 * n - (cx * cx + cy * cy + cz * cz)
+        with np.errstate(invalid="ignore"):
+            t = test.k * np.sqrt(n) / (ml + np.sqrt(disc))
+        return np.where(ok & (disc > 0), t, np.inf), np.int8(0), ok
+
+    return kernel
 
 
 # Rays this close to parallel to a cylinder's axis (|axis x w|^2) go to the generic kernel.
@@ -295,18 +327,22 @@ def ortho_cylinder(axes: Axes, cyl: Cylinder):
     return kernel
 
 
-def persp_cylinder(o, d_image, cyl: Cylinder):
+def persp_cylinder(pin: Pinhole, cyl: Cylinder):
     """Near hit of rays from one origin outside a cylinder, as f(rs, cs) -> (t, part).
 
-    The same geometry as ortho_cylinder() with the origin shared: s sqrt(a) = d.(f x k)
-    (a triple product), b = f.d - (f.k) dz, and only the cap facing the origin can be
-    entered (none when the origin lies between the caps' planes).
+    The geometry of ortho_cylinder() with the origin shared and in units of |L|: the
+    part of L across the axis (a = its squared length, from two perpendiculars: no
+    cancellation), b = f.L - (f.k) dz, s sqrt(a) = L.(f x k) (a triple product) and dz
+    are each a column part plus a row part; t = t_L |L|. Only the cap facing the origin
+    can be entered (none when the origin lies between the caps' planes).
     """
     k, r, h = cyl.axis, cyl.radius, cyl.height
-    f = o.reshape(3) - cyl.c1
+    f = pin.origin - cyl.c1
     fz = float(f @ k)
-    g = cross(f, k).reshape(3, 1, 1)
-    kk, ff = k.reshape(3, 1, 1), f.reshape(3, 1, 1)
+    e1 = cyl.across()
+    along = np.stack([e1, cross(k, e1), k, fz * k - f, cross(f, k)])
+    p1, p2, dz_p, nb_p, ss_p = zip(*pin.linear(along), strict=True)
+    n_p = pin.n
     cap = None
     if cyl.capped and fz < 0:
         cap = (0.0 - fz, CAP1)
@@ -314,54 +350,71 @@ def persp_cylinder(o, d_image, cyl: Cylinder):
         cap = (h - fz, CAP2)
 
     def kernel(rs: slice, cs: slice):
-        d = d_image[:, rs, cs]
-        dz = dot(kk, d)
-        dp = d - dz * kk
-        a = dot(dp, dp)
-        b = dot(ff, d) - fz * dz
-        ss = dot(g, d)  # s sqrt(a)
+        u1, u2 = summed(p1, rs, cs), summed(p2, rs, cs)
+        a = u1 * u1 + u2 * u2
+        dz, nb, ss = summed(dz_p, rs, cs), summed(nb_p, rs, cs), summed(ss_p, rs, cs)
         ra = np.sqrt(a) * r
         adisc = (ra - ss) * (ra + ss)  # a (r^2 - s^2)
+        part = np.int8(SIDE)
         with np.errstate(invalid="ignore", divide="ignore"):
             root = np.sqrt(adisc)
-            t = side(-b - root, a, fz, dz, h, adisc)
+            t = side(nb - root, a, fz, dz, h, adisc)
             if not cyl.capped:
-                return np.fmin(t, side(-b + root, a, fz, dz, h, adisc)), np.int8(SIDE)
-            if cap is None:
-                return t, np.int8(SIDE)
-            tc = cap[0] / dz
-            inside = (np.abs(b + a * tc) < root) & (tc > 0) & (tc < t)
-        return np.where(inside, tc, t), np.where(inside, np.int8(cap[1]), np.int8(SIDE))
+                t = np.fmin(t, side(nb + root, a, fz, dz, h, adisc))
+            elif cap is not None:
+                tc = cap[0] / dz
+                inside = (np.abs(a * tc - nb) < root) & (tc > 0) & (tc < t)
+                t = np.where(inside, tc, t)
+                part = np.where(inside, np.int8(cap[1]), part)
+        t *= np.sqrt(summed(n_p, rs, cs))
+        return t, part
 
     return kernel
 
 
-def persp_box(o, d, box: Box, grad: np.ndarray):
-    """Near hit of rays from one origin outside a box: the generic slabs with the origin's
-    local coordinates shared and every hit an entry (the generic kernel's bits)."""
-    rel = o - box.apex.reshape(3, 1, 1)
-    near = far = part = None
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        for i in range(3):
-            g = grad[i].reshape(3, 1, 1)
-            s0, ds = dot(g, rel), dot(g, d)
-            ta, tb = -s0 / ds, (1 - s0) / ds  # +-inf where ds = 0; NaN on the face plane
-            lo, hi = np.fmin(ta, tb), np.fmax(ta, tb)
-            entry = np.where(ds > 0, np.int8(-(i + 1)), np.int8(i + 1))
-            if near is None:
-                near, far, part = lo, hi, entry
-                continue
-            part = np.where(lo > near, entry, part)  # the first axis on a tie, as argmax
-            near, far = np.maximum(near, lo), np.minimum(far, hi)
-    return np.where((near < far) & (near > 0), near, np.inf), part
+def persp_box(pin: Pinhole, box: Box):
+    """Near hit of rays from one origin outside a box, as f(rs, cs) -> (t, part).
+
+    The slabs of the generic kernel in units of |L|, the origin's local coordinates s
+    shared and each slab's L.grad a column part plus a row part. For a slab the origin
+    lies outside (s < 0 or s > 1) the entry face is the one facing it: a ray going the
+    other way has both crossings behind it and misses. A slab around the origin is
+    crossed once ahead and once behind: its entry is never the nearest of a hit.
+    """
+    s0 = box.grad @ (pin.origin - box.apex)
+    slabs = [(float(s0[i]), part, i + 1)
+             for i, part in enumerate(zip(*pin.linear(box.grad), strict=True))]  # fmt: skip
+    slabs.sort(key=lambda slab: 0 <= slab[0] <= 1)  # stable: outside slabs first, in order
+    n_p = pin.n
+
+    def kernel(rs: slice, cs: slice):
+        near = far = part = None
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for s, g, code in slabs:
+                ds = summed(g, rs, cs)
+                ta, tb = -s / ds, (1 - s) / ds  # +-inf where ds = 0; NaN on the face plane
+                if s < 0 or s > 1:
+                    lo, hi, entry = (ta, tb, -code) if s < 0 else (tb, ta, code)
+                    if near is None:
+                        near, far, part = lo, hi, np.int8(entry)
+                        continue
+                    part = np.where(lo > near, np.int8(entry), part)  # first on a tie
+                else:
+                    lo, hi = np.fmin(ta, tb), np.fmax(ta, tb)
+                near, far = np.maximum(near, lo), np.minimum(far, hi)
+            hit = (near < far) & (near > 0)
+        return np.where(hit, near * np.sqrt(summed(n_p, rs, cs)), np.inf), part
+
+    return kernel
 
 
 def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, pin: Pinhole | None, how,
-           block: tuple):  # fmt: skip
+           block: tuple, test: Conic | None = None):  # fmt: skip
     """The specialised kernel for this object on this frame, or None for the generic one.
 
     Returns (f, culls): f(rs, cs) -> (t, part) over frame slices of ``block`` and, if
     ``culls``, (t, part, ok) with the seed's cull survivors (the caller culls otherwise).
+    ``test`` is the object's Conic on a perspective block, if it has one.
     """
     if block[1] <= block[0] or block[3] <= block[2]:
         return None  # nothing to intersect
@@ -382,21 +435,19 @@ def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, pin: Pinhole | N
         return (shifted(kernel, block), False) if kernel is not None else None
     if pin is None:
         return None
-    o = rays.o.reshape(3, 1, 1)
-    d = rays.d.reshape(3, *rays.shape)
+    sub = pin.within(block)
     if isinstance(shape, Sphere):
-        if norm(o - shape.center.reshape(3, 1, 1)).item() <= shape.radius * (1 + 1e-9):
+        if test is None or np.linalg.norm(pin.origin - shape.center) <= shape.radius * (1 + 1e-9):
             return None  # the camera inside (or on) the sphere: the far root, generic kernel
-        return (lambda rs, cs: persp_sphere(o, d[:, rs, cs], shape)), True
+        return shifted(persp_sphere(sub, shape, test), block), True
     if isinstance(shape, Box):
-        grad = shape.grad
-        local = grad @ (pin.origin - shape.apex)
+        local = shape.grad @ (pin.origin - shape.apex)
         if np.all((local > -1e-9) & (local < 1 + 1e-9)):
             return None  # the camera inside (or on) the box: exits too, generic kernel
-        return (lambda rs, cs: persp_box(o, d[:, rs, cs], shape, grad)), False
+        return shifted(persp_box(sub, shape), block), False
     f = pin.origin - shape.c1
     z, rho = f @ shape.axis, np.linalg.norm(f - (f @ shape.axis) * shape.axis)
     margin = 1e-9 * (1 + shape.height + shape.radius)
     if rho <= shape.radius + margin and -margin <= z <= shape.height + margin:
         return None  # the camera inside (or on) the cylinder: generic kernel
-    return persp_cylinder(o, d, shape), False
+    return shifted(persp_cylinder(sub, shape), block), False

@@ -42,7 +42,8 @@ def corners_around(shape: Shape) -> np.ndarray:
         e1 = shape.across() * shape.radius
         e2 = cross(shape.axis, e1)
         ends = np.stack([shape.c1, shape.c2])
-    return np.array([p + i * e1 + j * e2 for p in ends for i in (-1, 1) for j in (-1, 1)])
+    signs = np.array([(-1, -1), (-1, 1), (1, -1), (1, 1)], float)
+    return (ends[:, None, :] + (signs @ np.stack([e1, e2]))[None]).reshape(8, 3)
 
 
 def perspective_blocks(rays: Rays, shapes: list[Shape]) -> tuple[np.ndarray, np.ndarray]:

@@ -19,8 +19,16 @@ import numpy as np
 from . import affine, cull
 from .blocks import block, perspective_blocks
 from .intersect import Packed, intersect_one, surface_kind
-from .rays import CHUNK, Rays
+from .rays import Rays
 from .shapes import Bounds, Shape, Sphere, rect
+from .workers import THREADS, each, row_ranges
+
+# Pixels per band of an object's block in the depth pass, and of the frame when its hits
+# are collected. Threads share only the second: numpy holds the GIL between calls, and
+# two threads gain only on operations of ~1e5 elements and more (on 4e3 they lose 30 %);
+# an object's block is mostly far smaller.
+BAND = 1 << 16
+HITS_BAND = 1 << 18
 
 
 @dataclass
@@ -40,7 +48,7 @@ def images(rays: Rays, a: np.ndarray) -> np.ndarray:
     return a.reshape(3, *rays.shape) if a.shape[1] > 1 else a.reshape(3, 1, 1)
 
 
-def bands(b: tuple[int, int, int, int], size: int = 16000):
+def bands(b: tuple[int, int, int, int], size: int = BAND):
     """A block's pixels as row bands of about ``size`` pixels: (rows, cols) slices."""
     r0, r1, c0, c1 = b
     step = max(1, size // max(c1 - c0, 1))
@@ -107,7 +115,7 @@ def plan(rays: Rays, shapes: list[Shape], j: int, bounds: Bounds, packed: Packed
     def generic(rs, cs):
         return intersect_one(packed, j, at(co, rs, cs), at(cd, rs, cs))
 
-    how, survivors = "codes", codes
+    how, survivors, test = "codes", codes, None
     if axes is not None:
         u, v, w = rays.frame
         x0, x1, y0, y1 = rect(shape, u, v, bounds)
@@ -128,9 +136,11 @@ def plan(rays: Rays, shapes: list[Shape], j: int, bounds: Bounds, packed: Packed
                 survivors = affine.shifted(survivors, b)
     else:
         b = tuple(blocks[0][j]) if blocks is not None else block(rays, shape, bounds)
-        if pin is not None and (test := affine.conic(pin, shape, b)) is not None:
-            how, survivors = "conic", test
-    chosen = affine.choose(rays, shape, bounds, axes, pin, how, b) if packed.exact else None
+        if pin is not None:
+            test = affine.conic(pin.within(b), *shape.bounding_sphere())
+            if test is not None:
+                how, survivors = "conic", affine.shifted(test, b)
+    chosen = affine.choose(rays, shape, bounds, axes, pin, how, b, test) if packed.exact else None
     kernel, culls = chosen if chosen is not None else (generic, False)
     inner = tuple(blocks[1][j]) if blocks is not None and not isinstance(shape, Sphere) else b
     return Plan(b, inner, None if culls else survivors, kernel, culls)
@@ -160,23 +170,26 @@ class DepthPass:
         self.plans = [plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
                       for j in range(len(shapes))]  # fmt: skip
 
-    def band(self, j: int, rs: slice, cs: slice) -> bool:
-        """Cull, intersect and enter one band of a block; whether some pixel survived."""
+    def band(self, j: int, rs: slice, cs: slice, seen: bool = False) -> bool:
+        """Cull, intersect and enter one band of a block; whether some pixel survived
+        (or ``seen``: known already)."""
         p = self.plans[j]
         if p.culls:
             t, pt, ok = p.kernel(rs, cs)
-            sub = (rs, cs)
+            sub, kept = (rs, cs), ok
         else:
             ok = p.cull(rs, cs) if p.cull is not None else None
             sub = overlap(rs, cs, p.inner)
             if sub is not None:
                 t, pt = p.kernel(*sub)
-                if ok is not None:
-                    t[~ok[sub[0].start - rs.start : sub[0].stop - rs.start,
-                          sub[1].start - cs.start : sub[1].stop - cs.start]] = np.inf  # fmt: skip
+                kept = None if ok is None else ok[
+                    sub[0].start - rs.start : sub[0].stop - rs.start,
+                    sub[1].start - cs.start : sub[1].stop - cs.start]  # fmt: skip
         if sub is not None:
             view = self.depth[sub]
             closer = t < view  # strict: on a tie the earlier object keeps the pixel
+            if kept is not None:
+                closer &= kept  # a hit only where the ray is a candidate
             np.copyto(view, t, where=closer)
             np.copyto(self.winner[sub], j, where=closer)
             np.copyto(self.part[sub], pt, where=closer)
@@ -184,25 +197,21 @@ class DepthPass:
             self.candidates[rs, cs] += 1
             return True
         self.candidates[rs, cs] += ok
-        return bool(ok.any())
+        return seen or bool(ok.any())
 
     def run(self) -> np.ndarray:
         """Every object over its block, in order; which had candidates."""
         seen = np.zeros(len(self.plans), bool)
         for j, p in enumerate(self.plans):
             for rs, cs in bands(p.block):
-                seen[j] |= self.band(j, rs, cs)
+                seen[j] = self.band(j, rs, cs, seen[j])
         return seen
 
 
 def nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
             cast: Rays) -> Frame:  # fmt: skip
     """The depth pass: every object on its block, in object order (a tie keeps the earlier
-    object). ``cast`` holds the rays in the working precision.
-
-    One thread: numpy holds the GIL between its many small calls; two threads sharing
-    the frame were barely faster with 100 objects and slower with 1,000.
-    """
+    object). ``cast`` holds the rays in the working precision. One thread (see BAND)."""
     run = DepthPass(rays, shapes, bounds, packed, cast)
     seen = run.run()
     return Frame(run.depth, run.winner, run.part, run.candidates, seen,
@@ -222,28 +231,36 @@ class Hits:
     nearest: np.ndarray  # per pixel: index into the hits, -1 for none
 
 
-def hits(rays: Rays, packed: Packed, frame: Frame, size: int = 4 * CHUNK) -> Hits:
+def hits(rays: Rays, packed: Packed, frame: Frame, size: int = HITS_BAND,
+         threads: int | None = None) -> Hits:  # fmt: skip
     """The winning pixels with their points and normals.
 
     A band of frame rows at a time and one kind of object at a time, so the cost follows
     the pixels, not the objects: the kind's winning pixels are picked out of the band by
-    a mask and each hit's parameters looked up by its object.
+    a mask and each hit's parameters looked up by its object. The bands are the same
+    for any number of threads, each thread a run of them, so the hits' order is too.
     """
     o, d = images(rays, rays.o), images(rays, rays.d)
     rows, cols = frame.depth.shape
-    count = int(np.count_nonzero(frame.winner >= 0))
-    out = Hits(np.empty(count, np.int64), np.empty(count, np.int64), np.empty(count),
-               np.empty((3, count)), np.empty((3, count)), np.full(rows * cols, -1))  # fmt: skip
+    before = np.zeros(rows + 1, np.int64)  # hits in the rows before each row
+    np.cumsum(np.count_nonzero(frame.winner >= 0, axis=1), out=before[1:])
+    count = int(before[-1])
+    ix = np.int32  # pixels and objects: 4 bytes a hit fewer to write than int64
+    out = Hits(np.empty(count, ix), np.empty(count, ix), np.empty(count), np.empty((3, count)),
+               np.empty((3, count)), np.full(rows * cols, -1, ix))  # fmt: skip
     nearest = out.nearest.reshape(rows, cols)
     kind_of = np.append(packed.kind, -1).astype(np.int8)  # winner -1 (no hit) is kind -1
+    kinds = np.unique(packed.kind)
     step = max(1, size // max(cols, 1))
-    done = 0
-    for r0 in range(0, rows, step):
+    starts = list(range(0, rows, step))
+
+    def band(r0: int) -> None:
         rs, cs = slice(r0, min(r0 + step, rows)), slice(0, cols)
         winner = frame.winner[rs]
-        kinds = kind_of.take(winner)
-        for kind in np.unique(packed.kind):
-            mine = kinds == kind
+        kind_here = kind_of.take(winner)
+        done = int(before[r0])
+        for kind in kinds:
+            mine = kind_here == kind
             k = int(np.count_nonzero(mine))
             if not k:
                 continue
@@ -258,4 +275,11 @@ def hits(rays: Rays, packed: Packed, frame: Frame, size: int = 4 * CHUNK) -> Hit
             surface_kind(packed, kind, obj, pick(o, rs, cs, mine), pick(d, rs, cs, mine),
                          out.t[here], frame.part[rs][mine],
                          out.point[:, here], out.normal[:, here])  # fmt: skip
+
+    def work(span: tuple[int, int]) -> None:
+        for i in range(*span):
+            band(starts[i])
+
+    threads = THREADS if threads is None else threads
+    each(work, row_ranges(len(starts), threads), threads)
     return out

@@ -19,10 +19,13 @@ from functools import cached_property
 
 import numpy as np
 
+from .workers import THREADS, each, row_ranges
+
 X, Y, Z = np.eye(3)
 # Work on at most this many rays at a time: temporaries stay in the cache and in memory
 # the allocator keeps, instead of fresh pages for every array (which cost 10x here).
 CHUNK = 32768
+RAYS_BAND = 1 << 17  # rays made at a time (threads gain on large operations only)
 
 
 def chunks(n: int, size: int = CHUNK):
@@ -257,12 +260,17 @@ def grid_rays(grid: Grid) -> Rays:
     if not grid.ortho:  # a power of two scales directions exactly: no under/overflow
         scale = 2.0 ** -np.frexp(max(np.abs(cols).max(), np.abs(rows).max()))[1]
         cols, rows = cols * scale, rows * scale
-    step = max(1, CHUNK // max(grid.cols, 1))
-    for r0 in range(0, grid.rows, step):
-        band = world[:, r0 : r0 + step]
-        np.add(cols[:, None, :], rows[:, r0 : r0 + step, None], out=band)
-        if not grid.ortho:
-            band *= 1.0 / np.sqrt(band[0] * band[0] + band[1] * band[1] + band[2] * band[2])
+    step = max(1, RAYS_BAND // max(grid.cols, 1))
+    starts = range(0, grid.rows, step)
+
+    def fill(span: tuple[int, int]) -> None:  # a run of bands, in one thread
+        for r0 in starts[span[0] : span[1]]:
+            band = world[:, r0 : r0 + step]
+            np.add(cols[:, None, :], rows[:, r0 : r0 + step, None], out=band)
+            if not grid.ortho:
+                band *= 1.0 / np.sqrt(band[0] * band[0] + band[1] * band[1] + band[2] * band[2])
+
+    each(fill, row_ranges(len(starts), THREADS))
     world = world.reshape(3, n)
     if grid.ortho:
         given = m3 @ [0.0, 0.0, -1.0]

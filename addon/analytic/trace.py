@@ -11,10 +11,7 @@ same numbers for the same (ray, object) pair:
 
 from __future__ import annotations
 
-import os
 import time
-from collections import deque
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,6 +20,7 @@ from . import cull, frame
 from .intersect import Packed, intersect, intersect_one, surface
 from .rays import CHUNK, Rays, chunks
 from .shapes import Bounds, Shape
+from .workers import in_order
 
 
 @dataclass
@@ -79,25 +77,6 @@ def nearest_per_ray(n: int, hit_ray: np.ndarray) -> np.ndarray:
         first = np.flatnonzero(np.r_[True, hit_ray[1:] != hit_ray[:-1]])
         nearest[hit_ray[first]] = first
     return nearest
-
-
-THREADS = min(4, os.cpu_count() or 1)
-
-
-def in_order(work, items, threads: int | None = None, ahead: int = 8):
-    """work(item) for each item, results in the items' order, ``threads`` at a time."""
-    threads = THREADS if threads is None else threads
-    if threads <= 1:
-        yield from map(work, items)
-        return
-    with ThreadPoolExecutor(threads) as pool:
-        window = deque()
-        for item in items:
-            window.append(pool.submit(work, item))
-            if len(window) >= ahead:
-                yield window.popleft().result()
-        while window:
-            yield window.popleft().result()
 
 
 def batches(pieces, size: int = CHUNK):
