@@ -12,7 +12,10 @@ at the end for the winning pixels only, a band of rows and a kind of object at a
 
 from __future__ import annotations
 
+import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from queue import Empty, Queue
 
 import numpy as np
 
@@ -21,7 +24,7 @@ from .blocks import block, perspective_blocks
 from .intersect import Packed, intersect_one, surface_kind
 from .rays import Rays
 from .shapes import Bounds, Shape, Sphere, rect
-from .workers import THREADS, each, row_ranges
+from .workers import THREADS, row_ranges
 
 # Pixels per band of an object's block in the depth pass, and of the frame when its hits
 # are collected. Threads share only the second: numpy holds the GIL between calls, and
@@ -29,6 +32,7 @@ from .workers import THREADS, each, row_ranges
 # an object's block is mostly far smaller.
 BAND = 1 << 16
 HITS_BAND = 1 << 18
+SEGMENTS = 4  # the depth pass's segments of rows, whose hits are collected meanwhile
 
 
 @dataclass
@@ -165,6 +169,7 @@ class DepthPass:
         self.winner = np.full((rows, cols), -1, np.int32)
         self.part = np.zeros((rows, cols), np.int8)
         self.candidates = np.zeros((rows, cols), np.int32)
+        self.seen = np.zeros(len(shapes), bool)  # some pixel survived culling, per object
         axes, pin = affine.axes_of(rays), affine.pinhole_of(rays)
         blocks = perspective_blocks(rays, shapes) if not rays.parallel else None
         self.plans = [plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
@@ -199,23 +204,17 @@ class DepthPass:
         self.candidates[rs, cs] += ok
         return seen or bool(ok.any())
 
-    def run(self) -> np.ndarray:
-        """Every object over its block, in order; which had candidates."""
-        seen = np.zeros(len(self.plans), bool)
+    def rows(self, lo: int, hi: int) -> None:
+        """Every object, in order, over the part of its block in rows [lo, hi)."""
+        seen = self.seen
         for j, p in enumerate(self.plans):
-            for rs, cs in bands(p.block):
+            r0, r1, c0, c1 = p.block
+            for rs, cs in bands((max(r0, lo), min(r1, hi), c0, c1)):
                 seen[j] = self.band(j, rs, cs, seen[j])
-        return seen
 
-
-def nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
-            cast: Rays) -> Frame:  # fmt: skip
-    """The depth pass: every object on its block, in object order (a tie keeps the earlier
-    object). ``cast`` holds the rays in the working precision. One thread (see BAND)."""
-    run = DepthPass(rays, shapes, bounds, packed, cast)
-    seen = run.run()
-    return Frame(run.depth, run.winner, run.part, run.candidates, seen,
-                 [p.inner for p in run.plans])  # fmt: skip
+    def frame(self) -> Frame:
+        return Frame(self.depth, self.winner, self.part, self.candidates, self.seen,
+                     [p.inner for p in self.plans])  # fmt: skip
 
 
 @dataclass
@@ -231,35 +230,48 @@ class Hits:
     nearest: np.ndarray  # per pixel: index into the hits, -1 for none
 
 
-def hits(rays: Rays, packed: Packed, frame: Frame, size: int = HITS_BAND,
-         threads: int | None = None) -> Hits:  # fmt: skip
-    """The winning pixels with their points and normals.
+class Collector:
+    """The winning pixels of a frame with their points and normals, a band of rows at a
+    time and one kind of object at a time, so the cost follows the pixels, not the
+    objects: the kind's winning pixels are picked out of the band by a mask and each
+    hit's parameters looked up by its object.
 
-    A band of frame rows at a time and one kind of object at a time, so the cost follows
-    the pixels, not the objects: the kind's winning pixels are picked out of the band by
-    a mask and each hit's parameters looked up by its object. The bands are the same
-    for any number of threads, each thread a run of them, so the hits' order is too.
+    The hit arrays have room for a hit on every pixel (memory pages are touched only as
+    hits fill them); bands(lo, hi) of rows the depth pass has finished says where each
+    band's hits go, so bands may be collected in any order, by any thread.
     """
-    o, d = images(rays, rays.o), images(rays, rays.d)
-    rows, cols = frame.depth.shape
-    before = np.zeros(rows + 1, np.int64)  # hits in the rows before each row
-    np.cumsum(np.count_nonzero(frame.winner >= 0, axis=1), out=before[1:])
-    count = int(before[-1])
-    ix = np.int32  # pixels and objects: 4 bytes a hit fewer to write than int64
-    out = Hits(np.empty(count, ix), np.empty(count, ix), np.empty(count), np.empty((3, count)),
-               np.empty((3, count)), np.full(rows * cols, -1, ix))  # fmt: skip
-    nearest = out.nearest.reshape(rows, cols)
-    kind_of = np.append(packed.kind, -1).astype(np.int8)  # winner -1 (no hit) is kind -1
-    kinds = np.unique(packed.kind)
-    step = max(1, size // max(cols, 1))
-    starts = list(range(0, rows, step))
 
-    def band(r0: int) -> None:
-        rs, cs = slice(r0, min(r0 + step, rows)), slice(0, cols)
-        winner = frame.winner[rs]
-        kind_here = kind_of.take(winner)
-        done = int(before[r0])
-        for kind in kinds:
+    def __init__(self, rays: Rays, packed: Packed, frame: Frame, size: int = HITS_BAND):
+        self.o, self.d = images(rays, rays.o), images(rays, rays.d)
+        self.packed, self.frame = packed, frame
+        rows, cols = frame.depth.shape
+        n = rows * cols
+        ix = np.int32  # pixels and objects: 4 bytes a hit fewer to write than int64
+        self.out = Hits(np.empty(n, ix), np.empty(n, ix), np.empty(n), np.empty((3, n)),
+                        np.empty((3, n)), np.full(n, -1, ix))  # fmt: skip
+        self.count = 0
+        self.kind_of = np.append(packed.kind, -1).astype(np.int8)  # winner -1 (no hit): -1
+        self.kinds = np.unique(packed.kind)
+        self.step = max(1, size // max(cols, 1))
+
+    def bands(self, lo: int, hi: int) -> list[tuple[int, int, int]]:
+        """Rows [lo, hi) as bands (r0, r1, index of the band's first hit)."""
+        jobs = []
+        for r0 in range(lo, hi, self.step):
+            r1 = min(r0 + self.step, hi)
+            jobs.append((r0, r1, self.count))
+            self.count += int(np.count_nonzero(self.frame.winner[r0:r1] >= 0))
+        return jobs
+
+    def band(self, r0: int, r1: int, done: int) -> None:
+        """The hits of rows [r0, r1), written from index ``done`` on."""
+        f, out = self.frame, self.out
+        cols = f.depth.shape[1]
+        rs, cs = slice(r0, r1), slice(0, cols)
+        winner = f.winner[rs]
+        kind_here = self.kind_of.take(winner)
+        nearest = out.nearest.reshape(f.depth.shape)
+        for kind in self.kinds:
             mine = kind_here == kind
             k = int(np.count_nonzero(mine))
             if not k:
@@ -270,16 +282,57 @@ def hits(rays: Rays, packed: Packed, frame: Frame, size: int = HITS_BAND,
             out.ray[here] += r0 * cols
             obj = out.obj[here]
             obj[:] = winner[mine]
-            out.t[here] = frame.depth[rs][mine]
+            out.t[here] = f.depth[rs][mine]
             nearest[rs][mine] = np.arange(here.start, here.stop)
-            surface_kind(packed, kind, obj, pick(o, rs, cs, mine), pick(d, rs, cs, mine),
-                         out.t[here], frame.part[rs][mine],
+            surface_kind(self.packed, kind, obj, pick(self.o, rs, cs, mine),
+                         pick(self.d, rs, cs, mine), out.t[here], f.part[rs][mine],
                          out.point[:, here], out.normal[:, here])  # fmt: skip
 
-    def work(span: tuple[int, int]) -> None:
-        for i in range(*span):
-            band(starts[i])
+    def hits(self) -> Hits:
+        """The hits collected (views of the first ``count`` entries)."""
+        out, k = self.out, self.count
+        return Hits(out.ray[:k], out.obj[:k], out.t[:k], out.point[:, :k], out.normal[:, :k],
+                    out.nearest)  # fmt: skip
 
+
+def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed, exact: Packed,
+                cast: Rays, threads: int | None = None) -> tuple[Frame, Hits, float]:  # fmt: skip
+    """The depth pass (``cast``: the rays in the working precision, ``packed`` the objects
+    in it) and the hits with their points and normals (in double, ``exact``); and when
+    the depth pass ended (perf_counter).
+
+    The depth pass runs on one thread, a segment of rows at a time (every object, in
+    order, over its block's part there: a tie keeps the earlier object); each finished
+    segment's hits are collected by a second thread meanwhile, and by both once the
+    depth pass is done. Threads share only the collecting: numpy holds the GIL between
+    calls, and the depth pass's operations, on an object's block, are mostly too small
+    for two threads to gain (see BAND). The hits are the same for any ``threads``.
+    """
+    run = DepthPass(rays, shapes, bounds, packed, cast)
+    collect = Collector(rays, exact, run.frame())
     threads = THREADS if threads is None else threads
-    each(work, row_ranges(len(starts), threads), threads)
-    return out
+    jobs: Queue = Queue()
+
+    def worker() -> None:
+        while (job := jobs.get()) is not None:
+            collect.band(*job)
+
+    with ThreadPoolExecutor(1) as pool:
+        helper = pool.submit(worker) if threads > 1 else None
+        try:
+            for lo, hi in row_ranges(rays.shape[0], SEGMENTS):
+                run.rows(lo, hi)
+                for job in collect.bands(lo, hi):
+                    jobs.put(job)
+            ended = time.perf_counter()
+            while True:  # the rest shared with the helper
+                try:
+                    job = jobs.get_nowait()
+                except Empty:
+                    break
+                collect.band(*job)
+        finally:
+            jobs.put(None)
+        if helper is not None:
+            helper.result()
+    return run.frame(), collect.hits(), ended

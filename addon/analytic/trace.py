@@ -182,17 +182,16 @@ def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool,
 
 def _on_frame(rays, shapes, bounds, keep_codes, packed, exact, cast, t0) -> Trace:
     """_nearest() on a camera frame: blocks of pixel images (``frame``)."""
-    clock = time.perf_counter
-    f = frame.nearest(rays, shapes, bounds, packed, cast)
-    t1 = clock()
-    h = frame.hits(rays, exact, f)
+    f, h, ended = frame.trace_frame(rays, shapes, bounds, packed, exact, cast)
     result = Trace(
         rays, list(shapes), bounds, h.ray, h.obj, h.t, h.point.T, h.normal.T, h.nearest,
         f.candidates.ravel(), f.candidate_objects, False,
         cull_codes=cull.code_matrix(rays, shapes, bounds) if keep_codes else None,
     )  # fmt: skip
-    total = clock() - t0
-    result.timings = {"cull_and_intersect": t1 - t0, "normals": total - (t1 - t0), "total": total}
+    total = time.perf_counter() - t0
+    # Hits are collected while the depth pass goes on: "normals" is only the time after it.
+    result.timings = {"cull_and_intersect": ended - t0, "normals": total - (ended - t0),
+                      "total": total}  # fmt: skip
     return result
 
 
