@@ -8,6 +8,8 @@ from conftest import random_rotation
 from test_intersect import random_shapes
 
 from addon.analytic.cull import code_matrix
+from addon.analytic.frame import SEGMENTS, trace_frame
+from addon.analytic.intersect import Packed
 from addon.analytic.rays import Grid, grid_rays
 from addon.analytic.shapes import Box, Cylinder, Sphere
 from addon.analytic.trace import trace
@@ -191,3 +193,39 @@ def test_far_from_the_origin(rng, ortho):
     simple = trace(explicit(rays), shapes, complete=True)
     assert (fast.nearest >= 0).sum() > 500
     assert_same_nearest(fast, simple)
+
+
+@pytest.mark.parametrize("ortho", [True, False])
+def test_the_same_frame_trace_on_one_thread_and_two(rng, ortho):
+    """The hits collected while the depth pass goes on (a second thread) are the ones one
+    thread finds, in the same order, bit for bit (the frame's segments of rows are handed
+    over one by one)."""
+    shapes = random_shapes(rng, 30)
+    rays = grid_rays(camera(rng, ortho, width=480, height=270))
+    packed = Packed(shapes)
+    results = [trace_frame(rays, shapes, "tight", packed, packed, rays, threads=n)
+               for n in (1, 2)]  # fmt: skip
+    (f1, h1, _), (f2, h2, _) = results
+    assert len(h1.ray) > 20000 and SEGMENTS > 1
+    for name in ("ray", "obj", "t", "point", "normal", "nearest"):
+        assert np.array_equal(getattr(h1, name), getattr(h2, name)), name
+    assert np.array_equal(f1.candidates, f2.candidates)
+    assert np.array_equal(f1.candidate_objects, f2.candidate_objects)
+
+
+@pytest.mark.parametrize("ortho", [True, False])
+def test_a_sheared_camera_takes_the_per_pixel_forms(rng, ortho):
+    """A camera under a sheared parent has no separable frame: its rays are normalised one
+    by one, culled by the seed's per-pixel tests and intersected by the generic kernels,
+    and still agree with the simple path (bit for bit: the same formulas)."""
+    grid = camera(rng, ortho)
+    grid.matrix[:3, 1] += 0.3 * grid.matrix[:3, 0]
+    assert not grid.separable
+    rays = grid_rays(grid)
+    lengths = np.linalg.norm(rays.directions, axis=1)
+    np.testing.assert_allclose(lengths, 1.0, rtol=0, atol=4e-16)
+    shapes = random_shapes(rng, 16)
+    fast = trace(rays, shapes, complete=False)
+    simple = trace(explicit(rays), shapes, complete=True)
+    assert (fast.nearest >= 0).sum() > 500
+    assert assert_same_nearest(fast, simple, exact=range(len(shapes))) == (fast.nearest >= 0).sum()

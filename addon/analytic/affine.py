@@ -78,8 +78,7 @@ def shifted(f, block: tuple):
 def axes_of(rays: Rays) -> Axes | None:
     """The separable parts of an orthographic camera frame, or None when it has none."""
     grid = rays.grid
-    tr, _, bl, tl = grid.corners
-    if not rays.parallel or not (tr[1] == tl[1] and bl[0] == tl[0]) or grid.unit_axes is None:
+    if not rays.parallel or not grid.separable:
         return None
     cols, rows = grid.parts()
     u, v, w = rays.frame
@@ -128,10 +127,10 @@ def pinhole_of(rays: Rays) -> Pinhole | None:
     grid = rays.grid
     if rays.parallel or grid is None:
         return None
+    if not grid.separable:
+        return None
     tr, _, bl, tl = grid.corners
     axes = grid.unit_axes
-    if not (tr[1] == tl[1] and bl[0] == tl[0]) or axes is None:
-        return None
     fx, fy = grid.fractions()
     x, y, z = tl[0] + fx * (tr[0] - tl[0]), tl[1] + fy * (bl[1] - tl[1]), float(tl[2])
     s2 = axes[1] * axes[1]

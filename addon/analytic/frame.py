@@ -13,7 +13,7 @@ at the end for the winning pixels only, a band of rows and a kind of object at a
 from __future__ import annotations
 
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from queue import Empty, Queue
 
@@ -31,7 +31,7 @@ from .workers import THREADS, row_ranges
 # two threads gain only on operations of ~1e5 elements and more (on 4e3 they lose 30 %);
 # an object's block is mostly far smaller.
 BAND = 1 << 16
-HITS_BAND = 1 << 18
+HITS_BAND = 1 << 19
 SEGMENTS = 4  # the depth pass's segments of rows, whose hits are collected meanwhile
 
 
@@ -157,23 +157,27 @@ def overlap(rs: slice, cs: slice, b: tuple) -> tuple[slice, slice] | None:
     return (slice(r0, r1), slice(c0, c1)) if r0 < r1 and c0 < c1 else None
 
 
+def buffers(shape: tuple[int, int]) -> tuple[np.ndarray, ...]:
+    """A frame's empty depth buffer (inf), winners (-1), parts and candidate counts."""
+    return (np.full(shape, np.inf), np.full(shape, -1, np.int32), np.zeros(shape, np.int8),
+            np.full(shape, 0, np.int32))  # fmt: skip
+
+
 class DepthPass:
     """The depth buffer of a frame and the objects' plans; bands of blocks enter it."""
 
     def __init__(self, rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
-                 cast: Rays):  # fmt: skip
-        rows, cols = rays.shape
+                 cast: Rays, pending: Future | None = None):  # fmt: skip
+        """``pending``: buffers(rays.shape) being made by another thread meanwhile."""
         views = (images(rays, rays.o), images(rays, rays.d),
                  images(cast, cast.o), images(cast, cast.d))  # fmt: skip
-        self.depth = np.full((rows, cols), np.inf)
-        self.winner = np.full((rows, cols), -1, np.int32)
-        self.part = np.zeros((rows, cols), np.int8)
-        self.candidates = np.zeros((rows, cols), np.int32)
         self.seen = np.zeros(len(shapes), bool)  # some pixel survived culling, per object
         axes, pin = affine.axes_of(rays), affine.pinhole_of(rays)
         blocks = perspective_blocks(rays, shapes) if not rays.parallel else None
         self.plans = [plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
                       for j in range(len(shapes))]  # fmt: skip
+        made = pending.result() if pending is not None else buffers(rays.shape)
+        self.depth, self.winner, self.part, self.candidates = made
 
     def band(self, j: int, rs: slice, cs: slice, seen: bool = False) -> bool:
         """Cull, intersect and enter one band of a block; whether some pixel survived
@@ -247,18 +251,21 @@ class Collector:
         rows, cols = frame.depth.shape
         n = rows * cols
         ix = np.int32  # pixels and objects: 4 bytes a hit fewer to write than int64
-        self.out = Hits(np.empty(n, ix), np.empty(n, ix), np.empty(n), np.empty((3, n)),
-                        np.empty((3, n)), np.full(n, -1, ix))  # fmt: skip
+        vectors = np.empty((3, n)), np.empty((3, n))  # points, normals
+        # nearest is set band by band, -1 first
+        self.out = Hits(np.empty(n, ix), np.empty(n, ix), np.empty(n), *vectors, np.empty(n, ix))
         self.count = 0
         self.kind_of = np.append(packed.kind, -1).astype(np.int8)  # winner -1 (no hit): -1
         self.kinds = np.unique(packed.kind)
-        self.step = max(1, size // max(cols, 1))
+        self.size = size
 
-    def bands(self, lo: int, hi: int) -> list[tuple[int, int, int]]:
-        """Rows [lo, hi) as bands (r0, r1, index of the band's first hit)."""
+    def bands(self, lo: int, hi: int, size: int | None = None) -> list[tuple[int, int, int]]:
+        """Rows [lo, hi) as bands of about ``size`` pixels: (r0, r1, index of the band's
+        first hit)."""
+        step = max(1, (size or self.size) // max(self.frame.depth.shape[1], 1))
         jobs = []
-        for r0 in range(lo, hi, self.step):
-            r1 = min(r0 + self.step, hi)
+        for r0 in range(lo, hi, step):
+            r1 = min(r0 + step, hi)
             jobs.append((r0, r1, self.count))
             self.count += int(np.count_nonzero(self.frame.winner[r0:r1] >= 0))
         return jobs
@@ -271,6 +278,7 @@ class Collector:
         winner = f.winner[rs]
         kind_here = self.kind_of.take(winner)
         nearest = out.nearest.reshape(f.depth.shape)
+        nearest[rs] = -1
         for kind in self.kinds:
             mine = kind_here == kind
             k = int(np.count_nonzero(mine))
@@ -308,21 +316,25 @@ def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
     calls, and the depth pass's operations, on an object's block, are mostly too small
     for two threads to gain (see BAND). The hits are the same for any ``threads``.
     """
-    run = DepthPass(rays, shapes, bounds, packed, cast)
-    collect = Collector(rays, exact, run.frame())
     threads = THREADS if threads is None else threads
     jobs: Queue = Queue()
-
-    def worker() -> None:
-        while (job := jobs.get()) is not None:
-            collect.band(*job)
-
+    segments = row_ranges(rays.shape[0], SEGMENTS)
     with ThreadPoolExecutor(1) as pool:
-        helper = pool.submit(worker) if threads > 1 else None
+        two = threads > 1
+        run = DepthPass(rays, shapes, bounds, packed, cast,
+                        pool.submit(buffers, rays.shape) if two else None)  # fmt: skip
+        collect = Collector(rays, exact, run.frame())
+
+        def worker() -> None:
+            while (job := jobs.get()) is not None:
+                collect.band(*job)
+
+        helper = pool.submit(worker) if two else None
         try:
-            for lo, hi in row_ranges(rays.shape[0], SEGMENTS):
+            for i, (lo, hi) in enumerate(segments):
                 run.rows(lo, hi)
-                for job in collect.bands(lo, hi):
+                last = i == len(segments) - 1  # finer bands: the two threads end together
+                for job in collect.bands(lo, hi, HITS_BAND // 4 if last else None):
                     jobs.put(job)
             ended = time.perf_counter()
             while True:  # the rest shared with the helper

@@ -84,6 +84,15 @@ class Grid:
             return None
         return m3 / scale, scale
 
+    @cached_property
+    def separable(self) -> bool:
+        """Whether a pixel's frame x depends on its column only and y on its row only, on
+        one frame plane, with unsheared camera axes: then the parts() of a perspective
+        frame are orthogonal and |point|^2 is a column part plus a row part too."""
+        tr, _, bl, tl = self.corners
+        flat = tr[2] == tl[2] == bl[2]
+        return bool(tr[1] == tl[1] and bl[0] == tl[0] and flat and self.unit_axes is not None)
+
     def fractions(self) -> tuple[np.ndarray, np.ndarray]:
         """Where the pixel centres lie across the frame (0 left, 1 right) per column, and
         down it (0 top, 1 bottom) per row."""
@@ -108,6 +117,9 @@ class Grid:
         start = tl[:, None] + across
         if self.ortho:
             start[2], down[2] = 0.0, 0.0
+        else:  # the top's y in the row part: on a separable frame the parts are orthogonal
+            start[1] -= tl[1]
+            down[1] += tl[1]
         m = self.matrix
         world_cols = np.stack([m[i, 0] * start[0] + m[i, 1] * start[1] + m[i, 2] * start[2]
                                + (m[i, 3] if self.ortho else 0.0) for i in range(3)])  # fmt: skip
@@ -262,13 +274,21 @@ def grid_rays(grid: Grid) -> Rays:
         cols, rows = cols * scale, rows * scale
     step = max(1, RAYS_BAND // max(grid.cols, 1))
     starts = range(0, grid.rows, step)
+    if grid.separable:  # |L|^2 of the parts' sum L, per column and per row
+        length2 = ((cols * cols).sum(axis=0), (rows * rows).sum(axis=0))
 
     def fill(span: tuple[int, int]) -> None:  # a run of bands, in one thread
         for r0 in starts[span[0] : span[1]]:
             band = world[:, r0 : r0 + step]
             np.add(cols[:, None, :], rows[:, r0 : r0 + step, None], out=band)
-            if not grid.ortho:
-                band *= 1.0 / np.sqrt(band[0] * band[0] + band[1] * band[1] + band[2] * band[2])
+            if grid.ortho:
+                continue
+            if grid.separable:
+                n = np.add(length2[0][None, :], length2[1][r0 : r0 + step, None])
+            else:
+                n = band[0] * band[0] + band[1] * band[1] + band[2] * band[2]
+            np.sqrt(n, out=n)
+            band *= np.divide(1.0, n, out=n)
 
     each(fill, row_ranges(len(starts), THREADS))
     world = world.reshape(3, n)
