@@ -7,7 +7,7 @@ import pytest
 from conftest import random_rotation
 from test_intersect import random_shapes
 
-from addon.analytic.cull import code_matrix
+from addon.analytic.cull import code_matrix, inside_run, outside
 from addon.analytic.frame import SEGMENTS, trace_frame
 from addon.analytic.intersect import Packed
 from addon.analytic.rays import Grid, grid_rays
@@ -229,3 +229,17 @@ def test_a_sheared_camera_takes_the_per_pixel_forms(rng, ortho):
     simple = trace(explicit(rays), shapes, complete=True)
     assert (fast.nearest >= 0).sum() > 500
     assert assert_same_nearest(fast, simple, exact=range(len(shapes))) == (fast.nearest >= 0).sum()
+
+
+def test_runs_of_columns_and_rows_are_the_seeds_rectangle_test(rng):
+    """The rectangle test along one frame axis, by bisection, passes exactly the entries
+    outside() passes: bounds on an entry (culled), between entries, beyond either end,
+    increasing and decreasing axes."""
+    for _ in range(200):
+        x = np.cumsum(rng.uniform(0.1, 1.0, rng.integers(1, 40)))
+        if rng.random() < 0.5:
+            x = x[::-1].copy()
+        lo, hi = np.sort(rng.choice(np.r_[x, rng.uniform(x.min() - 2, x.max() + 2, 4)], 2))
+        passes = np.flatnonzero(~outside(x, lo, hi))
+        first, stop = inside_run(x, lo, hi)
+        assert np.array_equal(np.arange(first, stop), passes), (x, lo, hi)

@@ -34,7 +34,7 @@ import numpy as np
 
 from .intersect import CAP1, CAP2, SIDE
 from .rays import Rays
-from .shapes import Box, Cylinder, Shape, Sphere, cross
+from .shapes import Box, Cylinder, Shape, Sphere, cross, length
 
 # A box slab this close to parallel to the rays (|grad.w| / |grad|) goes to the generic
 # kernel: the column and row parts of its crossing distance would cancel.
@@ -61,12 +61,13 @@ class Axes:
     w: np.ndarray  # the common direction
     z: float  # o.w of the origins (the camera's plane)
     plane: float  # the largest o.w of any origin, with room for rounding
+    uvw: np.ndarray  # (3, 3) rows u, v, w
 
     def within(self, block: tuple) -> Axes:
         """The parts of a block's rows and columns only (kernels index them from 0)."""
         r0, r1, c0, c1 = block
         return Axes(self.cols[:, c0:c1], self.rows[:, r0:r1], self.x[c0:c1], self.y[r0:r1],
-                    self.u, self.v, self.w, self.z, self.plane)  # fmt: skip
+                    self.u, self.v, self.w, self.z, self.plane, self.uvw)  # fmt: skip
 
 
 def shifted(f, block: tuple):
@@ -84,10 +85,13 @@ def axes_of(rays: Rays) -> Axes | None:
     u, v, w = rays.frame
     x = rays.image_xy(cols + rows[:, :1])[0]
     y = rays.image_xy(cols[:, :1] + rows)[1]
+    if not all(len(a) < 2 or np.all(np.diff(a) > 0) or np.all(np.diff(a) < 0) for a in (x, y)):
+        return None  # pixels closer than the rounding: no runs of columns and rows
     corners = cols[:, [0, -1, 0, -1]] + rows[:, [0, 0, -1, -1]]
     on_plane = w @ corners
     room = 1e-12 * (1.0 + float(np.abs(corners).max()))
-    return Axes(cols, rows, x, y, u, v, w, float(on_plane[0]), float(on_plane.max()) + room)
+    return Axes(cols, rows, x, y, u, v, w, float(on_plane[0]), float(on_plane.max()) + room,
+                np.array((u, v, w)))  # fmt: skip
 
 
 @dataclass
@@ -178,10 +182,8 @@ def ortho_sphere(axes: Axes, s: Sphere):
     the row part, so its components along u, v and w are each a column part plus a row
     part; along w it is b = (o - c).w, the same for every pixel to the rounding of the
     origins (kept, as the origins are the rays')."""
-    f_c = axes.cols - s.center[:, None]  # (3, block columns)
-    xc, xr = axes.u @ f_c, axes.u @ axes.rows
-    yc, yr = axes.v @ f_c, axes.v @ axes.rows
-    bc, br = axes.w @ f_c, axes.w @ axes.rows
+    f_c = axes.cols - s.center[:, None]
+    (xc, yc, bc), (xr, yr, br) = axes.uvw @ f_c, axes.uvw @ axes.rows
     r2 = s.radius * s.radius
 
     def kernel(rs: slice, cs: slice):
@@ -200,16 +202,13 @@ def box_slabs(axes: Axes, box: Box):
     """Per local axis: (column part, row part) of the slab entry and exit distances, and
     the entry face's part code; None if a slab is too close to parallel to the rays."""
     grad = box.grad
-    slabs = []
-    for i in range(3):
-        ds = grad[i] @ axes.w
-        if abs(ds) < STEEP * np.linalg.norm(grad[i]):
-            if ds != 0:
-                return None
-        g_c = grad[i] @ (axes.cols - box.apex[:, None])  # s_i of the origins: column part
-        g_r = grad[i] @ axes.rows  # and row part
-        slabs.append((ds, g_c, g_r, np.int8(-np.sign(ds) * (i + 1))))
-    return slabs
+    along = (grad @ axes.w).tolist()
+    for g, ds in zip(grad, along, strict=True):
+        if abs(ds) < STEEP * length(g) and ds != 0:
+            return None
+    g_c = grad @ (axes.cols - box.apex[:, None])  # s of the origins: column part
+    g_r = grad @ axes.rows  # and row part
+    return [(ds, g_c[i], g_r[i], np.int8(-np.sign(ds) * (i + 1))) for i, ds in enumerate(along)]
 
 
 def ortho_box(slabs, rs: slice, cs: slice):
@@ -297,11 +296,9 @@ def ortho_cylinder(axes: Axes, cyl: Cylinder):
     if a < ALONG_AXIS:
         return None
     n = cross(k, dp)
-    n /= np.linalg.norm(n)
-    f_c, f_r = axes.cols - cyl.c1[:, None], axes.rows
-    s_c, s_r = n @ f_c, n @ f_r
-    nb_c, nb_r = -(dp @ f_c), -(dp @ f_r)  # -b
-    z_c, z_r = k @ f_c, k @ f_r
+    n /= length(n)
+    along = np.array((n, -dp, k))  # s, -b and z: column and row parts
+    (s_c, nb_c, z_c), (s_r, nb_r, z_r) = along @ (axes.cols - cyl.c1[:, None]), along @ axes.rows
     caps = cyl.capped and dz != 0
     if caps:
         z_cap, code = (0.0, CAP1) if dz > 0 else (h, CAP2)
@@ -339,7 +336,7 @@ def persp_cylinder(pin: Pinhole, cyl: Cylinder):
     f = pin.origin - cyl.c1
     fz = float(f @ k)
     e1 = cyl.across()
-    along = np.stack([e1, cross(k, e1), k, fz * k - f, cross(f, k)])
+    along = np.array((e1, cross(k, e1), k, fz * k - f, cross(f, k)))
     p1, p2, dz_p, nb_p, ss_p = zip(*pin.linear(along), strict=True)
     n_p = pin.n
     cap = None
@@ -436,7 +433,7 @@ def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, pin: Pinhole | N
         return None
     sub = pin.within(block)
     if isinstance(shape, Sphere):
-        if test is None or np.linalg.norm(pin.origin - shape.center) <= shape.radius * (1 + 1e-9):
+        if test is None or length(pin.origin - shape.center) <= shape.radius * (1 + 1e-9):
             return None  # the camera inside (or on) the sphere: the far root, generic kernel
         return shifted(persp_sphere(sub, shape, test), block), True
     if isinstance(shape, Box):
@@ -445,7 +442,7 @@ def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, pin: Pinhole | N
             return None  # the camera inside (or on) the box: exits too, generic kernel
         return shifted(persp_box(sub, shape), block), False
     f = pin.origin - shape.c1
-    z, rho = f @ shape.axis, np.linalg.norm(f - (f @ shape.axis) * shape.axis)
+    z, rho = f @ shape.axis, length(f - (f @ shape.axis) * shape.axis)
     margin = 1e-9 * (1 + shape.height + shape.radius)
     if rho <= shape.radius + margin and -margin <= z <= shape.height + margin:
         return None  # the camera inside (or on) the cylinder: generic kernel

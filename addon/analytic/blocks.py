@@ -16,7 +16,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from .rays import CHUNK, Grid, Rays
-from .shapes import Bounds, Box, Shape, Sphere, cross, rect
+from .shapes import Bounds, Shape, rect
 
 MARGIN = 1  # pixels
 
@@ -29,21 +29,6 @@ def blocks_around(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> np.ndar
     c0 = np.maximum(np.floor(cols_f.min(axis=1)) - MARGIN, 0)
     c1 = np.minimum(np.ceil(cols_f.max(axis=1)) + MARGIN + 1, grid.cols)
     return np.stack([r0, np.maximum(r1, r0), c0, np.maximum(c1, c0)], axis=1).astype(int)
-
-
-def corners_around(shape: Shape) -> np.ndarray:
-    """(8, 3) corners of a box around the shape (a box's own vertices)."""
-    if isinstance(shape, Box):
-        return shape.vertices()
-    if isinstance(shape, Sphere):
-        c, e1, e2, e3 = shape.center, *np.eye(3) * shape.radius
-        ends = np.stack([c - e3, c + e3])
-    else:
-        e1 = shape.across() * shape.radius
-        e2 = cross(shape.axis, e1)
-        ends = np.stack([shape.c1, shape.c2])
-    signs = np.array([(-1, -1), (-1, 1), (1, -1), (1, 1)], float)
-    return (ends[:, None, :] + (signs @ np.stack([e1, e2]))[None]).reshape(8, 3)
 
 
 def perspective_blocks(rays: Rays, shapes: list[Shape]) -> tuple[np.ndarray, np.ndarray]:
@@ -80,7 +65,7 @@ def perspective_blocks(rays: Rays, shapes: list[Shape]) -> tuple[np.ndarray, np.
     outer = blocks_around(grid, rows_f.reshape(m, 2), cols_f.reshape(m, 2))
     outer[~ahead] = full[~ahead]
     outer[z - r >= 0] = 0  # wholly behind the camera
-    corners = (np.stack([corners_around(s) for s in shapes]) - origin) @ unit_axes / scale
+    corners = (np.array([s.corners() for s in shapes]) - origin) @ unit_axes / scale
     in_front = np.all(corners[..., 2] < 0.01 * z_plane, axis=1)
     depth = np.where(in_front[:, None], corners[..., 2], -1.0)
     xy = corners[..., :2] * (z_plane / depth)[..., None]

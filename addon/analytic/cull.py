@@ -26,7 +26,7 @@ import numpy as np
 from .blocks import block_pieces
 from .intersect import dot
 from .rays import Rays, chunks
-from .shapes import Bounds, Cylinder, Shape, Sphere, cross, rect
+from .shapes import Bounds, Cylinder, Shape, Sphere, cross, length, rect
 
 CANDIDATE, RECT, DISC, SPHERE, BEHIND = 0, 1, 2, 3, 4
 REASONS = {
@@ -45,6 +45,18 @@ def outside(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return (x <= lo) | (hi <= x)
 
 
+def inside_run(x: np.ndarray, lo: float, hi: float) -> tuple[int, int]:
+    """[first, stop) of the entries of a strictly monotonic x that pass outside() (a run):
+    by bisection, not a test of every entry."""
+    n = len(x)
+    if n > 1 and x[0] > x[-1]:  # decreasing: the run of the reversed, increasing x
+        first, stop = inside_run(x[::-1], lo, hi)
+        return (n - stop, n - first) if first < stop else (0, 0)
+    first = int(x.searchsorted(lo, side="right"))  # the first x > lo
+    stop = int(x.searchsorted(hi, side="left"))  # the first x >= hi
+    return (first, stop) if first < stop else (0, 0)
+
+
 def outside_rect(pix: np.ndarray, r: tuple) -> np.ndarray:
     """The seed's rectangle test on (2, k) pixel coordinates; True = culled."""
     x, y = pix
@@ -61,7 +73,7 @@ def image_disc(shape: Shape, rays: Rays, bounds: Bounds) -> tuple[np.ndarray, fl
     """Centre (2,) and radius of a disc that holds the shape's projection, when the seed has one."""
     u, v, w = rays.frame
     if isinstance(shape, Cylinder):
-        tilt = float(np.linalg.norm(cross(shape.axis, w)))
+        tilt = length(cross(shape.axis, w))
         if tilt > PARALLEL_AXIS:
             return None
         mid = (shape.c1 + shape.c2) / 2

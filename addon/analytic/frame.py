@@ -86,14 +86,6 @@ def pick(a: np.ndarray, rs: slice, cs: slice, mask: np.ndarray) -> np.ndarray:
     return a.reshape(3, 1) if shared(a) else take(a[:, rs, cs], mask)
 
 
-def span(inside: np.ndarray) -> tuple[int, int]:
-    """[first, last + 1) of the set entries of a mask that holds one interval."""
-    if not inside.any():
-        return 0, 0
-    first = int(inside.argmax())
-    return first, len(inside) - int(inside[::-1].argmax())
-
-
 @dataclass
 class Plan:
     """How one object is traced on the frame."""
@@ -123,8 +115,8 @@ def plan(rays: Rays, shapes: list[Shape], j: int, bounds: Bounds, packed: Packed
     if axes is not None:
         u, v, w = rays.frame
         x0, x1, y0, y1 = rect(shape, u, v, bounds)
-        c0, c1 = span(~cull.outside(axes.x, x0, x1))
-        r0, r1 = span(~cull.outside(axes.y, y0, y1))
+        c0, c1 = cull.inside_run(axes.x, x0, x1)
+        r0, r1 = cull.inside_run(axes.y, y0, y1)
         b = (r0, r1, c0, c1)
         if shape.extent(w, bounds)[1] > axes.plane:  # no origin in front of it: no BEHIND
             how, survivors = None, None

@@ -11,6 +11,7 @@ C +- r); ``"tight"`` is the exact extent of the solid along the axis.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -22,9 +23,22 @@ BOUNDS_MODES: tuple[str, ...] = ("seed", "tight")
 
 def cross(a, b) -> np.ndarray:
     """a x b of two 3-vectors (np.cross costs tens of microseconds a call)."""
-    a0, a1, a2 = (float(x) for x in a)
-    b0, b1, b2 = (float(x) for x in b)
+    a0, a1, a2 = np.asarray(a, float).tolist()
+    b0, b1, b2 = np.asarray(b, float).tolist()
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def length(a) -> float:
+    """|a| of a 3-vector, without under- or overflow (np.linalg.norm costs microseconds)."""
+    return math.hypot(*np.asarray(a, float).tolist())
+
+
+SIGNS = np.array([(-1, -1), (-1, 1), (1, -1), (1, 1)], float)
+
+
+def _box_around(ends: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
+    """(8, 3) corners: each of two end points (2, 3) plus -+e1 -+e2."""
+    return (ends[:, None, :] + (SIGNS @ np.array((e1, e2)))[None]).reshape(8, 3)
 
 
 def _vec(value, name: str) -> np.ndarray:
@@ -47,9 +61,15 @@ class Sphere:
         if not (np.isfinite(r) and r > 0):
             raise ValueError(f"radius must be positive and finite, got {self.radius}")
         object.__setattr__(self, "radius", r)
+        c, (e1, e2, e3) = self.center, np.eye(3) * r
+        object.__setattr__(self, "_corners", _box_around(np.array((c - e3, c + e3)), e1, e2))
 
     def params(self) -> dict:
         return {"center": self.center.tolist(), "radius": self.radius}
+
+    def corners(self) -> np.ndarray:
+        """(8, 3) corners of a box around the solid."""
+        return self._corners
 
     def extent(self, axis: np.ndarray, bounds: Bounds = "tight") -> tuple[float, float]:
         c = float(self.center @ axis)
@@ -84,6 +104,11 @@ class Cylinder:
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "capped", bool(self.capped))
         object.__setattr__(self, "_axis", (self.c2 - self.c1) / self.height)
+        e1 = self.across() * r
+        ends = np.array((self.c1, self.c2))
+        object.__setattr__(self, "_corners", _box_around(ends, e1, cross(self.axis, e1)))
+        sphere = ((self.c1 + self.c2) / 2, float(np.hypot(self.height / 2, r)))
+        object.__setattr__(self, "_sphere", sphere)
 
     @property
     def height(self) -> float:
@@ -97,7 +122,7 @@ class Cylinder:
     def across(self) -> np.ndarray:
         """A unit vector perpendicular to the axis (any one)."""
         a = cross(self.axis, [1.0, 0.0, 0.0] if abs(self.axis[0]) < 0.9 else [0.0, 1.0, 0.0])
-        return a / np.linalg.norm(a)
+        return a / length(a)
 
     def params(self) -> dict:
         return {"c1": self.c1.tolist(), "c2": self.c2.tolist(), "radius": self.radius}
@@ -108,11 +133,15 @@ class Cylinder:
             reach = self.radius
         else:
             # An end disc of unit normal k reaches r*sin(angle(k, axis)) = r*|k x axis|.
-            reach = self.radius * float(np.linalg.norm(cross(self.axis, axis)))
+            reach = self.radius * length(cross(self.axis, axis))
         return min(a, b) - reach, max(a, b) + reach
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
-        return (self.c1 + self.c2) / 2, float(np.hypot(self.height / 2, self.radius))
+        return self._sphere
+
+    def corners(self) -> np.ndarray:
+        """(8, 3) corners of a box around the solid."""
+        return self._corners
 
     def offset(self, distance: float, ends: bool = True) -> Cylinder:
         """Grown or shrunk by ``distance`` in radius and, if ``ends``, at both ends."""
@@ -143,6 +172,9 @@ class Box:
         object.__setattr__(self, "_grad", np.linalg.inv(e.T))
         corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], float)
         object.__setattr__(self, "_vertices", self.apex + corners @ e)
+        centre = self.apex + e.sum(axis=0) / 2
+        radius = float(np.linalg.norm(self._vertices - centre, axis=1).max())
+        object.__setattr__(self, "_sphere", (centre, radius))
 
     @property
     def grad(self) -> np.ndarray:
@@ -156,6 +188,10 @@ class Box:
         """The 8 corners, apex + any sum of edges."""
         return self._vertices
 
+    def corners(self) -> np.ndarray:
+        """(8, 3) corners of a box around the solid: its own."""
+        return self._vertices
+
     def is_axis_aligned(self) -> bool:
         return bool(np.all(np.count_nonzero(self.edges, axis=1) <= 1))
 
@@ -167,12 +203,11 @@ class Box:
         # Exact and cheaper: a + sum of the negative / positive edge projections.
         # For axis-aligned edges this is the seed's a_x + min(x1, x2, x3).
         a = float(self.apex @ axis)
-        x = self.edges @ axis
-        return a + float(np.minimum(x, 0).sum()), a + float(np.maximum(x, 0).sum())
+        x = (self.edges @ axis).tolist()
+        return a + sum(e for e in x if e < 0), a + sum(e for e in x if e > 0)
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
-        centre = self.apex + self.edges.sum(axis=0) / 2
-        return centre, float(np.linalg.norm(self.vertices() - centre, axis=1).max())
+        return self._sphere
 
     def offset(self, distance: float, ends: bool = True) -> Box:
         """Every face moved outward (distance > 0) or inward by ``distance``."""
