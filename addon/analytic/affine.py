@@ -146,19 +146,28 @@ def pinhole_of(rays: Rays) -> Pinhole | None:
 class Conic:
     """The seed's bounding-sphere test over a perspective block, f(rs, cs) -> survivors.
 
-    With m = C - S and d = L / |L|, a ray survives when m.d > 0 and |m|^2 - (m.d)^2 < r^2,
-    i.e. m.L > 0 and (m.L)^2 > (|m|^2 - r^2) |L|^2: m.L and |L|^2 are each a column part
-    plus a row part."""
+    With m = C - S and d = L / |L|, a ray survives when m.d > 0 and its closest approach
+    l = |m x d| < r: m.L > 0 and disc = r^2 |L|^2 - |m x L|^2 > 0 (= |L|^2 (r^2 - l^2)).
+    In the camera's basis L = (sx x, sy y, sz z) and m x L has a component of the row
+    alone, one of the column alone and one column part plus row part, so disc is a
+    column part plus a row part less one square: the closest approach without the
+    cancellation of |m|^2 |L|^2 - (m.L)^2."""
 
     k: float  # |m|^2 - r^2 > 0: the camera outside the sphere
     ml: tuple  # parts of m.L
-    n: tuple  # parts of |L|^2
+    disc: tuple  # parts of r^2 |L|^2 less the squares of the row-only and column-only terms
+    mixed: tuple  # parts of the third component of m x L
 
     def parts(self, rs: slice, cs: slice) -> tuple[np.ndarray, np.ndarray]:
-        return summed(self.ml, rs, cs), summed(self.n, rs, cs)
+        """m.L and disc over block slices."""
+        c3 = summed(self.mixed, rs, cs)
+        disc = summed(self.disc, rs, cs)
+        disc -= c3 * c3
+        return summed(self.ml, rs, cs), disc
 
-    def test(self, ml: np.ndarray, n: np.ndarray) -> np.ndarray:
-        return (ml > 0) & (ml * ml > self.k * n)
+    @staticmethod
+    def test(ml: np.ndarray, disc: np.ndarray) -> np.ndarray:
+        return (ml > 0) & (disc > 0)
 
     def __call__(self, rs: slice, cs: slice) -> np.ndarray:
         return self.test(*self.parts(rs, cs))
@@ -171,7 +180,14 @@ def conic(pin: Pinhole, centre: np.ndarray, radius: float) -> Conic | None:
     k = float(m @ m) - radius * radius
     if not k > 1e-9 * radius * radius:
         return None
-    return Conic(k, pin.linear(m), pin.n)
+    a0, a1, a2 = (m @ pin.axes).tolist()  # m in the camera's (unit) basis
+    s0, s1, s2 = pin.scale.tolist()
+    x, y, z = pin.x, pin.y, pin.z
+    row = a1 * s2 * z - a2 * s1 * y  # (m x L) . X: the row alone
+    col = a2 * s0 * x - a0 * s2 * z  # . Y: the column alone
+    r2 = radius * radius
+    disc = (r2 * pin.n[0] - col * col, r2 * pin.n[1] - row * row)
+    return Conic(k, pin.linear(m), disc, (-a1 * s0 * x, a0 * s1 * y))
 
 
 def ortho_sphere(axes: Axes, s: Sphere):
@@ -239,29 +255,18 @@ def ortho_box(slabs, rs: slice, cs: slice):
     return np.where(hit, near, np.inf), part
 
 
-def skew(m: np.ndarray) -> np.ndarray:
-    """[m]x: (m x L)_i = skew(m)[i] . L."""
-    return np.array([[0.0, -m[2], m[1]], [m[2], 0.0, -m[0]], [-m[1], m[0], 0.0]])
-
-
 def persp_sphere(pin: Pinhole, s: Sphere, test: Conic):
     """Near hit of rays from one origin outside a sphere, as f(rs, cs) -> (t, part, ok).
 
-    A sphere is its own bounding sphere: ``test`` culls and the hit needs
-    r^2 |L|^2 - |m x L|^2 = |L|^2 (r^2 - l^2) > 0 (l the closest approach; m x L a column
-    part plus a row part, accurate for far spheres where m.L nearly equals |m| |L|). The
-    near root k / (m.d + sqrt(r^2 - l^2)) adds two positive numbers: no cancellation."""
-    cross_parts = list(zip(*pin.linear(skew(s.center - pin.origin)), strict=True))
-    r2 = s.radius * s.radius
+    A sphere is its own bounding sphere: the rays ``test`` passes hit it. The near root
+    k / (m.d + sqrt(r^2 - l^2)) adds two positive numbers: no cancellation."""
 
     def kernel(rs: slice, cs: slice):
-        ml, n = test.parts(rs, cs)
-        ok = test.test(ml, n)
-        cx, cy, cz = (summed(p, rs, cs) for p in cross_parts)
-        disc = r2 * n - (cx * cx + cy * cy + cz * cz)
+        ml, disc = test.parts(rs, cs)
+        ok = test.test(ml, disc)
         with np.errstate(invalid="ignore"):
-            t = test.k * np.sqrt(n) / (ml + np.sqrt(disc))
-        return np.where(ok & (disc > 0), t, np.inf), np.int8(0), ok
+            t = test.k * np.sqrt(summed(pin.n, rs, cs)) / (ml + np.sqrt(disc))
+        return np.where(ok, t, np.inf), np.int8(0), ok
 
     return kernel
 
