@@ -409,20 +409,21 @@ def persp_box(pin: Pinhole, box: Box):
     return kernel
 
 
-def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, pin: Pinhole | None, how,
-           block: tuple, test: Conic | None = None):  # fmt: skip
+def choose(shape: Shape, bounds, axes: Axes | None, pin: Pinhole | None, how, block: tuple,
+           reach: tuple | None = None, test: Conic | None = None):  # fmt: skip
     """The specialised kernel for this object on this frame, or None for the generic one.
 
     Returns (f, culls): f(rs, cs) -> (t, part) over frame slices of ``block`` and, if
     ``culls``, (t, part, ok) with the seed's cull survivors (the caller culls otherwise).
-    ``test`` is the object's Conic on a perspective block, if it has one.
+    ``axes``: an orthographic frame's, with ``reach`` the shape's extent along the rays;
+    ``pin``: a perspective frame's within the block, ``test`` the object's Conic there.
     """
     if block[1] <= block[0] or block[3] <= block[2]:
         return None  # nothing to intersect
     if axes is not None:
         if how == "codes":
             return None
-        front = shape.extent(axes.w, bounds)[0] - axes.z  # how far beyond the camera plane
+        front = reach[0] - axes.z  # how far beyond the camera plane
         sub = axes.within(block)
         kernel = None
         if isinstance(shape, Sphere) and front >= shape.radius:
@@ -436,19 +437,18 @@ def choose(rays: Rays, shape: Shape, bounds, axes: Axes | None, pin: Pinhole | N
         return (shifted(kernel, block), False) if kernel is not None else None
     if pin is None:
         return None
-    sub = pin.within(block)
     if isinstance(shape, Sphere):
         if test is None or length(pin.origin - shape.center) <= shape.radius * (1 + 1e-9):
             return None  # the camera inside (or on) the sphere: the far root, generic kernel
-        return shifted(persp_sphere(sub, shape, test), block), True
+        return shifted(persp_sphere(pin, shape, test), block), True
     if isinstance(shape, Box):
         local = shape.grad @ (pin.origin - shape.apex)
         if np.all((local > -1e-9) & (local < 1 + 1e-9)):
             return None  # the camera inside (or on) the box: exits too, generic kernel
-        return shifted(persp_box(sub, shape), block), False
+        return shifted(persp_box(pin, shape), block), False
     f = pin.origin - shape.c1
     z, rho = f @ shape.axis, length(f - (f @ shape.axis) * shape.axis)
     margin = 1e-9 * (1 + shape.height + shape.radius)
     if rho <= shape.radius + margin and -margin <= z <= shape.height + margin:
         return None  # the camera inside (or on) the cylinder: generic kernel
-    return shifted(persp_cylinder(sub, shape), block), False
+    return shifted(persp_cylinder(pin, shape), block), False

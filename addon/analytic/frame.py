@@ -118,7 +118,8 @@ def plan(rays: Rays, shapes: list[Shape], j: int, bounds: Bounds, packed: Packed
         c0, c1 = cull.inside_run(axes.x, x0, x1)
         r0, r1 = cull.inside_run(axes.y, y0, y1)
         b = (r0, r1, c0, c1)
-        if shape.extent(w, bounds)[1] > axes.plane:  # no origin in front of it: no BEHIND
+        reach = shape.extent(w, bounds)
+        if reach[1] > axes.plane:  # no origin in front of it: no BEHIND
             how, survivors = None, None
             disc = cull.image_disc(shape, rays, bounds)
             if disc is not None:
@@ -133,10 +134,12 @@ def plan(rays: Rays, shapes: list[Shape], j: int, bounds: Bounds, packed: Packed
     else:
         b = tuple(blocks[0][j]) if blocks is not None else block(rays, shape, bounds)
         if pin is not None:
-            test = affine.conic(pin.within(b), *shape.bounding_sphere())
+            pin = pin.within(b)
+            test = affine.conic(pin, *shape.bounding_sphere())
             if test is not None:
                 how, survivors = "conic", affine.shifted(test, b)
-    chosen = affine.choose(rays, shape, bounds, axes, pin, how, b, test) if packed.exact else None
+        reach = None
+    chosen = affine.choose(shape, bounds, axes, pin, how, b, reach, test) if packed.exact else None
     kernel, culls = chosen if chosen is not None else (generic, False)
     inner = tuple(blocks[1][j]) if blocks is not None and not isinstance(shape, Sphere) else b
     return Plan(b, inner, None if culls else survivors, kernel, culls)
@@ -205,8 +208,9 @@ class DepthPass:
         seen = self.seen
         for j, p in enumerate(self.plans):
             r0, r1, c0, c1 = p.block
-            for rs, cs in bands((max(r0, lo), min(r1, hi), c0, c1)):
-                seen[j] = self.band(j, rs, cs, seen[j])
+            if r0 < hi and lo < r1 and c0 < c1:
+                for rs, cs in bands((max(r0, lo), min(r1, hi), c0, c1)):
+                    seen[j] = self.band(j, rs, cs, seen[j])
 
     def frame(self) -> Frame:
         return Frame(self.depth, self.winner, self.part, self.candidates, self.seen,
@@ -310,7 +314,6 @@ def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
     """
     threads = THREADS if threads is None else threads
     jobs: Queue = Queue()
-    segments = row_ranges(rays.shape[0], SEGMENTS)
     with ThreadPoolExecutor(1) as pool:
         two = threads > 1
         run = DepthPass(rays, shapes, bounds, packed, cast,
@@ -323,6 +326,7 @@ def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
 
         helper = pool.submit(worker) if two else None
         try:
+            segments = row_ranges(rays.shape[0], SEGMENTS)
             for i, (lo, hi) in enumerate(segments):
                 run.rows(lo, hi)
                 last = i == len(segments) - 1  # finer bands: the two threads end together
