@@ -8,7 +8,7 @@ from conftest import random_rotation
 from test_intersect import random_shapes
 
 from addon.analytic.cull import code_matrix, inside_run, outside
-from addon.analytic.frame import SEGMENTS, trace_frame
+from addon.analytic.frame import HITS_BAND, SEGMENTS, trace_frame
 from addon.analytic.intersect import Packed
 from addon.analytic.rays import Grid, grid_rays
 from addon.analytic.shapes import Box, Cylinder, Sphere
@@ -201,12 +201,13 @@ def test_the_same_frame_trace_on_one_thread_and_two(rng, ortho):
     thread finds, in the same order, bit for bit (the frame's segments of rows are handed
     over one by one)."""
     shapes = random_shapes(rng, 30)
-    rays = grid_rays(camera(rng, ortho, width=480, height=270))
+    rays = grid_rays(camera(rng, ortho, width=1024, height=512))
+    assert len(rays) >= HITS_BAND and SEGMENTS > 1  # large enough for the second thread
     packed = Packed(shapes)
     results = [trace_frame(rays, shapes, "tight", packed, packed, rays, threads=n)
                for n in (1, 2)]  # fmt: skip
     (f1, h1, _), (f2, h2, _) = results
-    assert len(h1.ray) > 20000 and SEGMENTS > 1
+    assert len(h1.ray) > 100000
     for name in ("ray", "obj", "t", "point", "normal", "nearest"):
         assert np.array_equal(getattr(h1, name), getattr(h2, name)), name
     assert np.array_equal(f1.candidates, f2.candidates)

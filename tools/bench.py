@@ -27,6 +27,7 @@ from bench_scenes import camera, primitives  # noqa: E402
 from mathutils import Vector  # noqa: E402
 from mathutils.bvhtree import BVHTree  # noqa: E402
 
+from addon.analytic import workers  # noqa: E402
 from addon.analytic.intersect import Packed, intersect  # noqa: E402
 from addon.analytic.rays import grid_rays, make_rays  # noqa: E402
 from addon.analytic.shapes import Cylinder, Sphere  # noqa: E402
@@ -38,6 +39,7 @@ from addon.blender.recognise import mesh_arrays  # noqa: E402
 from addon.compare import SILHOUETTE  # noqa: E402
 
 BENCH_PY = ROOT / ".venv-bench" / "bin" / "python"
+REPEATS = 7  # warm runs of the frame pass; the machine's timing moves by 5-20 %
 
 
 # -- scenes and cameras ------------------------------------------------------------------
@@ -74,20 +76,22 @@ def sample(rays, count: int) -> np.ndarray:
 # -- timers ------------------------------------------------------------------------------
 
 
-def best_of(fn, repeats: int = 3) -> tuple[float, float, object]:
-    """(first run, best of the warm runs, the last result): the first pays for fresh memory
-    pages. A run's result is dropped before the next starts, as a pipeline that consumes
-    one frame before the next would."""
+def best_of(fn, repeats: int = REPEATS) -> tuple[float, float, object, dict]:
+    """(first run, best of the warm runs, the last result, the best run's timings): the
+    first pays for fresh memory pages. A run's result is dropped before the next starts,
+    as a pipeline that consumes one frame before the next would."""
     start = time.perf_counter()
     result = fn()
     first = time.perf_counter() - start
-    best = float("inf")
+    best, timings = float("inf"), {}
     for _ in range(repeats):
         result = None
         start = time.perf_counter()
         result = fn()
-        best = min(best, time.perf_counter() - start)
-    return first, best, result
+        took = time.perf_counter() - start
+        if took < best:
+            best, timings = took, dict(getattr(result, "timings", {}))
+    return first, best, result, timings
 
 
 def scene_ray_cast_per_ray(rays, idx) -> float:
@@ -143,14 +147,20 @@ def frame(width: int, height: int, count: int, with_blender: bool) -> dict:
         out["triangles"] = len(tris)
     for ortho in (True, False):
         grid = camera(width, height, ortho)
-        first, best, result = best_of(lambda g=grid: traced(g, shapes))
+        first, best, result, timings = best_of(lambda g=grid: traced(g, shapes))
         rays = result.rays
         row = {"analytic_first_s": first, "analytic_s": best, "rays": len(rays),
-               "rays_s": result.timings["rays"],
-               "depth_s": result.timings["cull_and_intersect"],
-               "normals_s": result.timings["normals"],
+               "rays_s": timings["rays"], "depth_s": timings["cull_and_intersect"],
+               "normals_s": timings["normals"],
                "hits": int((result.nearest >= 0).sum()), "pairs_tested":
                int(result.candidates_per_ray.sum()), "pairs": result.pairs}  # fmt: skip
+        result = None
+        threads, workers.THREADS = workers.THREADS, 1
+        try:  # the same pass on one thread: what the second one buys
+            row["one_thread_s"] = best_of(lambda g=grid: traced(g, shapes))[1]
+        finally:
+            workers.THREADS = threads
+        row["threads"] = threads
         if with_blender:
             idx = sample(rays, 20000)
             row["ray_cast_us_per_ray"] = 1e6 * scene_ray_cast_per_ray(rays, idx)
@@ -224,13 +234,13 @@ def culling_modes(width: int, height: int, count: int) -> list:
             np.minimum(depth, t, out=depth)
         return depth
 
-    first, best, _ = best_of(no_culling, 1)
+    first, best, _, _ = best_of(no_culling, 1)
     rows.append({"mode": "none", "pairs_tested": len(flat) * len(shapes), "seconds": best})
     for bounds in ("seed", "tight"):
-        first, best, r = best_of(lambda b=bounds: trace(flat, shapes, b, complete=False), 1)
+        first, best, r, _ = best_of(lambda b=bounds: trace(flat, shapes, b, complete=False), 1)
         rows.append({"mode": bounds, "pairs_tested": int(r.candidates_per_ray.sum()),
                      "seconds": best})  # fmt: skip
-    first, best, r = best_of(lambda: trace(rays, shapes, "tight", complete=False), 1)
+    first, best, r, _ = best_of(lambda: trace(rays, shapes, "tight", complete=False), 1)
     rows.append({"mode": "image-space (tight)", "pairs_tested": int(r.candidates_per_ray.sum()),
                  "seconds": best})  # fmt: skip
     return rows
@@ -241,8 +251,10 @@ def precision(width: int, height: int, count: int) -> dict:
     out = {}
     for ortho in (True, False):
         rays = grid_rays(camera(width, height, ortho))
-        _, t64, a = best_of(lambda r=rays: trace(r, shapes, complete=False), 2)
-        _, t32, b = best_of(lambda r=rays: trace(r, shapes, complete=False, precision="single"), 2)
+        _, t64, a, _ = best_of(lambda r=rays: trace(r, shapes, complete=False), 2)
+        _, t32, b, _ = best_of(
+            lambda r=rays: trace(r, shapes, complete=False, precision="single"), 2
+        )
         both = (a.nearest >= 0) & (b.nearest >= 0)
         same = both.copy()  # errors where both found the same object's surface
         same[both] = a.hit_obj[a.nearest[both]] == b.hit_obj[b.nearest[both]]
@@ -266,7 +278,7 @@ def objects_sweep(width: int, height: int, counts: list[int]) -> list:
     for count in counts:
         shapes = primitives(count, cover=1.5)
         rays = grid_rays(camera(width, height, ortho=False))
-        _, best, _ = best_of(lambda s=shapes, r=rays: trace(r, s, complete=False), 2)
+        _, best, _, _ = best_of(lambda s=shapes, r=rays: trace(r, s, complete=False), 2)
         blender_scene(shapes)
         verts, tris = world_triangles()
         idx = sample(rays, 5000)
@@ -292,7 +304,7 @@ def mesh_sweep(segments: list[int], rays_per: int = 20000) -> list:
         tilt = rng.normal(size=(len(xy), 3)) * 0.15
         rays = make_rays(np.c_[xy, np.full(len(xy), -5.0)], tilt + [0, 0, 1])
         exact = trace(rays, [shape], complete=True)
-        _, analytic_s, _ = best_of(lambda r=rays, s=shape: trace(r, [s], complete=False), 2)
+        _, analytic_s, _, _ = best_of(lambda r=rays, s=shape: trace(r, [s], complete=False), 2)
         for n in segments:
             with quiet():
                 bpy.ops.wm.read_factory_settings(use_empty=True)

@@ -31,8 +31,9 @@ def write_markdown(r: dict, path: Path) -> None:
         f"Written by `make bench` (tools/bench.py) on {m['date']}: {m['cpu']}, {m['cores']} "
         f"cores, {m['memory_gb']} GB, {m['os']}; Python {m['python']}, numpy {m['numpy']}, "
         f"bpy {m['bpy']}, Open3D {m['open3d'] or 'not installed'}. Double precision unless "
-        "said otherwise. A time is the best of three runs after a first one; the first run "
-        "is shown apart, as it also pays for fresh memory pages (slow on this virtual machine).",
+        "said otherwise. A frame pass's time is the best of seven runs after a first one (the "
+        "others' of two or three); the first run is shown apart, as it also pays for fresh "
+        "memory pages (slow on this virtual machine).",
         "",
         "![benchmarks](benchmarks.png)",
         "",
@@ -51,10 +52,11 @@ def write_markdown(r: dict, path: Path) -> None:
     def row(label, key):
         lines.append(f"| {label} | {_f(o.get(key))} | {_f(p.get(key))} |")
 
-    row("analytic pass, s", "analytic_s")
+    row(f"analytic pass ({o['threads']} threads), s", "analytic_s")
     row("of which the rays, s", "rays_s")
     row("of which culling, intersection and the depth buffer, s", "depth_s")
-    row("of which points and normals of the visible hits, s", "normals_s")
+    row("of which points and normals after the depth pass, s", "normals_s")
+    row("analytic pass on one thread, s", "one_thread_s")
     row("analytic pass, first run, s", "analytic_first_s")
     row("(ray, object) pairs tested", "pairs_tested")
     row("of all pairs", "pairs")
@@ -101,10 +103,14 @@ def write_markdown(r: dict, path: Path) -> None:
         "projection (perspective) covers, its rays are slices of the frame's ray images, "
         "the intersection coefficients are a column part plus a row part where the frame "
         "allows (addon/analytic/affine.py), and points and normals are computed for the "
-        "nearest hits only, a kind of object at a time. All of it runs on one core: numpy "
-        "holds the GIL between its many small calls, and when the frame was split between "
-        "two threads during development it was barely faster with 100 objects and slower "
-        "with 1,000, so the pass has no threads.",
+        "nearest hits only, a band of rows and a kind of object at a time. Two threads "
+        "share the work where numpy's operations are large: both make the rays, and while "
+        "the depth pass works down the frame a quarter at a time on one thread, the other "
+        "collects the points and normals of the rows it has finished (both collect the "
+        "last; 'after the depth pass' above is what is left then). The depth pass itself "
+        "is not split: numpy holds the GIL between its calls, which on an object's block "
+        "are mostly too small for a second thread to gain; the collecting thread slows it "
+        "a little, as every call either thread makes waits for the GIL.",
         "",
         "## Culling modes",
         "",

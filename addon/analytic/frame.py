@@ -19,12 +19,12 @@ from queue import Empty, Queue
 
 import numpy as np
 
-from . import affine, cull
+from . import affine, cull, workers
 from .blocks import block, perspective_blocks
 from .intersect import Packed, intersect_one, surface_kind
 from .rays import Rays
 from .shapes import Bounds, Shape, Sphere, rect
-from .workers import THREADS, row_ranges
+from .workers import row_ranges
 
 # Pixels per band of an object's block in the depth pass, and of the frame when its hits
 # are collected. Threads share only the second: numpy holds the GIL between calls, and
@@ -312,10 +312,10 @@ def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
     calls, and the depth pass's operations, on an object's block, are mostly too small
     for two threads to gain (see BAND). The hits are the same for any ``threads``.
     """
-    threads = THREADS if threads is None else threads
+    threads = workers.THREADS if threads is None else threads
     jobs: Queue = Queue()
     with ThreadPoolExecutor(1) as pool:
-        two = threads > 1
+        two = threads > 1 and rays.n >= HITS_BAND  # smaller frames: one thread is faster
         run = DepthPass(rays, shapes, bounds, packed, cast,
                         pool.submit(buffers, rays.shape) if two else None)  # fmt: skip
         collect = Collector(rays, exact, run.frame())

@@ -19,7 +19,8 @@ from functools import cached_property
 
 import numpy as np
 
-from .workers import THREADS, each, row_ranges
+from . import workers
+from .workers import each, row_ranges
 
 X, Y, Z = np.eye(3)
 # Work on at most this many rays at a time: temporaries stay in the cache and in memory
@@ -290,7 +291,7 @@ def grid_rays(grid: Grid) -> Rays:
             np.sqrt(n, out=n)
             band *= np.divide(1.0, n, out=n)
 
-    each(fill, row_ranges(len(starts), THREADS))
+    each(fill, row_ranges(len(starts), workers.THREADS))
     world = world.reshape(3, n)
     if grid.ortho:
         given = m3 @ [0.0, 0.0, -1.0]

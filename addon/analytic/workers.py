@@ -13,7 +13,7 @@ import os
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 
-THREADS = min(4, os.cpu_count() or 1)
+THREADS = min(4, os.cpu_count() or 1)  # read at each call: set it to 1 for one thread
 
 
 def row_ranges(rows: int, parts: int) -> list[tuple[int, int]]:
