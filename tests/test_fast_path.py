@@ -8,7 +8,7 @@ from conftest import random_rotation
 from test_intersect import random_shapes
 
 from addon.analytic.cull import code_matrix, inside_run, outside
-from addon.analytic.frame import HITS_BAND, SEGMENTS, trace_frame
+from addon.analytic.frame import SEGMENTS, TWO_THREADS, trace_frame
 from addon.analytic.intersect import Packed
 from addon.analytic.rays import Grid, grid_rays
 from addon.analytic.shapes import Box, Cylinder, Sphere
@@ -202,7 +202,7 @@ def test_the_same_frame_trace_on_one_thread_and_two(rng, ortho):
     over one by one)."""
     shapes = random_shapes(rng, 30)
     rays = grid_rays(camera(rng, ortho, width=1024, height=512))
-    assert len(rays) >= HITS_BAND and SEGMENTS > 1  # large enough for the second thread
+    assert len(rays) >= TWO_THREADS and SEGMENTS > 1  # large enough for the second thread
     packed = Packed(shapes)
     results = [trace_frame(rays, shapes, "tight", packed, packed, rays, threads=n)
                for n in (1, 2)]  # fmt: skip

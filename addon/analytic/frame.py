@@ -33,6 +33,8 @@ from .workers import row_ranges
 BAND = 1 << 16
 HITS_BAND = 1 << 19
 SEGMENTS = 4  # the depth pass's segments of rows, whose hits are collected meanwhile
+TWO_THREADS = 1 << 18  # pixels from which a second thread pays (measured: on 480 x 270
+# a helper costs a sixth more, on 960 x 540 it saves a few per cent, on 1920 x 1080 a third)
 
 
 @dataclass
@@ -315,7 +317,7 @@ def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
     threads = workers.THREADS if threads is None else threads
     jobs: Queue = Queue()
     with ThreadPoolExecutor(1) as pool:
-        two = threads > 1 and rays.n >= HITS_BAND  # smaller frames: one thread is faster
+        two = threads > 1 and rays.n >= TWO_THREADS
         run = DepthPass(rays, shapes, bounds, packed, cast,
                         pool.submit(buffers, rays.shape) if two else None)  # fmt: skip
         collect = Collector(rays, exact, run.frame())
