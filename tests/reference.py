@@ -7,6 +7,8 @@ independent check of the double-precision code, not a copy of it.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import mpmath as mp
 import numpy as np
 
@@ -135,3 +137,10 @@ def errors(result, shape, origins, directions) -> dict:
         out["normal"] = max(out["normal"], float(mp.atan2(mp.sqrt(_dot(cross, cross)), cos)))
         out["unit"] = max(out["unit"], abs(float(np.linalg.norm(n)) - 1))
     return out
+
+
+def errors_at(result, shape, rays, idx) -> dict:
+    """errors() on the rays ``idx`` of a trace only (sampled pixels of a frame)."""
+    view = SimpleNamespace(nearest=result.nearest[idx], hit_t=result.hit_t,
+                           hit_point=result.hit_point, hit_normal=result.hit_normal)  # fmt: skip
+    return errors(view, shape, rays.origins[idx], rays.given[idx])

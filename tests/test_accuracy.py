@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import random_rotation
 from extremes import cases
-from reference import errors
+from reference import errors, errors_at
+from test_fast_path import camera
 
-from addon.analytic.rays import make_rays
+from addon.analytic.rays import grid_rays, make_rays
+from addon.analytic.shapes import Box, Cylinder, Sphere
 from addon.analytic.trace import trace
 
 CASES = cases()
@@ -28,3 +31,22 @@ def test_extreme_case(case):
         assert err["distance"] <= 1e-12 and err["point"] <= 1e-12, err
     else:  # near tangency: measured and documented, bounded by sqrt(eps)
         assert err["distance"] <= 1e-6, err
+
+
+@pytest.mark.parametrize("ortho", [True, False])
+def test_the_frame_kernels_against_the_reference(rng, ortho):
+    """The frame pass's kernels (a column part plus a row part) on sampled pixels of a
+    frame, each kind of object alone in view, against the 60-digit reference."""
+    rays = grid_rays(camera(rng, ortho, width=96, height=54))
+    shapes = [Sphere("s", rng.normal(size=3), 3.0),
+              Cylinder("c", rng.normal(size=3) - 2, rng.normal(size=3) + 2, 1.5),
+              Box("b", rng.normal(size=3) - 2, random_rotation(rng) * 3.5)]  # fmt: skip
+    for shape in shapes:
+        result = trace(rays, [shape], complete=False)
+        hits, misses = np.flatnonzero(result.nearest >= 0), np.flatnonzero(result.nearest < 0)
+        assert len(hits) > 200
+        idx = np.r_[rng.choice(hits, 60, replace=False), rng.choice(misses, 20, replace=False)]
+        err = errors_at(result, shape, rays, idx)
+        assert err["finite"] and err["mismatch"] == 0 and err["hits"] == 60
+        assert err["distance"] <= 1e-12 and err["point"] <= 1e-12, (shape.kind, err)
+        assert err["normal"] <= 1e-12, (shape.kind, err)

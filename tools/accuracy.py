@@ -3,6 +3,7 @@
 Part 1: the numerical extremes of tests/extremes.py against the 60-digit reference.
 Part 2: through Blender, far from the origin: the analytic answer from Blender's
 single-precision data against Blender's own ray_cast, both against the reference.
+Part 3: the frame pass's kernels against the reference, on sampled pixels of frames.
 """
 
 from __future__ import annotations
@@ -15,13 +16,15 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
+sys.path[:0] = [str(ROOT), str(ROOT / "tests"), str(ROOT / "tools")]
 
 import bpy  # noqa: E402
+from bench_scenes import camera, primitives  # noqa: E402
 from extremes import cases  # noqa: E402
-from reference import errors, hit  # noqa: E402
+from reference import errors, errors_at, hit  # noqa: E402
 
-from addon.analytic.rays import make_rays  # noqa: E402
+from addon.analytic.rays import grid_rays, make_rays  # noqa: E402
+from addon.analytic.shapes import Box, Cylinder, Sphere  # noqa: E402
 from addon.analytic.trace import trace  # noqa: E402
 from addon.blender.analyse import analyse_scene  # noqa: E402
 from addon.blender.files import quiet  # noqa: E402
@@ -85,6 +88,46 @@ def far_from_origin() -> list[str]:
     return rows
 
 
+def frame_pass() -> list[str]:
+    """The frame pass's kernels (column and row parts, addon/analytic/affine.py) against
+    the reference, on sampled pixels of a 160 x 90 frame, near and far from the origin."""
+    rows = [
+        "| camera | offset | object | pixels checked | hits | distance error | point error | "
+        "normal error, rad | hit by one only |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    rng = np.random.default_rng(11)
+    for ortho in (True, False):
+        for offset in (0.0, 1e7):
+            shift = np.array([1.0, -0.6, 0.3]) * offset
+            grid = camera(160, 90, ortho)
+            grid.matrix[:3, 3] += shift
+            rays = grid_rays(grid)
+            for shape in primitives(3, cover=0.6, seed=3):
+                shape = moved(shape, shift)
+                result = trace(rays, [shape], complete=False)
+                hits = np.flatnonzero(result.nearest >= 0)
+                misses = np.flatnonzero(result.nearest < 0)
+                idx = np.r_[rng.choice(hits, min(200, len(hits)), replace=False),
+                            rng.choice(misses, min(40, len(misses)), replace=False)]  # fmt: skip
+                e = errors_at(result, shape, rays, idx)
+                rows.append(
+                    f"| {'orthographic' if ortho else 'perspective'} | {offset:.3g} | "
+                    f"{shape.kind} | {len(idx)} | {e['hits']} | {e['distance']:.2g} | "
+                    f"{e['point']:.2g} | {e['normal']:.2g} | {e['mismatch']} |"
+                )
+    return rows
+
+
+def moved(shape, shift: np.ndarray):
+    """The same primitive translated by ``shift``."""
+    if isinstance(shape, Sphere):
+        return Sphere(shape.name, shape.center + shift, shape.radius)
+    if isinstance(shape, Cylinder):
+        return Cylinder(shape.name, shape.c1 + shift, shape.c2 + shift, shape.radius, shape.capped)
+    return Box(shape.name, shape.apex + shift, shape.edges)
+
+
 def main() -> None:
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "docs" / "ACCURACY.md"
     lines = [
@@ -126,6 +169,18 @@ def main() -> None:
         "and loses accuracy in proportion to the coordinates' size.",
         "",
         *far_from_origin(),
+        "",
+        "## The frame pass",
+        "",
+        "A whole camera frame goes through the fast path, whose kernels use the frame's "
+        "structure (a column part plus a row part) instead of each ray on its own. Here a "
+        "sphere, a capped cylinder and a box, each alone in a 160 × 90 frame, 200 of its hit "
+        "pixels and 40 others checked against the reference, near the origin and 1e7 from "
+        "it (camera and objects moved together); errors relative to the problem's scale as "
+        "above. (tests/test_fast_path.py holds every pixel of such frames to within 1e-12 of "
+        "the simple path.)",
+        "",
+        *frame_pass(),
         "",
     ]
     out.write_text("\n".join(lines))
