@@ -6,8 +6,10 @@ buffer, the winning object and the hit part are (rows, cols) images updated thro
 the same slices. Per object a Plan says which block the seed's tests may pass (its
 candidates), where inside it a ray may hit, how the block is culled (the seed's tests,
 in the separable forms of ``affine`` where the frame allows) and which kernel intersects
-it (``affine``'s, or the generic one of ``intersect``). Points and normals are computed
-at the end for the winning pixels only, a band of rows and a kind of object at a time.
+it (``affine``'s, or the generic one of ``intersect``). The depth pass goes down the
+frame a segment of rows at a time; the points and normals of a finished segment's winning
+pixels are collected meanwhile by a second thread (``trace_frame``), a band of rows and
+a kind of object at a time.
 """
 
 from __future__ import annotations
