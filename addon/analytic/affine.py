@@ -11,13 +11,14 @@ camera frame much of their work is shared by the whole block:
   its entry cap's distance, are a column part plus a row part: a few operations per
   pixel instead of tens. Rounding differs from the generic kernel by a few ulps (the
   issue allows 1e-12 relative; the tests hold them to that).
-* perspective frame: the origin is common. For a sphere with the camera outside it,
-  the generic quadratic's near root is min(q, k/q) with q = sqrt(disc) - b, and the
-  bounding-sphere cull is |l|^2 >= r^2 or b >= 0 on the same numbers; for a box the
-  origin's slab coordinates are shared and every hit is an entry: the generic kernels'
-  arithmetic without their branches, hence their bits. A cylinder's side and caps use
-  the orthographic geometry with the origin shared (within 1e-12). The seed's
-  bounding-sphere test is a conic in the pixel (``conic``).
+* perspective frame: the origin is common and a pixel's unnormalised direction
+  L = M (x(col), y(row), z) is a column part plus a row part, and so is any linear
+  function of it and |L|^2 (``Pinhole``). The kernels work in units of |L| and scale
+  the distance at the end: a box's slab crossings, a cylinder's side and entry cap (the
+  orthographic geometry with the origin shared), and the seed's bounding-sphere test,
+  whose closest approach in the camera's basis is a column part plus a row part less
+  one square (``Conic``); a sphere's hit reuses it. Within 1e-12 of the generic
+  kernels, as the tests hold them.
 
 A kernel returns (t, part), or (t, part, ok) when it culls its own pixels: t = inf where
 the ray misses, part the surface hit (a scalar when there is one), ok the seed's cull

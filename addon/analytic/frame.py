@@ -157,8 +157,10 @@ def overlap(rs: slice, cs: slice, b: tuple) -> tuple[slice, slice] | None:
 
 
 def buffers(shape: tuple[int, int]) -> tuple[np.ndarray, ...]:
-    """A frame's empty depth buffer (inf), winners (-1), parts and candidate counts."""
-    return (np.full(shape, np.inf), np.full(shape, -1, np.int32), np.zeros(shape, np.int8),
+    """A frame's empty depth buffer (inf), winners (-1), parts and candidate counts; all
+    filled, even the zeros, so that their memory pages are touched here (perhaps by the
+    helper thread), not in the depth pass."""
+    return (np.full(shape, np.inf), np.full(shape, -1, np.int32), np.full(shape, 0, np.int8),
             np.full(shape, 0, np.int32))  # fmt: skip
 
 
