@@ -171,7 +171,7 @@ def frame(width: int, height: int, count: int, with_blender: bool) -> dict:
     return out
 
 
-def scaling(width: int, height: int, counts=(100, 1000), rounds: int = 5) -> dict:
+def scaling(width: int, height: int, counts=(100, 1000), rounds: int = REPEATS) -> dict:
     """The frame pass with 100 and with 1,000 primitives covering the same area, runs of
     the two taken in turn so that both see the same machine; the best of each."""
     out = {}

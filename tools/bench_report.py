@@ -91,7 +91,7 @@ def write_markdown(r: dict, path: Path) -> None:
         f"| 1,000 primitives (same area) at most {GOAL_SCALING}× the time of 100 | "
         f"{scale_o:.2g}× ortho ({_f(sc['ortho']['seconds']['1000'])} s), "
         f"{scale_p:.2g}× persp ({_f(sc['persp']['seconds']['1000'])} s); runs of the two "
-        "in turn, best of five | "
+        "in turn, best of seven | "
         f"{_met(max(scale_o, scale_p) <= GOAL_SCALING)} |",
         f"| peak memory at most 1 GB, 3840 × 2160, 1,000 primitives | "
         f"{mem['ortho']['peak_mb']:.0f} MB ortho, {mem['persp']['peak_mb']:.0f} MB persp "
