@@ -48,7 +48,6 @@ class Frame:
     part: np.ndarray
     candidates: np.ndarray
     candidate_objects: np.ndarray  # (m,) bool: some pixel survived culling for the object
-    blocks: list  # (r0, r1, c0, c1) per object: where its hits may be
 
 
 def images(rays: Rays, a: np.ndarray) -> np.ndarray:
@@ -219,8 +218,7 @@ class DepthPass:
                     seen[j] = self.band(j, rs, cs, seen[j])
 
     def frame(self) -> Frame:
-        return Frame(self.depth, self.winner, self.part, self.candidates, self.seen,
-                     [p.inner for p in self.plans])  # fmt: skip
+        return Frame(self.depth, self.winner, self.part, self.candidates, self.seen)
 
 
 @dataclass
