@@ -73,22 +73,6 @@ def at(a: np.ndarray, rs: slice, cs: slice) -> np.ndarray:
     return a if shared(a) else a[:, rs, cs]
 
 
-def take(a: np.ndarray, mask: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-    """The (3, k) vectors of a (3, h, w) block where ``mask`` (h, w) is set. Component
-    by component: a 2-D mask on a 2-D array is numpy's fast boolean path, a
-    (3, h, w)[:, mask] is not."""
-    if out is None:
-        out = np.empty((3, int(np.count_nonzero(mask))), a.dtype)
-    for i in range(3):
-        out[i] = a[i][mask]
-    return out
-
-
-def pick(a: np.ndarray, rs: slice, cs: slice, mask: np.ndarray) -> np.ndarray:
-    """take() from a frame image's block, or the shared vector as (3, 1)."""
-    return a.reshape(3, 1) if shared(a) else take(a[:, rs, cs], mask)
-
-
 @dataclass
 class Plan:
     """How one object is traced on the frame."""
@@ -271,30 +255,44 @@ class Collector:
         return jobs
 
     def band(self, r0: int, r1: int, done: int) -> None:
-        """The hits of rows [r0, r1), written from index ``done`` on."""
+        """The hits of rows [r0, r1), written from index ``done`` on.
+
+        A kind's pixels are found once (flatnonzero) and each array read at them by
+        index: reading a band's arrays through a mask per kind costs more."""
         f, out = self.frame, self.out
-        cols = f.depth.shape[1]
-        rs, cs = slice(r0, r1), slice(0, cols)
-        winner = f.winner[rs]
+        rs = slice(r0, r1)
+        first = r0 * f.depth.shape[1]  # the band's first pixel
+        winner = f.winner[rs].ravel()
         kind_here = self.kind_of.take(winner)
-        nearest = out.nearest.reshape(f.depth.shape)
-        nearest[rs] = -1
+        nearest = out.nearest[first : first + len(winner)]
+        nearest.fill(-1)
         for kind in self.kinds:
-            mine = kind_here == kind
-            k = int(np.count_nonzero(mine))
+            pix = np.flatnonzero(kind_here == kind)
+            k = len(pix)
             if not k:
                 continue
             here = slice(done, done + k)
             done += k
-            out.ray[here] = np.flatnonzero(mine)
-            out.ray[here] += r0 * cols
+            np.add(pix, first, out=out.ray[here], casting="unsafe")
             obj = out.obj[here]
-            obj[:] = winner[mine]
-            out.t[here] = f.depth[rs][mine]
-            nearest[rs][mine] = np.arange(here.start, here.stop)
-            surface_kind(self.packed, kind, obj, pick(self.o, rs, cs, mine),
-                         pick(self.d, rs, cs, mine), out.t[here], f.part[rs][mine],
+            winner.take(pix, out=obj, mode="clip")  # "clip": take() with out= copies otherwise
+            f.depth[rs].ravel().take(pix, out=out.t[here], mode="clip")
+            nearest[pix] = np.arange(here.start, here.stop, dtype=nearest.dtype)
+            surface_kind(self.packed, kind, obj, self.at(self.o, rs, pix),
+                         self.at(self.d, rs, pix), out.t[here], f.part[rs].ravel().take(pix),
                          out.point[:, here], out.normal[:, here])  # fmt: skip
+
+    @staticmethod
+    def at(a: np.ndarray, rs: slice, pix: np.ndarray) -> np.ndarray:
+        """A frame image's vectors at pixels ``pix`` of rows ``rs``: (3, k), or the shared
+        vector as (3, 1)."""
+        if shared(a):
+            return a.reshape(3, 1)
+        band = a[:, rs].reshape(3, -1)
+        picked = np.empty((3, len(pix)), a.dtype)
+        for i in range(3):
+            band[i].take(pix, out=picked[i], mode="clip")
+        return picked
 
     def hits(self) -> Hits:
         """The hits collected (views of the first ``count`` entries)."""

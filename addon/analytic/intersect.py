@@ -315,7 +315,7 @@ def surface_kind(packed: Packed, kind, obj, o, d, t, part, point, normal) -> Non
     p = np.multiply(d, t, out=point if kind == BOX else None)
     p += o  # o + t d
     if kind == BOX:
-        np.take(packed.face_normals, 6 * obj + face_index(part), axis=1, out=normal)
+        np.take(packed.face_normals, 6 * obj + face_index(part), axis=1, out=normal, mode="clip")
         return
     _, n = surface_of(kind, packed.gathered(kind, obj), p, part, point)
     np.add(n, 0.0, out=normal)  # + 0.0 turns -0.0 into 0.0
