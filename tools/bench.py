@@ -95,11 +95,14 @@ def best_of(fn, repeats: int = REPEATS) -> tuple[float, float, object, dict]:
 
 
 def scene_ray_cast_per_ray(rays, idx) -> float:
+    """Scene.ray_cast's time per ray on a second pass over the rays: the first builds each
+    object's BVH tree (Embree's build is not timed either)."""
     scene, depsgraph = bpy.context.scene, bpy.context.evaluated_depsgraph_get()
     o, d = rays.origins[idx].tolist(), rays.directions[idx].tolist()
-    start = time.perf_counter()
-    for a, b in zip(o, d, strict=True):
-        scene.ray_cast(depsgraph, Vector(a), Vector(b))
+    for _ in range(2):  # the first pass warms, the second is timed
+        start = time.perf_counter()
+        for a, b in zip(o, d, strict=True):
+            scene.ray_cast(depsgraph, Vector(a), Vector(b))
     return (time.perf_counter() - start) / len(idx)
 
 

@@ -33,7 +33,9 @@ def write_markdown(r: dict, path: Path) -> None:
         f"bpy {m['bpy']}, Open3D {m['open3d'] or 'not installed'}. Double precision unless "
         "said otherwise. A frame pass's time is the best of seven runs after a first one (the "
         "others' of two or three); the first run is shown apart, as it also pays for fresh "
-        "memory pages (slow on this virtual machine).",
+        "memory pages (slow on this virtual machine). Blender's `ray_cast` is timed on a second "
+        "pass over its rays, once each object's BVH tree is built (Embree's build is not timed "
+        "either).",
         "",
         "![benchmarks](benchmarks.png)",
         "",
