@@ -13,6 +13,7 @@ from addon.analytic.intersect import Packed
 from addon.analytic.rays import Grid, grid_rays
 from addon.analytic.shapes import Box, Cylinder, Sphere
 from addon.analytic.trace import trace
+from addon.analytic.workers import row_ranges
 
 
 def camera(rng, ortho: bool, width=160, height=90, stride=1) -> Grid:
@@ -244,3 +245,37 @@ def test_runs_of_columns_and_rows_are_the_seeds_rectangle_test(rng):
         passes = np.flatnonzero(~outside(x, lo, hi))
         first, stop = inside_run(x, lo, hi)
         assert np.array_equal(np.arange(first, stop), passes), (x, lo, hi)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_tie_goes_to_the_lower_index_across_segments(threads):
+    """Objects are traced a segment of rows at a time, each with the segment its block
+    starts in: an object of lower index starting in a later segment than one it ties with
+    must still win the tie (the simple path's rule: the first object keeps the pixel).
+    Two boxes with the same front face give bit-equal distances there."""
+    rows, cols = 512, 1024
+    half_w, half_h = 10.0, 5.0
+    corners = np.array([[half_w, half_h, -1], [half_w, -half_h, -1], [-half_w, -half_h, -1],
+                        [-half_w, half_h, -1]], float)  # fmt: skip
+    m = np.eye(4)
+    m[:3, 3] = (0, 0, 20)
+    grid = Grid(rows, cols, 1, cols, rows, corners, m, True)
+    rays = grid_rays(grid)
+    assert len(rays) >= TWO_THREADS
+    small = Box("small", (-2.0, -1.0, 0.0), np.diag([4.0, 2.0, 1.0]))  # index 0, lower rows
+    tall = Box("tall", (-4.0, -4.0, 0.0), np.diag([8.0, 8.0, 1.0]))  # index 1, starts higher
+    packed = Packed([small, tall])
+    f, h, _ = trace_frame(rays, [small, tall], "tight", packed, packed, rays, threads=threads)
+    on_small = (np.abs(rays.o[0]) < 1.9) & (np.abs(rays.o[1]) < 0.9)
+    assert on_small.sum() > 10000
+    hit = h.nearest[on_small]
+    assert np.all(hit >= 0)
+    assert np.array_equal(h.t[hit], np.full(len(hit), 19.0))  # the tie, bit for bit
+    assert np.all(h.obj[hit] == 0)  # the lower index wins it
+    # the tall box's block starts in an earlier segment than the small one's
+    starts = [r0 for r0, _ in row_ranges(rows, SEGMENTS)]
+    first_row = np.flatnonzero((f.winner == 1).any(axis=1))[0]
+    small_row = np.flatnonzero((f.winner == 0).any(axis=1))[0]
+    assert np.searchsorted(starts, first_row, "right") < np.searchsorted(starts, small_row, "right")
+    simple = trace(explicit(rays), [small, tall], complete=True)
+    assert np.array_equal(simple.hit_obj[simple.nearest[on_small]], np.zeros(on_small.sum()))

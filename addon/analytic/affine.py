@@ -22,9 +22,10 @@ camera frame much of their work is shared by the whole block:
 
 A kernel returns (t, part), or (t, part, ok) when it culls its own pixels: t = inf where
 the ray misses, part the surface hit (a scalar when there is one), ok the seed's cull
-survivors. ``choose`` checks the conditions a kernel relies on (the object in front of
-the camera's plane, the camera outside it, no slab or axis along the rays); otherwise
-the generic kernel runs.
+survivors. Misses come out as inf or NaN: the caller (frame.DepthPass) silences numpy's
+warnings for them, once for the whole pass. ``choose`` checks the conditions a kernel
+relies on (the object in front of the camera's plane, the camera outside it, no slab or
+axis along the rays); otherwise the generic kernel runs.
 """
 
 from __future__ import annotations
@@ -207,8 +208,7 @@ def ortho_sphere(axes: Axes, s: Sphere):
         dx, dy = xc[None, cs] + xr[rs, None], yc[None, cs] + yr[rs, None]
         b = bc[None, cs] + br[rs, None]
         disc = r2 - (dx * dx + dy * dy)  # r^2 - |l|^2, l the closest approach
-        with np.errstate(invalid="ignore"):
-            q = np.sqrt(disc) - b  # the far root; the near one is k/q (no cancellation)
+        q = np.sqrt(disc) - b  # the far root; the near one is k/q (no cancellation)
         t = (b * b - disc) / q  # k = |o - c|^2 - r^2 = b^2 - disc
         return np.where(disc > 0, t, np.inf), np.int8(0)
 
@@ -265,8 +265,7 @@ def persp_sphere(pin: Pinhole, s: Sphere, test: Conic):
     def kernel(rs: slice, cs: slice):
         ml, disc = test.parts(rs, cs)
         ok = test.test(ml, disc)
-        with np.errstate(invalid="ignore"):
-            t = test.k * np.sqrt(summed(pin.n, rs, cs)) / (ml + np.sqrt(disc))
+        t = test.k * np.sqrt(summed(pin.n, rs, cs)) / (ml + np.sqrt(disc))
         return np.where(ok, t, np.inf), np.int8(0), ok
 
     return kernel
@@ -314,16 +313,15 @@ def ortho_cylinder(axes: Axes, cyl: Cylinder):
     def kernel(rs: slice, cs: slice):
         s = s_c[None, cs] + s_r[rs, None]
         disc = (r - s) * (r + s)
-        with np.errstate(invalid="ignore"):
-            root = np.sqrt(a * disc)  # NaN where the line misses the tube
-            nb, z0 = nb_c[None, cs] + nb_r[rs, None], z_c[None, cs] + z_r[rs, None]
-            t = side(nb - root, a, z0, dz, h, disc)
-            if not cyl.capped:
-                return np.fmin(t, side(nb + root, a, z0, dz, h, disc)), np.int8(SIDE)
-            if not caps:
-                return t, np.int8(SIDE)
-            tc = tc_c[None, cs] + tc_r[rs, None]
-            cap = (np.abs(u_c[None, cs] + u_r[rs, None]) < root) & (tc > 0) & (tc < t)
+        root = np.sqrt(a * disc)  # NaN where the line misses the tube
+        nb, z0 = nb_c[None, cs] + nb_r[rs, None], z_c[None, cs] + z_r[rs, None]
+        t = side(nb - root, a, z0, dz, h, disc)
+        if not cyl.capped:
+            return np.fmin(t, side(nb + root, a, z0, dz, h, disc)), np.int8(SIDE)
+        if not caps:
+            return t, np.int8(SIDE)
+        tc = tc_c[None, cs] + tc_r[rs, None]
+        cap = (np.abs(u_c[None, cs] + u_r[rs, None]) < root) & (tc > 0) & (tc < t)
         return np.where(cap, tc, t), np.where(cap, np.int8(code), np.int8(SIDE))
 
     return kernel
@@ -358,16 +356,15 @@ def persp_cylinder(pin: Pinhole, cyl: Cylinder):
         ra = np.sqrt(a) * r
         adisc = (ra - ss) * (ra + ss)  # a (r^2 - s^2)
         part = np.int8(SIDE)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            root = np.sqrt(adisc)
-            t = side(nb - root, a, fz, dz, h, adisc)
-            if not cyl.capped:
-                t = np.fmin(t, side(nb + root, a, fz, dz, h, adisc))
-            elif cap is not None:
-                tc = cap[0] / dz
-                inside = (np.abs(a * tc - nb) < root) & (tc > 0) & (tc < t)
-                t = np.where(inside, tc, t)
-                part = np.where(inside, np.int8(cap[1]), part)
+        root = np.sqrt(adisc)
+        t = side(nb - root, a, fz, dz, h, adisc)
+        if not cyl.capped:
+            t = np.fmin(t, side(nb + root, a, fz, dz, h, adisc))
+        elif cap is not None:
+            tc = cap[0] / dz
+            inside = (np.abs(a * tc - nb) < root) & (tc > 0) & (tc < t)
+            t = np.where(inside, tc, t)
+            part = np.where(inside, np.int8(cap[1]), part)
         t *= np.sqrt(summed(n_p, rs, cs))
         return t, part
 
@@ -391,20 +388,19 @@ def persp_box(pin: Pinhole, box: Box):
 
     def kernel(rs: slice, cs: slice):
         near = far = part = None
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            for s, g, code in slabs:
-                ds = summed(g, rs, cs)
-                ta, tb = -s / ds, (1 - s) / ds  # +-inf where ds = 0; NaN on the face plane
-                if s < 0 or s > 1:
-                    lo, hi, entry = (ta, tb, -code) if s < 0 else (tb, ta, code)
-                    if near is None:
-                        near, far, part = lo, hi, np.int8(entry)
-                        continue
-                    part = np.where(lo > near, np.int8(entry), part)  # first on a tie
-                else:
-                    lo, hi = np.fmin(ta, tb), np.fmax(ta, tb)
-                near, far = np.maximum(near, lo), np.minimum(far, hi)
-            hit = (near < far) & (near > 0)
+        for s, g, code in slabs:
+            ds = summed(g, rs, cs)
+            ta, tb = -s / ds, (1 - s) / ds  # +-inf where ds = 0; NaN on the face plane
+            if s < 0 or s > 1:
+                lo, hi, entry = (ta, tb, -code) if s < 0 else (tb, ta, code)
+                if near is None:
+                    near, far, part = lo, hi, np.int8(entry)
+                    continue
+                part = np.where(lo > near, np.int8(entry), part)  # first on a tie
+            else:
+                lo, hi = np.fmin(ta, tb), np.fmax(ta, tb)
+            near, far = np.maximum(near, lo), np.minimum(far, hi)
+        hit = (near < far) & (near > 0)
         return np.where(hit, near * np.sqrt(summed(n_p, rs, cs)), np.inf), part
 
     return kernel

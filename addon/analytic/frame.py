@@ -15,6 +15,7 @@ a kind of object at a time.
 from __future__ import annotations
 
 import time
+from bisect import bisect_right
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from queue import Empty, Queue
@@ -163,9 +164,10 @@ class DepthPass:
         made = pending.result() if pending is not None else buffers(rays.shape)
         self.depth, self.winner, self.part, self.candidates = made
 
-    def band(self, j: int, rs: slice, cs: slice, seen: bool = False) -> bool:
+    def band(self, j: int, rs: slice, cs: slice, seen: bool = False, ties: bool = False) -> bool:
         """Cull, intersect and enter one band of a block; whether some pixel survived
-        (or ``seen``: known already)."""
+        (or ``seen``: known already). ``ties``: objects of higher index may have entered
+        these pixels already, and a tie goes to the lower index."""
         p = self.plans[j]
         if p.culls:
             t, pt, ok = p.kernel(rs, cs)
@@ -179,12 +181,17 @@ class DepthPass:
                     sub[0].start - rs.start : sub[0].stop - rs.start,
                     sub[1].start - cs.start : sub[1].stop - cs.start]  # fmt: skip
         if sub is not None:
-            view = self.depth[sub]
+            view, winner = self.depth[sub], self.winner[sub]
             closer = t < view  # strict: on a tie the earlier object keeps the pixel
+            if ties:  # unless the earlier one has the higher index
+                tie = t == view
+                if tie.any():  # rare: exact equality
+                    tie &= winner > j
+                    closer |= tie
             if kept is not None:
                 closer &= kept  # a hit only where the ray is a candidate
             np.copyto(view, t, where=closer)
-            np.copyto(self.winner[sub], j, where=closer)
+            np.copyto(winner, j, where=closer)
             np.copyto(self.part[sub], pt, where=closer)
         if ok is None:
             self.candidates[rs, cs] += 1
@@ -192,14 +199,31 @@ class DepthPass:
         self.candidates[rs, cs] += ok
         return seen or bool(ok.any())
 
-    def rows(self, lo: int, hi: int) -> None:
-        """Every object, in order, over the part of its block in rows [lo, hi)."""
-        seen = self.seen
+    def groups(self, segments: list[tuple[int, int]]) -> list[list[int]]:
+        """The objects whose block starts in each segment of rows, in order of index."""
+        starts = [lo for lo, _ in segments]
+        out: list[list[int]] = [[] for _ in segments]
         for j, p in enumerate(self.plans):
             r0, r1, c0, c1 = p.block
-            if r0 < hi and lo < r1 and c0 < c1:
-                for rs, cs in bands((max(r0, lo), min(r1, hi), c0, c1)):
-                    seen[j] = self.band(j, rs, cs, seen[j])
+            if r0 < r1 and c0 < c1:
+                out[bisect_right(starts, r0) - 1].append(j)
+        return out
+
+    def objects(self, group: list[int], below: int) -> int:
+        """Every object of a group, in order, over its whole block: the rows of its
+        segment are then final (an object that reaches them starts there or above).
+        ``below``: the end of the rows the earlier groups' blocks reach; an object
+        starting above it may meet their pixels with a tie. Returns the new ``below``."""
+        seen = self.seen
+        # The kernels' misses are inf and NaN by design: one error state for all of them
+        # (setting it costs ~2 us, a tenth of a small object's band).
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            for j in group:
+                b = self.plans[j].block
+                ties = b[0] < below
+                for rs, cs in bands(b):
+                    seen[j] = self.band(j, rs, cs, seen[j], ties)
+        return max([below] + [self.plans[j].block[1] for j in group])
 
     def frame(self) -> Frame:
         return Frame(self.depth, self.winner, self.part, self.candidates, self.seen)
@@ -329,8 +353,9 @@ def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
         helper = pool.submit(worker) if two else None
         try:
             segments = row_ranges(rays.shape[0], SEGMENTS)
-            for i, (lo, hi) in enumerate(segments):
-                run.rows(lo, hi)
+            below = 0
+            for i, ((lo, hi), group) in enumerate(zip(segments, run.groups(segments), strict=True)):
+                below = run.objects(group, below)
                 last = i == len(segments) - 1  # finer bands: the two threads end together
                 for job in collect.bands(lo, hi, HITS_BAND // 4 if last else None):
                     jobs.put(job)
