@@ -189,7 +189,8 @@ def conic(pin: Pinhole, centre: np.ndarray, radius: float) -> Conic | None:
     col = a2 * s0 * x - a0 * s2 * z  # . Y: the column alone
     r2 = radius * radius
     disc = (r2 * pin.n[0] - col * col, r2 * pin.n[1] - row * row)
-    return Conic(k, pin.linear(m), disc, (-a1 * s0 * x, a0 * s1 * y))
+    ml = (a0 * s0 * x + a2 * s2 * z, a1 * s1 * y)  # pin.linear(m), from m's a0, a1, a2
+    return Conic(k, ml, disc, (-a1 * s0 * x, a0 * s1 * y))
 
 
 def ortho_sphere(axes: Axes, s: Sphere):
@@ -339,8 +340,7 @@ def persp_cylinder(pin: Pinhole, cyl: Cylinder):
     k, r, h = cyl.axis, cyl.radius, cyl.height
     f = pin.origin - cyl.c1
     fz = float(f @ k)
-    e1 = cyl.across()
-    along = np.array((e1, cross(k, e1), k, fz * k - f, cross(f, k)))
+    along = np.array((*cyl.basis(), k, fz * k - f, cross(f, k)))
     p1, p2, dz_p, nb_p, ss_p = zip(*pin.linear(along), strict=True)
     n_p = pin.n
     cap = None
@@ -439,8 +439,8 @@ def choose(shape: Shape, bounds, axes: Axes | None, pin: Pinhole | None, how, bl
             return None  # the camera inside (or on) the sphere: the far root, generic kernel
         return shifted(persp_sphere(pin, shape, test), block), True
     if isinstance(shape, Box):
-        local = shape.grad @ (pin.origin - shape.apex)
-        if np.all((local > -1e-9) & (local < 1 + 1e-9)):
+        local = (shape.grad @ (pin.origin - shape.apex)).tolist()
+        if all(-1e-9 < s < 1 + 1e-9 for s in local):
             return None  # the camera inside (or on) the box: exits too, generic kernel
         return shifted(persp_box(pin, shape), block), False
     f = pin.origin - shape.c1

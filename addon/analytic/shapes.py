@@ -104,9 +104,14 @@ class Cylinder:
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "capped", bool(self.capped))
         object.__setattr__(self, "_axis", (self.c2 - self.c1) / self.height)
-        e1 = self.across() * r
+        a = cross(self.axis, [1.0, 0.0, 0.0] if abs(self.axis[0]) < 0.9 else [0.0, 1.0, 0.0])
+        e1 = a / length(a)
+        basis = (e1, cross(self.axis, e1))
+        for b in basis:
+            b.flags.writeable = False  # shared by every caller
+        object.__setattr__(self, "_across", basis)
         ends = np.array((self.c1, self.c2))
-        object.__setattr__(self, "_corners", _box_around(ends, e1, cross(self.axis, e1)))
+        object.__setattr__(self, "_corners", _box_around(ends, e1 * r, cross(self.axis, e1 * r)))
         sphere = ((self.c1 + self.c2) / 2, float(np.hypot(self.height / 2, r)))
         object.__setattr__(self, "_sphere", sphere)
 
@@ -121,8 +126,11 @@ class Cylinder:
 
     def across(self) -> np.ndarray:
         """A unit vector perpendicular to the axis (any one)."""
-        a = cross(self.axis, [1.0, 0.0, 0.0] if abs(self.axis[0]) < 0.9 else [0.0, 1.0, 0.0])
-        return a / length(a)
+        return self._across[0]
+
+    def basis(self) -> tuple[np.ndarray, np.ndarray]:
+        """across() and axis x across(): with the axis, a right-handed orthonormal basis."""
+        return self._across
 
     def params(self) -> dict:
         return {"c1": self.c1.tolist(), "c2": self.c2.tolist(), "radius": self.radius}
