@@ -75,6 +75,9 @@ def write_markdown(r: dict, path: Path) -> None:
     scale_o, scale_p = sc["ortho"]["ratio"], sc["persp"]["ratio"]
     mem = r["memory_4k_1000"]
     worst = max(o["analytic_s"], p["analytic_s"])
+    share_o, share_p = (x["analytic_s"] / x["one_thread_s"] for x in (o, p))
+    need_o, need_p = (x["ray_cast_frame_s"] / GOAL_RAY_CAST_RATIO / x["one_thread_s"]
+                      for x in (o, p))  # fmt: skip
     lines += [
         "",
         "### Against the goals",
@@ -84,7 +87,12 @@ def write_markdown(r: dict, path: Path) -> None:
         f"| the pass in at most {GOAL_FRAME_S} s | {worst:.3g} s (worst projection) | "
         f"{_met(worst <= GOAL_FRAME_S)} |",
         f"| at least {GOAL_RAY_CAST_RATIO}× faster than Scene.ray_cast | "
-        f"{min(ratio_o, ratio_p):.0f}× | {_met(min(ratio_o, ratio_p) >= GOAL_RAY_CAST_RATIO)} |",
+        f"{min(ratio_o, ratio_p):.0f}×: {GOAL_RAY_CAST_RATIO}× needs the pass in "
+        f"{o['ray_cast_frame_s'] / GOAL_RAY_CAST_RATIO:.3g} s ortho, "
+        f"{p['ray_cast_frame_s'] / GOAL_RAY_CAST_RATIO:.3g} s persp; the pass on one thread, "
+        f"halved (two cores sharing it perfectly), is {o['one_thread_s'] / 2:.3g} s, "
+        f"{p['one_thread_s'] / 2:.3g} s | "
+        f"{_met(min(ratio_o, ratio_p) >= GOAL_RAY_CAST_RATIO)} |",
     ]
     if emb_o and emb_p:
         e = max(o["analytic_s"] / emb_o["cast_s"], p["analytic_s"] / emb_p["cast_s"])
@@ -107,12 +115,16 @@ def write_markdown(r: dict, path: Path) -> None:
         "allows (addon/analytic/affine.py), and points and normals are computed for the "
         "nearest hits only, a band of rows and a kind of object at a time. Two threads "
         "share the work where numpy's operations are large: both make the rays, and while "
-        "the depth pass works down the frame a quarter at a time on one thread, the other "
-        "collects the points and normals of the rows it has finished (both collect the "
-        "last; 'after the depth pass' above is what is left then). The depth pass itself "
-        "is not split: numpy holds the GIL between its calls, which on an object's block "
-        "are mostly too small for a second thread to gain; the collecting thread slows it "
-        "a little, as every call either thread makes waits for the GIL.",
+        "the depth pass works down the frame on one thread, a quarter of the rows at a time "
+        "(each object whole, with the quarter its block starts in), the other collects the "
+        "points and normals of the quarters it has finished (both collect the last; 'after "
+        "the depth pass' above is what is left then). The depth pass itself is not split: "
+        "numpy holds the GIL between its calls, which on an object's block are mostly too "
+        "small for a second thread to gain; and the two threads slow each other, as every "
+        "call either makes waits for the GIL and large operations share the memory's "
+        f"bandwidth. So two threads take {share_o:.2f} (ortho) and {share_p:.2f} (persp) of "
+        f"one thread's time, where {GOAL_RAY_CAST_RATIO}× over Scene.ray_cast asks for "
+        f"{need_o:.2f} and {need_p:.2f}.",
         "",
         "## Culling modes",
         "",
