@@ -7,9 +7,10 @@ the same slices. Per object a Plan says which block the seed's tests may pass (i
 candidates), where inside it a ray may hit, how the block is culled (the seed's tests,
 in the separable forms of ``affine`` where the frame allows) and which kernel intersects
 it (``affine``'s, or the generic one of ``intersect``). The depth pass goes down the
-frame a segment of rows at a time; the points and normals of a finished segment's winning
-pixels are collected meanwhile by a second thread (``trace_frame``), a band of rows and
-a kind of object at a time.
+frame a segment of rows at a time, each object whole with the segment its block starts
+in; the points and normals of a finished segment's winning pixels are collected
+meanwhile by a second thread (``trace_frame``), a band of rows and a kind of object at a
+time.
 """
 
 from __future__ import annotations
@@ -331,12 +332,13 @@ def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
     in it) and the hits with their points and normals (in double, ``exact``); and when
     the depth pass ended (perf_counter).
 
-    The depth pass runs on one thread, a segment of rows at a time (every object, in
-    order, over its block's part there: a tie keeps the earlier object); each finished
-    segment's hits are collected by a second thread meanwhile, and by both once the
-    depth pass is done. Threads share only the collecting: numpy holds the GIL between
-    calls, and the depth pass's operations, on an object's block, are mostly too small
-    for two threads to gain (see BAND). The hits are the same for any ``threads``.
+    The depth pass runs on one thread, a segment of rows at a time (the objects whose
+    blocks start there, in order, each over its whole block: a tie keeps the object
+    listed first); each finished segment's hits are collected by a second thread
+    meanwhile, and by both once the depth pass is done. Threads share only the
+    collecting: numpy holds the GIL between calls, and the depth pass's operations, on an
+    object's block, are mostly too small for two threads to gain (see BAND). The hits are
+    the same for any ``threads``.
     """
     threads = workers.THREADS if threads is None else threads
     jobs: Queue = Queue()
