@@ -303,12 +303,12 @@ class Collector:
             winner.take(pix, out=obj, mode="clip")  # "clip": take() with out= copies otherwise
             f.depth[rs].ravel().take(pix, out=out.t[here], mode="clip")
             nearest[pix] = np.arange(here.start, here.stop, dtype=nearest.dtype)
-            surface_kind(self.packed, kind, obj, self.at(self.o, rs, pix),
-                         self.at(self.d, rs, pix), out.t[here], f.part[rs].ravel().take(pix),
+            o, d = self.vectors_at(self.o, rs, pix), self.vectors_at(self.d, rs, pix)
+            surface_kind(self.packed, kind, obj, o, d, out.t[here], f.part[rs].ravel().take(pix),
                          out.point[:, here], out.normal[:, here])  # fmt: skip
 
     @staticmethod
-    def at(a: np.ndarray, rs: slice, pix: np.ndarray) -> np.ndarray:
+    def vectors_at(a: np.ndarray, rs: slice, pix: np.ndarray) -> np.ndarray:
         """A frame image's vectors at pixels ``pix`` of rows ``rs``: (3, k), or the shared
         vector as (3, 1)."""
         if shared(a):

@@ -110,8 +110,8 @@ class Cylinder:
         for b in basis:
             b.flags.writeable = False  # shared by every caller
         object.__setattr__(self, "_across", basis)
-        ends = np.array((self.c1, self.c2))
-        object.__setattr__(self, "_corners", _box_around(ends, e1 * r, cross(self.axis, e1 * r)))
+        ends, e1r = np.array((self.c1, self.c2)), e1 * r
+        object.__setattr__(self, "_corners", _box_around(ends, e1r, cross(self.axis, e1r)))
         sphere = ((self.c1 + self.c2) / 2, float(np.hypot(self.height / 2, r)))
         object.__setattr__(self, "_sphere", sphere)
 
