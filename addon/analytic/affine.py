@@ -119,7 +119,12 @@ class Pinhole:
     def linear(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """g.L as (column, row) parts; for k vectors g (k, 3) at once, (k, cols) and (k, rows)."""
         gc = (g @ self.axes) * self.scale
-        return gc[..., 0:1] * self.x + gc[..., 2:3] * self.z, gc[..., 1:2] * self.y
+        return self.parts(gc[..., 0:1], gc[..., 1:2], gc[..., 2:3])
+
+    def parts(self, g0, g1, g2) -> tuple[np.ndarray, np.ndarray]:
+        """(column, row) parts of g.L from g's coordinates in the scaled camera axes
+        (g0, g1, g2 = (g @ axes) * scale): floats, or (k, 1) arrays for k vectors."""
+        return g0 * self.x + g2 * self.z, g1 * self.y
 
 
 def summed(parts: tuple[np.ndarray, np.ndarray], rs: slice, cs: slice) -> np.ndarray:
@@ -189,7 +194,7 @@ def conic(pin: Pinhole, centre: np.ndarray, radius: float) -> Conic | None:
     col = a2 * s0 * x - a0 * s2 * z  # . Y: the column alone
     r2 = radius * radius
     disc = (r2 * pin.n[0] - col * col, r2 * pin.n[1] - row * row)
-    ml = (a0 * s0 * x + a2 * s2 * z, a1 * s1 * y)  # pin.linear(m), from m's a0, a1, a2
+    ml = pin.parts(a0 * s0, a1 * s1, a2 * s2)  # pin.linear(m) from m's a0, a1, a2
     return Conic(k, ml, disc, (-a1 * s0 * x, a0 * s1 * y))
 
 
