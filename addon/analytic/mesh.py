@@ -12,7 +12,9 @@ ray_cast on the mesh may honestly differ from the analytic answer.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -51,14 +53,56 @@ class NotPrimitive(Exception):
     """The mesh is not the primitive being tried; the message says why."""
 
 
+class Unlikely(NotPrimitive):
+    """Rejected by a quick test that the fit's own checks imply (its topology, how many
+    levels its vertices lie on): the recogniser reruns the full fit when it needs the
+    reason, which is the full fit's."""
+
+
+# Rows of 3-vectors, (..., 3), term by term: a numpy reduction over an axis of 3 costs
+# ten times the arithmetic, and these give the same bits as np.sum(a * b, -1),
+# np.linalg.norm(a, axis=-1), np.cross(a, b) and a.max(-1) on such rows.
+
+
+def rdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
+def rnorm(a: np.ndarray) -> np.ndarray:
+    return np.sqrt(rdot(a, a))
+
+
+def rcross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
+
+
+def rmax(a: np.ndarray) -> np.ndarray:
+    return np.maximum(np.maximum(a[..., 0], a[..., 1]), a[..., 2])
+
+
+def rmin(a: np.ndarray) -> np.ndarray:
+    return np.minimum(np.minimum(a[..., 0], a[..., 1]), a[..., 2])
+
+
 def unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = rnorm(v)[..., None]
     return v / np.where(n == 0, 1, n)
 
 
 def angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle between unit vectors, accurate near 0 (atan2 of |a x b| and a.b)."""
-    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, -1)))
+    return np.degrees(np.arctan2(rnorm(rcross(a, b)), rdot(a, b)))
+
+
+# Weights of a vertex's sort key for spotting coincident vertices (any irrational-ish
+# numbers: equal rows give equal keys, so keys all distinct prove the rows distinct).
+WELD_KEY = (1.0, 0.7548776662466927, 0.5698402909980532)
 
 
 def weld(verts: np.ndarray, tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -68,6 +112,11 @@ def weld(verts: np.ndarray, tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     t = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
     if not len(v):
         return v, t
+    if np.isfinite(v).all():  # the common case first: a sort shows no two rows alike
+        a, b, c = WELD_KEY
+        key = np.sort(v[:, 0] * a + v[:, 1] * b + v[:, 2] * c)  # elementwise: exact per row
+        if not (key[1:] == key[:-1]).any():
+            return v, t
     rows = np.ascontiguousarray(v + 0.0).view(np.dtype((np.void, 24))).ravel()  # -0 is 0
     _, first, inverse = np.unique(rows, return_index=True, return_inverse=True)
     if len(first) == len(v):
@@ -75,44 +124,39 @@ def weld(verts: np.ndarray, tris: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return v[first], inverse.reshape(-1)[t]
 
 
-class Mesh:
-    """Triangle mesh arrays (world space) and the topology facts the recognisers share."""
+class Topology:
+    """The facts of a triangle list alone (no coordinates): one per distinct list, shared
+    by every mesh that has it (linked duplicates, the same primitive built many times)."""
 
-    def __init__(self, verts: np.ndarray, tris: np.ndarray):
-        self.v = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
-        self.t = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
-        a, b, c = (self.v[self.t[:, i]] for i in range(3))
-        cross = np.cross(b - a, c - a)
-        self.area2 = np.linalg.norm(cross, axis=1)  # twice the triangle areas
-        self.normal = unit(cross)
-        edges = np.sort(self.t[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-        key = edges[:, 0] * len(self.v) + edges[:, 1]
+    def __init__(self, tris: np.ndarray, vertex_count: int):
+        self.t = tris
+        self.nv = nv = vertex_count
+        edges = np.sort(tris[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+        key = edges[:, 0] * nv + edges[:, 1]
         self.edge_key, self.edge_inverse, self.edge_faces = np.unique(
             key, return_inverse=True, return_counts=True
         )
-        self.size = float(np.ptp(self.v, axis=0).max()) if len(self.v) else 0.0
-        self.tol = ON_SURFACE * self.size
+        self.euler = nv - len(self.edge_key) + len(tris)
+        self.closed = bool(np.all(self.edge_faces == 2)) and self.euler == 2
+        self.boundary_edges = int(np.sum(self.edge_faces == 1))
 
-    @property
-    def euler(self) -> int:
-        return len(self.v) - len(self.edge_key) + len(self.t)
+    @cached_property
+    def all_used(self) -> bool:
+        """Whether every vertex belongs to a face."""
+        return len(np.unique(self.t)) == self.nv
 
-    def check_basic(self) -> None:
-        if len(self.v) < 4 or len(self.t) < 2:
-            raise NotPrimitive(f"too few vertices or faces ({len(self.v)}, {len(self.t)})")
-        if not np.all(np.isfinite(self.v)):
-            raise NotPrimitive("has non-finite vertex coordinates")
-        if len(np.unique(self.t)) != len(self.v):
-            raise NotPrimitive("has vertices that belong to no face")
-        if self.size == 0 or np.any(self.area2 <= 1e-12 * self.size**2):
-            raise NotPrimitive("has degenerate (zero-area) faces")
-        if self.edge_faces.max() > 2:
-            raise NotPrimitive("is not manifold (an edge has more than two faces)")
+    @cached_property
+    def fans(self) -> np.ndarray:
+        """How many triangles meet at each vertex."""
+        return np.bincount(self.t.ravel(), minlength=self.nv)
 
-    def check_closed(self) -> None:
-        if np.any(self.edge_faces != 2) or self.euler != 2:
-            raise NotPrimitive("is not a closed surface of genus 0")
+    @cached_property
+    def neighbours(self) -> np.ndarray:
+        """How many edges meet at each vertex."""
+        nv = self.nv
+        return np.bincount(np.r_[self.edge_key // nv, self.edge_key % nv], minlength=nv)
 
+    @cached_property
     def edge_face_pairs(self) -> np.ndarray:
         """(E, 2) the two triangles of every interior edge."""
         face_of = np.repeat(np.arange(len(self.t)), 3)
@@ -121,10 +165,11 @@ class Mesh:
         pair = np.flatnonzero(inv[1:] == inv[:-1])
         return np.stack([face_of[order][pair], face_of[order][pair + 1]], axis=1)
 
-    def boundary_loops(self) -> list[np.ndarray]:
+    @cached_property
+    def boundary_loops(self) -> tuple[np.ndarray, ...]:
         """The vertices of each closed loop of boundary edges (edges of one face)."""
         boundary = self.edge_key[self.edge_faces == 1]
-        nv = len(self.v)
+        nv = self.nv
         nxt: dict[int, list[int]] = {}
         for a, b in zip((boundary // nv).tolist(), (boundary % nv).tolist(), strict=True):
             nxt.setdefault(a, []).append(b)
@@ -142,13 +187,90 @@ class Mesh:
                 loop.append(x)
                 stack.extend(nxt[x])
             loops.append(np.array(loop))
-        return loops
+        return tuple(loops)
+
+
+def extent(v: np.ndarray) -> float:
+    """The largest extent of points along the coordinate axes (0 for none)."""
+    return float(np.ptp(v, axis=0).max()) if len(v) else 0.0
+
+
+def tolerance(v: np.ndarray) -> float:
+    """How far points may be apart and count as on one level: ON_SURFACE of their extent."""
+    return ON_SURFACE * extent(v)
+
+
+def topology(tris: np.ndarray, vertex_count: int, cache: dict | None = None) -> Topology:
+    """The Topology of a triangle list, from ``cache`` (a dict the caller keeps for one
+    scene) when it has seen the same list before."""
+    if cache is None:
+        return Topology(tris, vertex_count)
+    key = (vertex_count, tris.tobytes())
+    found = cache.get(key)
+    if found is None:
+        found = cache[key] = Topology(tris, vertex_count)
+    return found
+
+
+class Mesh:
+    """Triangle mesh arrays (world space) and the topology facts the recognisers share."""
+
+    def __init__(self, verts: np.ndarray, tris: np.ndarray, topo: Topology | None = None,
+                 quick: bool = False):  # fmt: skip
+        self.quick = quick  # whether the fits may reject it by their quick tests (Unlikely)
+        self.v = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
+        self.t = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
+        self.topology = topo if topo is not None else Topology(self.t, len(self.v))
+        a, b, c = (self.v[self.t[:, i]] for i in range(3))
+        cross = rcross(b - a, c - a)
+        self.area2 = rnorm(cross)  # twice the triangle areas
+        self.normal = cross / np.where(self.area2 == 0, 1, self.area2)[:, None]
+        self.size = extent(self.v)
+        self.tol = ON_SURFACE * self.size
+
+    def moved(self, verts: np.ndarray) -> Mesh:
+        """The same triangles on other coordinates (a canonical frame's)."""
+        return Mesh(verts, self.t, self.topology, self.quick)
+
+    @property
+    def edge_key(self) -> np.ndarray:
+        return self.topology.edge_key
+
+    @property
+    def edge_faces(self) -> np.ndarray:
+        return self.topology.edge_faces
+
+    @property
+    def euler(self) -> int:
+        return self.topology.euler
+
+    def check_basic(self) -> None:
+        if len(self.v) < 4 or len(self.t) < 2:
+            raise NotPrimitive(f"too few vertices or faces ({len(self.v)}, {len(self.t)})")
+        if not np.all(np.isfinite(self.v)):
+            raise NotPrimitive("has non-finite vertex coordinates")
+        if not self.topology.all_used:
+            raise NotPrimitive("has vertices that belong to no face")
+        if self.size == 0 or np.any(self.area2 <= 1e-12 * self.size**2):
+            raise NotPrimitive("has degenerate (zero-area) faces")
+        if self.edge_faces.max() > 2:
+            raise NotPrimitive("is not manifold (an edge has more than two faces)")
+
+    def check_closed(self) -> None:
+        if not self.topology.closed:
+            raise NotPrimitive("is not a closed surface of genus 0")
+
+    def edge_face_pairs(self) -> np.ndarray:
+        """(E, 2) the two triangles of every interior edge."""
+        return self.topology.edge_face_pairs
+
+    def boundary_loops(self) -> tuple[np.ndarray, ...]:
+        """The vertices of each closed loop of boundary edges (edges of one face)."""
+        return self.topology.boundary_loops
 
     def neighbours(self) -> np.ndarray:
         """How many edges meet at each vertex."""
-        a = self.edge_key // len(self.v)
-        b = self.edge_key % len(self.v)
-        return np.bincount(np.r_[a, b], minlength=len(self.v))
+        return self.topology.neighbours
 
 
 def affine(matrix: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -156,8 +278,15 @@ def affine(matrix: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def perpendicular(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    u = unit(np.cross(k, [1.0, 0, 0] if abs(k[0]) < 0.9 else [0, 1.0, 0]))
-    return u, np.cross(k, u)
+    """Two unit vectors making a right-handed frame with the unit vector k (in floats: the
+    same bits as numpy's cross and norm, for a fraction of their cost)."""
+    k0, k1, k2 = (float(x) for x in k)
+    # k x (1, 0, 0) or k x (0, 1, 0)
+    c0, c1, c2 = (0.0, k2, -k1) if abs(k0) < 0.9 else (-k2, 0.0, k0)
+    n = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2) or 1.0
+    u0, u1, u2 = c0 / n, c1 / n, c2 / n
+    return np.array([u0, u1, u2]), np.array([k1 * u2 - k2 * u1, k2 * u0 - k0 * u2,
+                                             k0 * u1 - k1 * u0])  # fmt: skip
 
 
 def circle_fit(xy: np.ndarray) -> np.ndarray:
@@ -167,6 +296,11 @@ def circle_fit(xy: np.ndarray) -> np.ndarray:
     give their common centre exactly."""
     a = np.c_[2 * xy, np.ones(len(xy))]
     return np.linalg.lstsq(a, (xy**2).sum(axis=1), rcond=None)[0][:2]
+
+
+def level_counts(z: np.ndarray, tol: float) -> np.ndarray:
+    """How many distinct values (within tol, as ``levels`` finds them) each column of z has."""
+    return 1 + np.sum(np.diff(np.sort(z, axis=0), axis=0) > tol, axis=0)
 
 
 def levels(z: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
@@ -183,11 +317,27 @@ def same_angles(a: np.ndarray, b: np.ndarray) -> bool:
     """Sorted angles equal on the circle (a vertex may sit at -pi in one, +pi in the other)."""
     if len(a) != len(b):
         return False
+    return bool(same_angles_rows(a, b[None])[0])
+
+
+def same_angles_rows(a: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """same_angles(a, row) for each row of sorted angles (R, len(a))."""
+    ok = np.zeros(len(rows), bool)
     for shift in (0, 1, -1):
-        d = np.roll(b, shift) - a
-        if np.abs(np.angle(np.exp(1j * d))).max() <= ON_SURFACE:
-            return True
-    return False
+        d = np.roll(rows, shift, axis=1) - a
+        ok |= np.abs(np.angle(np.exp(1j * d))).max(axis=1, initial=0) <= ON_SURFACE
+    return ok
+
+
+def ring_angles(rel: np.ndarray, level: np.ndarray, count: int) -> np.ndarray | None:
+    """(count, n) the sorted angles about 0 of the 2-D points rel on each of ``count``
+    levels (as np.sort of each level's angles), or None unless every level has n of them."""
+    per = np.bincount(level, minlength=count)
+    if not len(per) or per.min() != per.max():
+        return None
+    ang = np.arctan2(rel[:, 1], rel[:, 0])
+    order = np.lexsort((ang, level))
+    return ang[order].reshape(count, -1)
 
 
 def conic_fit(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:

@@ -65,6 +65,13 @@ class AffineKind(Kind):
     def canonical_contains(self, s: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
+    def gap_bounds(self, tri: np.ndarray, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per face (tri: (T, 3, 3) canonical vertices) upper bounds, over the whole
+        triangle, of its canonical distance to its part (``canonical_parts``' column
+        ``part``) and of that part's stretch (1 / |inv^T n|, n its canonical unit normal):
+        what ``affine_deviation`` needs to skip faces. inf where there is none."""
+        return np.full(len(tri), np.inf), np.full(len(tri), np.inf)
+
     def extra(self) -> dict:
         """Kind-specific packed parameters (per object scalars)."""
         return {}
@@ -171,42 +178,140 @@ def image_ellipse_of(centre: np.ndarray, vectors: np.ndarray, u, v, grow: float 
 
 # Barycentric weights of a grid of points over a triangle, 11 to a side (its vertices too).
 BARYCENTRIC = np.array([(a, b, 10 - a - b) for a in range(11) for b in range(11 - a)]) / 10
+# Faces whose grid is worked first: enough that the best of them is close to the largest
+# gap, so that the upper bounds of the rest rule most of them out.
+FIRST_FACES = 16
 
 
 def affine_deviation(mesh: Mesh, shape: AffineKind) -> Deviation:
     """The mesh's deviation from an affine primitive, each face against the surface part
     it belongs to (the nearest to its centroid: a cap face against its cap, a side face
     against the side), so that near a rim the other part cannot hide a gap: the largest
-    distance over a grid of points on each face (bounded as below), vertex rounding, and
-    its normal against the part's normals at its vertices."""
+    distance over a grid of points on each face (bounded as in ``face_gaps``), vertex
+    rounding, and its normal against the part's normals at its vertices.
+
+    The grid is worked only on the faces that can hold the largest gap: those whose upper
+    bound (``AffineKind.gap_bounds``, from their vertices) reaches the largest gap found
+    on the faces of the highest bounds (branch and bound: the same maximum)."""
     tri = mesh.v[mesh.t]  # (T, 3, 3)
     count = len(tri)
+    radius = shape.bounding_sphere()[1]
     dist_c, _ = shape.surface_parts(tri.mean(axis=1))
     part = dist_c.argmin(axis=1)
-    samples = np.einsum("kw,twc->tkc", BARYCENTRIC, tri)  # (T, points, 3)
-    flat = samples.reshape(-1, 3)
-    dist, _ = shape.surface_parts(flat)
-    # The first-order distance is a canonical distance over a stretch |grad|: bound it on
-    # each face by the largest of the first over the largest of the second (their
-    # largest need not be at one point, nor at a sample), a hair above the true largest.
-    canon_d, canon_n = shape.canonical_parts(shape.canonical(flat))
-    stretch = 1 / np.linalg.norm(canon_n @ shape.inv, axis=2)  # (points, parts)
-    at = np.arange(count)
-    shape_tp = (count, samples.shape[1], -1)
-    own_d = canon_d.reshape(shape_tp)[at, :, part]
-    own_s = stretch.reshape(shape_tp)[at, :, part]
-    # Points outside the solid are the mesh poking out (rounding): not a gap. A point on
-    # its boundary (a cap's rim edge) is no such point.
-    on = dist.min(axis=1) <= 1e-9 * shape.bounding_sphere()[1]
-    inside = (shape.contains(flat) | on).reshape(count, -1) | (not shape.closed)
-    gaps = np.where(inside, own_d, 0).max(axis=1) * own_s.max(axis=1)
-    sagitta = float(gaps.max())
+    canon_tri = shape.canonical(tri.reshape(-1, 3)).reshape(count, 3, 3)
+    a_up, s_up = shape.gap_bounds(canon_tri, part)
+    # A hair above: the grid's points are mapped from the world one by one (rounding).
+    upper = np.nan_to_num((a_up + 1e-12) * s_up * (1 + 1e-9), nan=np.inf)
+    order = np.argsort(-upper, kind="stable")
+    first = order[:FIRST_FACES]
+    sagitta = float(face_gaps(shape, tri[first], part[first], radius).max())
+    rest = order[FIRST_FACES:][upper[order[FIRST_FACES:]] >= sagitta]
+    if len(rest):
+        sagitta = max(sagitta, float(face_gaps(shape, tri[rest], part[rest], radius).max()))
     _, n_v = shape.surface_parts(tri.reshape(-1, 3))
     ideal = n_v.reshape(count, 3, -1, 3)[np.arange(count), :, part]  # (T, 3 vertices, 3)
     face_n = mesh.normal[:, None, :] * np.sign(np.sum(mesh.normal[:, None] * ideal, 2))[..., None]
     spread = float(angle_deg(face_n, ideal).max())
     outside = ~shape.contains(mesh.v) if shape.closed else np.ones(len(mesh.v), bool)
     poke = float(np.where(outside, shape.surface_parts(mesh.v)[0].min(axis=1), 0).max())
-    if sagitta > COARSEST * shape.bounding_sphere()[1]:
+    if sagitta > COARSEST * radius:
         raise NotPrimitive("too coarse to stand for its primitive")
     return Deviation(sagitta, poke, spread)
+
+
+def face_gaps(shape: AffineKind, tri: np.ndarray, part: np.ndarray, radius: float) -> np.ndarray:
+    """Per face (T, 3, 3 world vertices), its largest gap to its part over the grid.
+
+    The first-order distance is a canonical distance over a stretch |grad|: bound it on
+    each face by the largest of the first over the largest of the second (their largest
+    need not be at one point, nor at a sample), a hair above the true largest."""
+    count = len(tri)
+    samples = np.einsum("kw,twc->tkc", BARYCENTRIC, tri)  # (T, points, 3)
+    canon = shape.canonical(samples.reshape(-1, 3))
+    canon_d, canon_n = shape.canonical_parts(canon)
+    grad = np.linalg.norm(canon_n @ shape.inv, axis=2)  # (points, parts)
+    at = np.arange(count)
+    shape_tp = (count, samples.shape[1], -1)
+    own_d = canon_d.reshape(shape_tp)[at, :, part]
+    own_s = (1 / grad).reshape(shape_tp)[at, :, part]
+    # Points outside the solid are the mesh poking out (rounding): not a gap. A point on
+    # its boundary (a cap's rim edge) is no such point.
+    on = (canon_d / grad).min(axis=1) <= 1e-9 * radius
+    inside = (shape.canonical_contains(canon) | on).reshape(count, -1) | (not shape.closed)
+    return np.where(inside, own_d, 0).max(axis=1) * own_s.max(axis=1)
+
+
+def origin_distance(tri: np.ndarray) -> np.ndarray:
+    """Per triangle (T, 3, 3) its distance from the origin: to the foot of the
+    perpendicular on its plane when that lies inside it, else to the nearest edge."""
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    n = np.cross(b - a, c - a)
+    nn = np.sum(n * n, axis=1)
+    foot = n * (np.sum(a * n, axis=1) / np.where(nn > 0, nn, 1))[:, None]
+    inside = nn > 0
+    for x, y in ((a, b), (b, c), (c, a)):
+        inside &= np.sum(np.cross(y - x, foot - x) * n, axis=1) >= 0
+    best = np.where(inside, np.linalg.norm(foot, axis=1), np.inf)
+    for x, y in ((a, b), (b, c), (c, a)):
+        d = y - x
+        t = np.clip(-np.sum(x * d, axis=1) / np.maximum(np.sum(d * d, axis=1), 1e-300), 0, 1)
+        best = np.minimum(best, np.linalg.norm(x + t[:, None] * d, axis=1))
+    return best
+
+
+def radial_bounds(tri: np.ndarray, part: np.ndarray, inv: np.ndarray, g: float,
+                  parts: tuple) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """``gap_bounds`` for canonical shapes of revolution about z: parts "side" (the segment
+    from (rho, z) = (1, 0) to (1 - g, 1): g = 0 a cylinder's, 1 - ratio a cone's) and discs
+    (z0, r0, normal) (rho <= r0 at z = z0), per face (tri: (T, 3, 3) canonical vertices)
+    its part's index into ``parts``.
+
+    Both bounds hold for every point of the triangle, from its vertices. The distance to
+    the side is hypot(|h| / c, c * overshoot), h = 1 - g z - rho (c = sqrt(1 + g^2)) and
+    the overshoot how far the foot on its line lies beyond its ends: with rho >= u.(x, y)
+    for a unit u (the bisector of the vertices' radial directions), each term is at most
+    a linear or a convex function, largest at a vertex. The side's stretch is
+    1 / |inv^T n| for its unit normal n = (a e, b), e the radial direction at the point:
+    over a triangle in a half plane about the axis (its points' directions e between its
+    vertices') |inv^T n| >= w.inv^T n, linear in e, smallest at a vertex's. A disc's
+    normal, and stretch, is one."""
+    xy, z = tri[..., :2], tri[..., 2]
+    rho = np.hypot(xy[..., 0], xy[..., 1])  # (T, 3)
+    a_up = np.full(len(tri), np.inf)
+    s_up = np.full(len(tri), np.inf)
+    for index, what in enumerate(parts):
+        mine = part == index
+        if not mine.any():
+            continue
+        if what != "side":
+            z0, r0, normal = what
+            a_up[mine] = np.hypot(np.abs(z[mine] - z0).max(axis=1),
+                                  np.maximum(rho[mine].max(axis=1) - r0, 0))  # fmt: skip
+            s_up[mine] = 1 / np.linalg.norm(np.asarray(normal, float) @ inv)
+            continue
+        t_xy, t_z, t_rho = xy[mine], z[mine], rho[mine]
+        e = t_xy / np.maximum(t_rho, 1e-300)[..., None]  # (t, 3, 2) radial directions
+        dots = np.stack([np.sum(e[:, i] * e[:, (i + 1) % 3], axis=1) for i in range(3)], 1)
+        first = np.argmin(dots, axis=1)  # the most separated pair: first, first + 1
+        at = np.arange(len(e))
+        u = e[at, first] + e[at, (first + 1) % 3]
+        u /= np.maximum(np.hypot(u[:, 0], u[:, 1]), 1e-300)[:, None]
+        along = np.einsum("tvi,ti->tv", t_xy, u)  # <= rho
+        c = np.hypot(1.0, g)
+        h_in = 1 - g * t_z - along  # >= h
+        h_out = t_rho + g * t_z - 1  # = -h
+        past_top = (g * (1 - along) + t_z) / c**2 - 1  # >= f - 1, f the foot's parameter
+        past_base = (g * (t_rho - 1) - t_z) / c**2  # = -f
+        perp = np.maximum(np.maximum(h_in, h_out), 0).max(axis=1) / c
+        over = c * np.maximum(np.maximum(past_top, past_base), 0).max(axis=1)
+        a_up[mine] = np.hypot(perp, over)
+        a, b = np.array([1.0, g]) / c
+        w = a * u @ inv[:2] + b * inv[2]  # inv^T n at u
+        w /= np.linalg.norm(w, axis=1)[:, None]
+        q = w @ inv[:2].T  # (t, 2): w.inv^T n = a e.q + b w.inv[2]
+        lin = a * np.einsum("tvi,ti->tv", e, q).min(axis=1) + b * (w @ inv[2])
+        # Its vertices in a half plane about z (so are its points' directions), and -q
+        # not among them (e.q is then smallest at one end).
+        half = (np.einsum("tvi,ti->tv", e, u).min(axis=1) > 0) & (np.sum(q * u, 1) >= 0)
+        s_up[mine] = np.where(half & (lin > 0), 1 / np.where(lin > 0, lin, 1), np.inf)
+    return a_up, s_up

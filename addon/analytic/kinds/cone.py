@@ -25,6 +25,7 @@ from ..mesh import (
     Found,
     Mesh,
     NotPrimitive,
+    Unlikely,
     conic_fit,
     levels,
     perpendicular,
@@ -34,7 +35,7 @@ from ..mesh import (
 )
 from ..numerics import first_positive
 from ..pixels import summed
-from .affine import AffineKind, affine_deviation, image_ellipse_of
+from .affine import AffineKind, affine_deviation, image_ellipse_of, radial_bounds
 from .base import MeshArrays, box_around, positive_length, spanning, transform, vec
 from .cylinder import PARALLEL_AXIS, plane_normal
 
@@ -237,6 +238,14 @@ class Cone(AffineKind):
                 normals.append(np.broadcast_to([0.0, 0, 1], s.shape))
         return np.stack(dist, axis=1), np.stack(normals, axis=1)
 
+    def gap_bounds(self, tri, part):
+        parts = ["side"]
+        if self.capped:  # canonical_parts' columns: the side, the base, the top
+            parts.append((0.0, 1.0, (0.0, 0, -1)))
+            if self.ratio > 0:
+                parts.append((1.0, self.ratio, (0.0, 0, 1)))
+        return radial_bounds(tri, part, self.inv, 1 - self.ratio, tuple(parts))
+
     def canonical_contains(self, s):
         if not self.capped:
             return np.zeros(len(s), bool)
@@ -323,13 +332,16 @@ def _end_normals(mesh: Mesh) -> list[np.ndarray]:
 def fit_cone(mesh: Mesh) -> Found:
     """The cone the mesh is: rings in parallel end planes (the wider one the base), the
     side's faces between neighbouring rings, all on one affine image of a frustum."""
-    reason = "its vertices are not on a cone's rings"
+    top = mesh.topology
+    if mesh.quick and not (top.closed or len(top.boundary_loops) in (1, 2)):
+        raise Unlikely("its topology is not a cone's")  # _check_canonical's own checks
+    last = NotPrimitive("its vertices are not on a cone's rings")
     for n_end in _end_normals(mesh):
         try:
             return _fit_along(mesh, unit(n_end))
         except NotPrimitive as err:
-            reason = str(err)
-    raise NotPrimitive(reason)
+            last = err  # the reason is the last end plane's (Unlikely: a quick test's)
+    raise last
 
 
 def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
@@ -338,6 +350,9 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
     values, level = levels(h, tol)
     if len(values) < 2:
         raise NotPrimitive("is flat")
+    # Every level but the ends' and the apex's holds a ring of >= 3 side vertices.
+    if mesh.quick and len(values) > len(mesh.v) // 3 + 5:
+        raise Unlikely("its vertices lie on too many levels")
     tri_level = level[mesh.t]
     cap = np.all(tri_level == tri_level[:, :1], axis=1)
     side_v = np.unique(mesh.t[~cap])
@@ -375,7 +390,7 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
     if abs(np.linalg.det(axes)) < 1e-12 * np.abs(axes).max() ** 3:
         raise NotPrimitive("is degenerate")
     s = (mesh.v - c1) @ np.linalg.inv(axes).T  # canonical coordinates
-    _check_canonical(Mesh(s, mesh.t), ratio, cap, level, base_i, len(values))
+    _check_canonical(mesh.moved(s), ratio, cap, level, base_i, len(values))
     capped = bool(cap.any())
     shape = Cone("", c1, axes, ratio, capped)
     segments = len(base)

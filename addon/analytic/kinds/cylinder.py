@@ -28,22 +28,29 @@ from ..mesh import (
     Found,
     Mesh,
     NotPrimitive,
+    Unlikely,
     angle_deg,
     circle_fit,
     conic_fit,
+    level_counts,
     levels,
     perpendicular,
     principal_axes,
-    same_angles,
+    rcross,
+    rdot,
+    ring_angles,
+    rnorm,
+    same_angles_rows,
     unit,  # fmt: skip
 )
 from ..numerics import cross, diff_of_squares, dot, first_positive, length, norm, roots
 from ..pixels import Axes, Pinhole, summed
 from ..rays import unit_rows
-from .affine import AffineKind, affine_deviation, image_ellipse_of
+from .affine import AffineKind, affine_deviation, image_ellipse_of, radial_bounds
 from .base import Kind, MeshArrays, box_around, positive_length, spanning, transform, vec
 
 SIDE, CAP1, CAP2 = 0, 1, 2  # parts: the side, the disc at c1, the disc at c2
+Z = np.array([0.0, 0.0, 1.0])
 # Below this |axis x w| a cylinder counts as parallel to the rays (seed's second test).
 PARALLEL_AXIS = 1e-9
 
@@ -215,13 +222,19 @@ class Cylinder(Kind):
     # -- meshes
     @classmethod
     def fit(cls, mesh: Mesh, local) -> Found:
+        quick_topology(mesh)
         reason = "its vertices are not on a cylinder's rims and ends"
-        for k in axis_candidates(mesh):  # every candidate: the first that fits may be wrong
+        cands = axis_candidates(mesh)
+        plausible = few_levels(mesh.v, mesh.tol, cands) if mesh.quick else [True] * len(cands)
+        for k, ok in zip(cands, plausible, strict=True):  # every candidate: the first may fail
+            if not ok:
+                reason = None
+                continue
             try:
                 return fit_cylinder(mesh, k)
             except NotPrimitive as err:
                 reason = str(err)
-        raise NotPrimitive(reason)
+        raise NotPrimitive(reason) if reason else Unlikely("its vertices lie on too many levels")
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
         fill = fill or ("NGON" if self.capped else "NOTHING")
@@ -344,6 +357,10 @@ class EllipticCylinder(AffineKind):
 
     def canonical_contains(self, s):
         return _unit_cylinder(self.capped).contains(s)
+
+    def gap_bounds(self, tri, part):
+        caps = ((0.0, 1.0, (0.0, 0, -1)), (1.0, 1.0, (0.0, 0, 1))) if self.capped else ()
+        return radial_bounds(tri, part, self.inv, 0.0, ("side", *caps))
 
     @property
     def closed(self) -> bool:
@@ -580,30 +597,31 @@ def fit_cylinder(mesh: Mesh, k: np.ndarray) -> Found:
     """The cylinder with axis k the mesh is, or NotPrimitive."""
     tol = mesh.tol
     u, w = perpendicular(k)
-    z = mesh.v @ k
-    xy = np.stack([mesh.v @ u, mesh.v @ w], axis=1)
+    v = mesh.v
+    z = v @ k
+    xy = np.stack([v @ u, v @ w], axis=1)
     lo, hi = z.min(), z.max()
     if hi - lo <= tol:
         raise NotPrimitive("is flat along the axis")
     centre = circle_fit(xy)
-    rho = np.linalg.norm(xy - centre, axis=1)
+    rel = xy - centre
+    rho = np.sqrt(rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1])
     rim = rho >= rho.max() * (1 - ON_SURFACE)
     r = float(rho[rim].mean())  # the rims' radius, with their rounding averaged out
     at_end = (np.abs(z - lo) <= tol) | (np.abs(z - hi) <= tol)
     if not np.all(rim | at_end):
         raise NotPrimitive("has vertices off its side and off its ends")
     values, level = levels(z[rim], tol)
-    rings = [np.flatnonzero(rim)[level == i] for i in range(len(values))]
     if abs(values[0] - lo) > tol or abs(values[-1] - hi) > tol:
         raise NotPrimitive("its side does not reach both ends")
-    rel = xy - centre
-    ang = [np.sort(np.arctan2(rel[i, 1], rel[i, 0])) for i in rings]
-    if len(ang[0]) < 3 or not all(same_angles(ang[0], a) for a in ang[1:]):
+    ang = ring_angles(rel[rim], level, len(values))  # (rings, segments), each sorted
+    if ang is None or ang.shape[1] < 3 or not same_angles_rows(ang[0], ang[1:]).all():
         raise NotPrimitive("its rings are not one polygon, aligned")
-    segments = len(ang[0])
+    rings, segments = ang.shape
     tri_z = z[mesh.t]
-    cap_lo = (np.abs(tri_z - lo) <= tol).all(axis=1)
-    cap_hi = (np.abs(tri_z - hi) <= tol).all(axis=1)
+    off_lo, off_hi = np.abs(tri_z - lo) > tol, np.abs(tri_z - hi) > tol
+    cap_lo = ~(off_lo[:, 0] | off_lo[:, 1] | off_lo[:, 2])
+    cap_hi = ~(off_hi[:, 0] | off_hi[:, 1] | off_hi[:, 2])
     side = ~(cap_lo | cap_hi)
     if not rim[mesh.t[side]].all():
         raise NotPrimitive("has side faces off the rims (a cone, or another solid)")
@@ -620,18 +638,18 @@ def fit_cylinder(mesh: Mesh, k: np.ndarray) -> Found:
                 raise NotPrimitive("a cap does not cover its rim")
         mesh.check_closed()
     elif not any(caps):
-        if not np.all(rim) or len(rings) < 2:
+        if not np.all(rim) or rings < 2:
             raise NotPrimitive("has end vertices but no caps")
-        if int(np.sum(mesh.edge_faces == 1)) != 2 * segments or mesh.euler != 0:
+        if mesh.topology.boundary_edges != 2 * segments or mesh.euler != 0:
             raise NotPrimitive("is not an open tube")
     else:
         raise NotPrimitive("is capped at one end only")
     # Deviation from the ideal surface, from the side faces (the caps are flat, exact).
     axis_point = centre[0] * u + centre[1] * w
     side_n = mesh.normal[side]
-    corners = mesh.v[mesh.t[side]] - axis_point  # (s, 3, 3)
+    corners = v[mesh.t[side]] - axis_point  # (s, 3, 3)
     radial = unit(corners - (corners @ k)[..., None] * k)
-    outward = np.where(np.sum(side_n * radial[:, 0], axis=1) < 0, -1.0, 1.0)[:, None] * side_n
+    outward = np.where(rdot(side_n, radial[:, 0]) < 0, -1.0, 1.0)[:, None] * side_n
     depth = np.abs(np.einsum("ij,ij->i", side_n, corners[:, 0]))  # axis to face plane
     sagitta = float(np.maximum(r - depth, 0).max())
     if sagitta > COARSEST * r * (1 + 1e-6):
@@ -642,56 +660,84 @@ def fit_cylinder(mesh: Mesh, k: np.ndarray) -> Found:
         k, lo, hi = -k, -hi, -lo
     c1, c2 = axis_point + lo * k, axis_point + hi * k
     if all(caps):
-        fans = int(np.sum(~rim & (np.linalg.norm(rel, axis=1) <= tol)))
-        fill = "TRIFAN" if fans == 2 and len(mesh.v) == 2 * segments + 2 else "NGON"
+        fans = int(np.sum(~rim & (rho <= tol)))
+        fill = "TRIFAN" if fans == 2 and len(v) == 2 * segments + 2 else "NGON"
     else:
         fill = "NOTHING"
     detail = {"mesh": "cylinder", "segments": segments, "fill": fill}
-    if len(rings) > 2 or (all(caps) and fill == "NGON" and len(mesh.v) > 2 * segments):
-        detail["vertices"] = len(mesh.v)  # rings along the side or inside the caps
+    if rings > 2 or (all(caps) and fill == "NGON" and len(v) > 2 * segments):
+        detail["vertices"] = len(v)  # rings along the side or inside the caps
     return Found(Cylinder("", c1, c2, r, all(caps)), deviation=Deviation(sagitta, poke, spread),
                  detail=detail)  # fmt: skip
 
 
-def generator_candidates(mesh: Mesh) -> list[np.ndarray]:
+def generator_candidates(mesh: Mesh) -> tuple[list[np.ndarray], np.ndarray]:
     """Directions that most faces are parallel to (a cylinder's or a prism's generator),
-    best first: cross products of pairs of face normals, ranked by how many faces hold them."""
+    best first: cross products of pairs of face normals, ranked by how many faces hold them;
+    and (T, candidates) which faces hold each."""
     n = mesh.normal
-    picks = np.unique(np.linspace(0, len(n) - 1, min(len(n), 12)).astype(int))
-    cands = []
-    for a in picks:
-        for b in picks:
-            c = np.cross(n[a], n[b])
-            size = np.linalg.norm(c)
-            if size > 1e-3:
-                cands.append(c / size)
-    cands += axis_candidates(mesh)
-    out, seen = [], []
-    for c in cands:
-        if any(abs(c @ s) > 1 - 1e-9 for s in seen):
-            continue
-        seen.append(c)
-        out.append((int(np.sum(np.abs(n @ c) < 1e-6)), c))
-    return [c for count, c in sorted(out, key=lambda x: -x[0]) if count >= 6]
+    picks = n[np.unique(np.linspace(0, len(n) - 1, min(len(n), 12)).astype(int))]
+    pairs = rcross(picks[:, None, :], picks[None, :, :]).reshape(-1, 3)
+    size = rnorm(pairs)
+    big = size > 1e-3
+    cands = np.concatenate([pairs[big] / size[big, None], axis_candidates(mesh)])
+    # Of directions within 1e-9 (in |cos|) of one kept before, only the first is kept.
+    later, earlier = np.nonzero(np.tril(np.abs(cands @ cands.T) > 1 - 1e-9, -1))
+    near: dict[int, list[int]] = {}
+    for i, j in zip(later.tolist(), earlier.tolist(), strict=True):
+        near.setdefault(i, []).append(j)
+    kept: dict[int, None] = {}  # ordered
+    for i in range(len(cands)):
+        if not any(j in kept for j in near.get(i, ())):
+            kept[i] = None
+    cands = cands[list(kept)]
+    holds = np.abs(n @ np.ascontiguousarray(cands.T)) < 1e-6
+    counts = np.count_nonzero(holds, axis=0)
+    order = [i for i in np.argsort(-counts, kind="stable").tolist() if counts[i] >= 6]
+    return [cands[i] for i in order], holds[:, order]
+
+
+def quick_topology(mesh: Mesh) -> None:
+    """Unlikely unless the topology is a capped cylinder's (closed, genus 0) or an open
+    tube's (Euler characteristic 0, with a boundary), as fit_cylinder requires."""
+    top = mesh.topology
+    if mesh.quick and not (top.closed or (top.euler == 0 and top.boundary_edges)):
+        raise Unlikely("its topology is neither a capped cylinder's nor an open tube's")
+
+
+def few_levels(v: np.ndarray, tol: float, axes: list[np.ndarray]) -> np.ndarray:
+    """Per candidate axis, whether the points v lie on few enough levels along it for
+    fit_cylinder to accept it: every vertex on a rim ring or at an end, each ring of
+    ``segments`` >= 3 vertices, so at most V / 3 levels (a few more for rounding)."""
+    return level_counts(v @ np.array(axes).T, tol) <= len(v) // 3 + 4
 
 
 def fit_affine_cylinder(mesh: Mesh) -> Found:
     """An elliptic or oblique cylinder: the mesh mapped to a right circular one by the
     affine map its rims give (an ellipse in each end plane, joined along the side)."""
-    for k in generator_candidates(mesh)[:12]:  # the side's faces hold the generator k
-        side = np.abs(mesh.normal @ k) < 1e-6
+    reason = "its vertices are on no affine image of a cylinder"
+    try:
+        quick_topology(mesh)
+    except Unlikely:
+        raise NotPrimitive(reason) from None
+    cands, holds = generator_candidates(mesh)
+    for k, side in zip(cands[:12], holds.T, strict=False):  # the side's faces hold k
         if side.all():  # an open tube: the rims' plane gives the ends
             loops = mesh.boundary_loops()
             if len(loops) != 2:
                 continue
             n_end = plane_normal(mesh.v[loops[0]])
         else:
-            n_end = mesh.normal[~side][0]
+            n_end = mesh.normal[np.argmin(side)]  # the first face off the side
         if abs(n_end @ k) < 1e-3:
             continue
         n_end = n_end * np.sign(n_end @ k)
         h = mesh.v @ n_end
         lo, hi = h.min(), h.max()
+        # In the canonical frame the vertices lie on few levels of z = (h - lo) / (hi - lo)
+        # (fit_cylinder's test, its tolerance at most 2e-4 there: the unit rims span 2).
+        if mesh.quick and level_counts(h, 2.1e-4 * (hi - lo)) > len(h) // 3 + 4:
+            continue
         rim = np.unique(mesh.t[side])
         base = rim[np.abs(h[rim] - lo) <= mesh.tol]
         if len(base) < 3:
@@ -706,17 +752,18 @@ def fit_affine_cylinder(mesh: Mesh) -> Found:
         along = k * (hi - lo) / (k @ n_end)  # from the base plane to the top one along k
         axes = np.stack([a0 * u + a1 * w, b0 * u + b1 * w, along], axis=1)
         inv = np.linalg.inv(axes)
+        canon = (mesh.v - c1) @ inv.T
         try:
-            found = fit_cylinder(Mesh((mesh.v - c1) @ inv.T, mesh.t), np.array([0.0, 0, 1]))
+            found = fit_cylinder(mesh.moved(canon), Z)
         except NotPrimitive:
             continue
         canon = found.shape  # close to the unit cylinder: fold its own ends and radius in
         fold = axes * [canon.radius, canon.radius, canon.height]
         shape = EllipticCylinder("", c1 + axes @ canon.c1, fold, canon.capped)
         return Found(shape, deviation=affine_deviation(mesh, shape), detail=found.detail)
-    raise NotPrimitive("its vertices are on no affine image of a cylinder")
+    raise NotPrimitive(reason)
 
 
 def plane_normal(points: np.ndarray) -> np.ndarray:
     """The unit normal of the least-squares plane through points."""
-    return np.linalg.svd(points - points.mean(axis=0))[2][-1]
+    return np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2][-1]

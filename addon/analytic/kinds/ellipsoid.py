@@ -18,7 +18,7 @@ from ..mesh import ON_SURFACE, Found, Mesh, NotPrimitive
 from ..numerics import diff_of_squares, dot, first_positive, norm, roots
 from ..pixels import summed
 from ..rays import unit_rows
-from .affine import AffineKind, affine_deviation, image_ellipse_of
+from .affine import AffineKind, affine_deviation, image_ellipse_of, origin_distance
 from .base import UNIT_CORNERS, MeshArrays, spanning, transform
 from .sphere import Sphere, ortho_sphere, sphere_structure, uv_sphere
 
@@ -103,6 +103,17 @@ class Ellipsoid(AffineKind):
     def canonical_contains(self, s):
         return np.linalg.norm(s, axis=1) < 1
 
+    def gap_bounds(self, tri, part):
+        """1 - |s| is at most 1 less the triangle's distance from the centre, |s| - 1
+        (convex) largest at a vertex; the stretch |s| / |inv^T s| with |inv^T s| >=
+        w.inv^T s (w: the centroid's inv^T s direction), linear in s."""
+        rho = np.linalg.norm(tri, axis=2)  # (T, 3)
+        a_up = np.maximum(np.maximum(1 - origin_distance(tri), rho.max(axis=1) - 1), 0)
+        w = tri.mean(axis=1) @ self.inv
+        w /= np.maximum(np.linalg.norm(w, axis=1), 1e-300)[:, None]
+        lin = np.einsum("tvi,ti->tv", tri @ self.inv, w).min(axis=1)
+        return a_up, np.where(lin > 0, rho.max(axis=1) / np.where(lin > 0, lin, 1), np.inf)
+
     def offset(self, distance, shell=False) -> Ellipsoid:
         """Scaled about its centre so that every surface point moves at least |distance|:
         the support function changes by (factor - 1) times at least the smallest semi-axis."""
@@ -118,7 +129,7 @@ class Ellipsoid(AffineKind):
     def fit(cls, mesh: Mesh, local) -> Found:
         c, axes = ellipsoid_fit(mesh.v)
         inv = np.linalg.inv(axes)
-        canon = Mesh((mesh.v - c) @ inv.T, mesh.t)
+        canon = mesh.moved((mesh.v - c) @ inv.T)
         rho = np.linalg.norm(canon.v, axis=1)
         if np.abs(rho - 1).max() > ON_SURFACE:
             raise NotPrimitive("its vertices are not on one ellipsoid")

@@ -120,7 +120,7 @@ def flat_mesh(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The plane of a flat, open, disc-like mesh: a point on it, its unit normal, and the
     vertices' in-plane coordinates (u, v) with the basis; NotPrimitive if it is not flat."""
     centre = mesh.v.mean(axis=0)
-    _, sv, vt = np.linalg.svd(mesh.v - centre)
+    _, sv, vt = np.linalg.svd(mesh.v - centre, full_matrices=False)
     n = vt[2]
     if np.abs((mesh.v - centre) @ n).max() > mesh.tol:
         raise NotPrimitive("is not flat")
