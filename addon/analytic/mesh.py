@@ -151,6 +151,11 @@ class Topology:
         return np.bincount(self.t.ravel(), minlength=self.nv)
 
     @cached_property
+    def most_fanned(self) -> np.ndarray:
+        """The vertices by how many triangles meet at each, most first (stably)."""
+        return np.argsort(-self.fans, kind="stable")
+
+    @cached_property
     def neighbours(self) -> np.ndarray:
         """How many edges meet at each vertex."""
         nv = self.nv
@@ -218,6 +223,7 @@ class Mesh:
     def __init__(self, verts: np.ndarray, tris: np.ndarray, topo: Topology | None = None,
                  quick: bool = False):  # fmt: skip
         self.quick = quick  # whether the fits may reject it by their quick tests (Unlikely)
+        self.mapped = None  # a linked duplicate's: its own mesh's deviation, to be mapped
         self.v = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
         self.t = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
         self.topology = topo if topo is not None else Topology(self.t, len(self.v))
@@ -230,7 +236,7 @@ class Mesh:
 
     def moved(self, verts: np.ndarray) -> Mesh:
         """The same triangles on other coordinates (a canonical frame's)."""
-        return Mesh(verts, self.t, self.topology, self.quick)
+        return Mesh(verts, self.t, self.topology, self.quick)  # not mapped: another frame
 
     @property
     def edge_key(self) -> np.ndarray:

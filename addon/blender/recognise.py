@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import bpy
 import numpy as np
 
-from ..analytic.recognise import recognise_mesh
+from ..analytic.mesh import Found
+from ..analytic.recognise import recognise_mesh, recognise_shared
 from ..model import SceneObject
 from .tags import ours
 
@@ -26,32 +25,54 @@ def mesh_arrays(mesh: bpy.types.Mesh) -> tuple[np.ndarray, np.ndarray]:
 
 
 def matrix_array(matrix) -> np.ndarray:
-    return np.array([list(row) for row in matrix], dtype=np.float64)
+    return np.array(matrix, dtype=np.float64)
 
 
-def recognise_object(obj: bpy.types.Object, depsgraph) -> SceneObject:
-    """The primitive an object's evaluated mesh forms under its world matrix."""
-    if obj.type != "MESH":
-        what = "an empty has no surface" if obj.type == "EMPTY" else f"a {obj.type.lower()} object"
-        return SceneObject(obj.name, None, f"{what}: only mesh objects are read")
+def evaluated_arrays(obj: bpy.types.Object, depsgraph) -> tuple[np.ndarray, np.ndarray]:
+    """mesh_arrays of the object's evaluated mesh (its own mesh when nothing changes it)."""
     evaluated = obj.evaluated_get(depsgraph)
+    if shares_its_mesh(obj):
+        return mesh_arrays(evaluated.data)
     mesh = evaluated.to_mesh()
     try:
-        verts, tris = mesh_arrays(mesh)
+        return mesh_arrays(mesh)
     finally:
         evaluated.to_mesh_clear()
-    found = recognise_mesh(verts, tris, matrix_array(evaluated.matrix_world))
+
+
+def shares_its_mesh(obj: bpy.types.Object) -> bool:
+    """Whether the object's evaluated mesh is its mesh datablock as it is, the same for
+    every object using it (linked duplicates): no modifiers, no shape keys."""
+    return not obj.modifiers and obj.data.shape_keys is None
+
+
+def scene_object(obj: bpy.types.Object, found: Found) -> SceneObject:
+    """The analysis's view of an object from what its mesh was recognised as."""
     reason = found.reason
     modifiers = [m.name for m in obj.modifiers if m.show_viewport]
     if reason and modifiers:
         reason = f"{reason}; changed by modifiers: {', '.join(modifiers)}"
-    shape = replace(found.shape, name=obj.name) if found.shape is not None else None
-    return SceneObject(obj.name, shape, reason, found.deviation, found.detail)
+    shape = found.shape.renamed(obj.name) if found.shape is not None else None
+    detail = found.detail
+    if obj.library is not None and shape is not None:
+        detail = {**(detail or {}), "library": obj.library.filepath}
+    return SceneObject(obj.name, shape, reason, found.deviation, detail)
 
 
-def not_seen(obj: bpy.types.Object, view_layer) -> str | None:
-    """Why Blender's ray_cast does not see ``obj`` (so neither do we), or None if it does."""
-    if obj.name not in view_layer.objects:
+def recognise_object(obj: bpy.types.Object, depsgraph, cache: dict | None = None) -> SceneObject:
+    """The primitive an object's evaluated mesh forms under its world matrix."""
+    if obj.type != "MESH":
+        what = "an empty has no surface" if obj.type == "EMPTY" else f"a {obj.type.lower()} object"
+        return SceneObject(obj.name, None, f"{what}: only mesh objects are read")
+    verts, tris = evaluated_arrays(obj, depsgraph)
+    matrix = matrix_array(obj.evaluated_get(depsgraph).matrix_world)
+    return scene_object(obj, recognise_mesh(verts, tris, matrix, cache))
+
+
+def not_seen(obj: bpy.types.Object, view_layer, in_layer: set[str] | None = None) -> str | None:
+    """Why Blender's ray_cast does not see ``obj`` (so neither do we), or None if it does.
+    ``in_layer``: the names of the view layer's objects, when the caller has them."""
+    if obj.name not in (in_layer if in_layer is not None else view_layer.objects):
         return "excluded from the view layer: not analysed (ray_cast does not see it either)"
     if not obj.visible_get(view_layer=view_layer):
         return "hidden in the viewport: not analysed (ray_cast does not see it either)"
@@ -60,23 +81,39 @@ def not_seen(obj: bpy.types.Object, view_layer) -> str | None:
 
 def recognise_scene(scene: bpy.types.Scene, depsgraph, view_layer=None) -> list[SceneObject]:
     """Every object of the scene but cameras, lights and our overlays, in name order:
-    recognised, or with the reason it is not analysed."""
+    recognised, or with the reason it is not analysed.
+
+    Each mesh is read once: the objects sharing one unchanged (linked duplicates) are
+    recognised together (``recognise_shared``), and meshes with the same triangles share
+    their topology."""
     view_layer = view_layer or scene.view_layers[0]
-    out = []
+    in_layer = {o.name for o in view_layer.objects}  # a name lookup in it is linear
+    cache: dict = {}
+    out: list[SceneObject | None] = []
+    users: dict = {}  # mesh datablock -> [(its place in out, object)]
     for obj in sorted(scene.objects, key=lambda o: o.name):
         if obj.type in NOT_GEOMETRY or ours(obj):  # our overlays are not the scene
             continue
-        hidden = not_seen(obj, view_layer)
+        hidden = not_seen(obj, view_layer, in_layer)
         if hidden:
             out.append(SceneObject(obj.name, None, hidden))
         elif obj.type == "EMPTY" and obj.instance_type == "COLLECTION" and obj.instance_collection:
             out.append(SceneObject(obj.name, None, (
                 f"instances collection {obj.instance_collection.name!r}: instanced geometry is "
                 "not analysed (ray_cast hits on it count as occluded)")))  # fmt: skip
+        elif obj.type == "MESH" and shares_its_mesh(obj):
+            users.setdefault(obj.data, []).append((len(out), obj))
+            out.append(None)
         else:
-            found = recognise_object(obj, depsgraph)
-            if obj.library is not None and found.shape is not None:
-                found = replace(found, detail={**(found.detail or {}),
-                                               "library": obj.library.filepath})  # fmt: skip
-            out.append(found)
+            out.append(recognise_object(obj, depsgraph, cache))
+    for shared in users.values():
+        if len(shared) == 1:
+            at, obj = shared[0]
+            out[at] = recognise_object(obj, depsgraph, cache)
+            continue
+        verts, tris = evaluated_arrays(shared[0][1], depsgraph)
+        matrices = [matrix_array(obj.evaluated_get(depsgraph).matrix_world) for _, obj in shared]
+        for (at, obj), found in zip(shared, recognise_shared(verts, tris, matrices, cache),
+                                    strict=True):  # fmt: skip
+            out[at] = scene_object(obj, found)
     return out

@@ -30,6 +30,14 @@ READERS: dict[str, type[Kind]] = {
 # and a square circle a plane.
 FITS: tuple[type[Kind], ...] = (Box, Plane, Cylinder, EllipticCylinder, Cone, Disc, Sphere,
                                 Ellipsoid)  # fmt: skip
+# The kinds an affine map takes each kind to (one canonical shape), in FITS order: what a
+# linked duplicate of a mesh recognised as one of them can be.
+FAMILIES: dict[type[Kind], tuple[type[Kind], ...]] = {
+    cls: family
+    for family in ((Box,), (Plane,), (Cylinder, EllipticCylinder), (Cone,), (Disc,),
+                   (Sphere, Ellipsoid))
+    for cls in family
+}  # fmt: skip
 
 
 def kind_class(key: str) -> type[Kind]:
@@ -40,6 +48,6 @@ def kind_class(key: str) -> type[Kind]:
         raise ValueError(f"unknown primitive kind {key!r} (known: {', '.join(KINDS)})") from None
 
 
-__all__ = ["BOUNDS_MODES", "FITS", "KINDS", "LENGTHS", "MAX_COORDINATE", "READERS", "Bounds",
-           "Box", "Cone", "Cylinder", "Disc", "EllipticCylinder", "Ellipsoid", "Fields", "Kind",
-           "MeshArrays", "Plane", "Shape", "Sphere", "kind_class", "rect"]  # fmt: skip
+__all__ = ["BOUNDS_MODES", "FAMILIES", "FITS", "KINDS", "LENGTHS", "MAX_COORDINATE", "READERS",
+           "Bounds", "Box", "Cone", "Cylinder", "Disc", "EllipticCylinder", "Ellipsoid", "Fields",
+           "Kind", "MeshArrays", "Plane", "Shape", "Sphere", "kind_class", "rect"]  # fmt: skip

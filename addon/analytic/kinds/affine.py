@@ -17,7 +17,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..mesh import COARSEST, Deviation, Mesh, NotPrimitive, angle_deg
+from ..mesh import COARSEST, Deviation, Mesh, NotPrimitive, angle_deg, rnorm
 from ..numerics import apply, to_canonical, unit
 from ..rays import unit_rows
 from .base import Kind, MeshArrays, parallelepiped, transform, vec
@@ -64,6 +64,17 @@ class AffineKind(Kind):
 
     def canonical_contains(self, s: np.ndarray) -> np.ndarray:
         raise NotImplementedError
+
+    @property
+    def singular_normals(self) -> bool:
+        """Whether its surface has a point without a normal (a pointed cone's apex):
+        there the ideal normal of a mesh vertex is rounding, not geometry."""
+        return False
+
+    def symmetry(self, n: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The symmetry s -> R s + r0 of the canonical shape nearest to the linear map n
+        (nearly one), as (R, r0); None if there is none near."""
+        return None
 
     def gap_bounds(self, tri: np.ndarray, part: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per face (tri: (T, 3, 3) canonical vertices) upper bounds, over the whole
@@ -192,12 +203,17 @@ def affine_deviation(mesh: Mesh, shape: AffineKind) -> Deviation:
 
     The grid is worked only on the faces that can hold the largest gap: those whose upper
     bound (``AffineKind.gap_bounds``, from their vertices) reaches the largest gap found
-    on the faces of the highest bounds (branch and bound: the same maximum)."""
+    on the faces of the highest bounds (branch and bound: the same maximum). A linked
+    duplicate's mesh (``mesh.mapped``) takes its own mesh's mapped instead, where that
+    bound holds (``MappedDeviation``)."""
+    radius = shape.bounding_sphere()[1]
+    if mesh.mapped is not None:
+        bound = mesh.mapped.bound(shape)
+        if bound is not None and bound.surface <= COARSEST * radius:
+            return bound
     tri = mesh.v[mesh.t]  # (T, 3, 3)
     count = len(tri)
-    radius = shape.bounding_sphere()[1]
-    dist_c, _ = shape.surface_parts(tri.mean(axis=1))
-    part = dist_c.argmin(axis=1)
+    part = shape.surface_parts(tri.mean(axis=1))[0].argmin(axis=1)
     canon_tri = shape.canonical(tri.reshape(-1, 3)).reshape(count, 3, 3)
     a_up, s_up = shape.gap_bounds(canon_tri, part)
     # A hair above: the grid's points are mapped from the world one by one (rounding).
@@ -217,6 +233,94 @@ def affine_deviation(mesh: Mesh, shape: AffineKind) -> Deviation:
     if sagitta > COARSEST * radius:
         raise NotPrimitive("too coarse to stand for its primitive")
     return Deviation(sagitta, poke, spread)
+
+
+def part_ambiguity(mesh: Mesh, shape: AffineKind) -> float:
+    """How firmly the mesh's faces keep the parts affine_deviation gives them: the
+    smallest ratio, over the faces, of their centroid's distance to its second nearest
+    part to that to its nearest (inf for a shape of one part)."""
+    dist = shape.surface_parts(mesh.v[mesh.t].mean(axis=1))[0]
+    if dist.shape[1] < 2:
+        return np.inf
+    near = np.sort(dist, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(near[:, 0] > 0, near[:, 1] / near[:, 0],
+                         np.where(near[:, 1] > 0, np.inf, 1.0))  # fmt: skip
+    return float(ratio.min())
+
+
+class OwnFits:
+    """A mesh that objects share, in its own space, and its own fit of each kind that a
+    duplicate's fit may ask a mapped deviation of (worked once, when first asked)."""
+
+    def __init__(self, mesh: Mesh):
+        self.mesh = mesh
+        self._fits: dict = {}
+
+    def of(self, kind: type) -> tuple[AffineKind, Deviation, float] | None:
+        """(shape, deviation, part ambiguity) of the mesh fitted as ``kind``, or None."""
+        if kind not in self._fits:
+            got = None
+            try:
+                found = kind.fit(self.mesh, np.eye(4))
+                got = found.shape, found.deviation, part_ambiguity(self.mesh, found.shape)
+            except (NotPrimitive, np.linalg.LinAlgError, ValueError):
+                pass
+            self._fits[kind] = got
+        return self._fits[kind]
+
+
+@dataclass(frozen=True)
+class MappedDeviation:
+    """A linked duplicate's deviation bounded from its own mesh's under the object's map
+    x -> L x + t: its own fit of the same kind (``OwnFits``) and that fit's deviation.
+
+    Were the world fit the own fit mapped, each face keeps its part when no face's
+    centroid is within kappa (L's condition number) of being nearer another part (a
+    world distance is the canonical one times a stretch that changes by a factor between
+    L's smallest and largest singular values), a face's gap and a vertex's distance grow
+    at most by L's largest singular value, and the angle theta between a face's normal
+    and the surface's, both mapped by L^-T, to at most 2 atan(kappa tan(theta / 2)) (90
+    where the surface has a point without a normal, ``singular_normals``). The
+    world fit and the mapped own one are fits of the same points, apart by rounding and
+    by which faces' normals chose their axes: how far apart is measured (in the world
+    fit's canonical frame, up to a symmetry of the canonical shape, over the corners of
+    its box), and added; a bound that far apart is not taken (None)."""
+
+    own: OwnFits
+    matrix: np.ndarray  # 4x4
+    stretch: float  # L's largest singular value
+    condition: float  # kappa
+
+    def bound(self, shape: AffineKind) -> Deviation | None:
+        got = self.own.of(type(shape))
+        if got is None:
+            return None
+        own, dev, ambiguity = got
+        if not self.condition * (1 + 1e-6) < ambiguity:
+            return None
+        lin = self.matrix[:3, :3]
+        n = shape.inv @ lin @ own.axes  # own canonical -> world canonical
+        n0 = shape.inv @ (lin @ own.origin + self.matrix[:3, 3] - shape.origin)
+        symmetry = shape.symmetry(n)
+        if symmetry is None:
+            return None
+        r, r0 = symmetry
+        apart = float(rnorm(shape.CANONICAL_CORNERS @ (n - r).T + (n0 - r0)).max())
+        if not apart <= 1e-7:
+            return None
+        sv = np.linalg.svd(own.axes, compute_uv=False)
+        # First order in the difference, generously: the stretch at a point, the normals.
+        drift = 10 * float(sv[0] / sv[-1]) * (apart + float(np.abs(n - r).max()))
+        shift = 4 * apart * self.stretch * float(sv[0])  # world units
+        grow = self.stretch * (1 + 1e-6 + drift)
+        half = np.radians(dev.normal_deg) / 2
+        # A face's normal is turned towards the surface's: they are at most 90 apart.
+        turn = 90.0
+        if half < np.pi / 4 and not shape.singular_normals:
+            turn = float(np.degrees(2 * np.arctan(self.condition * np.tan(half))))
+        turn = min(90.0, turn * (1 + 1e-6) + float(np.degrees(drift)) + 1e-9)
+        return Deviation(grow * dev.surface + shift, grow * dev.outside + shift, turn)
 
 
 def face_gaps(shape: AffineKind, tri: np.ndarray, part: np.ndarray, radius: float) -> np.ndarray:
@@ -257,6 +361,27 @@ def origin_distance(tri: np.ndarray) -> np.ndarray:
         t = np.clip(-np.sum(x * d, axis=1) / np.maximum(np.sum(d * d, axis=1), 1e-300), 0, 1)
         best = np.minimum(best, np.linalg.norm(x + t[:, None] * d, axis=1))
     return best
+
+
+def nearest_rotation(n: np.ndarray) -> np.ndarray:
+    """The orthogonal matrix nearest to n (its polar factor)."""
+    u, _, vt = np.linalg.svd(n)
+    return u @ vt
+
+
+def axial_symmetry(n: np.ndarray, flip: bool) -> tuple[np.ndarray, np.ndarray] | None:
+    """The symmetry nearest to n of a canonical shape of revolution about z spanning
+    0 <= z <= 1: a rotation or reflection about z, and (if ``flip``: it is symmetric
+    end to end) z -> 1 - z."""
+    r = np.zeros((3, 3))
+    r[:2, :2] = nearest_rotation(n[:2, :2])
+    if n[2, 2] > 0:
+        r[2, 2] = 1.0
+        return r, np.zeros(3)
+    if not flip:
+        return None
+    r[2, 2] = -1.0
+    return r, np.array([0.0, 0.0, 1.0])
 
 
 def radial_bounds(tri: np.ndarray, part: np.ndarray, inv: np.ndarray, g: float,

@@ -17,6 +17,7 @@ surface hit (an int8 code of the kind's own).
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from dataclasses import dataclass
@@ -166,9 +167,11 @@ class Kind:
         return [f"{k}: {_fmt(v)}" for k, v in self.params().items()]
 
     def renamed(self, name: str) -> Kind:
-        from dataclasses import replace
-
-        return replace(self, name=name)
+        """The same primitive under another name (a shallow copy: what it derived from
+        its parameters stays valid, and is not worked again)."""
+        new = copy.copy(self)
+        object.__setattr__(new, "name", name)
+        return new
 
     # -- bounds ----------------------------------------------------------------------
 
@@ -244,6 +247,11 @@ class Kind:
     def curvature_radius(self) -> float:
         """The smallest radius of curvature of its surface (inf for flat faces)."""
         return np.inf
+
+    def as_affine(self) -> Kind:
+        """The same primitive as the affine kind of its family (``kinds.FAMILIES``): a
+        sphere as an ellipsoid, a cylinder as an elliptic one; itself if it is one."""
+        return self
 
     # -- meshes ----------------------------------------------------------------------
 

@@ -30,12 +30,21 @@ from ..mesh import (
     levels,
     perpendicular,
     principal_axes,
-    same_angles,
+    ring_angles,
+    rmax,
+    rmin,
+    same_angles_rows,
     unit,
 )
 from ..numerics import first_positive
 from ..pixels import summed
-from .affine import AffineKind, affine_deviation, image_ellipse_of, radial_bounds
+from .affine import (
+    AffineKind,
+    affine_deviation,
+    axial_symmetry,
+    image_ellipse_of,
+    radial_bounds,
+)
 from .base import MeshArrays, box_around, positive_length, spanning, transform, vec
 from .cylinder import PARALLEL_AXIS, plane_normal
 
@@ -238,6 +247,13 @@ class Cone(AffineKind):
                 normals.append(np.broadcast_to([0.0, 0, 1], s.shape))
         return np.stack(dist, axis=1), np.stack(normals, axis=1)
 
+    @property
+    def singular_normals(self) -> bool:
+        return self.ratio == 0  # the apex
+
+    def symmetry(self, n):
+        return axial_symmetry(n, flip=False)
+
     def gap_bounds(self, tri, part):
         parts = ["side"]
         if self.capped:  # canonical_parts' columns: the side, the base, the top
@@ -315,14 +331,21 @@ def cone_mesh(segments: int, ratio: float, fill: str) -> tuple[np.ndarray, list]
 def _end_normals(mesh: Mesh) -> list[np.ndarray]:
     """Candidate normals of a cone's end planes: the most common face normal (a cap's),
     and the planes of the boundary loops (an open end's rim)."""
-    n = (
-        mesh.normal
-        * np.where(
-            mesh.normal[np.arange(len(mesh.normal)), np.argmax(np.abs(mesh.normal), 1)] < 0, -1, 1
-        )[:, None]
-    )
-    keys, first, counts = np.unique(np.round(n, 6), axis=0, return_index=True, return_counts=True)
-    out = [n[first[np.argmax(counts)]]]
+    n = mesh.normal
+    a = np.abs(n)
+    # Each normal turned so that its largest component (the first of equals) is positive.
+    main = np.where(a[:, 0] >= a[:, 1], np.where(a[:, 0] >= a[:, 2], 0, 2),
+                    np.where(a[:, 1] >= a[:, 2], 1, 2))  # fmt: skip
+    n = n * np.where(n[np.arange(len(n)), main] < 0, -1, 1)[:, None]
+    # The most common normal (to 6 decimals), the first in lexicographic order of equals,
+    # its first face's: as np.unique(axis=0) gives them, by one stable sort.
+    keys = np.round(n, 6)
+    order = np.lexsort((keys[:, 2], keys[:, 1], keys[:, 0]))
+    ks = keys[order]
+    differ = ks[1:] != ks[:-1]
+    starts = np.flatnonzero(np.r_[True, differ[:, 0] | differ[:, 1] | differ[:, 2]])
+    counts = np.diff(np.r_[starts, len(n)])
+    out = [n[order[starts[np.argmax(counts)]]]]
     for loop in mesh.boundary_loops():
         if len(loop) >= 3:
             out.append(plane_normal(mesh.v[loop]))
@@ -353,14 +376,11 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
     # Every level but the ends' and the apex's holds a ring of >= 3 side vertices.
     if mesh.quick and len(values) > len(mesh.v) // 3 + 5:
         raise Unlikely("its vertices lie on too many levels")
-    tri_level = level[mesh.t]
-    cap = np.all(tri_level == tri_level[:, :1], axis=1)
-    side_v = np.unique(mesh.t[~cap])
+    tl = level[mesh.t]
+    cap = (tl[:, 0] == tl[:, 1]) & (tl[:, 0] == tl[:, 2])
+    side_v = vertices_of(mesh, ~cap)
     u, w = perpendicular(n_end)
-    ends = []
-    for lv in (0, len(values) - 1):
-        ring = side_v[level[side_v] == lv]
-        ends.append(ring)
+    ends = [side_v[level[side_v] == lv] for lv in (0, len(values) - 1)]
     sizes = [np.ptp(mesh.v[r] @ np.stack([u, w], 1), axis=0).max() if len(r) > 1 else 0.0
              for r in ends]  # fmt: skip
     base_i = int(np.argmax(sizes))
@@ -390,7 +410,7 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
     if abs(np.linalg.det(axes)) < 1e-12 * np.abs(axes).max() ** 3:
         raise NotPrimitive("is degenerate")
     s = (mesh.v - c1) @ np.linalg.inv(axes).T  # canonical coordinates
-    _check_canonical(mesh.moved(s), ratio, cap, level, base_i, len(values))
+    _check_canonical(mesh, s, ratio, cap, level, side_v)
     capped = bool(cap.any())
     shape = Cone("", c1, axes, ratio, capped)
     segments = len(base)
@@ -401,36 +421,41 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
     return Found(shape, deviation=affine_deviation(mesh, shape), detail=detail)
 
 
-def _check_canonical(canon: Mesh, ratio: float, cap, level, base_i: int, count: int) -> None:
-    """A frustum's mesh in canonical coordinates: NotPrimitive if it is not one."""
-    s = canon.v
+def vertices_of(mesh: Mesh, faces: np.ndarray) -> np.ndarray:
+    """The vertices of the faces selected (sorted, as np.unique gives them)."""
+    used = np.zeros(len(mesh.v), bool)
+    used[mesh.t[faces]] = True
+    return np.flatnonzero(used)
+
+
+def _check_canonical(mesh: Mesh, s: np.ndarray, ratio: float, cap, level, side_v) -> None:
+    """A frustum's mesh in canonical coordinates s: NotPrimitive if it is not one."""
     g = 1 - ratio
     rho = np.hypot(s[:, 0], s[:, 1])
     z = s[:, 2]
     if z.min() < -ON_SURFACE or z.max() > 1 + ON_SURFACE:
         raise NotPrimitive("has vertices beyond its ends")
-    side_v = np.unique(canon.t[~cap])
     apex = (rho < ON_SURFACE) & (np.abs(z - 1) < ON_SURFACE) & (ratio == 0)
     on_side = np.abs(rho - (1 - g * z)) <= ON_SURFACE * 2
     if not np.all(on_side[side_v] | apex[side_v]):
         raise NotPrimitive("its side is not a cone's")
-    cap_v = np.unique(canon.t[cap]) if cap.any() else np.zeros(0, int)
+    cap_v = vertices_of(mesh, cap)
     flat = (np.abs(z[cap_v]) <= ON_SURFACE) | (np.abs(z[cap_v] - 1) <= ON_SURFACE)
     if not flat.all():
         raise NotPrimitive("has faces off its side and off its ends")
-    tri = level[canon.t[~cap]]
-    if np.ptp(tri, axis=1).max() > 1:
+    tri = level[mesh.t[~cap]]
+    if (rmax(tri) - rmin(tri)).max(initial=0) > 1:
         raise NotPrimitive("has side faces across its rings")
-    rings = [v for v in (side_v[(level[side_v] == i) & ~apex[side_v]] for i in range(count))
-             if len(v)]  # fmt: skip
-    ang = [np.sort(np.arctan2(s[r, 1], s[r, 0])) for r in rings]
-    if not all(same_angles(ang[0], x) for x in ang[1:]):
+    ring_v = side_v[~apex[side_v]]  # the rings, level by level (the apex is none)
+    _, ring = np.unique(level[ring_v], return_inverse=True)
+    ang = ring_angles(s[ring_v, :2], ring, ring.max(initial=-1) + 1)
+    if ang is None or not same_angles_rows(ang[0], ang[1:]).all():
         raise NotPrimitive("its rings are not one polygon, aligned")
     if cap.any():
-        canon.check_closed()
+        mesh.check_closed()
     else:
         loops = 1 if ratio == 0 else 2
-        if len(canon.boundary_loops()) != loops:
+        if len(mesh.boundary_loops()) != loops:
             raise NotPrimitive("is open where a cone is not")
 
 

@@ -46,7 +46,13 @@ from ..mesh import (
 from ..numerics import cross, diff_of_squares, dot, first_positive, length, norm, roots
 from ..pixels import Axes, Pinhole, summed
 from ..rays import unit_rows
-from .affine import AffineKind, affine_deviation, image_ellipse_of, radial_bounds
+from .affine import (
+    AffineKind,
+    affine_deviation,
+    axial_symmetry,
+    image_ellipse_of,
+    radial_bounds,
+)
 from .base import Kind, MeshArrays, box_around, positive_length, spanning, transform, vec
 
 SIDE, CAP1, CAP2 = 0, 1, 2  # parts: the side, the disc at c1, the disc at c2
@@ -219,6 +225,12 @@ class Cylinder(Kind):
     def curvature_radius(self) -> float:
         return self.radius
 
+    def as_affine(self) -> EllipticCylinder:
+        e1, e2 = self.basis()
+        return EllipticCylinder(self.name, self.c1,
+                                np.stack([e1 * self.radius, e2 * self.radius,
+                                          self.c2 - self.c1], axis=1), self.capped)  # fmt: skip
+
     # -- meshes
     @classmethod
     def fit(cls, mesh: Mesh, local) -> Found:
@@ -357,6 +369,9 @@ class EllipticCylinder(AffineKind):
 
     def canonical_contains(self, s):
         return _unit_cylinder(self.capped).contains(s)
+
+    def symmetry(self, n):
+        return axial_symmetry(n, flip=True)
 
     def gap_bounds(self, tri, part):
         caps = ((0.0, 1.0, (0.0, 0, -1)), (1.0, 1.0, (0.0, 0, 1))) if self.capped else ()

@@ -18,7 +18,13 @@ from ..mesh import ON_SURFACE, Found, Mesh, NotPrimitive
 from ..numerics import diff_of_squares, dot, first_positive, norm, roots
 from ..pixels import summed
 from ..rays import unit_rows
-from .affine import AffineKind, affine_deviation, image_ellipse_of, origin_distance
+from .affine import (
+    AffineKind,
+    affine_deviation,
+    image_ellipse_of,
+    nearest_rotation,
+    origin_distance,
+)
 from .base import UNIT_CORNERS, MeshArrays, spanning, transform
 from .sphere import Sphere, ortho_sphere, sphere_structure, uv_sphere
 
@@ -102,6 +108,9 @@ class Ellipsoid(AffineKind):
 
     def canonical_contains(self, s):
         return np.linalg.norm(s, axis=1) < 1
+
+    def symmetry(self, n):
+        return nearest_rotation(n), np.zeros(3)
 
     def gap_bounds(self, tri, part):
         """1 - |s| is at most 1 less the triangle's distance from the centre, |s| - 1

@@ -27,7 +27,11 @@ from ..mesh import (
     angle_deg,
     levels,  # fmt: skip
     perpendicular,
-    same_angles,
+    ring_angles,
+    rmax,
+    rmin,
+    rnorm,
+    same_angles_rows,
     unit,
 )
 from ..numerics import diff_of_squares, dot, first_positive, length, norm, roots
@@ -117,11 +121,16 @@ class Sphere(Kind):
     def curvature_radius(self) -> float:
         return self.radius
 
+    def as_affine(self):
+        from .ellipsoid import Ellipsoid
+
+        return Ellipsoid(self.name, self.center, np.eye(3) * self.radius)
+
     # -- meshes
     @classmethod
     def fit(cls, mesh: Mesh, local) -> Found:
         c, radius = sphere_fit(mesh.v)
-        rho = np.linalg.norm(mesh.v - c, axis=1)
+        rho = rnorm(mesh.v - c)
         if np.abs(rho - radius).max() > ON_SURFACE * radius:
             raise NotPrimitive("its vertices are not on one sphere")
         detail = sphere_structure(mesh, c)
@@ -223,26 +232,32 @@ def uv_structure(mesh: Mesh, c: np.ndarray) -> tuple[np.ndarray, int, int] | Non
     rings of latitude of one regular polygon each (aligned), triangles between
     neighbouring rings only."""
     v, tol = mesh.v, mesh.tol
-    fans = np.bincount(mesh.t.ravel(), minlength=len(v))
-    for p in np.argsort(-fans, kind="stable")[:32]:
-        q = int(np.argmin(np.linalg.norm(v - (2 * c - v[p]), axis=1)))
-        if q == p or np.linalg.norm(v[q] - (2 * c - v[p])) > tol:
+    fans = mesh.topology.fans
+    rel = v - c
+    for p in mesh.topology.most_fanned[:32].tolist():
+        far = rnorm(v - (2 * c - v[p]))
+        q = int(np.argmin(far))
+        if q == p or far[q] > tol:
             continue
         k = unit(v[p] - v[q])
         segments = int(fans[p])
         if fans[q] != segments or segments < 3:
             continue
-        values, level = levels((v - c) @ k, tol)
+        values, level = levels(rel @ k, tol)
         counts = np.bincount(level)
         if counts[0] != 1 or counts[-1] != 1 or np.any(counts[1:-1] != segments):
             continue
         u, w = perpendicular(k)
-        rel = np.stack([(v - c) @ u, (v - c) @ w], axis=1)
-        ang = [np.sort(np.arctan2(*rel[level == i].T[::-1])) for i in range(1, len(values) - 1)]
-        regular = np.abs(np.diff(ang[0]) - 2 * np.pi / segments).max(initial=0) <= ON_SURFACE
-        if not regular or not all(same_angles(ang[0], a) for a in ang[1:]):
+        ring = (level > 0) & (level < len(values) - 1)
+        ang = ring_angles(np.stack([rel[ring] @ u, rel[ring] @ w], axis=1), level[ring] - 1,
+                          len(values) - 2)  # fmt: skip
+        if ang is None:
             continue
-        if np.ptp(level[mesh.t], axis=1).max() > 1:  # triangles join neighbouring rings only
+        regular = np.abs(np.diff(ang[0]) - 2 * np.pi / segments).max(initial=0) <= ON_SURFACE
+        if not regular or not same_angles_rows(ang[0], ang[1:]).all():
+            continue
+        tri = level[mesh.t]
+        if (rmax(tri) - rmin(tri)).max() > 1:  # triangles join neighbouring rings only
             continue
         rings = len(values) - 1
         if len(mesh.t) != 2 * segments * (rings - 1):
@@ -311,7 +326,7 @@ def sphere_deviation(mesh: Mesh, c: np.ndarray, radius: float) -> Deviation:
         raise NotPrimitive("too coarse to stand for a sphere")
     ideal = unit(mesh.v[mesh.t] - c)
     spread = float(angle_deg(outward[:, None, :], ideal).max())
-    poke = float(np.maximum(np.linalg.norm(mesh.v - c, axis=1) - radius, 0).max())
+    poke = float(np.maximum(rnorm(mesh.v - c) - radius, 0).max())
     return Deviation(sagitta, poke, spread)
 
 
