@@ -197,7 +197,10 @@ class Topology:
 
 def extent(v: np.ndarray) -> float:
     """The largest extent of points along the coordinate axes (0 for none)."""
-    return float(np.ptp(v, axis=0).max()) if len(v) else 0.0
+    if not len(v):
+        return 0.0
+    # Column by column: a reduction along the long axis of (n, 3) costs five times more.
+    return float(max(v[:, i].max() - v[:, i].min() for i in range(3)))
 
 
 def tolerance(v: np.ndarray) -> float:
@@ -223,16 +226,26 @@ class Mesh:
     def __init__(self, verts: np.ndarray, tris: np.ndarray, topo: Topology | None = None,
                  quick: bool = False):  # fmt: skip
         self.quick = quick  # whether the fits may reject it by their quick tests (Unlikely)
-        self.mapped = None  # a linked duplicate's: its own mesh's deviation, to be mapped
+        # A linked duplicate's: its own mesh's fits (affine.OwnFits) and the object's map
+        # of its deviation (affine.MappedDeviation).
+        self.linked = None
+        self.mapped = None
         self.v = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
         self.t = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
         self.topology = topo if topo is not None else Topology(self.t, len(self.v))
-        a, b, c = (self.v[self.t[:, i]] for i in range(3))
-        cross = rcross(b - a, c - a)
+        tri = np.take(self.v, self.t, axis=0)  # (np.take: a fifth of v[t]'s cost)
+        a = tri[:, 0]
+        cross = rcross(tri[:, 1] - a, tri[:, 2] - a)
         self.area2 = rnorm(cross)  # twice the triangle areas
         self.normal = cross / np.where(self.area2 == 0, 1, self.area2)[:, None]
         self.size = extent(self.v)
         self.tol = ON_SURFACE * self.size
+
+    def known(self, kind: type) -> Found | None:
+        """For a linked duplicate's mesh, its own mesh's fit as ``kind`` (None otherwise,
+        or if it is none there): what that fit checked in the kind's canonical frame, the
+        same for every affine image, need not be checked again."""
+        return self.linked.found(kind) if self.linked is not None else None
 
     def moved(self, verts: np.ndarray) -> Mesh:
         """The same triangles on other coordinates (a canonical frame's)."""
@@ -307,6 +320,18 @@ def circle_fit(xy: np.ndarray) -> np.ndarray:
 def level_counts(z: np.ndarray, tol: float) -> np.ndarray:
     """How many distinct values (within tol, as ``levels`` finds them) each column of z has."""
     return 1 + np.sum(np.diff(np.sort(z, axis=0), axis=0) > tol, axis=0)
+
+
+def level_sizes(z: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """For each column of z (V, C): how many levels (as ``levels`` finds them) it has, and
+    how many values the smallest of them holds."""
+    brk = np.diff(np.sort(z, axis=0), axis=0) > tol  # (V - 1, C)
+    edge = np.ones((1, brk.shape[1]), bool)
+    col, row = np.nonzero(np.concatenate([edge, brk, edge]).T)  # by column, then row
+    runs = np.diff(row)  # within a column: the levels' sizes; across columns: negative
+    first = np.r_[0, np.flatnonzero(np.diff(col)) + 1]  # each column's first mark
+    sizes = np.where(runs > 0, runs, len(z) + 1)
+    return np.diff(np.r_[first, len(col)]) - 1, np.minimum.reduceat(sizes, first)
 
 
 def levels(z: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:

@@ -103,17 +103,21 @@ def recognise_shared(verts: np.ndarray, tris: np.ndarray, matrices: list[np.ndar
     cylinder of a cylinder), fitted in its world space, so that it gets the parameters it
     would get alone (the kinds' conventions, which end is c1, are the world's), and the
     kinds of other families fail for it as they did for its own mesh (they are closed
-    under affine maps). Its deviation is its own mesh's mapped (``MappedDeviation``): the
-    grid of ``affine_deviation`` is worked once a kind. What the own space does not settle is
-    recognised on its own: a mesh no primitive in its own space, a map far from a
-    similarity (``LINKED_CONDITION``), an object none of the family fits."""
+    under affine maps). What the fits check in the canonical frame is checked once
+    (``Mesh.known``), and a deviation is its own mesh's mapped (``MappedDeviation``): the
+    grid of ``affine_deviation`` is worked once a kind.
+    What the own space does not settle is recognised on its own: a mesh no primitive in
+    its own space, a map far from a similarity (``LINKED_CONDITION``) or making a face too
+    thin for ``check_basic``, an object none of the family fits."""
     own_v, own_t = weld(verts, tris)
     topo = topology(own_t, len(own_v), cache)
     own = recognise_welded(Mesh(own_v, own_t, topo, quick=True), np.eye(4))
     if own.shape is None:
         return [recognise_mesh(verts, tris, m, cache) for m in matrices]
     family = FAMILIES[type(own.shape)]
-    fits = OwnFits(Mesh(own_v, own_t, topo, quick=True))
+    own_mesh = Mesh(own_v, own_t, topo, quick=True)
+    fits = OwnFits(own_mesh, {type(own.shape): own})
+    thinnest = float(own_mesh.area2.min()) / own_mesh.size**2  # check_basic's measure
     out = []
     for matrix in matrices:
         matrix = np.asarray(matrix, dtype=np.float64)
@@ -124,14 +128,11 @@ def recognise_shared(verts: np.ndarray, tris: np.ndarray, matrices: list[np.ndar
         singular = np.linalg.svd(matrix[:3, :3], compute_uv=False)
         condition = float(singular[0] / singular[-1])
         found = None
-        if condition <= LINKED_CONDITION:
+        # A face's area over the squared extent shrinks at most 3 kappa^2 times.
+        if condition <= LINKED_CONDITION and thinnest > 3e-12 * condition**2:
             mesh = Mesh(affine(matrix, own_v), own_t, topo, quick=True)
-            try:
-                mesh.check_basic()
-            except NotPrimitive:
-                mesh = None
-            if mesh is not None:
-                mesh.mapped = MappedDeviation(fits, matrix, float(singular[0]), condition)
-                found = first_fit(mesh, matrix, family)
+            mesh.linked = fits
+            mesh.mapped = MappedDeviation(matrix, float(singular[0]), condition)
+            found = first_fit(mesh, matrix, family)
         out.append(found if found is not None else recognise_mesh(verts, tris, matrix, cache))
     return out

@@ -17,7 +17,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..mesh import COARSEST, Deviation, Mesh, NotPrimitive, angle_deg, rnorm
+from ..mesh import COARSEST, Deviation, Found, Mesh, NotPrimitive, angle_deg, rnorm
 from ..numerics import apply, to_canonical, unit
 from ..rays import unit_rows
 from .base import Kind, MeshArrays, parallelepiped, transform, vec
@@ -194,7 +194,7 @@ BARYCENTRIC = np.array([(a, b, 10 - a - b) for a in range(11) for b in range(11 
 FIRST_FACES = 16
 
 
-def affine_deviation(mesh: Mesh, shape: AffineKind) -> Deviation:
+def affine_deviation(mesh: Mesh, shape: AffineKind, within: float = 1e-9) -> Deviation:
     """The mesh's deviation from an affine primitive, each face against the surface part
     it belongs to (the nearest to its centroid: a cap face against its cap, a side face
     against the side), so that near a rim the other part cannot hide a gap: the largest
@@ -205,10 +205,11 @@ def affine_deviation(mesh: Mesh, shape: AffineKind) -> Deviation:
     bound (``AffineKind.gap_bounds``, from their vertices) reaches the largest gap found
     on the faces of the highest bounds (branch and bound: the same maximum). A linked
     duplicate's mesh (``mesh.mapped``) takes its own mesh's mapped instead, where that
-    bound holds (``MappedDeviation``)."""
+    bound holds (``MappedDeviation``). Points within ``within`` of its size from the
+    solid count as in it (its boundary: a cap's rim edge)."""
     radius = shape.bounding_sphere()[1]
     if mesh.mapped is not None:
-        bound = mesh.mapped.bound(shape)
+        bound = mesh.mapped.bound(mesh, shape)
         if bound is not None and bound.surface <= COARSEST * radius:
             return bound
     tri = mesh.v[mesh.t]  # (T, 3, 3)
@@ -220,10 +221,11 @@ def affine_deviation(mesh: Mesh, shape: AffineKind) -> Deviation:
     upper = np.nan_to_num((a_up + 1e-12) * s_up * (1 + 1e-9), nan=np.inf)
     order = np.argsort(-upper, kind="stable")
     first = order[:FIRST_FACES]
-    sagitta = float(face_gaps(shape, tri[first], part[first], radius).max())
+    near = within * radius
+    sagitta = float(face_gaps(shape, tri[first], part[first], near).max())
     rest = order[FIRST_FACES:][upper[order[FIRST_FACES:]] >= sagitta]
     if len(rest):
-        sagitta = max(sagitta, float(face_gaps(shape, tri[rest], part[rest], radius).max()))
+        sagitta = max(sagitta, float(face_gaps(shape, tri[rest], part[rest], near).max()))
     _, n_v = shape.surface_parts(tri.reshape(-1, 3))
     ideal = n_v.reshape(count, 3, -1, 3)[np.arange(count), :, part]  # (T, 3 vertices, 3)
     face_n = mesh.normal[:, None, :] * np.sign(np.sum(mesh.normal[:, None] * ideal, 2))[..., None]
@@ -250,30 +252,46 @@ def part_ambiguity(mesh: Mesh, shape: AffineKind) -> float:
 
 
 class OwnFits:
-    """A mesh that objects share, in its own space, and its own fit of each kind that a
-    duplicate's fit may ask a mapped deviation of (worked once, when first asked)."""
+    """A mesh that objects share, in its own space, and its own fit as each kind that a
+    duplicate's fit asks about (worked once, when first asked): what a kind's fit checks
+    in its canonical frame (the same for every affine image) the duplicates need not
+    check again, and their deviations are its own mapped (``MappedDeviation``)."""
 
-    def __init__(self, mesh: Mesh):
+    def __init__(self, mesh: Mesh, found: dict | None = None):
         self.mesh = mesh
-        self._fits: dict = {}
+        self._found: dict = dict(found or {})  # kind -> Found (or None): those known
+        self._loose: dict = {}
+        self._ambiguity: dict = {}
 
-    def of(self, kind: type) -> tuple[AffineKind, Deviation, float] | None:
-        """(shape, deviation, part ambiguity) of the mesh fitted as ``kind``, or None."""
-        if kind not in self._fits:
+    def found(self, kind: type) -> Found | None:
+        """The mesh fitted as ``kind`` in its own space, or None if it is none."""
+        if kind not in self._found:
             got = None
             try:
-                found = kind.fit(self.mesh, np.eye(4))
-                got = found.shape, found.deviation, part_ambiguity(self.mesh, found.shape)
+                got = kind.fit(self.mesh, np.eye(4))
             except (NotPrimitive, np.linalg.LinAlgError, ValueError):
                 pass
-            self._fits[kind] = got
-        return self._fits[kind]
+            self._found[kind] = got
+        return self._found[kind]
+
+    def deviation(self, kind: type) -> Deviation:
+        """The own fit's deviation with the points within 1e-4 of its size from the solid
+        counted as in it: a point a shift of the fit could bring inside is in."""
+        if kind not in self._loose:
+            self._loose[kind] = affine_deviation(self.mesh, self.found(kind).shape, 1e-4)
+        return self._loose[kind]
+
+    def ambiguity(self, kind: type) -> float:
+        """part_ambiguity of the own fit as ``kind`` (an affine kind that fits)."""
+        if kind not in self._ambiguity:
+            self._ambiguity[kind] = part_ambiguity(self.mesh, self.found(kind).shape)
+        return self._ambiguity[kind]
 
 
 @dataclass(frozen=True)
 class MappedDeviation:
     """A linked duplicate's deviation bounded from its own mesh's under the object's map
-    x -> L x + t: its own fit of the same kind (``OwnFits``) and that fit's deviation.
+    x -> L x + t: its own fit of the same kind (``mesh.linked``) and that fit's deviation.
 
     Were the world fit the own fit mapped, each face keeps its part when no face's
     centroid is within kappa (L's condition number) of being nearer another part (a
@@ -283,35 +301,55 @@ class MappedDeviation:
     and the surface's, both mapped by L^-T, to at most 2 atan(kappa tan(theta / 2)) (90
     where the surface has a point without a normal, ``singular_normals``). The
     world fit and the mapped own one are fits of the same points, apart by rounding and
-    by which faces' normals chose their axes: how far apart is measured (in the world
-    fit's canonical frame, up to a symmetry of the canonical shape, over the corners of
-    its box), and added; a bound that far apart is not taken (None)."""
+    by which faces' normals chose their axes: how far apart is measured (``apart``) and
+    added, and the own deviation counts the points near its solid as in it (a shift of
+    the fit can bring a point on a cap's rim inside); two fits further apart than 1e-5
+    give no bound (None)."""
 
-    own: OwnFits
     matrix: np.ndarray  # 4x4
     stretch: float  # L's largest singular value
     condition: float  # kappa
 
-    def bound(self, shape: AffineKind) -> Deviation | None:
-        got = self.own.of(type(shape))
-        if got is None:
-            return None
-        own, dev, ambiguity = got
-        if not self.condition * (1 + 1e-6) < ambiguity:
-            return None
+    def apart(self, own: AffineKind, shape: AffineKind) -> tuple[float, float]:
+        """How far the world fit ``shape`` is from the own fit ``own`` mapped: the largest
+        distance, in the world fit's canonical frame, between where the two put a corner
+        of the canonical box (up to the symmetry of the canonical shape nearest), and how
+        far the map between the two frames is from that symmetry; (inf, inf) if none is
+        near. Two fits of the same structure (the same end plane, the same rings) are
+        apart by rounding and by which faces' normals chose their axes."""
         lin = self.matrix[:3, :3]
         n = shape.inv @ lin @ own.axes  # own canonical -> world canonical
         n0 = shape.inv @ (lin @ own.origin + self.matrix[:3, 3] - shape.origin)
         symmetry = shape.symmetry(n)
         if symmetry is None:
-            return None
+            return np.inf, np.inf
         r, r0 = symmetry
         apart = float(rnorm(shape.CANONICAL_CORNERS @ (n - r).T + (n0 - r0)).max())
-        if not apart <= 1e-7:
+        return apart, float(np.abs(n - r).max())
+
+    def same_fit(self, mesh: Mesh, shape: AffineKind) -> Found | None:
+        """The own fit of the world fit's kind when the two are the same fit mapped
+        (``apart``, to 1e-5): its checks in the canonical frame hold for the world fit."""
+        found = mesh.known(type(shape))
+        if found is None or not self.apart(found.shape, shape)[0] <= 1e-5:
             return None
+        return found
+
+    def bound(self, mesh: Mesh, shape: AffineKind) -> Deviation | None:
+        found = self.same_fit(mesh, shape)
+        if found is None:
+            return None
+        own = found.shape
+        if not self.condition * (1 + 1e-6) < mesh.linked.ambiguity(type(shape)):
+            return None
+        try:
+            dev = mesh.linked.deviation(type(shape))
+        except NotPrimitive:  # too coarse, counted so
+            return None
+        apart, skew = self.apart(own, shape)
         sv = np.linalg.svd(own.axes, compute_uv=False)
         # First order in the difference, generously: the stretch at a point, the normals.
-        drift = 10 * float(sv[0] / sv[-1]) * (apart + float(np.abs(n - r).max()))
+        drift = 10 * float(sv[0] / sv[-1]) * (apart + skew)
         shift = 4 * apart * self.stretch * float(sv[0])  # world units
         grow = self.stretch * (1 + 1e-6 + drift)
         half = np.radians(dev.normal_deg) / 2
@@ -323,8 +361,9 @@ class MappedDeviation:
         return Deviation(grow * dev.surface + shift, grow * dev.outside + shift, turn)
 
 
-def face_gaps(shape: AffineKind, tri: np.ndarray, part: np.ndarray, radius: float) -> np.ndarray:
-    """Per face (T, 3, 3 world vertices), its largest gap to its part over the grid.
+def face_gaps(shape: AffineKind, tri: np.ndarray, part: np.ndarray, near: float) -> np.ndarray:
+    """Per face (T, 3, 3 world vertices), its largest gap to its part over the grid, the
+    points within ``near`` of the solid counted as in it.
 
     The first-order distance is a canonical distance over a stretch |grad|: bound it on
     each face by the largest of the first over the largest of the second (their largest
@@ -340,7 +379,7 @@ def face_gaps(shape: AffineKind, tri: np.ndarray, part: np.ndarray, radius: floa
     own_s = (1 / grad).reshape(shape_tp)[at, :, part]
     # Points outside the solid are the mesh poking out (rounding): not a gap. A point on
     # its boundary (a cap's rim edge) is no such point.
-    on = (canon_d / grad).min(axis=1) <= 1e-9 * radius
+    on = (canon_d / grad).min(axis=1) <= near
     inside = (shape.canonical_contains(canon) | on).reshape(count, -1) | (not shape.closed)
     return np.where(inside, own_d, 0).max(axis=1) * own_s.max(axis=1)
 

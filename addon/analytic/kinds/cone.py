@@ -409,15 +409,19 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
     axes = np.stack([a, b, apex - c1], axis=1)
     if abs(np.linalg.det(axes)) < 1e-12 * np.abs(axes).max() ** 3:
         raise NotPrimitive("is degenerate")
-    s = (mesh.v - c1) @ np.linalg.inv(axes).T  # canonical coordinates
-    _check_canonical(mesh, s, ratio, cap, level, side_v)
     capped = bool(cap.any())
     shape = Cone("", c1, axes, ratio, capped)
-    segments = len(base)
-    fans = int(np.sum(np.hypot(s[:, 0], s[:, 1]) < ON_SURFACE))
-    fill = "NOTHING" if not capped else ("TRIFAN" if fans > (ratio == 0) else "NGON")
-    detail = {"mesh": "cone", "segments": segments, "fill": fill,
-              "pointed": ratio == 0, "vertices": len(mesh.v)}  # fmt: skip
+    # A linked duplicate's canonical mesh is its own's, when the fits agree.
+    known = mesh.mapped.same_fit(mesh, shape) if mesh.mapped is not None else None
+    if known is not None:
+        detail = known.detail
+    else:
+        s = (mesh.v - c1) @ np.linalg.inv(axes).T  # canonical coordinates
+        _check_canonical(mesh, s, ratio, cap, level, side_v)
+        fans = int(np.sum(np.hypot(s[:, 0], s[:, 1]) < ON_SURFACE))
+        fill = "NOTHING" if not capped else ("TRIFAN" if fans > (ratio == 0) else "NGON")
+        detail = {"mesh": "cone", "segments": len(base), "fill": fill,
+                  "pointed": ratio == 0, "vertices": len(mesh.v)}  # fmt: skip
     return Found(shape, deviation=affine_deviation(mesh, shape), detail=detail)
 
 

@@ -33,6 +33,7 @@ from ..mesh import (
     circle_fit,
     conic_fit,
     level_counts,
+    level_sizes,
     levels,
     perpendicular,
     principal_axes,
@@ -697,19 +698,26 @@ def generator_candidates(mesh: Mesh) -> tuple[list[np.ndarray], np.ndarray]:
     big = size > 1e-3
     cands = np.concatenate([pairs[big] / size[big, None], axis_candidates(mesh)])
     # Of directions within 1e-9 (in |cos|) of one kept before, only the first is kept.
-    later, earlier = np.nonzero(np.tril(np.abs(cands @ cands.T) > 1 - 1e-9, -1))
-    near: dict[int, list[int]] = {}
-    for i, j in zip(later.tolist(), earlier.tolist(), strict=True):
-        near.setdefault(i, []).append(j)
-    kept: dict[int, None] = {}  # ordered
-    for i in range(len(cands)):
-        if not any(j in kept for j in near.get(i, ())):
-            kept[i] = None
-    cands = cands[list(kept)]
+    cands = cands[first_of_each(np.abs(cands @ cands.T) > 1 - 1e-9)]
     holds = np.abs(n @ np.ascontiguousarray(cands.T)) < 1e-6
     counts = np.count_nonzero(holds, axis=0)
     order = [i for i in np.argsort(-counts, kind="stable").tolist() if counts[i] >= 6]
     return [cands[i] for i in order], holds[:, order]
+
+
+def first_of_each(near: np.ndarray) -> list[int]:
+    """Indices kept going through them in order, each kept unless near[i, j] for a j kept
+    before it: when no index is near only to dropped ones (nearness transitive, as for
+    directions apart by rounding), those near no earlier one at all."""
+    earlier = np.tril(near, -1)
+    plain = ~earlier.any(axis=1)
+    if earlier[:, plain].any(axis=1)[~plain].all():
+        return np.flatnonzero(plain).tolist()
+    kept: list[int] = []
+    for i in range(len(near)):
+        if not near[i, kept].any():
+            kept.append(i)
+    return kept
 
 
 def quick_topology(mesh: Mesh) -> None:
@@ -723,8 +731,10 @@ def quick_topology(mesh: Mesh) -> None:
 def few_levels(v: np.ndarray, tol: float, axes: list[np.ndarray]) -> np.ndarray:
     """Per candidate axis, whether the points v lie on few enough levels along it for
     fit_cylinder to accept it: every vertex on a rim ring or at an end, each ring of
-    ``segments`` >= 3 vertices, so at most V / 3 levels (a few more for rounding)."""
-    return level_counts(v @ np.array(axes).T, tol) <= len(v) // 3 + 4
+    ``segments`` >= 3 vertices, so at most V / 3 levels (a few more for rounding), each
+    of 3 vertices or more."""
+    count, smallest = level_sizes(v @ np.array(axes).T, tol)
+    return (count <= len(v) // 3 + 4) & (smallest >= 3)
 
 
 def fit_affine_cylinder(mesh: Mesh) -> Found:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import pixels
-from ..mesh import ON_SURFACE, Found, Mesh, NotPrimitive
+from ..mesh import ON_SURFACE, Found, Mesh, NotPrimitive, rnorm
 from ..numerics import diff_of_squares, dot, first_positive, norm, roots
 from ..pixels import summed
 from ..rays import unit_rows
@@ -137,13 +137,16 @@ class Ellipsoid(AffineKind):
     @classmethod
     def fit(cls, mesh: Mesh, local) -> Found:
         c, axes = ellipsoid_fit(mesh.v)
-        inv = np.linalg.inv(axes)
-        canon = mesh.moved((mesh.v - c) @ inv.T)
-        rho = np.linalg.norm(canon.v, axis=1)
-        if np.abs(rho - 1).max() > ON_SURFACE:
-            raise NotPrimitive("its vertices are not on one ellipsoid")
-        detail = sphere_structure(canon, np.zeros(3))
         shape = Ellipsoid("", c, axes)
+        # A linked duplicate's canonical mesh is its own's, when the fits agree.
+        known = mesh.mapped.same_fit(mesh, shape) if mesh.mapped is not None else None
+        if known is not None:
+            detail = known.detail
+        else:
+            canon = mesh.moved((mesh.v - c) @ np.linalg.inv(axes).T)
+            if np.abs(rnorm(canon.v) - 1).max() > ON_SURFACE:
+                raise NotPrimitive("its vertices are not on one ellipsoid")
+            detail = sphere_structure(canon, np.zeros(3))
         return Found(shape, deviation=affine_deviation(mesh, shape), detail=detail)
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:

@@ -133,7 +133,8 @@ class Sphere(Kind):
         rho = rnorm(mesh.v - c)
         if np.abs(rho - radius).max() > ON_SURFACE * radius:
             raise NotPrimitive("its vertices are not on one sphere")
-        detail = sphere_structure(mesh, c)
+        known = mesh.known(cls)  # a linked duplicate's: its structure is its own mesh's
+        detail = known.detail if known is not None else sphere_structure(mesh, c)
         deviation = sphere_deviation(mesh, c, radius)
         return Found(Sphere("", c, radius), deviation=deviation, detail=detail)
 
