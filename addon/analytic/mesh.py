@@ -313,8 +313,9 @@ def circle_fit(xy: np.ndarray) -> np.ndarray:
 
     Points on concentric regular polygons (a cylinder's rims and its caps' inner rings)
     give their common centre exactly."""
-    a = np.c_[2 * xy, np.ones(len(xy))]
-    return np.linalg.lstsq(a, (xy**2).sum(axis=1), rcond=None)[0][:2]
+    a = np.concatenate([2 * xy, np.ones((len(xy), 1))], axis=1)
+    b = xy[:, 0] * xy[:, 0] + xy[:, 1] * xy[:, 1]
+    return np.linalg.lstsq(a, b, rcond=None)[0][:2]
 
 
 def level_counts(z: np.ndarray, tol: float) -> np.ndarray:
@@ -338,7 +339,9 @@ def levels(z: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     """Distinct values of z (within tol, sorted) and each entry's level index."""
     order = np.argsort(z, kind="stable")
     zs = z[order]
-    starts = np.r_[True, np.diff(zs) > tol]
+    starts = np.empty(len(z), bool)
+    starts[:1] = True
+    np.greater(zs[1:] - zs[:-1], tol, out=starts[1:])
     level = np.empty(len(z), np.int64)
     level[order] = np.cumsum(starts) - 1
     return zs[starts], level
@@ -354,9 +357,14 @@ def same_angles(a: np.ndarray, b: np.ndarray) -> bool:
 def same_angles_rows(a: np.ndarray, rows: np.ndarray) -> np.ndarray:
     """same_angles(a, row) for each row of sorted angles (R, len(a))."""
     ok = np.zeros(len(rows), bool)
-    for shift in (0, 1, -1):
-        d = np.roll(rows, shift, axis=1) - a
-        ok |= np.abs(np.angle(np.exp(1j * d))).max(axis=1, initial=0) <= ON_SURFACE
+    if not rows.size:
+        return ok | (rows.shape[1] == 0)
+    # Each row as it is, and rolled by one either way (np.roll's result, by slices).
+    for row in (rows, np.concatenate([rows[:, -1:], rows[:, :-1]], axis=1),
+                np.concatenate([rows[:, 1:], rows[:, :1]], axis=1)):  # fmt: skip
+        d = row - a
+        # The difference wrapped to (-pi, pi]: np.angle(np.exp(1j * d)), the same bits.
+        ok |= np.abs(np.arctan2(np.sin(d), np.cos(d))).max(axis=1) <= ON_SURFACE
     return ok
 
 
@@ -404,5 +412,5 @@ def principal_axes(q: np.ndarray) -> np.ndarray:
 def regular_polygon(angles: np.ndarray) -> bool:
     """Sorted angles (of >= 3 points about a centre) equally spaced around the circle."""
     n = len(angles)
-    gaps = np.diff(np.r_[angles, angles[0] + 2 * np.pi])
+    gaps = np.diff(np.concatenate([angles, angles[:1] + 2 * np.pi]))
     return n >= 3 and bool(np.abs(gaps - 2 * np.pi / n).max() <= ON_SURFACE)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinds import FAMILIES, FITS, Kind
+from .kinds import FAMILIES, FITS, Box, Kind, Plane
 from .kinds.affine import MappedDeviation, OwnFits
 from .mesh import Found, Mesh, NotPrimitive, Unlikely, affine, topology, weld
 
@@ -27,14 +27,15 @@ NAMES = "a sphere, ellipsoid, cylinder, cone, box, plane or disc"
 LINKED_CONDITION = 1e4
 
 
-def transform_problem(matrix: np.ndarray) -> str | None:
-    """Why a 4x4 object matrix cannot place a primitive, or None."""
-    if not np.all(np.isfinite(matrix)):
-        return "its transform is not finite (NaN or inf)"
+def transform_problem(matrix: np.ndarray) -> tuple[str | None, np.ndarray | None]:
+    """Why a 4x4 object matrix cannot place a primitive (or None), and its linear part's
+    singular values (None if it is not finite)."""
+    if not np.isfinite(matrix).all():
+        return "its transform is not finite (NaN or inf)", None
     singular = np.linalg.svd(matrix[:3, :3], compute_uv=False)
     if singular[-1] <= 1e-12 * max(singular[0], 1e-300):
-        return "its transform is singular (a zero scale flattens it)"
-    return None
+        return "its transform is singular (a zero scale flattens it)", singular
+    return None, singular
 
 
 def recognise_mesh(verts: np.ndarray, tris: np.ndarray, matrix: np.ndarray,
@@ -44,7 +45,7 @@ def recognise_mesh(verts: np.ndarray, tris: np.ndarray, matrix: np.ndarray,
     ``cache`` (a dict kept by the caller for one scene) shares the topology of meshes
     with the same triangles."""
     matrix = np.asarray(matrix, dtype=np.float64)
-    problem = transform_problem(matrix)
+    problem, _ = transform_problem(matrix)
     if problem:
         return Found(None, problem)
     own, tris = weld(verts, tris)
@@ -84,7 +85,7 @@ def recognise_welded(mesh: Mesh, matrix: np.ndarray) -> Found:
 
 def first_fit(mesh: Mesh, matrix: np.ndarray, kinds: tuple[type[Kind], ...]) -> Found | None:
     """The first of ``kinds`` (in FITS order) the mesh is, or None."""
-    local = np.linalg.inv(matrix)
+    local = np.linalg.inv(matrix) if {Box, Plane} & set(kinds) else None  # theirs only
     for kind in kinds:
         try:
             return kind.fit(mesh, local)
@@ -116,16 +117,15 @@ def recognise_shared(verts: np.ndarray, tris: np.ndarray, matrices: list[np.ndar
         return [recognise_mesh(verts, tris, m, cache) for m in matrices]
     family = FAMILIES[type(own.shape)]
     own_mesh = Mesh(own_v, own_t, topo, quick=True)
-    fits = OwnFits(own_mesh, {type(own.shape): own})
+    fits = OwnFits(own_mesh, own)
     thinnest = float(own_mesh.area2.min()) / own_mesh.size**2  # check_basic's measure
     out = []
     for matrix in matrices:
         matrix = np.asarray(matrix, dtype=np.float64)
-        problem = transform_problem(matrix)
+        problem, singular = transform_problem(matrix)
         if problem:
             out.append(Found(None, problem))
             continue
-        singular = np.linalg.svd(matrix[:3, :3], compute_uv=False)
         condition = float(singular[0] / singular[-1])
         found = None
         # A face's area over the squared extent shrinks at most 3 kappa^2 times.

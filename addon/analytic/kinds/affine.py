@@ -13,6 +13,7 @@ and accurate for the near-surface points the comparison measures.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
@@ -257,11 +258,18 @@ class OwnFits:
     in its canonical frame (the same for every affine image) the duplicates need not
     check again, and their deviations are its own mapped (``MappedDeviation``)."""
 
-    def __init__(self, mesh: Mesh, found: dict | None = None):
+    def __init__(self, mesh: Mesh, own: Found):
         self.mesh = mesh
-        self._found: dict = dict(found or {})  # kind -> Found (or None): those known
+        self.own = own  # its verdict in its own space
+        self._found: dict = {type(own.shape): own}  # kind -> Found (or None): those known
         self._loose: dict = {}
+        self._singular: dict = {}
         self._ambiguity: dict = {}
+
+    @cached_property
+    def affine_axes(self) -> np.ndarray:
+        """Its own verdict's axes as the affine kind of its family (``Kind.as_affine``)."""
+        return self.own.shape.as_affine().axes
 
     def found(self, kind: type) -> Found | None:
         """The mesh fitted as ``kind`` in its own space, or None if it is none."""
@@ -280,6 +288,12 @@ class OwnFits:
         if kind not in self._loose:
             self._loose[kind] = affine_deviation(self.mesh, self.found(kind).shape, 1e-4)
         return self._loose[kind]
+
+    def singular(self, kind: type) -> np.ndarray:
+        """The singular values of the own fit's axes (as ``kind``, an affine kind)."""
+        if kind not in self._singular:
+            self._singular[kind] = np.linalg.svd(self.found(kind).shape.axes, compute_uv=False)
+        return self._singular[kind]
 
     def ambiguity(self, kind: type) -> float:
         """part_ambiguity of the own fit as ``kind`` (an affine kind that fits)."""
@@ -336,18 +350,20 @@ class MappedDeviation:
         return found
 
     def bound(self, mesh: Mesh, shape: AffineKind) -> Deviation | None:
-        found = self.same_fit(mesh, shape)
+        found = mesh.known(type(shape))
         if found is None:
             return None
         own = found.shape
+        apart, skew = self.apart(own, shape)
+        if not apart <= 1e-5:  # not the same fit mapped
+            return None
         if not self.condition * (1 + 1e-6) < mesh.linked.ambiguity(type(shape)):
             return None
         try:
             dev = mesh.linked.deviation(type(shape))
         except NotPrimitive:  # too coarse, counted so
             return None
-        apart, skew = self.apart(own, shape)
-        sv = np.linalg.svd(own.axes, compute_uv=False)
+        sv = mesh.linked.singular(type(shape))
         # First order in the difference, generously: the stretch at a point, the normals.
         drift = 10 * float(sv[0] / sv[-1]) * (apart + skew)
         shift = 4 * apart * self.stretch * float(sv[0])  # world units

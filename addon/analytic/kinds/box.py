@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..mesh import ON_SURFACE, PARALLEL, Deviation, Found, Mesh, NotPrimitive, affine
+from ..mesh import ON_SURFACE, PARALLEL, Deviation, Found, Mesh, NotPrimitive, affine, rcross, rnorm
 from ..numerics import dot, length, unit
 from ..pixels import Axes, Pinhole, summed
 from .base import (
@@ -322,10 +322,9 @@ def box_from(mesh: Mesh, local: np.ndarray) -> Found:
     while left.any():  # group the faces by normal direction, largest first
         if len(axes) == 3:
             raise NotPrimitive("has faces in more than three directions")
-        ref = mesh.normal[np.flatnonzero(left)[np.argmax(mesh.area2[left])]]
-        mine = left & (1 - np.abs(mesh.normal @ ref) <= PARALLEL)
+        ref = mesh.normal[np.argmax(np.where(left, mesh.area2, -1.0))]  # the first largest
+        left &= 1 - np.abs(mesh.normal @ ref) > PARALLEL
         axes.append(ref)
-        left &= ~mine
     if len(axes) != 3:
         raise NotPrimitive("has faces in fewer than three directions")
     n = np.array(axes)
@@ -334,31 +333,27 @@ def box_from(mesh: Mesh, local: np.ndarray) -> Found:
     h = mesh.v @ n.T  # (V, 3) heights along each face normal
     lo, hi = h.min(axis=0), h.max(axis=0)
     tol = mesh.tol
-    tri_h = h[mesh.t]  # (T, 3 vertices, 3 axes)
-    on = [(np.abs(tri_h[..., a] - lo[a]) <= tol).all(1) for a in range(3)]
-    on += [(np.abs(tri_h[..., a] - hi[a]) <= tol).all(1) for a in range(3)]
-    on = np.array(on)  # (6, T): the triangle lies in that face
-    if not np.all(on.sum(axis=0) == 1):
+    tri_h = np.take(h, mesh.t, axis=0)  # (T, 3 vertices, 3 axes)
+    # (T, 6): the triangle lies in that face (its three vertices do), at lo then at hi.
+    on = np.concatenate([(np.abs(tri_h - lo) <= tol).all(axis=1),
+                         (np.abs(tri_h - hi) <= tol).all(axis=1)], axis=1)  # fmt: skip
+    if not np.all(on.sum(axis=1) == 1):
         raise NotPrimitive("has faces across the inside of a parallelepiped")
     # The corners: where three face planes meet; each face's triangles must tile it.
     inv = np.linalg.inv(n)
     corners = (np.where(UNIT_CORNERS.astype(bool), hi, lo)) @ inv.T  # (8, 3)
     edges_w = corners[[4, 2, 1]] - corners[0]
-    for a in range(3):
-        b, c = [x for x in range(3) if x != a]
-        face = np.linalg.norm(np.cross(edges_w[b], edges_w[c]))
-        for side in (a, a + 3):
-            area = mesh.area2[on[side]].sum() / 2
-            if abs(area - face) > ON_SURFACE * face:
-                raise NotPrimitive("its faces do not cover a parallelepiped")
-    near = np.linalg.norm(mesh.v[None] - corners[:, None], axis=2).min(axis=1)
-    if near.max() > tol:
+    face = rnorm(rcross(edges_w[[1, 0, 0]], edges_w[[2, 2, 1]]))  # face a: the other two
+    face = np.r_[face, face]
+    area = mesh.area2 @ on / 2
+    if np.any(np.abs(area - face) > ON_SURFACE * face):
+        raise NotPrimitive("its faces do not cover a parallelepiped")
+    if rnorm(mesh.v[None] - corners[:, None]).min(axis=1).max() > tol:
         raise NotPrimitive("a parallelepiped's corner is not a vertex")
     # Apex and edges as the mesh was built: its own lowest corner, edges along its axes.
     own = affine(local, corners)
     apex_i = int(np.lexsort((own[:, 2], own[:, 1], own[:, 0], own.sum(axis=1)))[0])
-    at = UNIT_CORNERS[apex_i]
-    ends = [int(((at + np.eye(3)[a]) % 2) @ [4, 2, 1]) for a in range(3)]
+    ends = [apex_i ^ 4, apex_i ^ 2, apex_i ^ 1]  # the corners one edge away (4 i + 2 j + k)
     edges = corners[ends] - corners[apex_i]
     order = np.argsort(np.argmax(np.abs(own[ends] - own[apex_i]), axis=1), kind="stable")
     try:

@@ -16,6 +16,7 @@ axis tried (the first that fits may be wrong: a square tube fits along its sides
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -236,10 +237,15 @@ class Cylinder(Kind):
     @classmethod
     def fit(cls, mesh: Mesh, local) -> Found:
         quick_topology(mesh)
+        linked = linked_prism(mesh)
+        if linked is not None and linked[1] > 1e-2:
+            raise NotPrimitive("is an elliptic or oblique cylinder")
         reason = "its vertices are not on a cylinder's rims and ends"
         cands = axis_candidates(mesh)
         plausible = few_levels(mesh.v, mesh.tol, cands) if mesh.quick else [True] * len(cands)
         for k, ok in zip(cands, plausible, strict=True):  # every candidate: the first may fail
+            if linked is not None and abs(k @ linked[0]) < 1 - 1e-6:
+                ok = False  # not its axis: that fails
             if not ok:
                 reason = None
                 continue
@@ -603,14 +609,15 @@ def axis_candidates(mesh: Mesh) -> list[np.ndarray]:
     cands = [n0]
     for j in (int(np.argmin(dots)), int(np.argmax(dots < 0.99))):
         cands.append(mesh.normal[j])
-        c = np.cross(n0, mesh.normal[j])
-        if np.linalg.norm(c) > 1e-6:
+        c = cross(n0, mesh.normal[j])  # np.cross's bits
+        if math.sqrt(float(c @ c)) > 1e-6:  # np.linalg.norm's
             cands.append(unit(c))
     return cands
 
 
-def fit_cylinder(mesh: Mesh, k: np.ndarray) -> Found:
-    """The cylinder with axis k the mesh is, or NotPrimitive."""
+def fit_cylinder(mesh: Mesh, k: np.ndarray, deviation: bool = True) -> Found:
+    """The cylinder with axis k the mesh is, or NotPrimitive; with its deviation unless
+    not asked (of a canonical mesh: only whether it is too coarse matters)."""
     tol = mesh.tol
     u, w = perpendicular(k)
     v = mesh.v
@@ -641,7 +648,7 @@ def fit_cylinder(mesh: Mesh, k: np.ndarray) -> Found:
     side = ~(cap_lo | cap_hi)
     if not rim[mesh.t[side]].all():
         raise NotPrimitive("has side faces off the rims (a cone, or another solid)")
-    gaps = np.diff(np.r_[ang[0], ang[0][0] + 2 * np.pi])
+    gaps = np.diff(np.concatenate([ang[0], ang[0][:1] + 2 * np.pi]))
     polygon = 0.5 * r * r * np.sin(gaps).sum()  # the inscribed rim polygon
     perimeter = 2 * r * np.sin(gaps / 2).sum()
     side_area = mesh.area2[side].sum() / 2
@@ -663,15 +670,18 @@ def fit_cylinder(mesh: Mesh, k: np.ndarray) -> Found:
     # Deviation from the ideal surface, from the side faces (the caps are flat, exact).
     axis_point = centre[0] * u + centre[1] * w
     side_n = mesh.normal[side]
-    corners = v[mesh.t[side]] - axis_point  # (s, 3, 3)
-    radial = unit(corners - (corners @ k)[..., None] * k)
-    outward = np.where(rdot(side_n, radial[:, 0]) < 0, -1.0, 1.0)[:, None] * side_n
+    corners = np.take(v, mesh.t[side], axis=0) - axis_point  # (s, 3, 3)
     depth = np.abs(np.einsum("ij,ij->i", side_n, corners[:, 0]))  # axis to face plane
     sagitta = float(np.maximum(r - depth, 0).max())
     if sagitta > COARSEST * r * (1 + 1e-6):
         raise NotPrimitive("too coarse to stand for a cylinder")
-    spread = float(angle_deg(outward[:, None, :], radial).max())
-    poke = float(np.maximum(rho[rim] - r, 0).max())
+    dev = None
+    if deviation:
+        radial = unit(corners - (corners @ k)[..., None] * k)
+        outward = np.where(rdot(side_n, radial[:, 0]) < 0, -1.0, 1.0)[:, None] * side_n
+        spread = float(angle_deg(outward[:, None, :], radial).max())
+        poke = float(np.maximum(rho[rim] - r, 0).max())
+        dev = Deviation(sagitta, poke, spread)
     if k[np.argmax(np.abs(k))] < 0:  # c1 -> c2 along the axis's main direction
         k, lo, hi = -k, -hi, -lo
     c1, c2 = axis_point + lo * k, axis_point + hi * k
@@ -683,8 +693,7 @@ def fit_cylinder(mesh: Mesh, k: np.ndarray) -> Found:
     detail = {"mesh": "cylinder", "segments": segments, "fill": fill}
     if rings > 2 or (all(caps) and fill == "NGON" and len(v) > 2 * segments):
         detail["vertices"] = len(v)  # rings along the side or inside the caps
-    return Found(Cylinder("", c1, c2, r, all(caps)), deviation=Deviation(sagitta, poke, spread),
-                 detail=detail)  # fmt: skip
+    return Found(Cylinder("", c1, c2, r, all(caps)), deviation=dev, detail=detail)
 
 
 def generator_candidates(mesh: Mesh) -> tuple[list[np.ndarray], np.ndarray]:
@@ -693,7 +702,9 @@ def generator_candidates(mesh: Mesh) -> tuple[list[np.ndarray], np.ndarray]:
     and (T, candidates) which faces hold each."""
     n = mesh.normal
     picks = n[np.unique(np.linspace(0, len(n) - 1, min(len(n), 12)).astype(int))]
-    pairs = rcross(picks[:, None, :], picks[None, :, :]).reshape(-1, 3)
+    # Pairs a < b only: (b, a) gives -(a x b), a near duplicate that comes later.
+    a, b = np.triu_indices(len(picks), 1)
+    pairs = rcross(picks[a], picks[b])
     size = rnorm(pairs)
     big = size > 1e-3
     cands = np.concatenate([pairs[big] / size[big, None], axis_candidates(mesh)])
@@ -718,6 +729,26 @@ def first_of_each(near: np.ndarray) -> list[int]:
         if not near[i, kept].any():
             kept.append(i)
     return kept
+
+
+def linked_prism(mesh: Mesh) -> tuple[np.ndarray, float] | None:
+    """For a linked duplicate whose own mesh is a cylinder (or an elliptic one) of 5 sides
+    or more: the unit direction of its own axis under the object's map, and how far that
+    image is from a right circular cylinder (the largest of its section's relative
+    difference of lengths and its |cosines| between section and axis). A regular prism of
+    5 sides or more fits fit_cylinder along its axis only, and only when its image is
+    round within ON_SURFACE (its rim then holds every rim vertex): its own mesh's verdict
+    decides the rest. None for any other mesh."""
+    if mesh.mapped is None:
+        return None
+    own = mesh.linked.own
+    if not isinstance(own.shape, (Cylinder, EllipticCylinder)) or own.detail["segments"] < 5:
+        return None
+    axes = mesh.mapped.matrix[:3, :3] @ mesh.linked.affine_axes
+    lengths = np.sqrt(np.einsum("ij,ij->j", axes, axes))
+    u = axes / lengths
+    skew = np.abs(u.T @ u - np.eye(3))[[0, 0, 1], [1, 2, 2]].max()
+    return u[:, 2], float(max(abs(lengths[0] / lengths[1] - 1), skew))
 
 
 def quick_topology(mesh: Mesh) -> None:
@@ -779,7 +810,7 @@ def fit_affine_cylinder(mesh: Mesh) -> Found:
         inv = np.linalg.inv(axes)
         canon = (mesh.v - c1) @ inv.T
         try:
-            found = fit_cylinder(mesh.moved(canon), Z)
+            found = fit_cylinder(mesh.moved(canon), Z, deviation=False)
         except NotPrimitive:
             continue
         canon = found.shape  # close to the unit cylinder: fold its own ends and radius in

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..mesh import PARALLEL, Deviation, Found, Mesh, NotPrimitive, affine
+from ..mesh import PARALLEL, Deviation, Found, Mesh, NotPrimitive, affine, rcross, rnorm
 from .base import UNIT_CORNERS, MeshArrays, transform, vec
 from .flat import FlatKind, flat_mesh
 
@@ -64,26 +64,26 @@ class Plane(FlatKind):
         centre, n, basis = flat_mesh(mesh)
         boundary = mesh.edge_key[mesh.edge_faces == 1]
         nv = len(mesh.v)
-        d = mesh.v[boundary % nv] - mesh.v[boundary // nv]
-        d = d / np.linalg.norm(d, axis=1)[:, None]
+        d = np.take(mesh.v, boundary % nv, axis=0) - np.take(mesh.v, boundary // nv, axis=0)
+        d = d / rnorm(d)[:, None]
         first = d[0]
         other = np.abs(d @ first) < 1 - PARALLEL
         if not other.any() or np.any(np.abs(d[other] @ d[other][0]) < 1 - PARALLEL):
             raise NotPrimitive("its outline is not a parallelogram")
         dirs = np.array([first, d[other][0]])
-        across = np.cross(n, dirs)  # in-plane normals of the two pairs of edges
+        across = rcross(n[None], dirs)  # in-plane normals of the two pairs of edges
         h = mesh.v @ across.T
         lo, hi = h.min(axis=0), h.max(axis=0)
         # Corners: where the extreme lines of the two pairs cross, in the sheet's plane;
         # corner 2 i + j at (lo or hi along the first pair's normal, lo or hi along the other).
         m = np.stack([across[0], across[1], n])
+        # One solve each (the corners' rounding decides ties of the apex below).
         corners = np.array([np.linalg.solve(m, [h0, h1, centre @ n]) for h0 in (lo[0], hi[0])
                             for h1 in (lo[1], hi[1])])  # fmt: skip
-        area = np.linalg.norm(np.cross(corners[2] - corners[0], corners[1] - corners[0]))
+        area = float(rnorm(rcross(corners[2] - corners[0], corners[1] - corners[0])))
         if abs(mesh.area2.sum() / 2 - area) > 1e-4 * area:
             raise NotPrimitive("its faces do not cover a parallelogram")
-        near = np.linalg.norm(mesh.v[None] - corners[:, None], axis=2).min(axis=1)
-        if near.max() > mesh.tol:
+        if rnorm(mesh.v[None] - corners[:, None]).min(axis=1).max() > mesh.tol:
             raise NotPrimitive("a parallelogram's corner is not a vertex")
         own = affine(local, corners)  # the apex and edges as the mesh was built
         apex_i = int(np.lexsort((own[:, 2], own[:, 1], own[:, 0], own.sum(axis=1)))[0])
