@@ -128,11 +128,14 @@ def recognise_shared(verts: np.ndarray, tris: np.ndarray, matrices: list[np.ndar
             continue
         condition = float(singular[0] / singular[-1])
         found = None
-        # A face's area over the squared extent shrinks at most 3 kappa^2 times.
+        # check_basic passes as it did for its own mesh: the topology is the same, and a
+        # face's area over the squared extent shrinks at most 3 kappa^2 times; only the
+        # coordinates could overflow.
         if condition <= LINKED_CONDITION and thinnest > 3e-12 * condition**2:
             mesh = Mesh(affine(matrix, own_v), own_t, topo, quick=True)
-            mesh.linked = fits
-            mesh.mapped = MappedDeviation(matrix, float(singular[0]), condition)
-            found = first_fit(mesh, matrix, family)
+            if np.isfinite(mesh.v).all():
+                mesh.linked = fits
+                mesh.mapped = MappedDeviation(matrix, float(singular[0]), condition)
+                found = first_fit(mesh, matrix, family)
         out.append(found if found is not None else recognise_mesh(verts, tris, matrix, cache))
     return out

@@ -72,7 +72,8 @@ class AffineKind(Kind):
         there the ideal normal of a mesh vertex is rounding, not geometry."""
         return False
 
-    def symmetry(self, n: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    @classmethod
+    def symmetry(cls, n: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
         """The symmetry s -> R s + r0 of the canonical shape nearest to the linear map n
         (nearly one), as (R, r0); None if there is none near."""
         return None
@@ -323,39 +324,50 @@ class MappedDeviation:
     matrix: np.ndarray  # 4x4
     stretch: float  # L's largest singular value
     condition: float  # kappa
+    _fitted: dict = field(default_factory=dict, repr=False, compare=False)  # shape -> apart
 
-    def apart(self, own: AffineKind, shape: AffineKind) -> tuple[float, float]:
-        """How far the world fit ``shape`` is from the own fit ``own`` mapped: the largest
-        distance, in the world fit's canonical frame, between where the two put a corner
-        of the canonical box (up to the symmetry of the canonical shape nearest), and how
-        far the map between the two frames is from that symmetry; (inf, inf) if none is
-        near. Two fits of the same structure (the same end plane, the same rings) are
-        apart by rounding and by which faces' normals chose their axes."""
+    def apart(self, own: AffineKind, kind: type, origin: np.ndarray, inv: np.ndarray) -> float:
+        """How far a world fit of ``kind`` (its origin and inverse axes) is from the own fit
+        ``own`` mapped: the largest distance, in the world fit's canonical frame, between
+        where the two put a corner of the canonical box (up to the symmetry of the
+        canonical shape nearest); inf if none is near. Two fits of the same structure
+        (the same end plane, the same rings) are apart by rounding and by which faces'
+        normals chose their axes."""
+        return self.apart_and_skew(own, kind, origin, inv)[0]
+
+    def apart_and_skew(self, own, kind, origin, inv) -> tuple[float, float]:
+        """apart, and how far the map between the two canonical frames is from that
+        symmetry (inf, inf if none is near)."""
         lin = self.matrix[:3, :3]
-        n = shape.inv @ lin @ own.axes  # own canonical -> world canonical
-        n0 = shape.inv @ (lin @ own.origin + self.matrix[:3, 3] - shape.origin)
-        symmetry = shape.symmetry(n)
+        n = inv @ lin @ own.axes  # own canonical -> world canonical
+        n0 = inv @ (lin @ own.origin + self.matrix[:3, 3] - origin)
+        symmetry = kind.symmetry(n)
         if symmetry is None:
             return np.inf, np.inf
         r, r0 = symmetry
-        apart = float(rnorm(shape.CANONICAL_CORNERS @ (n - r).T + (n0 - r0)).max())
+        apart = float(rnorm(kind.CANONICAL_CORNERS @ (n - r).T + (n0 - r0)).max())
         return apart, float(np.abs(n - r).max())
+
+    def fitted(self, mesh: Mesh, shape: AffineKind) -> tuple[Found | None, float, float]:
+        """The own fit of the world fit's kind, and apart_and_skew of the two (the own fit
+        None, if its mesh is none of that kind; worked once a world fit)."""
+        seen = self._fitted.get(id(shape))
+        if seen is None or seen[0] is not shape:
+            found = mesh.known(type(shape))
+            far = (np.inf, np.inf) if found is None else self.apart_and_skew(
+                found.shape, type(shape), shape.origin, shape.inv)  # fmt: skip
+            seen = self._fitted[id(shape)] = (shape, found, *far)
+        return seen[1:]
 
     def same_fit(self, mesh: Mesh, shape: AffineKind) -> Found | None:
         """The own fit of the world fit's kind when the two are the same fit mapped
         (``apart``, to 1e-5): its checks in the canonical frame hold for the world fit."""
-        found = mesh.known(type(shape))
-        if found is None or not self.apart(found.shape, shape)[0] <= 1e-5:
-            return None
-        return found
+        found, apart, _ = self.fitted(mesh, shape)
+        return found if apart <= 1e-5 else None
 
     def bound(self, mesh: Mesh, shape: AffineKind) -> Deviation | None:
-        found = mesh.known(type(shape))
-        if found is None:
-            return None
-        own = found.shape
-        apart, skew = self.apart(own, shape)
-        if not apart <= 1e-5:  # not the same fit mapped
+        found, apart, skew = self.fitted(mesh, shape)
+        if not apart <= 1e-5:  # not the same fit mapped (or no own fit)
             return None
         if not self.condition * (1 + 1e-6) < mesh.linked.ambiguity(type(shape)):
             return None

@@ -38,9 +38,10 @@ UNIT_CORNERS = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 
 
 def vec(value, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64).reshape(3)
-    if not np.all(np.isfinite(arr)):
+    x = arr.tolist()  # three floats: checked faster than by numpy
+    if not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    if np.abs(arr).max() > MAX_COORDINATE:
+    if max(abs(x[0]), abs(x[1]), abs(x[2])) > MAX_COORDINATE:
         raise ValueError(f"{name} {arr.tolist()} is outside the supported range "
                          f"(coordinates within +-{MAX_COORDINATE:g})")  # fmt: skip
     return arr
@@ -60,10 +61,10 @@ def positive_length(value: float, name: str) -> float:
 def spanning(vectors: np.ndarray, name: str) -> np.ndarray:
     """Vectors (rows) of lengths in range that are not degenerate (span their dimension)."""
     v = np.asarray(vectors, dtype=np.float64)
-    if not np.all(np.isfinite(v)):
+    if not np.isfinite(v).all():
         raise ValueError(f"{name} must be finite")
-    lengths = np.linalg.norm(v, axis=1)
-    for i, n in enumerate(lengths):
+    lengths = np.sqrt(np.einsum("ij,ij->i", v, v))
+    for i, n in enumerate(lengths.tolist()):
         positive_length(n, f"{name} {i + 1}'s length")
     gram = (v / lengths[:, None]) @ (v / lengths[:, None]).T
     if not np.linalg.det(gram) > 1e-24:

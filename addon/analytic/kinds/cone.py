@@ -16,6 +16,7 @@ cone crosses the surface there: it hits the apex (part APEX, normal along the ax
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -153,6 +154,10 @@ class Cone(AffineKind):
         """About the axis's midpoint m: a base rim point m - h/2 + e (e in the base's plane,
         |e| at most its largest semi-axis) is within sqrt(|h|^2/4 + |e|^2 + |P h| |e|) of m,
         P the projection onto that plane; the top's rim, s e, nearer still."""
+        return self._sphere
+
+    @cached_property
+    def _sphere(self) -> tuple[np.ndarray, float]:
         h = self.axes[:, 2]
         sec = self.axes[:, :2]
         widest = float(np.linalg.svd(sec, compute_uv=False)[0])
@@ -251,7 +256,8 @@ class Cone(AffineKind):
     def singular_normals(self) -> bool:
         return self.ratio == 0  # the apex
 
-    def symmetry(self, n):
+    @classmethod
+    def symmetry(cls, n):
         return axial_symmetry(n, flip=False)
 
     def gap_bounds(self, tri, part):

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -327,6 +328,10 @@ class EllipticCylinder(AffineKind):
         """About the axis's midpoint m: a rim point m -+ h/2 + e (e in the section's plane, |e|
         at most its largest semi-axis) is within sqrt(|h|^2/4 + |e|^2 + |P h| |e|) of m, P
         the projection onto that plane."""
+        return self._sphere
+
+    @cached_property
+    def _sphere(self) -> tuple[np.ndarray, float]:
         h = self.axes[:, 2]
         sec = self.axes[:, :2]
         widest = float(np.linalg.svd(sec, compute_uv=False)[0])
@@ -377,7 +382,8 @@ class EllipticCylinder(AffineKind):
     def canonical_contains(self, s):
         return _unit_cylinder(self.capped).contains(s)
 
-    def symmetry(self, n):
+    @classmethod
+    def symmetry(cls, n):
         return axial_symmetry(n, flip=True)
 
     def gap_bounds(self, tri, part):
@@ -615,9 +621,12 @@ def axis_candidates(mesh: Mesh) -> list[np.ndarray]:
     return cands
 
 
-def fit_cylinder(mesh: Mesh, k: np.ndarray, deviation: bool = True) -> Found:
+def fit_cylinder(mesh: Mesh, k: np.ndarray, deviation: bool = True,
+                 known: Found | None = None) -> Found:  # fmt: skip
     """The cylinder with axis k the mesh is, or NotPrimitive; with its deviation unless
-    not asked (of a canonical mesh: only whether it is too coarse matters)."""
+    not asked (of a canonical mesh: only whether it is too coarse matters). ``known``: the
+    same fit of the same mesh under another affine map (a linked duplicate's own mesh in
+    its canonical frame): only the parameters are worked, its checks and detail hold."""
     tol = mesh.tol
     u, w = perpendicular(k)
     v = mesh.v
@@ -631,6 +640,14 @@ def fit_cylinder(mesh: Mesh, k: np.ndarray, deviation: bool = True) -> Found:
     rho = np.sqrt(rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1])
     rim = rho >= rho.max() * (1 - ON_SURFACE)
     r = float(rho[rim].mean())  # the rims' radius, with their rounding averaged out
+    if known is not None:
+        tri_z = np.take(z, mesh.t)
+        capped = bool(((np.abs(tri_z - lo) <= tol).all(axis=1)).any())
+        axis_point = centre[0] * u + centre[1] * w
+        if k[np.argmax(np.abs(k))] < 0:  # c1 -> c2 along the axis's main direction
+            k, lo, hi = -k, -hi, -lo
+        return Found(Cylinder("", axis_point + lo * k, axis_point + hi * k, r, capped),
+                     detail=known.detail)  # fmt: skip
     at_end = (np.abs(z - lo) <= tol) | (np.abs(z - hi) <= tol)
     if not np.all(rim | at_end):
         raise NotPrimitive("has vertices off its side and off its ends")
@@ -809,8 +826,13 @@ def fit_affine_cylinder(mesh: Mesh) -> Found:
         axes = np.stack([a0 * u + a1 * w, b0 * u + b1 * w, along], axis=1)
         inv = np.linalg.inv(axes)
         canon = (mesh.v - c1) @ inv.T
+        known = None  # a linked duplicate's, when this is its own mesh's fit mapped
+        if mesh.mapped is not None:
+            own = mesh.known(EllipticCylinder)
+            if own is not None and mesh.mapped.apart(own.shape, EllipticCylinder, c1, inv) <= 1e-5:
+                known = own
         try:
-            found = fit_cylinder(mesh.moved(canon), Z, deviation=False)
+            found = fit_cylinder(mesh.moved(canon), Z, deviation=False, known=known)
         except NotPrimitive:
             continue
         canon = found.shape  # close to the unit cylinder: fold its own ends and radius in

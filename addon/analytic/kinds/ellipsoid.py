@@ -109,7 +109,8 @@ class Ellipsoid(AffineKind):
     def canonical_contains(self, s):
         return np.linalg.norm(s, axis=1) < 1
 
-    def symmetry(self, n):
+    @classmethod
+    def symmetry(cls, n):
         return nearest_rotation(n), np.zeros(3)
 
     def gap_bounds(self, tri, part):

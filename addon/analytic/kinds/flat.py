@@ -9,12 +9,14 @@ comparison judges Blender's normal up to its sign.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .. import pixels
 from ..mesh import Mesh, NotPrimitive
+from ..numerics import cross
 from ..pixels import summed
 from .affine import AffineKind
 from .base import spanning
@@ -34,9 +36,11 @@ class FlatKind(AffineKind):
     def spanned(cls, name, origin, a, b, *rest):
         """From an origin and two in-plane vectors (the normal made from them)."""
         a, b = np.asarray(a, float), np.asarray(b, float)
-        spanning(np.array([a, b]), "edges")
-        n = np.cross(a, b)
-        return cls(name, origin, np.stack([a, b, n / np.linalg.norm(n)], axis=1), *rest)
+        n = cross(a, b)  # np.cross's bits, and np.linalg.norm's below
+        size = math.sqrt(float(n @ n)) if np.isfinite(n).all() else math.inf
+        if not (size > 0 and math.isfinite(size)):
+            spanning(np.array([a, b]), "edges")  # the reason they span no plane
+        return cls(name, origin, np.stack([a, b, n / size], axis=1), *rest)
 
     @property
     def normal(self) -> np.ndarray:

@@ -1,0 +1,159 @@
+"""Linked duplicates (objects sharing one mesh, Alt+D) are recognised once, and each gets
+the verdict it would get on its own; recognition costs little more an object in a scene
+of 1000 than in one of 100, with distinct or with shared meshes."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import bpy
+import numpy as np
+import pytest
+from helpers.scenes import ADD_MESH
+
+import addon.analytic.recognise as analytic
+from addon.blender import recognise as blender_recognise
+from addon.blender.recognise import recognise_scene
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tools"))
+
+# Per primitive, the duplicates' transforms: non-uniform scales, turns, a uniform one
+# (a sphere stays a sphere), a mirrored one, one sheared under a rotated parent.
+SCALES = [(1.3, 0.7, 1.1), (0.8, 0.8, 0.8), (-1.2, 0.9, 1.4), (1.0, 2.2, 0.6), (1.0, 1.0, 1.0)]
+
+
+def read(scene) -> dict:
+    return {o.name: o for o in recognise_scene(scene, bpy.context.evaluated_depsgraph_get())}
+
+
+def linked_scene(rng) -> list[bpy.types.Object]:
+    """Every Add > Mesh primitive with linked duplicates under the SCALES and turns."""
+    objects = []
+    for i, (name, (add, _)) in enumerate(ADD_MESH.items()):
+        add()
+        first = bpy.context.object
+        first.name = name
+        bpy.ops.object.empty_add(location=(0, 0, -20))
+        parent = bpy.context.object
+        parent.scale, parent.rotation_euler = (1.0, 2.5, 0.6), (0.4, -0.2, 0.9)
+        for j, scale in enumerate(SCALES):
+            obj = first if j == 0 else bpy.data.objects.new(f"{name}.{j}", first.data)
+            if j:
+                bpy.context.scene.collection.objects.link(obj)
+            obj.location = (i * 4.0, j * 4.0, rng.uniform(-2, 2))
+            obj.rotation_euler = rng.uniform(-np.pi, np.pi, 3).tolist()
+            obj.scale = scale
+            objects.append(obj)
+        sheared = bpy.data.objects.new(f"{name}.sheared", first.data)
+        bpy.context.scene.collection.objects.link(sheared)
+        sheared.parent = parent  # a turned child of an unevenly scaled parent: sheared
+        sheared.rotation_euler = (0.3, 0.7, -0.5)
+        objects.append(sheared)
+    bpy.context.view_layer.update()
+    return objects
+
+
+def test_linked_duplicates_get_the_verdicts_they_would_get_alone(empty_scene, rng, monkeypatch):
+    objects = linked_scene(rng)
+    shared = []
+    real = analytic.recognise_shared
+    monkeypatch.setattr(blender_recognise, "recognise_shared",
+                        lambda *a, **k: shared.append(len(a[2])) or real(*a, **k))  # fmt: skip
+    linked = read(empty_scene)
+    assert sorted(shared) == [len(SCALES) + 1] * len(ADD_MESH)  # each mesh recognised once
+    for obj in objects:
+        obj.data = obj.data.copy()  # each its own mesh: recognised on its own
+    alone = read(empty_scene)
+    kinds = set()
+    for obj in objects:
+        a, b = alone[obj.name], linked[obj.name]
+        assert a.kind == b.kind != "unsupported", (obj.name, a.reason, b.reason)
+        kinds.add(type(a.shape).__name__)
+        assert a.detail == b.detail, obj.name
+        pa, pb = a.shape.params(), b.shape.params()
+        assert pa.keys() == pb.keys(), obj.name
+        for key, value in pa.items():
+            value = np.asarray(value, float)
+            scale = max(np.abs(value).max(), 1.0)
+            np.testing.assert_allclose(pb[key], value, rtol=1e-9, atol=1e-9 * scale,
+                                       err_msg=f"{obj.name} {key}")  # fmt: skip
+        # The linked deviation is its own mesh's mapped: a bound of the object's own, and
+        # not a loose one (the map stretches one way at most kappa times more than another).
+        singular = np.linalg.svd(np.array(obj.matrix_world)[:3, :3], compute_uv=False)
+        for key, value in a.deviation.as_dict().items():
+            bound = b.deviation.as_dict()[key]
+            assert value <= bound * (1 + 1e-12) + 1e-15, (obj.name, key, value, bound)
+        surface = a.deviation.surface, b.deviation.surface
+        assert surface[1] <= 1.2 * singular[0] / singular[-1] * surface[0], (obj.name, surface)
+    # Non-uniform scales and shears turn spheres and cylinders into their affine kinds.
+    assert {"Sphere", "Ellipsoid", "Cylinder", "EllipticCylinder", "Cone", "Box", "Plane",
+            "Disc"} <= kinds  # fmt: skip
+
+
+def test_a_duplicate_the_shared_path_cannot_settle_is_recognised_alone(empty_scene):
+    """A mesh no primitive in its own space, a map far from a similarity, modifiers: each
+    object as recognise_mesh has it."""
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=16, ring_count=8)
+    squashed = bpy.context.object  # its own mesh is flat: no primitive there
+    squashed.data.transform(np.diag([1.0, 1.0, 1e-6, 1.0]))
+    squashed.scale = (1, 1, 1e6)
+    back = bpy.data.objects.new("Back", squashed.data)
+    bpy.context.scene.collection.objects.link(back)
+    back.scale = (2, 2, 2e6)
+    bpy.ops.mesh.primitive_cylinder_add(vertices=24)
+    cyl = bpy.context.object
+    thin = bpy.data.objects.new("Thin", cyl.data)  # condition 1e5: on its own
+    bpy.context.scene.collection.objects.link(thin)
+    thin.scale = (1, 1e-5, 1)
+    bent = bpy.data.objects.new("Bent", cyl.data)  # a modifier: its own evaluated mesh
+    bpy.context.scene.collection.objects.link(bent)
+    bent.modifiers.new("Bend", "SIMPLE_DEFORM").deform_method = "BEND"
+    bpy.context.view_layer.update()
+    found = read(empty_scene)
+    assert found[squashed.name].kind == found["Back"].kind == "sphere"
+    assert found[cyl.name].kind == "cylinder"
+    assert found["Thin"].kind in ("cylinder", "unsupported")
+    assert found["Bent"].kind == "unsupported" and "Bend" in found["Bent"].reason
+    for obj in (squashed, back, thin):
+        obj.data = obj.data.copy()
+    alone = read(empty_scene)
+    for name in (squashed.name, "Back", "Thin"):
+        a, b = alone[name], found[name]
+        assert (a.kind, a.reason, a.detail) == (b.kind, b.reason, b.detail), name
+        if a.shape is not None:
+            for key, value in a.shape.params().items():
+                np.testing.assert_allclose(b.shape.params()[key], value, rtol=1e-9, atol=1e-9)
+
+
+def recognition_seconds(count: int, linked: bool) -> float:
+    """The best of two recognitions of the benchmark's scene of ``count`` objects (all
+    kinds, 32 segments), distinct meshes or linked duplicates."""
+    from bench_files import build
+
+    build(count, linked=linked)
+    scene = bpy.context.scene
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    best = np.inf
+    for _ in range(2):
+        start = time.perf_counter()
+        objects = recognise_scene(scene, depsgraph)
+        best = min(best, time.perf_counter() - start)
+    assert sum(o.shape is not None for o in objects) == count
+    return best
+
+
+@pytest.mark.parametrize("linked", [False, True], ids=["distinct", "linked"])
+def test_recognition_costs_little_more_an_object_in_a_large_scene(linked):
+    """1000 objects against 100 in one run: each of the extra 900 costs a fraction of the
+    18 ms it did, linked (one mesh read and recognised in its own space, each object fitted
+    only as its kind's images, its deviation mapped: ~0.7 ms here, under load) or distinct
+    (each fitted on its own: ~5 ms), and 1000 cost no more than ten times 100 (no cost
+    grows with the scene but linearly)."""
+    small = recognition_seconds(100, linked)
+    large = recognition_seconds(1000, linked)
+    per_object = (large - small) / 900
+    assert per_object < (2e-3 if linked else 9e-3), (small, large)
+    assert large < 10 * small + (0.5 if linked else 3.0), (small, large)
