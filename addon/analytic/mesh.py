@@ -203,11 +203,6 @@ def extent(v: np.ndarray) -> float:
     return float(max(v[:, i].max() - v[:, i].min() for i in range(3)))
 
 
-def tolerance(v: np.ndarray) -> float:
-    """How far points may be apart and count as on one level: ON_SURFACE of their extent."""
-    return ON_SURFACE * extent(v)
-
-
 def topology(tris: np.ndarray, vertex_count: int, cache: dict | None = None) -> Topology:
     """The Topology of a triangle list, from ``cache`` (a dict the caller keeps for one
     scene) when it has seen the same list before."""
@@ -347,15 +342,9 @@ def levels(z: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     return zs[starts], level
 
 
-def same_angles(a: np.ndarray, b: np.ndarray) -> bool:
-    """Sorted angles equal on the circle (a vertex may sit at -pi in one, +pi in the other)."""
-    if len(a) != len(b):
-        return False
-    return bool(same_angles_rows(a, b[None])[0])
-
-
 def same_angles_rows(a: np.ndarray, rows: np.ndarray) -> np.ndarray:
-    """same_angles(a, row) for each row of sorted angles (R, len(a))."""
+    """For each row of sorted angles (R, len(a)), whether it holds a's angles on the circle
+    (a vertex may sit at -pi in one, +pi in the other)."""
     ok = np.zeros(len(rows), bool)
     if not rows.size:
         return ok | (rows.shape[1] == 0)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinds import FAMILIES, FITS, Box, Kind, Plane
+from .kinds import FAMILIES, FITS, Kind
 from .kinds.affine import MappedDeviation, OwnFits
 from .mesh import Found, Mesh, NotPrimitive, Unlikely, affine, topology, weld
 
@@ -85,7 +85,7 @@ def recognise_welded(mesh: Mesh, matrix: np.ndarray) -> Found:
 
 def first_fit(mesh: Mesh, matrix: np.ndarray, kinds: tuple[type[Kind], ...]) -> Found | None:
     """The first of ``kinds`` (in FITS order) the mesh is, or None."""
-    local = np.linalg.inv(matrix) if {Box, Plane} & set(kinds) else None  # theirs only
+    local = np.linalg.inv(matrix) if any(k.own_frame for k in kinds) else None
     for kind in kinds:
         try:
             return kind.fit(mesh, local)

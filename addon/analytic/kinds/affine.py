@@ -335,7 +335,8 @@ class MappedDeviation:
         normals chose their axes."""
         return self.apart_and_skew(own, kind, origin, inv)[0]
 
-    def apart_and_skew(self, own, kind, origin, inv) -> tuple[float, float]:
+    def apart_and_skew(self, own: AffineKind, kind: type, origin: np.ndarray,
+                       inv: np.ndarray) -> tuple[float, float]:  # fmt: skip
         """apart, and how far the map between the two canonical frames is from that
         symmetry (inf, inf if none is near)."""
         lin = self.matrix[:3, :3]

@@ -150,6 +150,7 @@ class Kind:
     key: ClassVar[str]  # its row in kinds.KINDS
     kind: ClassVar[str]  # its name in reports and JSON ("cylinder" for elliptic ones too)
     two_sided: ClassVar[bool] = False  # flat: normals face the ray, compared up to sign
+    own_frame: ClassVar[bool] = False  # its fit chooses a corner in the mesh's own frame
     name: str
 
     # -- parameters ------------------------------------------------------------------

@@ -44,6 +44,7 @@ class Box(Kind):
     edges: np.ndarray  # rows e1, e2, e3
     key = "box"
     kind = "box"
+    own_frame = True
     _cache: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:

@@ -22,6 +22,7 @@ from .flat import FlatKind, flat_mesh
 class Plane(FlatKind):
     key = "plane"
     kind = "plane"
+    own_frame = True
     CANONICAL_CORNERS = UNIT_CORNERS * [1.0, 1.0, 0.0]
 
     @property
