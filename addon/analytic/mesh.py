@@ -228,13 +228,26 @@ class Mesh:
         self.v = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
         self.t = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
         self.topology = topo if topo is not None else Topology(self.t, len(self.v))
+        self.size = extent(self.v)
+        self.tol = ON_SURFACE * self.size
+
+    @cached_property
+    def _faces(self) -> tuple[np.ndarray, np.ndarray]:
         tri = np.take(self.v, self.t, axis=0)  # (np.take: a fifth of v[t]'s cost)
         a = tri[:, 0]
         cross = rcross(tri[:, 1] - a, tri[:, 2] - a)
-        self.area2 = rnorm(cross)  # twice the triangle areas
-        self.normal = cross / np.where(self.area2 == 0, 1, self.area2)[:, None]
-        self.size = extent(self.v)
-        self.tol = ON_SURFACE * self.size
+        area2 = rnorm(cross)
+        return area2, cross / np.where(area2 == 0, 1, area2)[:, None]
+
+    @property
+    def area2(self) -> np.ndarray:
+        """Twice the triangles' areas (worked when first asked, with the normals)."""
+        return self._faces[0]
+
+    @property
+    def normal(self) -> np.ndarray:
+        """The triangles' unit normals (by the right-hand rule)."""
+        return self._faces[1]
 
     def known(self, kind: type) -> Found | None:
         """For a linked duplicate's mesh, its own mesh's fit as ``kind`` (None otherwise,
