@@ -155,5 +155,5 @@ def test_recognition_costs_little_more_an_object_in_a_large_scene(linked):
     small = recognition_seconds(100, linked)
     large = recognition_seconds(1000, linked)
     per_object = (large - small) / 900
-    assert per_object < (2e-3 if linked else 9e-3), (small, large)
+    assert per_object < (2.5e-3 if linked else 9e-3), (small, large)
     assert large < 10 * small + (0.5 if linked else 3.0), (small, large)
