@@ -137,10 +137,21 @@ def _temporary(scene: bpy.types.Scene, targets: list):
         scene.collection.objects.link(ray_obj)
         yield ray_obj
     finally:
+        # A cast abandoned part-way (its generator collected later, after a file was loaded,
+        # say) finds its data-blocks already gone: remove those still there.
+        made = [m for m in made if _alive(m)]
         ray_obj = next((m for m in made if isinstance(m, bpy.types.Object)), None)
         if ray_obj is not None:
             made.append(ray_obj.data)  # the mesh it holds now (_ray_mesh removed the others)
         bpy.data.batch_remove(list({id(m): m for m in made}.values()))
+
+
+def _alive(block) -> bool:
+    """Whether a data-block is still in bpy.data (a removed one raises on any access)."""
+    try:
+        return block.name is not None
+    except ReferenceError:
+        return False
 
 
 def _ray_mesh(ray_obj, rays: Rays, lo: int, hi: int, centre: np.ndarray, ends) -> bpy.types.Mesh:

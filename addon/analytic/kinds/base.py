@@ -17,6 +17,7 @@ surface hit (an int8 code of the kind's own).
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from collections.abc import Sequence
@@ -40,9 +41,10 @@ UNIT_CORNERS = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 
 
 def vec(value, name: str) -> np.ndarray:
     arr = np.asarray(value, dtype=np.float64).reshape(3)
-    if not np.all(np.isfinite(arr)):
+    x = arr.tolist()  # three floats: checked faster than by numpy
+    if not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    if np.abs(arr).max() > MAX_COORDINATE:
+    if max(abs(x[0]), abs(x[1]), abs(x[2])) > MAX_COORDINATE:
         raise ValueError(f"{name} {arr.tolist()} is outside the supported range "
                          f"(coordinates within +-{MAX_COORDINATE:g})")  # fmt: skip
     return arr
@@ -62,10 +64,10 @@ def positive_length(value: float, name: str) -> float:
 def spanning(vectors: np.ndarray, name: str) -> np.ndarray:
     """Vectors (rows) of lengths in range that are not degenerate (span their dimension)."""
     v = np.asarray(vectors, dtype=np.float64)
-    if not np.all(np.isfinite(v)):
+    if not np.isfinite(v).all():
         raise ValueError(f"{name} must be finite")
-    lengths = np.linalg.norm(v, axis=1)
-    for i, n in enumerate(lengths):
+    lengths = np.sqrt(np.einsum("ij,ij->i", v, v))
+    for i, n in enumerate(lengths.tolist()):
         positive_length(n, f"{name} {i + 1}'s length")
     gram = (v / lengths[:, None]) @ (v / lengths[:, None]).T
     if not np.linalg.det(gram) > 1e-24:
@@ -151,6 +153,7 @@ class Kind:
     key: ClassVar[str]  # its row in kinds.KINDS
     kind: ClassVar[str]  # its name in reports and JSON ("cylinder" for elliptic ones too)
     two_sided: ClassVar[bool] = False  # flat: normals face the ray, compared up to sign
+    own_frame: ClassVar[bool] = False  # its fit chooses a corner in the mesh's own frame
     name: str
 
     # -- parameters ------------------------------------------------------------------
@@ -169,9 +172,11 @@ class Kind:
         return [f"{k}: {_fmt(v)}" for k, v in self.params().items()]
 
     def renamed(self, name: str) -> Kind:
-        from dataclasses import replace
-
-        return replace(self, name=name)
+        """The same primitive under another name (a shallow copy: what it derived from
+        its parameters stays valid, and is not worked again)."""
+        new = copy.copy(self)
+        object.__setattr__(new, "name", name)
+        return new
 
     # -- bounds ----------------------------------------------------------------------
 
@@ -247,6 +252,11 @@ class Kind:
     def curvature_radius(self) -> float:
         """The smallest radius of curvature of its surface (inf for flat faces)."""
         return np.inf
+
+    def as_affine(self) -> Kind:
+        """The same primitive as the affine kind of its family (``kinds.FAMILIES``): a
+        sphere as an ellipsoid, a cylinder as an elliptic one; itself if it is one."""
+        return self
 
     # -- meshes ----------------------------------------------------------------------
 

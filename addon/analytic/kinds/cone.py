@@ -16,6 +16,7 @@ cone crosses the surface there: it hits the apex (part APEX, normal along the ax
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -25,16 +26,27 @@ from ..mesh import (
     Found,
     Mesh,
     NotPrimitive,
+    Unlikely,
     conic_fit,
     levels,
     perpendicular,
     principal_axes,
-    same_angles,
+    ring_angles,
+    rmax,
+    rmin,
+    same_angles_rows,
     unit,
 )
 from ..numerics import first_positive
 from ..pixels import summed
-from .affine import AffineKind, affine_deviation, face_deviation, image_ellipse_of
+from .affine import (
+    AffineKind,
+    affine_deviation,
+    axial_symmetry,
+    face_deviation,
+    image_ellipse_of,
+    radial_bounds,
+)
 from .base import MeshArrays, box_around, positive_length, spanning, transform, vec
 from .cylinder import MAX_SEGMENTS, PARALLEL_AXIS, plane_normal
 from .resolution import Resolution, polygon_triangles
@@ -144,6 +156,10 @@ class Cone(AffineKind):
         """About the axis's midpoint m: a base rim point m - h/2 + e (e in the base's plane,
         |e| at most its largest semi-axis) is within sqrt(|h|^2/4 + |e|^2 + |P h| |e|) of m,
         P the projection onto that plane; the top's rim, s e, nearer still."""
+        return self._sphere
+
+    @cached_property
+    def _sphere(self) -> tuple[np.ndarray, float]:
         h = self.axes[:, 2]
         sec = self.axes[:, :2]
         widest = float(np.linalg.svd(sec, compute_uv=False)[0])
@@ -237,6 +253,22 @@ class Cone(AffineKind):
                 dist.append(np.hypot(s[:, 2] - 1, np.maximum(rho - self.ratio, 0)))
                 normals.append(np.broadcast_to([0.0, 0, 1], s.shape))
         return np.stack(dist, axis=1), np.stack(normals, axis=1)
+
+    @property
+    def singular_normals(self) -> bool:
+        return self.ratio == 0  # the apex
+
+    @classmethod
+    def symmetry(cls, n):
+        return axial_symmetry(n, flip=False)
+
+    def gap_bounds(self, tri, part):
+        parts = ["side"]
+        if self.capped:  # canonical_parts' columns: the side, the base, the top
+            parts.append((0.0, 1.0, (0.0, 0, -1)))
+            if self.ratio > 0:
+                parts.append((1.0, self.ratio, (0.0, 0, 1)))
+        return radial_bounds(tri, part, self.inv, 1 - self.ratio, tuple(parts))
 
     def canonical_contains(self, s):
         if not self.capped:
@@ -340,14 +372,21 @@ def cone_mesh(segments: int, ratio: float, fill: str) -> tuple[np.ndarray, list]
 def _end_normals(mesh: Mesh) -> list[np.ndarray]:
     """Candidate normals of a cone's end planes: the most common face normal (a cap's),
     and the planes of the boundary loops (an open end's rim)."""
-    n = (
-        mesh.normal
-        * np.where(
-            mesh.normal[np.arange(len(mesh.normal)), np.argmax(np.abs(mesh.normal), 1)] < 0, -1, 1
-        )[:, None]
-    )
-    keys, first, counts = np.unique(np.round(n, 6), axis=0, return_index=True, return_counts=True)
-    out = [n[first[np.argmax(counts)]]]
+    n = mesh.normal
+    a = np.abs(n)
+    # Each normal turned so that its largest component (the first of equals) is positive.
+    main = np.where(a[:, 0] >= a[:, 1], np.where(a[:, 0] >= a[:, 2], 0, 2),
+                    np.where(a[:, 1] >= a[:, 2], 1, 2))  # fmt: skip
+    n = n * np.where(n[np.arange(len(n)), main] < 0, -1, 1)[:, None]
+    # The most common normal (to 6 decimals), the first in lexicographic order of equals,
+    # its first face's: as np.unique(axis=0) gives them, by one stable sort.
+    keys = np.round(n, 6)
+    order = np.lexsort((keys[:, 2], keys[:, 1], keys[:, 0]))
+    ks = keys[order]
+    differ = ks[1:] != ks[:-1]
+    starts = np.flatnonzero(np.r_[True, differ[:, 0] | differ[:, 1] | differ[:, 2]])
+    counts = np.diff(np.r_[starts, len(n)])
+    out = [n[order[starts[np.argmax(counts)]]]]
     for loop in mesh.boundary_loops():
         if len(loop) >= 3:
             out.append(plane_normal(mesh.v[loop]))
@@ -357,13 +396,16 @@ def _end_normals(mesh: Mesh) -> list[np.ndarray]:
 def fit_cone(mesh: Mesh) -> Found:
     """The cone the mesh is: rings in parallel end planes (the wider one the base), the
     side's faces between neighbouring rings, all on one affine image of a frustum."""
-    reason = "its vertices are not on a cone's rings"
+    top = mesh.topology
+    if mesh.quick and not (top.closed or len(top.boundary_loops) in (1, 2)):
+        raise Unlikely("its topology is not a cone's")  # _check_canonical's own checks
+    last = NotPrimitive("its vertices are not on a cone's rings")
     for n_end in _end_normals(mesh):
         try:
             return _fit_along(mesh, unit(n_end))
         except NotPrimitive as err:
-            reason = str(err)
-    raise NotPrimitive(reason)
+            last = err  # the reason is the last end plane's (Unlikely: a quick test's)
+    raise last
 
 
 def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
@@ -372,14 +414,14 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
     values, level = levels(h, tol)
     if len(values) < 2:
         raise NotPrimitive("is flat")
-    tri_level = level[mesh.t]
-    cap = np.all(tri_level == tri_level[:, :1], axis=1)
-    side_v = np.unique(mesh.t[~cap])
+    # Every level but the ends' and the apex's holds a ring of >= 3 side vertices.
+    if mesh.quick and len(values) > len(mesh.v) // 3 + 5:
+        raise Unlikely("its vertices lie on too many levels")
+    tl = level[mesh.t]
+    cap = (tl[:, 0] == tl[:, 1]) & (tl[:, 0] == tl[:, 2])
+    side_v = vertices_of(mesh, ~cap)
     u, w = perpendicular(n_end)
-    ends = []
-    for lv in (0, len(values) - 1):
-        ring = side_v[level[side_v] == lv]
-        ends.append(ring)
+    ends = [side_v[level[side_v] == lv] for lv in (0, len(values) - 1)]
     sizes = [np.ptp(mesh.v[r] @ np.stack([u, w], 1), axis=0).max() if len(r) > 1 else 0.0
              for r in ends]  # fmt: skip
     base_i = int(np.argmax(sizes))
@@ -408,48 +450,57 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
     axes = np.stack([a, b, apex - c1], axis=1)
     if abs(np.linalg.det(axes)) < 1e-12 * np.abs(axes).max() ** 3:
         raise NotPrimitive("is degenerate")
-    s = (mesh.v - c1) @ np.linalg.inv(axes).T  # canonical coordinates
-    _check_canonical(Mesh(s, mesh.t), ratio, cap, level, base_i, len(values))
     capped = bool(cap.any())
     shape = Cone("", c1, axes, ratio, capped)
-    segments = len(base)
-    fans = int(np.sum(np.hypot(s[:, 0], s[:, 1]) < ON_SURFACE))
-    fill = "NOTHING" if not capped else ("TRIFAN" if fans > (ratio == 0) else "NGON")
-    detail = {"mesh": "cone", "segments": segments, "fill": fill,
-              "pointed": ratio == 0, "vertices": len(mesh.v)}  # fmt: skip
+    # A linked duplicate's canonical mesh is its own's, when the fits agree.
+    known = mesh.mapped.same_fit(mesh, shape) if mesh.mapped is not None else None
+    if known is not None:
+        detail = known.detail
+    else:
+        s = (mesh.v - c1) @ np.linalg.inv(axes).T  # canonical coordinates
+        _check_canonical(mesh, s, ratio, cap, level, side_v)
+        fans = int(np.sum(np.hypot(s[:, 0], s[:, 1]) < ON_SURFACE))
+        fill = "NOTHING" if not capped else ("TRIFAN" if fans > (ratio == 0) else "NGON")
+        detail = {"mesh": "cone", "segments": len(base), "fill": fill,
+                  "pointed": ratio == 0, "vertices": len(mesh.v)}  # fmt: skip
     return Found(shape, deviation=affine_deviation(mesh, shape), detail=detail)
 
 
-def _check_canonical(canon: Mesh, ratio: float, cap, level, base_i: int, count: int) -> None:
-    """A frustum's mesh in canonical coordinates: NotPrimitive if it is not one."""
-    s = canon.v
+def vertices_of(mesh: Mesh, faces: np.ndarray) -> np.ndarray:
+    """The vertices of the faces selected (sorted, as np.unique gives them)."""
+    used = np.zeros(len(mesh.v), bool)
+    used[mesh.t[faces]] = True
+    return np.flatnonzero(used)
+
+
+def _check_canonical(mesh: Mesh, s: np.ndarray, ratio: float, cap, level, side_v) -> None:
+    """A frustum's mesh in canonical coordinates s: NotPrimitive if it is not one."""
     g = 1 - ratio
     rho = np.hypot(s[:, 0], s[:, 1])
     z = s[:, 2]
     if z.min() < -ON_SURFACE or z.max() > 1 + ON_SURFACE:
         raise NotPrimitive("has vertices beyond its ends")
-    side_v = np.unique(canon.t[~cap])
     apex = (rho < ON_SURFACE) & (np.abs(z - 1) < ON_SURFACE) & (ratio == 0)
     on_side = np.abs(rho - (1 - g * z)) <= ON_SURFACE * 2
     if not np.all(on_side[side_v] | apex[side_v]):
         raise NotPrimitive("its side is not a cone's")
-    cap_v = np.unique(canon.t[cap]) if cap.any() else np.zeros(0, int)
+    cap_v = vertices_of(mesh, cap)
     flat = (np.abs(z[cap_v]) <= ON_SURFACE) | (np.abs(z[cap_v] - 1) <= ON_SURFACE)
     if not flat.all():
         raise NotPrimitive("has faces off its side and off its ends")
-    tri = level[canon.t[~cap]]
-    if np.ptp(tri, axis=1).max() > 1:
+    tri = level[mesh.t[~cap]]
+    if (rmax(tri) - rmin(tri)).max(initial=0) > 1:
         raise NotPrimitive("has side faces across its rings")
-    rings = [v for v in (side_v[(level[side_v] == i) & ~apex[side_v]] for i in range(count))
-             if len(v)]  # fmt: skip
-    ang = [np.sort(np.arctan2(s[r, 1], s[r, 0])) for r in rings]
-    if not all(same_angles(ang[0], x) for x in ang[1:]):
+    ring_v = side_v[~apex[side_v]]  # the rings, level by level (the apex is none)
+    _, ring = np.unique(level[ring_v], return_inverse=True)
+    ang = ring_angles(s[ring_v, :2], ring, ring.max(initial=-1) + 1)
+    if ang is None or not same_angles_rows(ang[0], ang[1:]).all():
         raise NotPrimitive("its rings are not one polygon, aligned")
     if cap.any():
-        canon.check_closed()
+        mesh.check_closed()
     else:
         loops = 1 if ratio == 0 else 2
-        if len(canon.boundary_loops()) != loops:
+        if len(mesh.boundary_loops()) != loops:
             raise NotPrimitive("is open where a cone is not")
 
 

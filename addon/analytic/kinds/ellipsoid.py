@@ -15,11 +15,18 @@ from functools import lru_cache
 import numpy as np
 
 from .. import pixels
-from ..mesh import ON_SURFACE, Found, Mesh, NotPrimitive, perpendicular, unit
+from ..mesh import ON_SURFACE, Found, Mesh, NotPrimitive, perpendicular, rnorm, unit
 from ..numerics import diff_of_squares, dot, first_positive, norm, roots
 from ..pixels import summed
 from ..rays import unit_rows
-from .affine import AffineKind, affine_deviation, face_deviation, image_ellipse_of
+from .affine import (
+    AffineKind,
+    affine_deviation,
+    face_deviation,
+    image_ellipse_of,
+    nearest_rotation,
+    origin_distance,
+)
 from .base import UNIT_CORNERS, MeshArrays, spanning, transform
 from .resolution import Resolution
 from .sphere import (
@@ -116,6 +123,21 @@ class Ellipsoid(AffineKind):
     def canonical_contains(self, s):
         return np.linalg.norm(s, axis=1) < 1
 
+    @classmethod
+    def symmetry(cls, n):
+        return nearest_rotation(n), np.zeros(3)
+
+    def gap_bounds(self, tri, part):
+        """1 - |s| is at most 1 less the triangle's distance from the centre, |s| - 1
+        (convex) largest at a vertex; the stretch |s| / |inv^T s| with |inv^T s| >=
+        w.inv^T s (w: the centroid's inv^T s direction), linear in s."""
+        rho = np.linalg.norm(tri, axis=2)  # (T, 3)
+        a_up = np.maximum(np.maximum(1 - origin_distance(tri), rho.max(axis=1) - 1), 0)
+        w = tri.mean(axis=1) @ self.inv
+        w /= np.maximum(np.linalg.norm(w, axis=1), 1e-300)[:, None]
+        lin = np.einsum("tvi,ti->tv", tri @ self.inv, w).min(axis=1)
+        return a_up, np.where(lin > 0, rho.max(axis=1) / np.where(lin > 0, lin, 1), np.inf)
+
     def offset(self, distance, shell=False) -> Ellipsoid:
         """Scaled about its centre so that every surface point moves at least |distance|:
         the support function changes by (factor - 1) times at least the smallest semi-axis."""
@@ -130,15 +152,18 @@ class Ellipsoid(AffineKind):
     @classmethod
     def fit(cls, mesh: Mesh, local) -> Found:
         c, axes = ellipsoid_fit(mesh.v)
-        inv = np.linalg.inv(axes)
-        canon = Mesh((mesh.v - c) @ inv.T, mesh.t)
-        rho = np.linalg.norm(canon.v, axis=1)
-        if np.abs(rho - 1).max() > ON_SURFACE:
-            raise NotPrimitive("its vertices are not on one ellipsoid")
-        detail = sphere_structure(canon, np.zeros(3))
-        if "axis" in detail:  # the poles' axis in the world
-            detail["axis"] = [float(x) for x in unit(axes @ detail["axis"])]
         shape = Ellipsoid("", c, axes)
+        # A linked duplicate's canonical mesh is its own's, when the fits agree.
+        known = mesh.mapped.same_fit(mesh, shape) if mesh.mapped is not None else None
+        if known is not None:  # its poles' axis, the own mesh's mapped into the world
+            detail, to_world = dict(known.detail), mesh.mapped.matrix[:3, :3]
+        else:
+            canon = mesh.moved((mesh.v - c) @ np.linalg.inv(axes).T)
+            if np.abs(rnorm(canon.v) - 1).max() > ON_SURFACE:
+                raise NotPrimitive("its vertices are not on one ellipsoid")
+            detail, to_world = sphere_structure(canon, np.zeros(3)), axes
+        if "axis" in detail:  # the poles' axis in the world
+            detail["axis"] = [float(x) for x in unit(to_world @ np.asarray(detail["axis"]))]
         return Found(shape, deviation=affine_deviation(mesh, shape), detail=detail)
 
     # -- mesh resolution
