@@ -142,27 +142,32 @@ def _first_must(trace: Trace, tol: Tolerance, other_t: np.ndarray) -> tuple[np.n
     rays, n = trace.rays, len(trace.rays)
     first = np.full(n, np.inf)
     which = np.full(n, -1)
-    inner_shapes = _offset(trace, -(tol.surface + tol.slack), True)
+    shrink, grow = -(tol.surface + tol.slack), tol.outside + tol.slack
     hit = trace.nearest >= 0
     lower = np.full(n, np.inf)
     lower[hit] = trace.hit_t[trace.nearest[hit]]
     if rays.shape is not None and n > SHELL_PASS:
-        lower = np.maximum(lower, nearest_depth(rays, inner_shapes, trace.bounds))
+        lower = np.maximum(lower, nearest_depth(rays, _offset(trace, shrink, True), trace.bounds))
     # Half the slack as margin: the depth pass and the kernels below round differently.
     need = other_t > lower + 0.5 * tol.slack
     if not need.any():
         return first, which
-    inner = Packed(inner_shapes)
-    outer = Packed(_offset(trace, tol.outside + tol.slack, True))
     rows = np.flatnonzero(need)
-    sub = rays.subset(rows)  # culled again on these rays alone, not on all of them
-    for j, k in cull.candidate_rays(sub, trace.shapes, trace.bounds):  # inner within exact
-        if not len(k):
-            continue
+    if trace.cull_codes is not None:  # the trace's own cull decisions, on these rays
+        pairs = cull.candidates_of(trace.cull_codes[rows])
+    else:  # culled again on these rays alone, not on all of them
+        pairs = list(cull.candidate_rays(rays.subset(rows), trace.shapes, trace.bounds))
+    # The shells of the objects these rays may meet (only those: each costs an offset).
+    used = sorted({j for j, _ in pairs})
+    at = {j: i for i, j in enumerate(used)}
+    shapes = [trace.shapes[j] for j in used]
+    inner = Packed([s.offset(float(d), True) for s, d in zip(shapes, shrink[used], strict=True)])
+    outer = Packed([s.offset(float(d), True) for s, d in zip(shapes, grow[used], strict=True)])
+    for j, k in pairs:  # inner within exact
         idx = rows[k]
-        o, d = sub.o_at(k), sub.d_at(k)
-        t_in, _ = intersect_one(inner, j, o, d)
-        t_out, _ = intersect_one(outer, j, o, d)
+        o, d = rays.o_at(idx), rays.d_at(idx)
+        t_in, _ = intersect_one(inner, at[j], o, d)
+        t_out, _ = intersect_one(outer, at[j], o, d)
         must = np.where(np.isfinite(t_in), np.maximum(t_in, t_out), np.inf)
         must = rays.clip(idx, must)  # a ray that ends first need not meet it
         better = must < first[idx]

@@ -291,5 +291,22 @@ def build_report(
 
 def write_json(path: str | os.PathLike, data: dict, what: str = "report") -> None:
     """Write atomically: a reader never sees half a report, a failure leaves no file."""
-    text = json.dumps(data, indent=1, allow_nan=False) + "\n"
+    text = dumps(data) + "\n"
     write_bytes(path, text.encode("utf-8"), what)
+
+
+def dumps(value, depth: int = 0, levels: int = 2) -> str:
+    """JSON with one line per key and per entry of the top ``levels`` (a listed ray, an
+    object), each line by the C encoder: ``indent`` would take Python's, ten times slower."""
+    if depth < levels and isinstance(value, (dict, list)) and value:
+        pad = " " * (depth + 1)
+        if isinstance(value, dict):
+            items = [
+                f"{pad}{json.dumps(k)}: {dumps(v, depth + 1, levels)}" for k, v in value.items()
+            ]
+            open_, close = "{", "}"
+        else:
+            items = [pad + dumps(v, depth + 1, levels) for v in value]
+            open_, close = "[", "]"
+        return open_ + "\n" + ",\n".join(items) + "\n" + " " * depth + close
+    return json.dumps(value, allow_nan=False)

@@ -28,8 +28,7 @@ def assess(obj: SceneObject, gap: float | None, normal_deg: float | None):
            "triangles": None, "target": None, "needed": None, "reason": None}  # fmt: skip
     detail = obj.detail or {}
     try:
-        now = obj.shape.resolution_now(detail)
-        out["triangles"] = now.triangles if now is not None else None
+        out["triangles"] = obj.shape.triangles_now(detail)
         if gap is None and normal_deg is None:
             out["reason"] = "no target given"
             return out, None

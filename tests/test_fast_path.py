@@ -274,3 +274,22 @@ def test_a_tie_goes_to_the_lower_index(threads):
     assert np.all(h.obj[hit] == 0)  # the lower index wins it
     simple = trace(explicit(rays), [small, tall], complete=True)
     assert np.array_equal(simple.hit_obj[simple.nearest[on_small]], np.zeros(on_small.sum()))
+
+
+def test_the_code_matrix_is_each_objects_own_cull(rng):
+    """code_matrix tests every object at once on rays that are not parallel: the codes of
+    cull_codes object by object, bit for bit, and the candidates read off it are theirs."""
+    from addon.analytic.cull import candidate_rays, candidates_of, cull_codes
+    from addon.analytic.rays import make_rays
+
+    shapes = random_shapes(rng, 300, ALL_KINDS)
+    origins = rng.normal(size=(700, 3)) * 4
+    for o in (origins, origins[0]):  # rays of their own origins, and of one shared origin
+        rays = make_rays(o, rng.normal(size=(700, 3)))
+        assert not rays.parallel
+        codes = code_matrix(rays, shapes, "tight")
+        own = np.stack([cull_codes(rays, s, "tight") for s in shapes], axis=1)
+        assert np.array_equal(codes, own)
+        assert 0 < (codes == 0).sum() < codes.size // 2  # both outcomes occur
+        read = {(j, int(i)) for j, idx in candidates_of(codes) for i in idx}
+        assert read == {(j, int(i)) for j, idx in candidate_rays(rays, shapes) for i in idx}

@@ -94,6 +94,10 @@ def test_the_formula_gives_each_recognised_mesh_its_measured_deviation(empty_sce
     for obj in recognise_scene(empty_scene, layer.depsgraph, layer):
         assert obj.shape is not None, obj.reason
         now = obj.shape.resolution_now(obj.detail)
+        # The triangles the report gives: those Blender's mesh has (flat kinds: none given).
+        mesh = bpy.data.objects[obj.name].data
+        blender = sum(len(p.vertices) - 2 for p in mesh.polygons) if now is not None else None
+        assert obj.shape.triangles_now(obj.detail) == blender, obj.name
         if now is None:  # flat faces: exact at any resolution, nothing to choose
             assert obj.kind in ("box", "plane") and obj.deviation.surface == 0
             with pytest.raises(NoResolution, match="exact surface"):

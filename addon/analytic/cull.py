@@ -150,6 +150,43 @@ def candidate_rays(
 def code_matrix(rays: Rays, shapes: list[Shape], bounds: Bounds = "tight") -> np.ndarray:
     """(n_rays, n_objects) cull codes of every pair (for reports on few rays)."""
     codes = np.zeros((len(rays), len(shapes)), np.int8)
+    if not rays.parallel:  # one test, the bounding sphere's: all objects at once
+        spheres = [s.bounding_sphere() for s in shapes]
+        centres = np.array([c for c, _ in spheres], dtype=np.float64).reshape(-1, 3)
+        radii = np.array([r for _, r in spheres], dtype=np.float64)
+        step = max(1, MATRIX_PAIRS // max(len(rays), 1))
+        for lo in range(0, len(shapes), step):
+            hi = min(lo + step, len(shapes))
+            codes[:, lo:hi] = sphere_codes(rays.o, rays.d, centres[lo:hi], radii[lo:hi])
+        return codes
     for j, shape in enumerate(shapes):
         codes[:, j] = cull_codes(rays, shape, bounds)
     return codes
+
+
+# Pairs a slab of code_matrix works on at once (each a few vectors of doubles).
+MATRIX_PAIRS = 1 << 18
+
+
+def sphere_codes(o: np.ndarray, d: np.ndarray, centres: np.ndarray, radii: np.ndarray):
+    """codes_at()'s bounding-sphere test of rays (3, n) or shared (3, 1) against spheres
+    (k, 3), (k,): (n, k) codes, the same arithmetic pair by pair."""
+    m = centres.T[:, None, :] - o[:, :, None]  # (3, n, k): C - S
+    dk = d[:, :, None]
+    mu = dot(m, dk)
+    perp = m - mu * dk
+    r2 = radii * radii
+    shape = (max(o.shape[1], d.shape[1]), len(radii))
+    codes = np.zeros(shape, np.int8)
+    codes[np.broadcast_to(dot(perp, perp) >= r2, shape)] = BOUNDING_SPHERE
+    outside = np.broadcast_to(dot(m, m) >= r2, shape)
+    codes[(codes == 0) & outside & np.broadcast_to(mu <= 0, shape)] = BEHIND
+    return codes
+
+
+def candidates_of(codes: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """candidate_rays() read off a code matrix: (object, its candidate rays) in object order."""
+    obj, ray = np.nonzero(codes.T == CANDIDATE)  # object-major, rays increasing
+    cuts = np.flatnonzero(np.diff(obj)) + 1
+    objs, rays = np.split(obj, cuts), np.split(ray, cuts)
+    return [(int(o[0]), r) for o, r in zip(objs, rays, strict=True) if len(o)]

@@ -157,7 +157,12 @@ def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool,
     t0 = clock()
     n, m = len(rays), len(shapes)
     codes = cull.code_matrix(rays, shapes, bounds) if keep_codes else None
-    found = list(cull.candidate_rays(rays, shapes, bounds))
+    found = (
+        cull.candidates_of(codes)
+        if codes is not None
+        else cull.candidate_rays(rays, shapes, bounds)
+    )
+    found = list(found)
     pair_ray = np.concatenate([idx for _, idx in found] + [np.zeros(0, int)])
     pair_obj = np.concatenate([np.full(len(idx), j) for j, idx in found] + [np.zeros(0, int)])
     t1 = clock()

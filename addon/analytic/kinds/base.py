@@ -292,6 +292,12 @@ class Kind:
         describe that mesh)."""
         return None
 
+    def triangles_now(self, detail: dict) -> int | None:
+        """The triangles of the mesh it was read from (``resolution_now``'s, without its
+        deviation where that costs a face-by-face pass)."""
+        now = self.resolution_now(detail)
+        return now.triangles if now is not None else None
+
     def resolution_for(
         self, gap: float | None, normal_deg: float | None, detail: dict | None
     ) -> Resolution:

@@ -185,6 +185,11 @@ class Ellipsoid(AffineKind):
             return self.uv_resolution(detail["segments"], detail["rings"], detail)
         return None
 
+    def triangles_now(self, detail):
+        if detail.get("mesh") in ("ico_sphere", "uv_sphere"):  # the sphere's, mapped
+            return UNIT.triangles_now(detail)
+        return None
+
     def uv_resolution(self, segments: int, rings: int, detail: dict) -> Resolution:
         """A UV sphere under the ellipsoid's map, its poles where the mesh read had them:
         each face's canonical gap and normals mapped to the world (``face_deviation``)."""
