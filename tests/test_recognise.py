@@ -78,6 +78,7 @@ def test_cylinders_of_every_cap_fill_and_vertex_count(empty_scene, fill, segment
         ("uv", (8, 5)),
         ("uv", (64, 32)),
         ("uv", (200, 100)),
+        ("uv", (512, 256)),  # its first rings lie within the weld tolerance of the poles
         ("ico", 1),
         ("ico", 3),
         ("ico", 6),
@@ -98,6 +99,8 @@ def test_uv_and_ico_spheres_of_any_resolution(empty_scene, kind, res):
     # Blender's vertices are off the ideal sphere by up to ~1e-5 for a 1-subdivision ico.
     assert found.shape.radius == pytest.approx(radius * abs(s), rel=2e-5)
     assert 0 < found.deviation.surface < found.shape.radius
+    if kind == "uv":
+        assert (found.detail["segments"], found.detail["rings"]) == res
 
 
 def test_cubes_under_rotation_nonuniform_scale_and_shear(empty_scene):

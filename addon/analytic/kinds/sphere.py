@@ -276,14 +276,24 @@ def uv_structure(mesh: Mesh, c: np.ndarray) -> tuple[np.ndarray, int, int] | Non
         segments = int(fans[p])
         if fans[q] != segments or segments < 3:
             continue
-        values, level = levels(rel @ k, tol)
+        # Rings by latitude as arc length: heights crowd at the poles (the first ring of
+        # 256 lies 7.5e-5 of the radius below its pole), arcs are evenly spaced.
+        height = rel @ k
+        across = rnorm(rel - height[:, None] * k)
+        values, level = levels(np.arctan2(across, height) * rnorm(rel).mean(), tol)
         counts = np.bincount(level)
         if counts[0] != 1 or counts[-1] != 1 or np.any(counts[1:-1] != segments):
             continue
         u, w = perpendicular(k)
         ring = (level > 0) & (level < len(values) - 1)
-        ang = ring_angles(np.stack([rel[ring] @ u, rel[ring] @ w], axis=1), level[ring] - 1,
-                          len(values) - 2)  # fmt: skip
+        # Each ring's angles about its own centre: the axis through the poles is tilted by
+        # their rounding (Blender's far pole sits 5e-6 off at 512 segments), which turns
+        # the angles of the small rings next to the poles by as much as 1e-4.
+        flat = np.stack([rel[ring] @ u, rel[ring] @ w], axis=1)
+        which = level[ring] - 1
+        per = np.maximum(np.bincount(which), 1)[:, None]
+        mid = np.stack([np.bincount(which, flat[:, i]) for i in (0, 1)], axis=1) / per
+        ang = ring_angles(flat - mid[which], which, len(values) - 2)
         if ang is None:
             continue
         regular = np.abs(np.diff(ang[0]) - 2 * np.pi / segments).max(initial=0) <= ON_SURFACE
