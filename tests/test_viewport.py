@@ -408,4 +408,14 @@ def test_bake_colours_the_heat_in_steps_of_the_legend(empty_scene):
     step = np.clip(((overlay.markers.value[heat] - lo) / (hi - lo) * HEAT_STEPS).astype(int),
                    0, HEAT_STEPS - 1)  # fmt: skip
     np.testing.assert_array_equal(index[::20], 2 + step)  # 20 faces a marker
+    # Each marker a closed icosahedron about its hit point, sized as the overlay says.
+    mesh = markers.data
+    assert not mesh.validate()  # nothing to fix
+    assert (len(mesh.vertices), len(mesh.edges)) == (12 * len(heat), 30 * len(heat))
+    co = np.empty(3 * len(mesh.vertices), np.float32)
+    mesh.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 12, 3).astype(np.float64)
+    world = np.array(markers.matrix_world)
+    centre = co.mean(axis=1) @ world[:3, :3].T + world[:3, 3]
+    np.testing.assert_allclose(centre, overlay.markers.at, atol=1e-5)
     assert step.min() == 0 and step.max() == HEAT_STEPS - 1  # the legend's whole range

@@ -120,8 +120,16 @@ def _markers_mesh(name: str, points, style: np.ndarray, scale: float) -> bpy.typ
     if len(points):
         sized = replace(points, radius=points.radius * scale)
         verts, tris = marker_mesh(sized)
-        mesh.from_pydata(verts.tolist(), [], tris.tolist())
+        # By foreach_set, not from_pydata: its lists of a million triangles took seconds.
+        mesh.vertices.add(len(verts))
+        mesh.vertices.foreach_set("co", verts.astype(np.float32).ravel())
+        mesh.loops.add(3 * len(tris))
+        mesh.loops.foreach_set("vertex_index", tris.astype(np.int32).ravel())
+        mesh.polygons.add(len(tris))
+        mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * len(tris), 3, dtype=np.int32))
         mesh.polygons.foreach_set("material_index", np.repeat(style.astype(np.int32), 20))
+        mesh.update(calc_edges=True)
+        return mesh
     mesh.update()
     return mesh
 
