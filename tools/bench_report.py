@@ -63,7 +63,7 @@ def user_section(u: dict) -> list[str]:
         )
 
     # JSON made the sizes' keys strings: numbers again (named keys, as report_mb's, stay).
-    g = {k: ({int(a) if a.isdigit() else a: b for a, b in v.items()} if isinstance(v, dict) else v)
+    g = {k: ({int(a) if str(a).isdigit() else a: b for a, b in v.items()} if isinstance(v, dict) else v)
          for k, v in g.items()}  # fmt: skip
     row("`validate --stride 64 --compare none`", lambda x: x["stride64"]["median_s"])
     row("`validate --compare none`, Full HD", lambda x: x["none"]["median_s"])
