@@ -34,7 +34,11 @@ def user_section(u: dict) -> list[str]:
         "imported, the file opened, recognised, cast, compared, the report written), on "
         "Full-HD perspective frames of the bench's scenes of every kind (32-segment "
         f"meshes); the median of {u['repeats']} runs. *Beyond a stride-64 run*: less the "
-        "same file's stride-64 run, the fixed cost of starting Blender and reading the file.",
+        "same file's stride-64 run, the fixed cost of starting Blender and reading the file."
+        + (f" Measured {u['measured']}." if u.get("measured") else "")
+        + " On this shared 2-core virtual machine whole commands vary by up to a second or"
+        " two between runs of the bench (a cold process's page faults most of all): a"
+        " difference of two medians, as *beyond a stride-64 run*, can even come out negative.",
         "",
         f"| | {cols} | goal |",
         "| --- | " + " | ".join("---" for _ in counts) + " | --- |",
@@ -63,8 +67,10 @@ def user_section(u: dict) -> list[str]:
         )
 
     # JSON made the sizes' keys strings: numbers again (named keys, as report_mb's, stay).
-    g = {k: ({int(a) if str(a).isdigit() else a: b for a, b in v.items()} if isinstance(v, dict) else v)
-         for k, v in g.items()}  # fmt: skip
+    def keyed(v):
+        return {int(a) if str(a).isdigit() else a: b for a, b in v.items()}
+
+    g = {k: keyed(v) if isinstance(v, dict) else v for k, v in g.items()}
     row("`validate --stride 64 --compare none`", lambda x: x["stride64"]["median_s"])
     row("`validate --compare none`, Full HD", lambda x: x["none"]["median_s"])
     row("… beyond a stride-64 run", lambda x: x["none_beyond_s"], goal("none_beyond"))
@@ -95,6 +101,11 @@ def user_section(u: dict) -> list[str]:
         _met(sizes[n]["cold_frame"]["ratio"] <= 1.5) for n in counts), unit="×")  # fmt: skip
     row("disagreements on the frame (BVH)", lambda x: x["bvh"]["summary"]["disagreements"],
         digits=6, unit="")  # fmt: skip
+    row("BVH against Scene.ray_cast, stride 16: largest count gap, % of the rays",
+        lambda x: 100 * max(x["engine_gap"].values()), "≤ 0.1 % " + " ".join(
+            _met(max(sizes[n]["engine_gap"].values()) <= 0.001
+                 and sizes[n]["engine_same_verdict"]) for n in counts if "engine_gap" in sizes[n]),
+        unit=" %")  # fmt: skip
     lines.append("")
     small, large = sizes.get("100"), sizes.get("1000")
     if small and large:

@@ -40,6 +40,12 @@ GOALS = {
 }
 
 
+# The summary counts the BVH engine must give as Scene.ray_cast does (within 0.1% of the
+# rays), with the same verdict.
+ENGINE_COUNTS = ("ray_cast_hits", "disagreements", "silhouette", "occluded")
+AGREEMENT = 0.001
+
+
 def env() -> dict:
     return dict(os.environ, PYTHONPATH=str(ROOT))
 
@@ -71,8 +77,7 @@ def validate(path: Path, report: Path, *extra: str, repeats: int = REPEATS) -> d
     data = json.loads(report.read_text())
     out["report_mb"] = report.stat().st_size / 1e6
     out["timings_s"] = data["timings_s"]
-    out["summary"] = {k: data["summary"].get(k) for k in
-                      ("rays", "hits", "ray_cast_hits", "disagreements", "status")}  # fmt: skip
+    out["summary"] = {k: data["summary"].get(k) for k in ENGINE_COUNTS + ("rays", "hits", "status")}
     return out
 
 
@@ -178,11 +183,17 @@ def run(folder: Path, counts=(100, 1000), big: int = 10_000) -> dict:
             "ray_cast_16": validate(
                 path, r, "--stride", "16", "--compare", "ray_cast", repeats=1
             ),  # fmt: skip
+            # The same rays by the BVH engine: its counts against Scene.ray_cast's.
+            "bvh_16": validate(path, r, "--stride", "16", "--compare", "bvh", repeats=1),
             "cast": cast_in_blender(path, folder),
             "cold_frame": cold_frame(n),
         }
         rc = row["ray_cast_16"]
         row["ray_cast_frame_s"] = rc["timings_s"]["ray_cast"] / rc["summary"]["rays"] * 1920 * 1080
+        fast = row["bvh_16"]["summary"]
+        row["engine_gap"] = {k: abs(fast[k] - rc["summary"][k]) / rc["summary"]["rays"]
+                             for k in ENGINE_COUNTS}  # fmt: skip
+        row["engine_same_verdict"] = fast["status"] == rc["summary"]["status"]
         base = row["stride64"]["median_s"]
         row["none_beyond_s"] = row["none"]["median_s"] - base
         row["bvh_beyond_s"] = row["bvh"]["median_s"] - base
