@@ -129,3 +129,34 @@ def test_a_zero_scale_camera_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "zero scale" in err[0], err
     assert not (tmp_path / "r.json").exists()
+
+
+@pytest.mark.parametrize("fractions", [(0.2, 0.85, 0.1, 0.7), (0.7, 0.9, 0.0, 1.0),
+                                       (0.13, 0.71, 0.21, 0.83)])  # fmt: skip
+def test_the_border_covers_the_pixels_blender_renders(fractions):
+    """The border's pixels, rounded as Blender rounds them (0.7 of 90 rows is 63 in its
+    single precision, 62 in double): a plane filling the frame renders exactly there."""
+    from addon.blender.camera import border_window
+
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    bpy.ops.mesh.primitive_plane_add(size=100)
+    data = bpy.data.cameras.new("Cam")
+    data.type, data.ortho_scale = "ORTHO", 10
+    cam = bpy.data.objects.new("Cam", data)
+    scene.collection.objects.link(cam)
+    cam.location = (0, 0, 10)
+    scene.camera = cam
+    r = scene.render
+    r.resolution_x, r.resolution_y, r.resolution_percentage = 160, 90, 100
+    r.use_border = True
+    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = fractions
+    window = border_window(scene, (160, 90))
+    rows, cols = np.nonzero(render_mask(scene)[::-1])  # row 0 at the bottom, as Blender counts
+    assert window["x"] == [cols.min(), cols.max() + 1]
+    assert window["y"] == [rows.min(), rows.max() + 1]
+    r.use_crop_to_border = True
+    x0, x1 = window["x"]
+    y0, y1 = window["y"]
+    assert render_mask(scene).shape == (y1 - y0, x1 - x0)

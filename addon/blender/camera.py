@@ -76,9 +76,14 @@ def border_window(scene: bpy.types.Scene, size: tuple[int, int]) -> dict | None:
     if not r.use_border:
         return None
     width, height = size
-    # Blender truncates border * size to whole pixels (render_init_from_main).
-    x0, x1 = int(r.border_min_x * width), int(r.border_max_x * width)
-    y0, y1 = int(r.border_min_y * height), int(r.border_max_y * height)
+    # Blender truncates border * size to whole pixels (render_init_from_main), the product
+    # in single precision as its C code forms it (float * int): 0.7 * 90 is 63 there, 62.99..
+    # in double.
+    def pixel(fraction: float, count: int) -> int:
+        return int(np.float32(fraction) * np.float32(count))
+
+    x0, x1 = pixel(r.border_min_x, width), pixel(r.border_max_x, width)
+    y0, y1 = pixel(r.border_min_y, height), pixel(r.border_max_y, height)
     if (x0, x1, y0, y1) == (0, width, 0, height):
         return None
     return {"x": [x0, x1], "y": [y0, y1], "crop": bool(r.use_crop_to_border)}
