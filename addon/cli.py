@@ -358,7 +358,7 @@ def _verdict(args, status: int) -> int:
 
 
 # Warnings said on stderr too (with --quiet as well): what a pipeline must not miss.
-SAID = ("nothing to check", "--camera auto", "snapshot:")
+SAID = ("nothing to check", "--camera auto", "snapshot:", "viewport and render differ:")
 
 
 def _warn(report: dict) -> None:

@@ -72,7 +72,9 @@ def test_junit_counts_and_cases_match_the_summary(batch):
             assert [type(r) for r in results] == [Error] and results[0].message == entry["reason"]
         elif entry["status"] == "skipped":
             assert [type(r) for r in results] == [Skipped]
-            assert results[0].message.startswith("nothing to check: no sphere, cylinder or cube")
+            assert results[0].message.startswith(
+                "nothing to check: no primitive (a sphere, ellipsoid"
+            )
         else:
             assert [type(r) for r in results] == [Failure]
             message = results[0].message

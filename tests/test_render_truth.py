@@ -104,6 +104,7 @@ def test_hit_mask_is_blenders_render(tmp_path, case):
     assert truth.sum() > 20 and off_silhouette == 0 and differ <= 0.01 * truth.size, (
         case, int(truth.sum()), int(ours.sum()), differ, off_silhouette)  # fmt: skip
     assert result["summary"]["hits"] == ours.sum()
+    assert not [w for w in result["warnings"] if w.startswith("viewport and render differ")]
     data = bpy.data.cameras[0]
     assert result["source"]["camera"]["clip"] == [data.clip_start, data.clip_end]
 
@@ -160,3 +161,38 @@ def test_the_border_covers_the_pixels_blender_renders(fractions):
     x0, x1 = window["x"]
     y0, y1 = window["y"]
     assert render_mask(scene).shape == (y1 - y0, x1 - x0)
+
+
+def test_what_the_render_sees_otherwise_is_said(tmp_path, capsys):
+    """Objects the render evaluates or shows otherwise than the viewport (which the check,
+    like Scene.ray_cast, follows) get a warning each, in the report and on stderr; and
+    the render does differ there, so the warning is due."""
+    primitives_scene("PERSP")
+    objects = bpy.context.scene.objects
+    cube = next(o for o in objects if o.name.startswith("Cube"))
+    sub = cube.modifiers.new("Smooth", "SUBSURF")
+    sub.levels, sub.render_levels = 0, 3
+    sphere = next(o for o in objects if o.name.startswith("Sphere"))
+    sphere.hide_render = True
+    bpy.ops.mesh.primitive_circle_add(vertices=3, radius=1.5, location=(0, 0, 0))
+    ring = bpy.context.object
+    bpy.ops.mesh.primitive_ico_sphere_add(radius=0.2, location=(0, 0, 0))
+    bpy.context.object.parent = ring
+    ring.instance_type = "VERTS"
+    cube, sphere, ring = cube.name, sphere.name, ring.name  # validate opens the file anew
+    path = tmp_path / "scene.blend"
+    save_copy(path)
+    code = main(["validate", str(path), "--images", str(tmp_path / "maps"),
+                 "--report", str(tmp_path / "r.json"), "--quiet"])  # fmt: skip
+    assert code == 0
+    said = [w for w in json.loads((tmp_path / "r.json").read_text())["warnings"]
+            if w.startswith("viewport and render differ:")]  # fmt: skip
+    assert len(said) == 3, said
+    assert any(cube in w and "levels 0 in the viewport, 3 in renders" in w for w in said)
+    assert any(sphere in w and "hidden in renders" in w for w in said)
+    assert any(ring in w and "bvh engine does not see" in w for w in said)
+    assert len([x for x in capsys.readouterr().err.splitlines() if "render differ" in x]) == 3
+    ours = read_png(tmp_path / "maps" / "scene" / "hit_mask.png")[::-1, :, 0] > 0.5
+    open_blend(path)
+    _, off_silhouette = mismatch(ours, render_mask(bpy.context.scene))
+    assert off_silhouette > 0  # the render does see it otherwise

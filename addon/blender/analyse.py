@@ -10,12 +10,14 @@ import bpy
 
 from ..analytic.kinds import Bounds
 from ..analytic.rays import Rays
+from ..analytic.recognise import NAMES
 from ..analytic.tracer import Trace, trace
 from ..compare import Comparison, compare, tolerance
 from ..model import SceneObject, supported
 from .raycast import iter_scene_ray_cast
 from .raycast_nodes import nodes_ray_cast
 from .recognise import recognise_scene
+from .render_settings import render_differences
 
 # Blender's own answer, by engine (``--compare``): Scene.ray_cast itself, one ray a call,
 # or Blender's BVH ray casting over every ray at once (the Geometry Nodes Raycast node).
@@ -74,8 +76,9 @@ def analysis_steps(
         timings[compare_with] = other.seconds
         timings["compare"] = clock() - t2
     timings["total"] = clock() - t0
-    return Analysis(objects, result, comparison, bpy.app.version_string, timings,
-                    notes + origin_warnings(result), compare_with)  # fmt: skip
+    warnings = notes + origin_warnings(result) + render_differences(scene, view_layer, compare_with)
+    return Analysis(objects, result, comparison, bpy.app.version_string, timings, warnings,
+                    compare_with)  # fmt: skip
 
 
 def nothing_to_check(scene: bpy.types.Scene, objects: list[SceneObject]) -> str:
@@ -84,7 +87,7 @@ def nothing_to_check(scene: bpy.types.Scene, objects: list[SceneObject]) -> str:
         return f"nothing to check: scene {scene.name!r} has no objects with a surface"
     names = ", ".join(o.name for o in objects[:5]) + (", ..." if len(objects) > 5 else "")
     return (
-        f"nothing to check: no sphere, cylinder or cube among the {len(objects)} objects "
+        f"nothing to check: no primitive ({NAMES}) among the {len(objects)} objects "
         f"of scene {scene.name!r} ({names})"
     )
 

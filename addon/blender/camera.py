@@ -76,6 +76,7 @@ def border_window(scene: bpy.types.Scene, size: tuple[int, int]) -> dict | None:
     if not r.use_border:
         return None
     width, height = size
+
     # Blender truncates border * size to whole pixels (render_init_from_main), the product
     # in single precision as its C code forms it (float * int): 0.7 * 90 is 63 there, 62.99..
     # in double.
