@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import resource
 import subprocess
 import sys
@@ -24,6 +22,7 @@ sys.path.insert(0, str(ROOT))
 
 import bpy  # noqa: E402
 from bench_scenes import camera, primitives  # noqa: E402
+from machine import machine as machine_basics  # noqa: E402
 from mathutils import Vector  # noqa: E402
 from mathutils.bvhtree import BVHTree  # noqa: E402
 
@@ -376,20 +375,12 @@ def mesh_sweep(segments: list[int], rays_per: int = 20000) -> list:
 
 
 def machine() -> dict:
-    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
-                if line.startswith("model name")), platform.processor())  # fmt: skip
-    mem = next((int(line.split()[1]) for line in open("/proc/meminfo")
-                if line.startswith("MemTotal")), 0)  # fmt: skip
     o3d = None
     if BENCH_PY.exists():
         o3d = subprocess.run([str(BENCH_PY), "-c", "import open3d; print(open3d.__version__)"],
                              capture_output=True, text=True).stdout.strip() or None  # fmt: skip
-    return {
-        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-        "cpu": cpu, "cores": os.cpu_count(), "memory_gb": round(mem / 2**20, 1),
-        "os": platform.platform(), "python": platform.python_version(),
-        "numpy": np.__version__, "bpy": bpy.app.version_string, "open3d": o3d,
-    }  # fmt: skip
+    return machine_basics() | {"numpy": np.__version__, "bpy": bpy.app.version_string,
+                               "open3d": o3d}  # fmt: skip
 
 
 def main() -> None:

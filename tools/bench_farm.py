@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -35,6 +34,7 @@ from helpers.farm import (  # noqa: E402
     python_cli,
     run_job,
 )
+from machine import machine as machine_basics  # noqa: E402
 
 FILES, STRIDE, REPEATS = 40, "2", 5
 GOAL_RATIO = 1.5  # Dask's wall time at most this many times --jobs 2's
@@ -64,15 +64,8 @@ def ratio(runs: list[float], reference: list[float]) -> float:
 
 
 def machine() -> dict:
-    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
-                if line.startswith("model name")), platform.processor())  # fmt: skip
-    mem = next((int(line.split()[1]) for line in open("/proc/meminfo")
-                if line.startswith("MemTotal")), 0)  # fmt: skip
     node_version = subprocess.run([node(), "--version"], capture_output=True, text=True)
-    return {
-        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-        "cpu": cpu, "cores": os.cpu_count(), "memory_gb": round(mem / 2**20, 1),
-        "os": platform.platform(), "python": platform.python_version(),
+    return machine_basics() | {
         "bpy": version("bpy"), "dask": version("dask"), "distributed": version("distributed"),
         "node": node_version.stdout.strip(), "load_average": os.getloadavg(),
     }  # fmt: skip

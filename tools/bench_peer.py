@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import statistics
 import subprocess
 import sys
@@ -37,6 +36,7 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests"), str(ROOT / "tools")]
 import mpmath as mp  # noqa: E402
 from bench_scenes import ALL_KINDS, SEED_KINDS, camera, primitives  # noqa: E402
 from helpers.reference import hit  # noqa: E402
+from machine import machine as machine_basics  # noqa: E402
 
 from addon.analytic import workers  # noqa: E402
 from addon.analytic.kinds import (  # noqa: E402
@@ -378,16 +378,7 @@ def load_now() -> dict:
 
 
 def machine() -> dict:
-    cpu = next((line.split(":", 1)[1].strip() for line in open("/proc/cpuinfo")
-                if line.startswith("model name")), platform.processor())  # fmt: skip
-    mem = next((int(line.split()[1]) for line in open("/proc/meminfo")
-                if line.startswith("MemTotal")), 0)  # fmt: skip
-    return {
-        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-        "cpu": cpu, "cores": os.cpu_count(), "memory_gb": round(mem / 2**20, 1),
-        "os": platform.platform(), "python": platform.python_version(),
-        "numpy": np.__version__, "mpmath": mp.__version__,
-    }  # fmt: skip
+    return machine_basics() | {"numpy": np.__version__, "mpmath": mp.__version__}
 
 
 def main() -> None:
