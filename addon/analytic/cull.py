@@ -90,9 +90,9 @@ def cull_codes(
 def codes_at(rays: Rays, shape: Shape, bounds: Bounds, o, d, size: tuple) -> np.ndarray:
     """cull_codes() for rays given as component-major arrays (3, *size), or shared (3, 1...)
     (a camera frame's block of pixels is (3, rows, cols))."""
-    codes = np.zeros(size, dtype=np.int8)
     col = (3,) + (1,) * len(size)  # a vector broadcast over the rays
     if rays.parallel:
+        codes = np.zeros(size, dtype=np.int8)
         u, v, w = rays.basis
         pix = np.broadcast_to(rays.image_xy(o), (2, *size))
         codes[outside_rect(pix, rect(shape, u, v, bounds))] = RECT
@@ -108,11 +108,16 @@ def codes_at(rays: Rays, shape: Shape, bounds: Bounds, o, d, size: tuple) -> np.
         codes[(codes == 0) & (ahead <= dot(o, w.reshape(col)))] = BEHIND
         return codes
     centre, radius = shape.bounding_sphere()
-    m = centre.reshape(col) - o  # C - S
+    return sphere_test(centre.reshape(col) - o, d, radius * radius, size)
+
+
+def sphere_test(m: np.ndarray, d: np.ndarray, r2, size: tuple) -> np.ndarray:
+    """The seed's Q4 test, codes of ``size``: m = C - S and unit d component-major (any
+    shapes broadcasting to (3, *size)), r2 the squared radius (or radii)."""
+    codes = np.zeros(size, dtype=np.int8)
     mu = dot(m, d)
     # |C - S - mu d|^2 rather than |C - S|^2 - mu^2: no cancellation far from the origin.
     perp = m - mu * d
-    r2 = radius * radius
     codes[np.broadcast_to(dot(perp, perp) >= r2, size)] = BOUNDING_SPHERE
     outside = np.broadcast_to(dot(m, m) >= r2, size)
     codes[(codes == 0) & outside & np.broadcast_to(mu <= 0, size)] = BEHIND
@@ -171,22 +176,13 @@ MATRIX_PAIRS = 1 << 18
 def sphere_codes(o: np.ndarray, d: np.ndarray, centres: np.ndarray, radii: np.ndarray):
     """codes_at()'s bounding-sphere test of rays (3, n) or shared (3, 1) against spheres
     (k, 3), (k,): (n, k) codes, the same arithmetic pair by pair."""
-    m = centres.T[:, None, :] - o[:, :, None]  # (3, n, k): C - S
-    dk = d[:, :, None]
-    mu = dot(m, dk)
-    perp = m - mu * dk
-    r2 = radii * radii
-    shape = (max(o.shape[1], d.shape[1]), len(radii))
-    codes = np.zeros(shape, np.int8)
-    codes[np.broadcast_to(dot(perp, perp) >= r2, shape)] = BOUNDING_SPHERE
-    outside = np.broadcast_to(dot(m, m) >= r2, shape)
-    codes[(codes == 0) & outside & np.broadcast_to(mu <= 0, shape)] = BEHIND
-    return codes
+    size = (max(o.shape[1], d.shape[1]), len(radii))
+    return sphere_test(centres.T[:, None, :] - o[:, :, None], d[:, :, None], radii * radii, size)
 
 
 def candidates_of(codes: np.ndarray) -> list[tuple[int, np.ndarray]]:
     """candidate_rays() read off a code matrix: (object, its candidate rays) in object order."""
     obj, ray = np.nonzero(codes.T == CANDIDATE)  # object-major, rays increasing
     cuts = np.flatnonzero(np.diff(obj)) + 1
-    objs, rays = np.split(obj, cuts), np.split(ray, cuts)
-    return [(int(o[0]), r) for o, r in zip(objs, rays, strict=True) if len(o)]
+    objs, idx = np.split(obj, cuts), np.split(ray, cuts)
+    return [(int(o[0]), r) for o, r in zip(objs, idx, strict=True) if len(o)]
