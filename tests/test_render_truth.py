@@ -174,12 +174,14 @@ def test_what_the_render_sees_otherwise_is_said(tmp_path, capsys):
     sub.levels, sub.render_levels = 0, 3
     sphere = next(o for o in objects if o.name.startswith("Sphere"))
     sphere.hide_render = True
+    tube = next(o for o in objects if o.name.startswith("Cylinder"))
+    tube.hide_set(True)  # the eye: the viewport only, a render shows it
     bpy.ops.mesh.primitive_circle_add(vertices=3, radius=1.5, location=(0, 0, 0))
     ring = bpy.context.object
     bpy.ops.mesh.primitive_ico_sphere_add(radius=0.2, location=(0, 0, 0))
     bpy.context.object.parent = ring
     ring.instance_type = "VERTS"
-    cube, sphere, ring = cube.name, sphere.name, ring.name  # validate opens the file anew
+    cube, sphere, ring, tube = cube.name, sphere.name, ring.name, tube.name  # opened anew
     path = tmp_path / "scene.blend"
     save_copy(path)
     code = main(["validate", str(path), "--images", str(tmp_path / "maps"),
@@ -187,11 +189,12 @@ def test_what_the_render_sees_otherwise_is_said(tmp_path, capsys):
     assert code == 0
     said = [w for w in json.loads((tmp_path / "r.json").read_text())["warnings"]
             if w.startswith("viewport and render differ:")]  # fmt: skip
-    assert len(said) == 3, said
+    assert len(said) == 4, said
     assert any(cube in w and "levels 0 in the viewport, 3 in renders" in w for w in said)
     assert any(sphere in w and "hidden in renders" in w for w in said)
     assert any(ring in w and "bvh engine does not see" in w for w in said)
-    assert len([x for x in capsys.readouterr().err.splitlines() if "render differ" in x]) == 3
+    assert any(tube in w and "renders but is hidden in the viewport" in w for w in said)
+    assert len([x for x in capsys.readouterr().err.splitlines() if "render differ" in x]) == 4
     ours = read_png(tmp_path / "maps" / "scene" / "hit_mask.png")[::-1, :, 0] > 0.5
     open_blend(path)
     _, off_silhouette = mismatch(ours, render_mask(bpy.context.scene))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import bpy
 
+from .raycast_nodes import SURFACES
 from .tags import ours
 
 PREFIX = "viewport and render differ:"
@@ -46,12 +47,11 @@ def render_differences(
             out.append(f"{PREFIX} {obj.name} is hidden in renders but checked (the viewport "
                        "shows it)")  # fmt: skip
             continue
-        if not shown and not obj.hide_render and obj.type not in ("CAMERA", "LIGHT"):
-            if obj.name in view_layer.objects and not obj.hide_get(view_layer=view_layer):
+        if not shown:  # hidden by its eye or its collection's viewport toggle: renders all the same
+            rendered = not obj.hide_render and not any(c.hide_render for c in obj.users_collection)
+            if rendered and obj.type in SURFACES and obj.name in view_layer.objects:
                 out.append(f"{PREFIX} {obj.name} renders but is hidden in the viewport: not "
                            "checked")  # fmt: skip
-            continue
-        if not shown:
             continue
         changed = modifier_differences(obj)
         if changed:
