@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from bench_user import AGREEMENT
+
 GOAL_FRAME_S = 0.15
 GOAL_RAY_CAST_RATIO = 300
 GOAL_SCALING = 2.0
@@ -102,8 +104,8 @@ def user_section(u: dict) -> list[str]:
     row("disagreements on the frame (BVH)", lambda x: x["bvh"]["summary"]["disagreements"],
         digits=6, unit="")  # fmt: skip
     row("BVH against Scene.ray_cast, stride 16: largest count gap, % of the rays",
-        lambda x: 100 * max(x["engine_gap"].values()), "≤ 0.1 % " + " ".join(
-            _met(max(sizes[n]["engine_gap"].values()) <= 0.001
+        lambda x: 100 * max(x["engine_gap"].values()), f"≤ {100 * AGREEMENT:g} % " + " ".join(
+            _met(max(sizes[n]["engine_gap"].values()) <= AGREEMENT
                  and sizes[n]["engine_same_verdict"]) for n in counts if "engine_gap" in sizes[n]),
         unit=" %")  # fmt: skip
     lines.append("")
