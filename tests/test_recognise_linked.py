@@ -29,6 +29,12 @@ def read(scene) -> dict:
     return {o.name: o for o in recognise_scene(scene, bpy.context.evaluated_depsgraph_get())}
 
 
+def read_alone(objects) -> dict:
+    """Each object recognised on its own (recognise_mesh), whatever other meshes are."""
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    return {o.name: blender_recognise.recognise_object(o, depsgraph) for o in objects}
+
+
 def linked_scene(rng) -> list[bpy.types.Object]:
     """Every Add > Mesh primitive with linked duplicates under the SCALES and turns."""
     objects = []
@@ -56,47 +62,110 @@ def linked_scene(rng) -> list[bpy.types.Object]:
     return objects
 
 
+def recorded_copies(monkeypatch) -> list[int]:
+    """Each time a mesh is recognised in its own space for its copies, how many objects
+    it is recognised for then."""
+    shared: list[int] = []
+    real = analytic._recognise_copies
+
+    def record(meshes, copies, *rest):
+        shared.append(sum(len(meshes[i][2]) for i, _, _ in copies))
+        return real(meshes, copies, *rest)
+
+    monkeypatch.setattr(analytic, "_recognise_copies", record)
+    return shared
+
+
+def assert_as_alone(alone, found, obj, rtol: float = 1e-9, applied=None) -> None:
+    """``found`` (the shared path's) gives the object the kind, detail and parameters it
+    gets alone, and a deviation that bounds its own, not loosely (``applied``: the map
+    in its vertices, from the mesh it is a copy of)."""
+    a, b = alone, found
+    assert a.kind == b.kind != "unsupported", (obj.name, a.reason, b.reason)
+    # The poles' axis is worked in the world alone and mapped from its own mesh when
+    # linked: equal up to rounding.
+    da, db = dict(a.detail), dict(b.detail)
+    assert da.keys() == db.keys(), obj.name
+    if "axis" in da:
+        assert np.allclose(da.pop("axis"), db.pop("axis"), rtol=0, atol=1e-12 + rtol), obj.name
+    assert da == db, obj.name
+    pa, pb = a.shape.params(), b.shape.params()
+    assert pa.keys() == pb.keys(), obj.name
+    for key, value in pa.items():
+        value = np.asarray(value, float)
+        scale = max(np.abs(value).max(), 1.0)
+        np.testing.assert_allclose(pb[key], value, rtol=rtol, atol=rtol * scale,
+                                   err_msg=f"{obj.name} {key}")  # fmt: skip
+    # The shared deviation is its own mesh's mapped: a bound of the object's own, and
+    # not a loose one (the map stretches one way at most kappa times more than another).
+    to_world = np.array(obj.matrix_world) @ (np.eye(4) if applied is None else applied)
+    singular = np.linalg.svd(to_world[:3, :3], compute_uv=False)
+    for key, value in a.deviation.as_dict().items():
+        bound = b.deviation.as_dict()[key]
+        assert value <= bound * (1 + 1e-12) + 1e-15, (obj.name, key, value, bound)
+    surface = a.deviation.surface, b.deviation.surface
+    assert surface[1] <= 1.2 * singular[0] / singular[-1] * surface[0], (obj.name, surface)
+
+
 def test_linked_duplicates_get_the_verdicts_they_would_get_alone(empty_scene, rng, monkeypatch):
     objects = linked_scene(rng)
-    shared = []
-    real = analytic.recognise_shared
-    monkeypatch.setattr(blender_recognise, "recognise_shared",
-                        lambda *a, **k: shared.append(len(a[2])) or real(*a, **k))  # fmt: skip
+    shared = recorded_copies(monkeypatch)
     linked = read(empty_scene)
     assert sorted(shared) == [len(SCALES) + 1] * len(ADD_MESH)  # each mesh recognised once
-    for obj in objects:
-        obj.data = obj.data.copy()  # each its own mesh: recognised on its own
-    alone = read(empty_scene)
+    alone = read_alone(objects)
     kinds = set()
     for obj in objects:
-        a, b = alone[obj.name], linked[obj.name]
-        assert a.kind == b.kind != "unsupported", (obj.name, a.reason, b.reason)
-        kinds.add(type(a.shape).__name__)
-        # The poles' axis is worked in the world alone and mapped from its own mesh when
-        # linked: equal up to rounding.
-        da, db = dict(a.detail), dict(b.detail)
-        assert da.keys() == db.keys(), obj.name
-        if "axis" in da:
-            assert np.allclose(da.pop("axis"), db.pop("axis"), rtol=0, atol=1e-12), obj.name
-        assert da == db, obj.name
-        pa, pb = a.shape.params(), b.shape.params()
-        assert pa.keys() == pb.keys(), obj.name
-        for key, value in pa.items():
-            value = np.asarray(value, float)
-            scale = max(np.abs(value).max(), 1.0)
-            np.testing.assert_allclose(pb[key], value, rtol=1e-9, atol=1e-9 * scale,
-                                       err_msg=f"{obj.name} {key}")  # fmt: skip
-        # The linked deviation is its own mesh's mapped: a bound of the object's own, and
-        # not a loose one (the map stretches one way at most kappa times more than another).
-        singular = np.linalg.svd(np.array(obj.matrix_world)[:3, :3], compute_uv=False)
-        for key, value in a.deviation.as_dict().items():
-            bound = b.deviation.as_dict()[key]
-            assert value <= bound * (1 + 1e-12) + 1e-15, (obj.name, key, value, bound)
-        surface = a.deviation.surface, b.deviation.surface
-        assert surface[1] <= 1.2 * singular[0] / singular[-1] * surface[0], (obj.name, surface)
+        assert_as_alone(alone[obj.name], linked[obj.name], obj)
+        kinds.add(type(alone[obj.name].shape).__name__)
     # Non-uniform scales and shears turn spheres and cylinders into their affine kinds.
     assert {"Sphere", "Ellipsoid", "Cylinder", "EllipticCylinder", "Cone", "Box", "Plane",
             "Disc"} <= kinds  # fmt: skip
+
+
+def affine_map(rng, flat: bool) -> np.ndarray:
+    """A random 4x4 map: turned, unevenly scaled, sheared, moved (not mirrored: applying a
+    mirror rewinds the faces, and other triangles are no copy)."""
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    q *= np.sign(np.linalg.det(q))
+    shear = np.eye(3) + np.triu(rng.uniform(-0.4, 0.4, (3, 3)), 1)
+    lin = q @ np.diag(rng.uniform(0.4, 2.5, 3)) @ shear
+    if flat:  # a flat primitive stays flat only under a map that keeps its plane a plane
+        lin = q @ np.diag([*rng.uniform(0.4, 2.5, 2), 1.0])
+    out = np.eye(4)
+    out[:3, :3], out[:3, 3] = lin, rng.uniform(-3, 3, 3)
+    return out
+
+
+def test_affine_copies_get_the_verdicts_they_would_get_alone(empty_scene, rng, monkeypatch):
+    """The same Add > Mesh primitive added again with its transform applied (Ctrl+A: its
+    vertices moved, turned, scaled, sheared, each a mesh of its own) is recognised as a
+    copy of the first: once in the first's space, each copy fitted on its own vertices,
+    and each gets what it gets alone, its deviation a bound of its own."""
+    objects, applied = [], {}
+    for i, (name, (add, _)) in enumerate(ADD_MESH.items()):
+        for j in range(4):
+            add()
+            obj = bpy.context.object
+            obj.name = f"{name}.{j}"
+            flat = name in ("plane", "grid", "circle", "fan_circle")
+            applied[obj.name] = affine_map(rng, flat) if j else np.eye(4)
+            obj.data.transform(applied[obj.name])  # its transform applied: in its vertices
+            obj.location = (i * 5.0, j * 5.0, 0.0)
+            obj.rotation_euler = rng.uniform(-np.pi, np.pi, 3).tolist()
+            obj.scale = rng.uniform(0.6, 1.5, 3).tolist()
+            objects.append(obj)
+    bpy.context.view_layer.update()
+    shared = recorded_copies(monkeypatch)
+    found = read(empty_scene)
+    # Each primitive's meshes are recognised in one own space (open and closed cones of
+    # other proportions are no copies of one another), but for one whose quads Blender
+    # splits along the other diagonal under its map (other triangles: on its own).
+    assert len(shared) == len(ADD_MESH) and sum(shared) >= len(objects) - 2, shared
+    alone = read_alone(objects)
+    for obj in objects:
+        # Fitted on its own vertices, but told its structure by the first's: apart by the
+        # rounding of separately built single-precision vertices.
+        assert_as_alone(alone[obj.name], found[obj.name], obj, 1e-6, applied[obj.name])
 
 
 def test_a_duplicate_the_shared_path_cannot_settle_is_recognised_alone(empty_scene):
@@ -123,9 +192,7 @@ def test_a_duplicate_the_shared_path_cannot_settle_is_recognised_alone(empty_sce
     assert found[cyl.name].kind == "cylinder"
     assert found["Thin"].kind in ("cylinder", "unsupported")
     assert found["Bent"].kind == "unsupported" and "Bend" in found["Bent"].reason
-    for obj in (squashed, back, thin):
-        obj.data = obj.data.copy()
-    alone = read(empty_scene)
+    alone = read_alone((squashed, back, thin))
     for name in (squashed.name, "Back", "Thin"):
         a, b = alone[name], found[name]
         assert (a.kind, a.reason, a.detail) == (b.kind, b.reason, b.detail), name

@@ -14,19 +14,27 @@ fitted in its world space, and its deviation is its own mesh's mapped
 
 from __future__ import annotations
 
-from dataclasses import replace
+import hashlib
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .kinds import FAMILIES, FITS, Kind
 from .kinds.affine import MappedDeviation, OwnFits
-from .mesh import Found, Mesh, NotPrimitive, Unlikely, affine, topology, weld
+from .mesh import Found, Mesh, NotPrimitive, Unlikely, affine, extent, rnorm, topology, weld
 
 NAMES = "a sphere, ellipsoid, cylinder, cone, box, plane or disc"
 # A linked duplicate whose map stretches some direction this many times more than another
 # is recognised on its own: far from a similarity, tolerances and thresholds of the fits
 # (relative to the world extent, angles between face normals) could decide otherwise.
 LINKED_CONDITION = 1e4
+# Meshes of the same triangles are affine copies when one map takes each vertex of one to
+# within this fraction of the extent of the other's (copies built apart round their
+# single-precision vertices apart: ~1e-7).
+ALIKE = 1e-6
+# Vertices spread this much less across some direction than along the widest are flat
+# (single-precision rounding of a turned plane: ~1e-7).
+FLAT = 1e-6
 
 
 def transform_problem(matrix: np.ndarray) -> tuple[str | None, np.ndarray | None]:
@@ -108,45 +116,189 @@ def first_fit(mesh: Mesh, matrix: np.ndarray, kinds: tuple[type[Kind], ...]) -> 
 def recognise_shared(verts: np.ndarray, tris: np.ndarray, matrices: list[np.ndarray],
                      cache: dict | None = None) -> list[Found]:  # fmt: skip
     """recognise_mesh of one mesh under each matrix (linked duplicates: objects of one
-    mesh, each with its own transform), the mesh recognised once.
+    mesh, each with its own transform), the mesh recognised once (``recognise_alike``)."""
+    return recognise_alike([(verts, tris, matrices)], cache)[0]
 
-    The mesh is recognised in its own space; each object is then tried only as the kinds
-    an affine map takes that kind to (``FAMILIES``: an ellipsoid of a sphere, an elliptic
-    cylinder of a cylinder), fitted in its world space, so that it gets the parameters it
-    would get alone (the kinds' conventions, which end is c1, are the world's), and the
-    kinds of other families fail for it as they did for its own mesh (they are closed
-    under affine maps). What the fits check in the canonical frame is checked once
-    (``Mesh.known``), and a deviation is its own mesh's mapped (``MappedDeviation``): the
-    grid of ``affine_deviation`` is worked once a kind.
-    What the own space does not settle is recognised on its own: a mesh no primitive in
-    its own space, a map far from a similarity (``LINKED_CONDITION``) or making a face too
-    thin for ``check_basic``, an object none of the family fits."""
-    own_v, own_t = weld(verts, tris)
+
+@dataclass(frozen=True)
+class Spread:
+    """Vertices about their centroid ``c`` by their singular value decomposition
+    (``x - c = u diag(s) vt``): what affine_signature and affine_copy need of a mesh,
+    worked once."""
+
+    v: np.ndarray
+    c: np.ndarray
+    u: np.ndarray
+    s: np.ndarray
+    vt: np.ndarray
+
+    @classmethod
+    def of(cls, v: np.ndarray) -> Spread:
+        c = v.mean(axis=0)
+        u, s, vt = np.linalg.svd(v - c, full_matrices=False)
+        return cls(v, c, u, s, vt)
+
+    @property
+    def rank(self) -> int:
+        """3, 2 for a flat mesh (a third value of rounding only), 1 or 0 on a line."""
+        s = self.s
+        return 0 if not s[0] > 0 else 3 if s[2] > FLAT * s[0] else 2 if s[1] > FLAT * s[0] else 1
+
+
+def affine_signature(spread: Spread) -> tuple:
+    """A few numbers an affine map leaves alone, rounded: how far some vertices are from
+    the centroid in the frame that makes the vertices' covariance the identity (what is
+    left of an affine map there is a rotation). Copies get the same numbers (but for
+    one in ~1e3 that rounds the other way: then it is only recognised on its own)."""
+    n = len(spread.v)
+    if n < 4:
+        return ()
+    some = spread.u[np.linspace(0, n - 1, 8).astype(int), : spread.rank] * np.sqrt(n)
+    return tuple(np.round(np.sqrt(np.sum(some**2, axis=1)), 3).tolist())
+
+
+def affine_copy(own: Spread, other: Spread) -> tuple[np.ndarray, float] | None:
+    """The 4x4 affine map A with ``other``'s vertices ~ A ``own``'s (welded vertices of
+    the same triangles, row for row) and the largest distance of a vertex from its image;
+    None if ``own`` lies on a line or the map leaves a vertex further than ALIKE of the
+    extent.
+
+    A flat mesh fixes the map in its plane only: off it, the map takes the unit normal to
+    the image's, scaled by the geometric mean of the plane's two stretches."""
+    keep = own.rank
+    if keep < 2:
+        return None
+    y = other.v - other.c
+    u, s, vt = own.u[:, :keep], own.s[:keep], own.vt
+    rows = vt[:keep].T @ ((u.T @ y) / s[:, None])  # y ~ x @ rows, x = own.v - own.c
+    if keep == 2:
+        normal = np.cross(vt[0] @ rows, vt[1] @ rows)
+        area = float(np.linalg.norm(normal))
+        if not area > 0:
+            return None
+        rows = rows + np.sqrt(area) * np.outer(vt[2], normal / area)
+    residual = float(np.sqrt(np.max(np.sum((y - (own.v - own.c) @ rows) ** 2, axis=1))))
+    if not residual <= ALIKE * max(extent(other.v), 1e-300):
+        return None
+    out = np.eye(4)
+    out[:3, :3] = rows.T
+    out[:3, 3] = other.c - rows.T @ own.c
+    return out, residual
+
+
+def recognise_alike(meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]],
+                    cache: dict | None = None) -> list[list[Found]]:  # fmt: skip
+    """recognise_mesh of each mesh (vertices, triangles) under each of its matrices, the
+    meshes that are one another's affine copies recognised once.
+
+    Meshes of the same welded triangles whose vertices one affine map takes to another's
+    (linked duplicates, and the same primitive added again and moved, scaled or turned
+    with its transform applied: copies to within rounding, ``affine_copy``) are the first
+    one's under the composed map, each object then fitted as ``recognise_shared`` fits a
+    linked duplicate, on its own vertices; its deviation bound is the copy's plus how far
+    its vertices are from the copy's (``MappedDeviation.residual``)."""
+    out: list[list[Found | None]] = [[None] * len(m[2]) for m in meshes]
+    # (vertex count, hash of the welded triangles) -> the first meshes that are no copy
+    # of another, each with its copies [(mesh index, welded vertices, map from the first)]
+    groups: dict = {}
+    for i, (verts, tris, _) in enumerate(meshes):
+        v, t = weld(verts, tris)
+        spread = Spread.of(v) if len(v) else None
+        key = (len(v), t.shape, hashlib.blake2b(np.ascontiguousarray(t).data).digest(),
+               affine_signature(spread) if spread is not None else ())  # fmt: skip
+        for own, own_t, copies in groups.setdefault(key, []):
+            same = spread is not None and np.array_equal(t, own_t)
+            found = affine_copy(own, spread) if same else None
+            if found is not None:
+                copies.append((i, v, found[0]))
+                break
+        else:
+            groups[key].append((spread, t, [(i, v, np.eye(4))]))
+    for firsts in groups.values():
+        for _, own_t, copies in firsts:
+            own_v = copies[0][1]
+            if len(copies) == 1 and len(meshes[copies[0][0]][2]) == 1:  # one object
+                verts, tris, (matrix,) = meshes[copies[0][0]]
+                out[copies[0][0]][0] = recognise_mesh(verts, tris, matrix, cache)
+            else:
+                _recognise_copies(meshes, copies, own_v, own_t, out, cache)
+    return out  # type: ignore[return-value]
+
+
+@dataclass
+class _Own:
+    """A mesh its copies are recognised from: in its own space, its fits there."""
+
+    v: np.ndarray
+    fits: OwnFits
+    family: tuple  # the kinds its copies can be (FAMILIES)
+    thinnest: float  # check_basic's measure: its thinnest face's area over its extent^2
+
+    @classmethod
+    def of(cls, v: np.ndarray, t: np.ndarray, topo, found: Found) -> _Own:
+        mesh = Mesh(v, t, topo, quick=True)
+        return cls(v, OwnFits(mesh, found), FAMILIES[type(found.shape)],
+                   float(mesh.area2.min()) / mesh.size**2)  # fmt: skip
+
+
+def _recognise_copies(meshes, copies, own_v, own_t, out, cache) -> None:
+    """recognise_alike of the meshes ``copies`` names (index, welded vertices, map from
+    the own mesh), all copies of the own mesh ``own_v``, ``own_t`` (the first of them)."""
     topo = topology(own_t, len(own_v), cache)
     own = recognise_welded(Mesh(own_v, own_t, topo, quick=True), np.eye(4))
     if own.shape is None:
-        return [recognise_mesh(verts, tris, m, cache) for m in matrices]
-    family = FAMILIES[type(own.shape)]
-    own_mesh = Mesh(own_v, own_t, topo, quick=True)
-    fits = OwnFits(own_mesh, own)
-    thinnest = float(own_mesh.area2.min()) / own_mesh.size**2  # check_basic's measure
-    out = []
-    for matrix in matrices:
-        matrix = np.asarray(matrix, dtype=np.float64)
-        problem, singular = transform_problem(matrix)
-        if problem:
-            out.append(Found(None, problem))
-            continue
-        condition = float(singular[0] / singular[-1])
-        found = None
-        # check_basic passes as it did for its own mesh: the topology is the same, and a
-        # face's area over the squared extent shrinks at most 3 kappa^2 times; only the
-        # coordinates could overflow.
-        if condition <= LINKED_CONDITION and thinnest > 3e-12 * condition**2:
-            mesh = Mesh(affine(matrix, own_v), own_t, topo, quick=True)
-            if np.isfinite(mesh.v).all():
-                mesh.linked = fits
-                mesh.mapped = MappedDeviation(matrix, float(singular[0]), condition)
-                found = first_fit(mesh, matrix, family)
-        out.append(found if found is not None else recognise_mesh(verts, tris, matrix, cache))
-    return out
+        for i, _, _ in copies:
+            verts, tris, matrices = meshes[i]
+            out[i] = [recognise_mesh(verts, tris, m, cache) for m in matrices]
+        return
+    first = other = _Own.of(own_v, own_t, topo, own)
+    lift = np.eye(4)
+    if type(own.shape) is not first.family[0] and len(copies) > 1:
+        # An affine image (an ellipsoid, say): its copies are recognised from it where it
+        # is the exact kind, so that those of that kind share what the fit knows (a
+        # sphere's structure). Its own objects keep its own space: their vertices are it.
+        lifted = own.shape.as_affine()
+        to = np.eye(4)
+        to[:3, :3], to[:3, 3] = lifted.axes, lifted.origin
+        exact_v = affine(np.linalg.inv(to), own_v)
+        exact = recognise_welded(Mesh(exact_v, own_t, topo, quick=True), np.eye(4))
+        if type(exact.shape) is first.family[0]:
+            other, lift = _Own.of(exact_v, own_t, topo, exact), to
+    for k, (i, v, to_own) in enumerate(copies):
+        base, to_base = (first, np.eye(4)) if k == 0 else (other, to_own @ lift)
+        verts, tris, matrices = meshes[i]
+        for j, matrix in enumerate(matrices):
+            matrix = np.asarray(matrix, dtype=np.float64)
+            found = _as_copy(base, v, own_t, topo, matrix, to_base)
+            if found is None:
+                found = recognise_mesh(verts, tris, matrix, cache)
+            out[i][j] = found
+
+
+def _as_copy(base: _Own, v: np.ndarray, t: np.ndarray, topo, matrix: np.ndarray,
+             to_base: np.ndarray) -> Found | None:  # fmt: skip
+    """The object of matrix ``matrix`` and welded vertices ``v`` (``to_base`` times the
+    base's) recognised as a copy of ``base``, or None if that does not settle it."""
+    problem, _ = transform_problem(matrix)
+    if problem:
+        return Found(None, problem)
+    composed = matrix @ to_base
+    _, singular = transform_problem(composed)
+    if singular is None:
+        return None
+    condition = float(singular[0] / singular[-1])
+    # check_basic passes as it did for its own mesh: the topology is the same, and a
+    # face's area over the squared extent shrinks at most 3 kappa^2 times; only the
+    # coordinates could overflow.
+    if not (condition <= LINKED_CONDITION and base.thinnest > 3e-12 * condition**2):
+        return None
+    mapped = affine(composed, base.v)
+    world = mapped if v is base.v else affine(matrix, v)
+    if not np.isfinite(world).all():
+        return None
+    # Every point of a face is this near its counterpart on the mapped mesh (barycentric).
+    residual = 0.0 if world is mapped else float(rnorm(world - mapped).max()) * (1 + 1e-9)
+    mesh = Mesh(world, t, topo, quick=True)
+    mesh.linked = base.fits
+    mesh.mapped = MappedDeviation(composed, float(singular[0]), condition, residual)
+    return first_fit(mesh, matrix, base.family)

@@ -6,7 +6,7 @@ import bpy
 import numpy as np
 
 from ..analytic.mesh import Found
-from ..analytic.recognise import recognise_mesh, recognise_shared
+from ..analytic.recognise import recognise_alike, recognise_mesh
 from ..model import SceneObject
 from .tags import ours
 
@@ -83,14 +83,14 @@ def recognise_scene(scene: bpy.types.Scene, depsgraph, view_layer=None) -> list[
     """Every object of the scene but cameras, lights and our overlays, in name order:
     recognised, or with the reason it is not analysed.
 
-    Each mesh is read once: the objects sharing one unchanged (linked duplicates) are
-    recognised together (``recognise_shared``), and meshes with the same triangles share
-    their topology."""
+    Each mesh is read once, and the meshes are recognised together (``recognise_alike``):
+    the objects sharing one unchanged (linked duplicates), and meshes that are affine
+    copies of another (the same primitive added again, its transform applied), are
+    recognised once and mapped."""
     view_layer = view_layer or scene.view_layers[0]
     in_layer = {o.name for o in view_layer.objects}  # a name lookup in it is linear
-    cache: dict = {}
     out: list[SceneObject | None] = []
-    users: dict = {}  # mesh datablock -> [(its place in out, object)]
+    users: dict = {}  # mesh datablock, or an object with its own evaluated mesh -> [(at, obj)]
     for obj in sorted(scene.objects, key=lambda o: o.name):
         if obj.type in NOT_GEOMETRY or ours(obj):  # our overlays are not the scene
             continue
@@ -101,19 +101,18 @@ def recognise_scene(scene: bpy.types.Scene, depsgraph, view_layer=None) -> list[
             out.append(SceneObject(obj.name, None, (
                 f"instances collection {obj.instance_collection.name!r}: instanced geometry is "
                 "not analysed (ray_cast hits on it count as occluded)")))  # fmt: skip
-        elif obj.type == "MESH" and shares_its_mesh(obj):
-            users.setdefault(obj.data, []).append((len(out), obj))
+        elif obj.type == "MESH":
+            users.setdefault(obj.data if shares_its_mesh(obj) else obj, []).append((len(out), obj))
             out.append(None)
         else:
-            out.append(recognise_object(obj, depsgraph, cache))
-    for shared in users.values():
-        if len(shared) == 1:
-            at, obj = shared[0]
-            out[at] = recognise_object(obj, depsgraph, cache)
-            continue
+            out.append(recognise_object(obj, depsgraph))
+    groups = list(users.values())
+    meshes = []
+    for shared in groups:
         verts, tris = evaluated_arrays(shared[0][1], depsgraph)
         matrices = [matrix_array(obj.evaluated_get(depsgraph).matrix_world) for _, obj in shared]
-        for (at, obj), found in zip(shared, recognise_shared(verts, tris, matrices, cache),
-                                    strict=True):  # fmt: skip
-            out[at] = scene_object(obj, found)
+        meshes.append((verts, tris, matrices))
+    for shared, found in zip(groups, recognise_alike(meshes, {}), strict=True):
+        for (at, obj), each in zip(shared, found, strict=True):
+            out[at] = scene_object(obj, each)
     return out

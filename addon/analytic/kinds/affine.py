@@ -212,11 +212,19 @@ def affine_deviation(mesh: Mesh, shape: AffineKind, within: float = 1e-9) -> Dev
     bound holds (``MappedDeviation``). Points within ``within`` of its size from the
     solid count as in it (its boundary: a cap's rim edge)."""
     radius = shape.bounding_sphere()[1]
+    tri = mesh.v[mesh.t]  # (T, 3, 3)
     if mesh.mapped is not None:
         bound = mesh.mapped.bound(mesh, shape)
         if bound is not None and bound.surface <= COARSEST * radius:
-            return bound
-    tri = mesh.v[mesh.t]  # (T, 3, 3)
+            far = mesh.mapped.residual
+            if not far:
+                return bound
+            # An affine copy: its vertices within ``far`` of the mapped mesh the bound is
+            # of, so every point of its faces is (a gap or a poke grows by at most that);
+            # the normals, which that does not bound, are its own.
+            part = shape.surface_parts(tri.mean(axis=1))[0].argmin(axis=1)
+            return Deviation(bound.surface + far, bound.outside + far,
+                             normal_spread(mesh, shape, tri, part))  # fmt: skip
     count = len(tri)
     part = shape.surface_parts(tri.mean(axis=1))[0].argmin(axis=1)
     canon_tri = shape.canonical(tri.reshape(-1, 3)).reshape(count, 3, 3)
@@ -233,19 +241,26 @@ def affine_deviation(mesh: Mesh, shape: AffineKind, within: float = 1e-9) -> Dev
     rest = order[FIRST_FACES:][upper[order[FIRST_FACES:]] >= sagitta]
     if len(rest):
         sagitta = max(sagitta, float(face_gaps(shape, tri[rest], part[rest], near).max()))
-    # The exact normals at each vertex as seen from its face: taken a hair inside the
-    # face, so that where the surface has no normal (a cone's apex) the face's own limit
-    # counts, not an arbitrary direction.
-    toward = tri + VERTEX_NUDGE * (tri.mean(axis=1, keepdims=True) - tri)
-    _, n_v = shape.surface_parts(toward.reshape(-1, 3))
-    ideal = n_v.reshape(count, 3, -1, 3)[np.arange(count), :, part]  # (T, 3 vertices, 3)
-    face_n = mesh.normal[:, None, :] * np.sign(np.sum(mesh.normal[:, None] * ideal, 2))[..., None]
-    spread = float(angle_deg(face_n, ideal).max())
+    spread = normal_spread(mesh, shape, tri, part)
     outside = ~shape.contains(mesh.v) if shape.closed else np.ones(len(mesh.v), bool)
     poke = float(np.where(outside, shape.surface_parts(mesh.v)[0].min(axis=1), 0).max())
     if sagitta > COARSEST * radius:
         raise NotPrimitive("too coarse to stand for its primitive")
     return Deviation(sagitta, poke, spread)
+
+
+def normal_spread(mesh: Mesh, shape: AffineKind, tri: np.ndarray, part: np.ndarray) -> float:
+    """The largest angle (degrees) between a face's normal and the exact normals of its
+    part (``part``, per face of ``tri``, the mesh's (T, 3, 3) vertices) at its vertices.
+
+    The exact normals are taken a hair inside the face, so that where the surface has no
+    normal (a cone's apex) the face's own limit counts, not an arbitrary direction."""
+    count = len(tri)
+    toward = tri + VERTEX_NUDGE * (tri.mean(axis=1, keepdims=True) - tri)
+    _, n_v = shape.surface_parts(toward.reshape(-1, 3))
+    ideal = n_v.reshape(count, 3, -1, 3)[np.arange(count), :, part]  # (T, 3 vertices, 3)
+    face_n = mesh.normal[:, None, :] * np.sign(np.sum(mesh.normal[:, None] * ideal, 2))[..., None]
+    return float(angle_deg(face_n, ideal).max())
 
 
 def face_deviation(
@@ -349,6 +364,9 @@ class MappedDeviation:
     matrix: np.ndarray  # 4x4
     stretch: float  # L's largest singular value
     condition: float  # kappa
+    # An affine copy's (``recognise_alike``): the farthest its vertices are from its own
+    # mesh's mapped, in world units (0 for a linked duplicate: they are those).
+    residual: float = 0.0
     _fitted: dict = field(default_factory=dict, repr=False, compare=False)  # shape -> apart
 
     def apart(self, own: AffineKind, kind: type, origin: np.ndarray, inv: np.ndarray) -> float:
