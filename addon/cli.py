@@ -10,6 +10,7 @@ reports are written, whatever they say; still 2 when one could not be.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -409,10 +410,12 @@ def main(argv: list[str] | None = None, inside_blender: bool = False) -> int:
     try:
         args = parser.parse_args(argv)
         args.inside_blender = inside_blender
-        if not inside_blender:  # our own process: freed arrays' pages are kept for reuse
+        if not inside_blender:  # our own process: freed arrays' pages are kept for reuse,
+            from .analytic import recognise  # and recognition may fork onto every core
             from .memory import keep_freed_memory
 
             keep_freed_memory()
+            recognise.PROCESSES = os.cpu_count() or 1
         return args.run(args)
     except InputError as err:
         print(f"{PROG}: {err}" if not str(err).startswith(PROG) else str(err), file=sys.stderr)

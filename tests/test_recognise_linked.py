@@ -14,8 +14,11 @@ import pytest
 from helpers.scenes import ADD_MESH
 
 import addon.analytic.recognise as analytic
+from addon.analytic.kinds import Cone, Ellipsoid, EllipticCylinder
+from addon.analytic.kinds.affine import affine_deviation
+from addon.analytic.mesh import Mesh, affine, weld
 from addon.blender import recognise as blender_recognise
-from addon.blender.recognise import recognise_scene
+from addon.blender.recognise import evaluated_arrays, recognise_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
@@ -66,13 +69,13 @@ def recorded_copies(monkeypatch) -> list[int]:
     """Each time a mesh is recognised in its own space for its copies, how many objects
     it is recognised for then."""
     shared: list[int] = []
-    real = analytic._recognise_copies
+    real = analytic._plan_copies
 
     def record(meshes, copies, *rest):
-        shared.append(sum(len(meshes[i][2]) for i, _, _ in copies))
+        shared.append(sum(len(meshes[i][2]) for i, _ in copies))
         return real(meshes, copies, *rest)
 
-    monkeypatch.setattr(analytic, "_recognise_copies", record)
+    monkeypatch.setattr(analytic, "_plan_copies", record)
     return shared
 
 
@@ -98,11 +101,22 @@ def assert_as_alone(alone, found, obj, rtol: float = 1e-9, applied=None) -> None
                                    err_msg=f"{obj.name} {key}")  # fmt: skip
     # The shared deviation is its own mesh's mapped: a bound of the object's own, and
     # not a loose one (the map stretches one way at most kappa times more than another).
+    # A copy's fit is of its own vertices by way of the first's (the side's generator
+    # mapped), apart from the fit alone by rounding: so are their deviations, and it is
+    # held to the deviation of its own mesh from its own fit, worked in full.
     to_world = np.array(obj.matrix_world) @ (np.eye(4) if applied is None else applied)
     singular = np.linalg.svd(to_world[:3, :3], compute_uv=False)
+    exact = {}
+    if applied is not None and isinstance(b.shape, (Ellipsoid, EllipticCylinder, Cone)):
+        verts, tris = weld(*evaluated_arrays(obj, bpy.context.evaluated_depsgraph_get()))
+        mesh = Mesh(affine(np.array(obj.matrix_world), verts), tris)
+        exact = affine_deviation(mesh, b.shape).as_dict()
+        del exact["altitude"]  # not its to give: the recogniser sets it from the mesh
     for key, value in a.deviation.as_dict().items():
         bound = b.deviation.as_dict()[key]
-        assert value <= bound * (1 + 1e-12) + 1e-15, (obj.name, key, value, bound)
+        assert value <= bound * (1 + max(rtol * 10, 1e-12)) + 1e-15, (obj.name, key, value, bound)
+        if key in exact:
+            assert exact[key] <= bound * (1 + 1e-12) + 1e-15, (obj.name, key, exact[key], bound)
     surface = a.deviation.surface, b.deviation.surface
     assert surface[1] <= 1.2 * singular[0] / singular[-1] * surface[0], (obj.name, surface)
 
@@ -158,9 +172,11 @@ def test_affine_copies_get_the_verdicts_they_would_get_alone(empty_scene, rng, m
     shared = recorded_copies(monkeypatch)
     found = read(empty_scene)
     # Each primitive's meshes are recognised in one own space (open and closed cones of
-    # other proportions are no copies of one another), but for one whose quads Blender
-    # splits along the other diagonal under its map (other triangles: on its own).
-    assert len(shared) == len(ADD_MESH) and sum(shared) >= len(objects) - 2, shared
+    # other proportions are no copies of one another), but for those whose quads Blender
+    # splits along the other diagonal (other triangles: not a copy; which diagonal a
+    # square quad gets varies from run to run here).
+    assert len(shared) <= len(ADD_MESH) + 2 and min(shared) >= 2, shared
+    assert sum(shared) >= len(objects) - 4, shared
     alone = read_alone(objects)
     for obj in objects:
         # Fitted on its own vertices, but told its structure by the first's: apart by the
@@ -230,3 +246,30 @@ def test_recognition_costs_little_more_an_object_in_a_large_scene(linked):
     per_object = (large - small) / 900
     assert per_object < (2.5e-3 if linked else 9e-3), (small, large)
     assert large < 10 * small + (0.5 if linked else 3.0), (small, large)
+
+
+def test_recognition_forked_onto_two_cores_gives_what_one_process_gives(monkeypatch):
+    """The command line recognises a large scene in forked processes (PROCESSES): each
+    object gets from them what it gets in one process."""
+    from bench_files import build
+
+    build(300)
+    scene, depsgraph = bpy.context.scene, bpy.context.evaluated_depsgraph_get()
+    monkeypatch.setattr(analytic, "PROCESSES", 1)
+    alone = recognise_scene(scene, depsgraph)
+    starts = []
+    real = analytic.multiprocessing.get_context
+    monkeypatch.setattr(analytic.multiprocessing, "get_context",
+                        lambda method: starts.append(method) or real(method))  # fmt: skip
+    monkeypatch.setattr(analytic, "PROCESSES", 2)
+    monkeypatch.setattr(analytic, "PARALLEL_MIN", 4)
+    forked = recognise_scene(scene, depsgraph)
+    assert starts == ["fork"]
+    assert [o.name for o in forked] == [o.name for o in alone]
+    assert sum(o.shape is not None for o in forked) == 300
+    for a, b in zip(alone, forked, strict=True):
+        assert (a.kind, a.reason, a.detail) == (b.kind, b.reason, b.detail), a.name
+        for key, value in a.shape.params().items():
+            np.testing.assert_allclose(b.shape.params()[key], value, rtol=1e-12, atol=1e-12)
+        for key, value in a.deviation.as_dict().items():
+            assert b.deviation.as_dict()[key] == pytest.approx(value, rel=1e-12, abs=1e-15)

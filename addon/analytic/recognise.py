@@ -14,7 +14,9 @@ fitted in its world space, and its deviation is its own mesh's mapped
 
 from __future__ import annotations
 
+import gc
 import hashlib
+import multiprocessing
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -123,8 +125,7 @@ def recognise_shared(verts: np.ndarray, tris: np.ndarray, matrices: list[np.ndar
 @dataclass(frozen=True)
 class Spread:
     """Vertices about their centroid ``c`` by their singular value decomposition
-    (``x - c = u diag(s) vt``): what affine_signature and affine_copy need of a mesh,
-    worked once."""
+    (``x - c = u diag(s) vt``): what affine_copy needs of the mesh copies are of."""
 
     v: np.ndarray
     c: np.ndarray
@@ -145,21 +146,24 @@ class Spread:
         return 0 if not s[0] > 0 else 3 if s[2] > FLAT * s[0] else 2 if s[1] > FLAT * s[0] else 1
 
 
-def affine_signature(spread: Spread) -> tuple:
-    """A few numbers an affine map leaves alone, rounded: how far some vertices are from
-    the centroid in the frame that makes the vertices' covariance the identity (what is
-    left of an affine map there is a rotation). Copies get the same numbers (but for
-    one in ~1e3 that rounds the other way: then it is only recognised on its own)."""
-    n = len(spread.v)
+def affine_signature(v: np.ndarray) -> np.ndarray:
+    """A few numbers an affine map leaves alone: how far some vertices are from the
+    centroid in the frame that makes the vertices' covariance the identity (what is left
+    of an affine map there is a rotation), in the directions they span (``Spread.rank``).
+    Copies' are equal to within rounding."""
+    n = len(v)
     if n < 4:
-        return ()
-    some = spread.u[np.linspace(0, n - 1, 8).astype(int), : spread.rank] * np.sqrt(n)
-    return tuple(np.round(np.sqrt(np.sum(some**2, axis=1)), 3).tolist())
+        return np.zeros(0)
+    x = v - v.mean(axis=0)
+    lam, e = np.linalg.eigh(x.T @ x)  # ascending: the squared singular values
+    spans = lam > FLAT**2 * lam[-1]
+    some = x[np.linspace(0, n - 1, 8).astype(int)] @ e[:, spans]
+    return np.sqrt(n * np.sum(some**2 / lam[spans], axis=1))
 
 
-def affine_copy(own: Spread, other: Spread) -> tuple[np.ndarray, float] | None:
-    """The 4x4 affine map A with ``other``'s vertices ~ A ``own``'s (welded vertices of
-    the same triangles, row for row) and the largest distance of a vertex from its image;
+def affine_copy(own: Spread, v: np.ndarray) -> tuple[np.ndarray, float] | None:
+    """The 4x4 affine map A with the vertices ``v`` ~ A ``own``'s (welded vertices of the
+    same triangles, row for row) and the largest distance of a vertex from its image;
     None if ``own`` lies on a line or the map leaves a vertex further than ALIKE of the
     extent.
 
@@ -168,7 +172,8 @@ def affine_copy(own: Spread, other: Spread) -> tuple[np.ndarray, float] | None:
     keep = own.rank
     if keep < 2:
         return None
-    y = other.v - other.c
+    c = v.mean(axis=0)
+    y = v - c
     u, s, vt = own.u[:, :keep], own.s[:keep], own.vt
     rows = vt[:keep].T @ ((u.T @ y) / s[:, None])  # y ~ x @ rows, x = own.v - own.c
     if keep == 2:
@@ -178,11 +183,11 @@ def affine_copy(own: Spread, other: Spread) -> tuple[np.ndarray, float] | None:
             return None
         rows = rows + np.sqrt(area) * np.outer(vt[2], normal / area)
     residual = float(np.sqrt(np.max(np.sum((y - (own.v - own.c) @ rows) ** 2, axis=1))))
-    if not residual <= ALIKE * max(extent(other.v), 1e-300):
+    if not residual <= ALIKE * max(extent(v), 1e-300):
         return None
     out = np.eye(4)
     out[:3, :3] = rows.T
-    out[:3, 3] = other.c - rows.T @ own.c
+    out[:3, 3] = c - rows.T @ own.c
     return out, residual
 
 
@@ -198,30 +203,41 @@ def recognise_alike(meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]
     linked duplicate, on its own vertices; its deviation bound is the copy's plus how far
     its vertices are from the copy's (``MappedDeviation.residual``)."""
     out: list[list[Found | None]] = [[None] * len(m[2]) for m in meshes]
-    # (vertex count, hash of the welded triangles) -> the first meshes that are no copy
-    # of another, each with its copies [(mesh index, welded vertices, map from the first)]
+    cache = {} if cache is None else cache
+    # (vertex count, hash of the welded triangles) -> the first meshes of their affine
+    # signature, each with the meshes of its signature [(mesh index, welded vertices)],
+    # and their signatures (a row each): a mesh is taken for a copy of the first whose
+    # signature is its own to within 1e-6 (its job checks that, ``affine_copy``).
     groups: dict = {}
     for i, (verts, tris, _) in enumerate(meshes):
         v, t = weld(verts, tris)
-        spread = Spread.of(v) if len(v) else None
-        key = (len(v), t.shape, hashlib.blake2b(np.ascontiguousarray(t).data).digest(),
-               affine_signature(spread) if spread is not None else ())  # fmt: skip
-        for own, own_t, copies in groups.setdefault(key, []):
-            same = spread is not None and np.array_equal(t, own_t)
-            found = affine_copy(own, spread) if same else None
-            if found is not None:
-                copies.append((i, v, found[0]))
+        key = (len(v), t.shape, hashlib.blake2b(np.ascontiguousarray(t).data).digest())
+        firsts, signatures = groups.setdefault(key, ([], []))
+        sign = affine_signature(v)
+        near = []
+        if len(v) and signatures:
+            gap = np.abs(np.array(signatures) - sign).max(axis=1, initial=0)
+            near = np.flatnonzero(gap <= 1e-6 * (1 + np.abs(sign).max(initial=0))).tolist()
+        for at in near:
+            if np.array_equal(t, firsts[at][1]):
+                firsts[at][2].append((i, v))
                 break
         else:
-            groups[key].append((spread, t, [(i, v, np.eye(4))]))
-    for firsts in groups.values():
-        for _, own_t, copies in firsts:
-            own_v = copies[0][1]
-            if len(copies) == 1 and len(meshes[copies[0][0]][2]) == 1:  # one object
-                verts, tris, (matrix,) = meshes[copies[0][0]]
-                out[copies[0][0]][0] = recognise_mesh(verts, tris, matrix, cache)
+            firsts.append((v, t, [(i, v)]))
+            signatures.append(sign)
+    # Each object's recognition as a job (mesh, matrix, its base or -1, its welded
+    # vertices, and for a copy the map from the base's space to the own mesh's): the own
+    # meshes are recognised first, once.
+    bases: list[_Own] = []
+    jobs: list[tuple] = []
+    for firsts, _ in groups.values():
+        for _, own_t, alike in firsts:
+            if len(alike) == 1 and len(meshes[alike[0][0]][2]) == 1:  # one object
+                jobs.append((alike[0][0], 0, -1, None, None))
             else:
-                _recognise_copies(meshes, copies, own_v, own_t, out, cache)
+                _plan_copies(meshes, alike, own_t, bases, jobs, cache)
+    for (i, j, *_), found in zip(jobs, _run_jobs(meshes, bases, jobs, cache), strict=True):
+        out[i][j] = found
     return out  # type: ignore[return-value]
 
 
@@ -230,30 +246,34 @@ class _Own:
     """A mesh its copies are recognised from: in its own space, its fits there."""
 
     v: np.ndarray
+    t: np.ndarray
+    topo: object  # mesh.Topology
     fits: OwnFits
     family: tuple  # the kinds its copies can be (FAMILIES)
     thinnest: float  # check_basic's measure: its thinnest face's area over its extent^2
+    spread: Spread  # of the mesh its copies are copies of (this one, or lifted from it)
 
     @classmethod
-    def of(cls, v: np.ndarray, t: np.ndarray, topo, found: Found) -> _Own:
+    def of(cls, v: np.ndarray, t: np.ndarray, topo, found: Found, spread: Spread) -> _Own:
         mesh = Mesh(v, t, topo, quick=True)
-        return cls(v, OwnFits(mesh, found), FAMILIES[type(found.shape)],
-                   float(mesh.area2.min()) / mesh.size**2)  # fmt: skip
+        return cls(v, t, topo, OwnFits(mesh, found), FAMILIES[type(found.shape)],
+                   float(mesh.area2.min()) / mesh.size**2, spread)  # fmt: skip
 
 
-def _recognise_copies(meshes, copies, own_v, own_t, out, cache) -> None:
-    """recognise_alike of the meshes ``copies`` names (index, welded vertices, map from
-    the own mesh), all copies of the own mesh ``own_v``, ``own_t`` (the first of them)."""
+def _plan_copies(meshes, alike, own_t, bases: list, jobs: list, cache) -> None:
+    """The jobs of the meshes ``alike`` names (index, welded vertices), of the triangles
+    ``own_t`` and the first one's signature: that one recognised in its own space (the
+    base of their jobs), or each on its own if it is nothing there."""
+    own_v = alike[0][1]
     topo = topology(own_t, len(own_v), cache)
     own = recognise_welded(Mesh(own_v, own_t, topo, quick=True), np.eye(4))
     if own.shape is None:
-        for i, _, _ in copies:
-            verts, tris, matrices = meshes[i]
-            out[i] = [recognise_mesh(verts, tris, m, cache) for m in matrices]
+        jobs += [(i, j, -1, None, None) for i, _ in alike for j in range(len(meshes[i][2]))]
         return
-    first = other = _Own.of(own_v, own_t, topo, own)
+    spread = Spread.of(own_v)
+    first = other = _Own.of(own_v, own_t, topo, own, spread)
     lift = np.eye(4)
-    if type(own.shape) is not first.family[0] and len(copies) > 1:
+    if type(own.shape) is not first.family[0] and len(alike) > 1:
         # An affine image (an ellipsoid, say): its copies are recognised from it where it
         # is the exact kind, so that those of that kind share what the fit knows (a
         # sphere's structure). Its own objects keep its own space: their vertices are it.
@@ -263,16 +283,71 @@ def _recognise_copies(meshes, copies, own_v, own_t, out, cache) -> None:
         exact_v = affine(np.linalg.inv(to), own_v)
         exact = recognise_welded(Mesh(exact_v, own_t, topo, quick=True), np.eye(4))
         if type(exact.shape) is first.family[0]:
-            other, lift = _Own.of(exact_v, own_t, topo, exact), to
-    for k, (i, v, to_own) in enumerate(copies):
-        base, to_base = (first, np.eye(4)) if k == 0 else (other, to_own @ lift)
-        verts, tris, matrices = meshes[i]
-        for j, matrix in enumerate(matrices):
-            matrix = np.asarray(matrix, dtype=np.float64)
-            found = _as_copy(base, v, own_t, topo, matrix, to_base)
-            if found is None:
-                found = recognise_mesh(verts, tris, matrix, cache)
-            out[i][j] = found
+            other, lift = _Own.of(exact_v, own_t, topo, exact, spread), to
+    bases += [first] if other is first else [first, other]
+    at_first, at_other = len(bases) - (1 if other is first else 2), len(bases) - 1
+    for k, (i, v) in enumerate(alike):
+        base, to_base = (at_first, None) if k == 0 else (at_other, lift)
+        jobs += [(i, j, base, v, to_base) for j in range(len(meshes[i][2]))]
+
+
+def _run_job(meshes, bases, job, cache) -> Found:
+    """One object's recognition: as a copy of its base where that settles it, else alone.
+    A job's ``lift`` (None for the base's own mesh) maps the base's space to that of the
+    mesh it is taken for a copy of; whether it is one is worked here (once a mesh)."""
+    i, j, base, v, lift = job
+    verts, tris, matrices = meshes[i]
+    matrix = np.asarray(matrices[j], dtype=np.float64)
+    found = None
+    if base >= 0:
+        b = bases[base]
+        to_base = np.eye(4)
+        if lift is not None:
+            if ("copy", i) not in cache:
+                cache[("copy", i)] = affine_copy(b.spread, v)
+            copy = cache[("copy", i)]
+            to_base = None if copy is None else copy[0] @ lift
+        if to_base is not None:
+            found = _as_copy(b, v, b.t, b.topo, matrix, to_base)
+    return found if found is not None else recognise_mesh(verts, tris, matrix, cache)
+
+
+# The processes recognition may use (forked from this one, which does a share itself):
+# read at each call; the command line sets it to the machine's cores, Blender keeps 1.
+PROCESSES = 1
+# Fewer jobs than this are done in this process: forking costs more than they take.
+PARALLEL_MIN = 256
+_WORK: tuple | None = None  # (meshes, bases, jobs) for the forked processes
+
+
+def _run_chunk(indices: list[int]) -> list[Found]:
+    meshes, bases, jobs = _WORK  # type: ignore[misc]
+    cache: dict = {}
+    return [_run_job(meshes, bases, jobs[q], cache) for q in indices]
+
+
+def _run_jobs(meshes, bases, jobs, cache) -> list[Found]:
+    """Every job's Found, in order: shared out, interleaved, over PROCESSES processes (a
+    fork sees the arrays as they are; only the answers are sent back)."""
+    global _WORK
+    n = min(PROCESSES, len(jobs) // max(PARALLEL_MIN // 2, 1))
+    if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return [_run_job(meshes, bases, job, cache) for job in jobs]
+    _WORK = (meshes, bases, jobs)
+    # The collector would visit every object of the process from each fork, copying the
+    # pages they are on: what exists now is left out of its collections (gc.freeze).
+    gc.freeze()
+    try:
+        with multiprocessing.get_context("fork").Pool(n - 1) as pool:
+            theirs = pool.map_async(_run_chunk, [list(range(k, len(jobs), n)) for k in range(1, n)])
+            out: list = [None] * len(jobs)
+            out[0::n] = [_run_job(meshes, bases, jobs[q], cache) for q in range(0, len(jobs), n)]
+            for k, found in enumerate(theirs.get(), start=1):
+                out[k::n] = found
+    finally:
+        _WORK = None
+        gc.unfreeze()
+    return out
 
 
 def _as_copy(base: _Own, v: np.ndarray, t: np.ndarray, topo, matrix: np.ndarray,

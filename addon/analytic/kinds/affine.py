@@ -18,7 +18,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..mesh import COARSEST, Deviation, Found, Mesh, NotPrimitive, angle_deg, rnorm
+from ..mesh import COARSEST, Deviation, Found, Mesh, NotPrimitive, angle_deg, rcross, rdot, rnorm
 from ..numerics import apply, to_canonical, unit
 from ..rays import unit_rows
 from .base import Kind, MeshArrays, parallelepiped, transform, vec
@@ -221,8 +221,9 @@ def affine_deviation(mesh: Mesh, shape: AffineKind, within: float = 1e-9) -> Dev
                 return bound
             # An affine copy: its vertices within ``far`` of the mapped mesh the bound is
             # of, so every point of its faces is (a gap or a poke grows by at most that);
-            # the normals, which that does not bound, are its own.
-            part = shape.surface_parts(tri.mean(axis=1))[0].argmin(axis=1)
+            # the normals, which that does not bound, are its own, each face against the
+            # part it has in its own mesh (the bound holds only if they keep their parts).
+            part = mesh.linked.parts(type(shape))
             return Deviation(bound.surface + far, bound.outside + far,
                              normal_spread(mesh, shape, tri, part))  # fmt: skip
     count = len(tri)
@@ -251,16 +252,29 @@ def affine_deviation(mesh: Mesh, shape: AffineKind, within: float = 1e-9) -> Dev
 
 def normal_spread(mesh: Mesh, shape: AffineKind, tri: np.ndarray, part: np.ndarray) -> float:
     """The largest angle (degrees) between a face's normal and the exact normals of its
-    part (``part``, per face of ``tri``, the mesh's (T, 3, 3) vertices) at its vertices.
+    part (``part``, per face of ``tri``, the mesh's (T, 3, 3) vertices) at its vertices:
+    the normal forms the hits' normals come from (``world_normal_forms``).
 
     The exact normals are taken a hair inside the face, so that where the surface has no
     normal (a cone's apex) the face's own limit counts, not an arbitrary direction."""
     count = len(tri)
     toward = tri + VERTEX_NUDGE * (tri.mean(axis=1, keepdims=True) - tri)
-    _, n_v = shape.surface_parts(toward.reshape(-1, 3))
-    ideal = n_v.reshape(count, 3, -1, 3)[np.arange(count), :, part]  # (T, 3 vertices, 3)
-    face_n = mesh.normal[:, None, :] * np.sign(np.sum(mesh.normal[:, None] * ideal, 2))[..., None]
-    return float(angle_deg(face_n, ideal).max())
+    rel = toward.reshape(-1, 3) - shape.origin
+    code = np.repeat(part, 3)
+    k_mat, k_vec = shape.world_normal_forms()
+    ideal = np.empty_like(rel)
+    for c, curved in enumerate(type(shape).LINEAR_PARTS):
+        at = code == c
+        if at.any():
+            ideal[at] = rel[at] @ k_mat[:, :, c].T + k_vec[:, c] if curved else k_vec[:, c]
+    # One scale for all: the ratio of two normals' lengths is at most the shape's
+    # condition squared, so that no square below under- or overflows.
+    ideal = (ideal / np.abs(ideal).max()).reshape(count, 3, 3)  # (T, 3 vertices, 3)
+    face_n = mesh.normal[:, None, :]
+    # The angle to the face's normal or its opposite, whichever is nearer (atan2: exact
+    # near 0, and 90 where they are perpendicular).
+    worst = np.arctan2(rnorm(rcross(face_n, ideal)), np.abs(rdot(face_n, ideal))).max()
+    return float(np.degrees(worst))
 
 
 def face_deviation(
@@ -306,6 +320,7 @@ class OwnFits:
         self._loose: dict = {}
         self._singular: dict = {}
         self._ambiguity: dict = {}
+        self._parts: dict = {}
 
     @cached_property
     def affine_axes(self) -> np.ndarray:
@@ -335,6 +350,14 @@ class OwnFits:
         if kind not in self._singular:
             self._singular[kind] = np.linalg.svd(self.found(kind).shape.axes, compute_uv=False)
         return self._singular[kind]
+
+    def parts(self, kind: type) -> np.ndarray:
+        """Per face, the part of the own fit as ``kind`` (an affine kind that fits) its
+        centroid is nearest, as affine_deviation gives them."""
+        if kind not in self._parts:
+            shape, mesh = self.found(kind).shape, self.mesh
+            self._parts[kind] = shape.surface_parts(mesh.v[mesh.t].mean(axis=1))[0].argmin(axis=1)
+        return self._parts[kind]
 
     def ambiguity(self, kind: type) -> float:
         """part_ambiguity of the own fit as ``kind`` (an affine kind that fits)."""

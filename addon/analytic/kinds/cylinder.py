@@ -835,53 +835,68 @@ def fit_affine_cylinder(mesh: Mesh) -> Found:
         quick_topology(mesh)
     except Unlikely:
         raise NotPrimitive(reason) from None
+    linked = linked_prism(mesh)
+    if linked is not None:  # a copy's: its own mesh's generator, mapped, first
+        found = _fit_along_generator(mesh, linked[0], np.abs(mesh.normal @ linked[0]) < 1e-6)
+        if found is not None:
+            return found
     cands, holds = generator_candidates(mesh)
     for k, side in zip(cands[:12], holds.T, strict=False):  # the side's faces hold k
-        if side.all():  # an open tube: the rims' plane gives the ends
-            loops = mesh.boundary_loops()
-            if len(loops) != 2:
-                continue
-            n_end = plane_normal(mesh.v[loops[0]])
-        else:
-            n_end = mesh.normal[np.argmin(side)]  # the first face off the side
-        if abs(n_end @ k) < 1e-3:
-            continue
-        n_end = n_end * np.sign(n_end @ k)
-        h = mesh.v @ n_end
-        lo, hi = h.min(), h.max()
-        # In the canonical frame the vertices lie on few levels of z = (h - lo) / (hi - lo)
-        # (fit_cylinder's test, its tolerance at most 2e-4 there: the unit rims span 2).
-        if mesh.quick and level_counts(h, 2.1e-4 * (hi - lo)) > len(h) // 3 + 4:
-            continue
-        rim = np.unique(mesh.t[side])
-        base = rim[np.abs(h[rim] - lo) <= mesh.tol]
-        if len(base) < 3:
-            continue
-        u, w = perpendicular(n_end)
-        ellipse = conic_fit(np.stack([mesh.v[base] @ u, mesh.v[base] @ w], axis=1))
-        if ellipse is None:
-            continue
-        centre, q = ellipse
-        (a0, a1), (b0, b1) = principal_axes(q)
-        c1 = centre[0] * u + centre[1] * w + lo * n_end
-        along = k * (hi - lo) / (k @ n_end)  # from the base plane to the top one along k
-        axes = np.stack([a0 * u + a1 * w, b0 * u + b1 * w, along], axis=1)
-        inv = np.linalg.inv(axes)
-        canon = (mesh.v - c1) @ inv.T
-        known = None  # a linked duplicate's, when this is its own mesh's fit mapped
-        if mesh.mapped is not None:
-            own = mesh.known(EllipticCylinder)
-            if own is not None and mesh.mapped.apart(own.shape, EllipticCylinder, c1, inv) <= 1e-5:
-                known = own
-        try:
-            found = fit_cylinder(mesh.moved(canon), Z, deviation=False, known=known)
-        except NotPrimitive:
-            continue
-        canon = found.shape  # close to the unit cylinder: fold its own ends and radius in
-        fold = axes * [canon.radius, canon.radius, canon.height]
-        shape = EllipticCylinder("", c1 + axes @ canon.c1, fold, canon.capped)
-        return Found(shape, deviation=affine_deviation(mesh, shape), detail=found.detail)
+        found = _fit_along_generator(mesh, k, side)
+        if found is not None:
+            return found
     raise NotPrimitive(reason)
+
+
+def _fit_along_generator(mesh: Mesh, k: np.ndarray, side: np.ndarray) -> Found | None:
+    """fit_affine_cylinder with the side's generator k (unit), held by the faces ``side``;
+    None if the mesh is no such cylinder."""
+    if k[np.argmax(np.abs(k))] < 0:  # c1 -> c2 along the generator's main direction
+        k = -k
+    if side.all():  # an open tube: the rims' plane gives the ends
+        loops = mesh.boundary_loops()
+        if len(loops) != 2:
+            return None
+        n_end = plane_normal(mesh.v[loops[0]])
+    else:
+        n_end = mesh.normal[np.argmin(side)]  # the first face off the side
+    if abs(n_end @ k) < 1e-3:
+        return None
+    n_end = n_end * np.sign(n_end @ k)
+    h = mesh.v @ n_end
+    lo, hi = h.min(), h.max()
+    # In the canonical frame the vertices lie on few levels of z = (h - lo) / (hi - lo)
+    # (fit_cylinder's test, its tolerance at most 2e-4 there: the unit rims span 2).
+    if mesh.quick and level_counts(h, 2.1e-4 * (hi - lo)) > len(h) // 3 + 4:
+        return None
+    rim = np.unique(mesh.t[side])
+    base = rim[np.abs(h[rim] - lo) <= mesh.tol]
+    if len(base) < 3:
+        return None
+    u, w = perpendicular(n_end)
+    ellipse = conic_fit(np.stack([mesh.v[base] @ u, mesh.v[base] @ w], axis=1))
+    if ellipse is None:
+        return None
+    centre, q = ellipse
+    (a0, a1), (b0, b1) = principal_axes(q)
+    c1 = centre[0] * u + centre[1] * w + lo * n_end
+    along = k * (hi - lo) / (k @ n_end)  # from the base plane to the top one along k
+    axes = np.stack([a0 * u + a1 * w, b0 * u + b1 * w, along], axis=1)
+    inv = np.linalg.inv(axes)
+    canon = (mesh.v - c1) @ inv.T
+    known = None  # a linked duplicate's, when this is its own mesh's fit mapped
+    if mesh.mapped is not None:
+        own = mesh.known(EllipticCylinder)
+        if own is not None and mesh.mapped.apart(own.shape, EllipticCylinder, c1, inv) <= 1e-5:
+            known = own
+    try:
+        found = fit_cylinder(mesh.moved(canon), Z, deviation=False, known=known)
+    except NotPrimitive:
+        return None
+    canon = found.shape  # close to the unit cylinder: fold its own ends and radius in
+    fold = axes * [canon.radius, canon.radius, canon.height]
+    shape = EllipticCylinder("", c1 + axes @ canon.c1, fold, canon.capped)
+    return Found(shape, deviation=affine_deviation(mesh, shape), detail=found.detail)
 
 
 def plane_normal(points: np.ndarray) -> np.ndarray:

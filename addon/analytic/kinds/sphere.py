@@ -142,6 +142,14 @@ class Sphere(Kind):
     # -- meshes
     @classmethod
     def fit(cls, mesh: Mesh, local) -> Found:
+        if mesh.mapped is not None and len(mesh.v) >= 50:
+            # A copy of a mesh on an ellipsoid whose image is not round: vertices in every
+            # direction on it are 5e-4 of its size from any sphere, five times the fit's
+            # tolerance below.
+            axes = mesh.mapped.matrix[:3, :3] @ mesh.linked.affine_axes
+            spread = np.linalg.svd(axes, compute_uv=False)
+            if spread[0] > spread[-1] * (1 + 1e-3):
+                raise NotPrimitive("its vertices are not on one sphere")
         c, radius = sphere_fit(mesh.v)
         rho = rnorm(mesh.v - c)
         if np.abs(rho - radius).max() > ON_SURFACE * radius:
