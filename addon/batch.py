@@ -18,7 +18,7 @@ from pathlib import Path
 
 from .atomic import check_writable
 from .inputs import InputError
-from .memory import keep_freed_memory
+from .memory import own_process
 from .tasks import Options, Task
 
 SUMMARY_FORMAT = "analytic-raycast-summary/2"
@@ -241,7 +241,7 @@ def run(
     pending = list(range(len(tasks)))
     while pending:  # a worker that dies takes its file with it; the others go on
         with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
-                                 initializer=keep_freed_memory) as pool:  # fmt: skip
+                                 initializer=own_process) as pool:  # fmt: skip
             futures = {i: pool.submit(run_task, tasks[i]) for i in pending}
             pending = []
             for i, future in futures.items():
@@ -252,7 +252,7 @@ def run(
         if pending:  # run the survivors of a crash one by one to find the culprit
             i = pending.pop(0)
             with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn"),
-                                     initializer=keep_freed_memory) as pool:  # fmt: skip
+                                     initializer=own_process) as pool:  # fmt: skip
                 try:
                     finished(i, *pool.submit(run_task, tasks[i]).result())
                 except BrokenProcessPool:

@@ -410,12 +410,17 @@ def main(argv: list[str] | None = None, inside_blender: bool = False) -> int:
     try:
         args = parser.parse_args(argv)
         args.inside_blender = inside_blender
-        if not inside_blender:  # our own process: freed arrays' pages are kept for reuse,
-            from .analytic import recognise  # and recognition may fork onto every core
-            from .memory import keep_freed_memory
+        from .memory import own_process, small_pages
 
-            keep_freed_memory()
-            recognise.PROCESSES = os.cpu_count() or 1
+        if inside_blender:  # Blender's process: small pages only while the command runs
+            with small_pages():
+                return args.run(args)
+        # Our own process: small pages and freed arrays' pages kept for reuse, for good,
+        # and recognition may fork onto every core.
+        from .analytic import recognise
+
+        own_process()
+        recognise.PROCESSES = os.cpu_count() or 1
         return args.run(args)
     except InputError as err:
         print(f"{PROG}: {err}" if not str(err).startswith(PROG) else str(err), file=sys.stderr)

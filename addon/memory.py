@@ -1,17 +1,25 @@
-"""Keep freed memory in the process, so that the next frame's arrays reuse touched pages.
+"""Memory a frame's arrays are quick to get: pages touched for the first time cost.
 
-glibc gives a large block back to the system when it is freed (it maps blocks from 128 KiB
-on, a limit it raises only after the first few are freed), and on this kind of virtual
-machine a page the process touches for the first time costs about 5 us: a Full-HD frame's
-temporaries, a few hundred MB, then cost more to fault in than to compute. Raising both
-limits keeps them in the heap for reuse. Only for the command line's own process: inside
-Blender the add-on leaves the allocator as Blender set it.
+- numpy asks Linux for transparent huge pages on every array of 4 MB or more
+  (MADV_HUGEPAGE). Where the kernel then compacts memory to find one at each fault (its
+  ``defrag`` set to ``madvise``, as here and on many distributions), a fresh 130 MB of
+  arrays took 0.52 s against 0.07 s without, and the first Full-HD frame of a process
+  4.7 times the next one's, against 1.2 times. ``own_process`` turns that off for good in
+  the command line's own process and its workers (and ``python -m addon`` sets
+  NUMPY_MADVISE_HUGEPAGE=0 before numpy loads); inside Blender ``small_pages`` turns it off
+  only while the add-on's own work runs.
+- glibc gives a large block back to the system when it is freed (it maps blocks from
+  128 KiB on, a limit it raises only after the first few are freed), so that the next
+  frame faults its pages in again. ``keep_freed_memory`` raises both limits: only for the
+  command line's own process; inside Blender the allocator stays as Blender set it.
 """
 
 from __future__ import annotations
 
 import ctypes
 import ctypes.util
+from collections.abc import Callable, Generator, Iterator
+from contextlib import contextmanager
 
 M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3  # glibc's mallopt parameters
 KEEP = 1 << 30  # blocks up to 1 GiB come from the heap, and freed ones stay in it
@@ -29,3 +37,48 @@ def keep_freed_memory() -> bool:
         return False
     mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
     return bool(mallopt(M_MMAP_THRESHOLD, KEEP)) and bool(mallopt(M_TRIM_THRESHOLD, KEEP))
+
+
+def _huge_page_switch() -> Callable[[bool], bool] | None:
+    """numpy's switch of MADV_HUGEPAGE for new arrays (returns its previous state), or None
+    where this numpy has none."""
+    import numpy as np
+
+    core = getattr(np, "_core", None) or getattr(np, "core", None)
+    return getattr(getattr(core, "multiarray", None), "_set_madvise_hugepage", None)
+
+
+@contextmanager
+def small_pages() -> Iterator[None]:
+    """numpy's new arrays without huge pages inside the block."""
+    switch = _huge_page_switch()
+    before = switch(False) if switch is not None else None
+    try:
+        yield
+    finally:
+        if switch is not None:
+            switch(before)
+
+
+def steps_in_small_pages(steps: Generator):
+    """The generator ``steps`` resumed in small pages each time (and not between, when
+    Blender runs other work: a modal operator's steps), closed with it; returns its value."""
+    try:
+        while True:
+            with small_pages():
+                try:
+                    item = next(steps)
+                except StopIteration as stop:
+                    return stop.value
+            yield item
+    finally:
+        steps.close()
+
+
+def own_process() -> None:
+    """The command line's own process (and its workers'): freed memory kept, no huge
+    pages, for good."""
+    keep_freed_memory()
+    switch = _huge_page_switch()
+    if switch is not None:
+        switch(False)

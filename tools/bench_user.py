@@ -118,8 +118,8 @@ print(time.perf_counter() - t0)
 COLD_SCRIPT = """
 import json, sys, time
 sys.path.insert(0, {root!r}); sys.path.insert(0, {tools!r})
-from addon.memory import keep_freed_memory
-keep_freed_memory()  # as the command line does
+from addon.memory import own_process
+own_process()  # as the command line does
 from bench_scenes import ALL_KINDS, camera, primitives
 from addon.analytic.rays import grid_rays
 from addon.analytic.tracer import trace

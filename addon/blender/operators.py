@@ -7,6 +7,7 @@ import time
 import bpy
 
 from ..inputs import InputError, read_rays
+from ..memory import small_pages, steps_in_small_pages
 from ..report import summary
 from . import bake as baking
 from . import state
@@ -92,9 +93,9 @@ def cast_now(context) -> tuple[Analysis, float]:
 def start_analysis(context):
     settings = context.scene.analytic_raycast
     rays = rays_for(context)
-    return analysis_steps(
+    return steps_in_small_pages(analysis_steps(
         context.scene, context.view_layer, rays, settings.bounds, settings.compare_with
-    )
+    ))  # fmt: skip
 
 
 class ANALYTIC_RAYCAST_OT_cast(bpy.types.Operator):
@@ -209,7 +210,8 @@ class ANALYTIC_RAYCAST_OT_bake(bpy.types.Operator):
         if not categories:
             self.report({"ERROR"}, "Nothing baked: every overlay is switched off in the panel")
             return {"CANCELLED"}
-        made = baking.bake(context.scene, overlay, categories, settings.color_mode.lower())
+        with small_pages():
+            made = baking.bake(context.scene, overlay, categories, settings.color_mode.lower())
         counts = ", ".join(f"{obj['segments']} {k.lower()}" for k, obj in made.items())
         coll = baking.overlay_collection(context.scene)
         self.report({"INFO"}, f"Baked {counts} into '{coll.name}'")
