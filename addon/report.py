@@ -7,6 +7,7 @@ bit for bit. Values that are not finite (a ray that hit nothing) are written as 
 from __future__ import annotations
 
 import json
+import math
 import os
 
 import numpy as np
@@ -32,6 +33,15 @@ CULL_LIST_OBJECTS = 64
 
 def jsonable(value):
     """Plain JSON types: numpy scalars and arrays become floats and lists, inf/NaN null."""
+    kind = type(value)  # the plain types first, by identity: a report holds ~50 per object
+    if kind is float:
+        return value if math.isfinite(value) else None
+    if kind is str or kind is int or kind is bool or value is None:
+        return value
+    if kind is dict:
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if kind is list or kind is tuple:
+        return [jsonable(v) for v in value]
     if isinstance(value, dict):
         return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
@@ -44,7 +54,7 @@ def jsonable(value):
         return int(value)
     if isinstance(value, (np.floating, float)):
         f = float(value)
-        return f if np.isfinite(f) else None
+        return f if math.isfinite(f) else None
     return value
 
 
@@ -266,8 +276,9 @@ def build_report(
     if trace.complete and trace.cull_codes is not None:
         detail, pairs = trace, [(int(i), int(i)) for i in listed]
     else:  # every hit and cull decision of the listed rays: trace them on their own
-        detail = analytic_trace(trace.rays.subset(listed), trace.shapes, trace.bounds, True)
-        detail.cull_codes = code_matrix(detail.rays, trace.shapes, trace.bounds)
+        subset = trace.rays.subset(listed)
+        codes = code_matrix(subset, trace.shapes, trace.bounds)
+        detail = analytic_trace(subset, trace.shapes, trace.bounds, True, codes=codes)
         pairs = [(int(i), k) for k, i in enumerate(listed)]
     report = {
         "format": FORMAT,

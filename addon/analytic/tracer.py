@@ -132,12 +132,15 @@ def trace(
     bounds: Bounds = "tight",
     complete: bool | None = None,
     precision: str = "double",
+    codes: np.ndarray | None = None,
 ) -> Trace:
     """Cull every (ray, object) pair, intersect the survivors, keep hits and nearest.
 
     ``complete`` None: every hit for runs of up to KEEP_CODES pairs, else nearest only.
     ``precision`` "single" intersects in float32 (faster, less exact): only on request;
     culling, points and normals stay in double, from the single-precision distances.
+    ``codes``: the pairs' cull codes (``cull.code_matrix``) when the caller has them
+    (every hit is then kept, and the codes).
     """
     if bounds not in ("seed", "tight"):
         raise ValueError(f"bounds must be 'seed' or 'tight', not {bounds!r}")
@@ -146,17 +149,22 @@ def trace(
     small = len(rays) * len(shapes) <= KEEP_CODES
     if complete is None:
         complete = small
-    run = _complete if complete else _nearest
-    result = run(rays, shapes, bounds, small and complete, PRECISIONS[precision])
+    if codes is not None:
+        result = _complete(rays, shapes, bounds, True, PRECISIONS[precision], codes)
+    else:
+        run = _complete if complete else _nearest
+        result = run(rays, shapes, bounds, small and complete, PRECISIONS[precision])
     result.precision = precision
     return result
 
 
-def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, dtype) -> Trace:
+def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, dtype,
+              codes: np.ndarray | None = None) -> Trace:  # fmt: skip
     clock = time.perf_counter
     t0 = clock()
     n, m = len(rays), len(shapes)
-    codes = cull.code_matrix(rays, shapes, bounds) if keep_codes else None
+    if codes is None and keep_codes:
+        codes = cull.code_matrix(rays, shapes, bounds)
     found = (
         cull.candidates_of(codes)
         if codes is not None

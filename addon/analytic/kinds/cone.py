@@ -332,6 +332,11 @@ class Cone(AffineKind):
     def resolution_now(self, detail):
         return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
 
+    def triangles_now(self, detail):
+        if "segments" not in detail:
+            return None
+        return cone_triangles(detail["segments"], self.ratio, detail)
+
 
 def cone_triangles(segments: int, ratio: float, detail: dict) -> int:
     """Blender's cone of ``segments``: the side (triangles to the apex, or quads) and its

@@ -293,6 +293,9 @@ class Cylinder(Kind):
     def resolution_now(self, detail):
         return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
 
+    def triangles_now(self, detail):
+        return tube_triangles(detail["segments"], detail) if "segments" in detail else None
+
 
 @dataclass(frozen=True)
 class EllipticCylinder(AffineKind):
@@ -456,6 +459,9 @@ class EllipticCylinder(AffineKind):
 
     def resolution_now(self, detail):
         return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
+
+    def triangles_now(self, detail):
+        return tube_triangles(detail["segments"], detail) if "segments" in detail else None
 
 
 _UNIT = {}
