@@ -317,36 +317,55 @@ def _run_job(meshes, bases, job, cache) -> Found:
 PROCESSES = 1
 # Fewer jobs than this are done in this process: forking costs more than they take.
 PARALLEL_MIN = 256
-_WORK: tuple | None = None  # (meshes, bases, jobs) for the forked processes
+# Jobs a process takes at a time from the shared count of those taken.
+JOB_CHUNK = 16
+_WORK: tuple | None = None  # (meshes, bases, jobs, taken) for the forked processes
 
 
-def _run_chunk(indices: list[int]) -> list[Found]:
-    meshes, bases, jobs = _WORK  # type: ignore[misc]
-    cache: dict = {}
-    return [_run_job(meshes, bases, jobs[q], cache) for q in indices]
+def _take_chunks(cache: dict) -> list[tuple[int, list[Found]]]:
+    """Chunks of jobs, taken in turn with the other processes until none is left: their
+    first job's place and their answers (the faster process takes more)."""
+    meshes, bases, jobs, taken = _WORK  # type: ignore[misc]
+    out = []
+    while True:
+        with taken.get_lock():
+            lo = taken.value
+            taken.value = lo + JOB_CHUNK
+        if lo >= len(jobs):
+            return out
+        hi = min(lo + JOB_CHUNK, len(jobs))
+        out.append((lo, [_run_job(meshes, bases, jobs[q], cache) for q in range(lo, hi)]))
+
+
+def _run_chunk(_: int) -> list[tuple[int, list[Found]]]:
+    return _take_chunks({})
 
 
 def _run_jobs(meshes, bases, jobs, cache) -> list[Found]:
-    """Every job's Found, in order: shared out, interleaved, over PROCESSES processes (a
-    fork sees the arrays as they are; only the answers are sent back)."""
+    """Every job's Found, in order: shared out over PROCESSES processes, this one and
+    forks of it, each taking chunks until none is left (a fork sees the arrays as they
+    are; only the answers are sent back)."""
     global _WORK
     n = min(PROCESSES, len(jobs) // max(PARALLEL_MIN // 2, 1))
     if n <= 1 or "fork" not in multiprocessing.get_all_start_methods():
         return [_run_job(meshes, bases, job, cache) for job in jobs]
-    _WORK = (meshes, bases, jobs)
+    context = multiprocessing.get_context("fork")
+    _WORK = (meshes, bases, jobs, context.Value("q", 0))
     # The collector would visit every object of the process from each fork, copying the
     # pages they are on: what exists now is left out of its collections (gc.freeze).
     gc.freeze()
     try:
-        with multiprocessing.get_context("fork").Pool(n - 1) as pool:
-            theirs = pool.map_async(_run_chunk, [list(range(k, len(jobs), n)) for k in range(1, n)])
-            out: list = [None] * len(jobs)
-            out[0::n] = [_run_job(meshes, bases, jobs[q], cache) for q in range(0, len(jobs), n)]
-            for k, found in enumerate(theirs.get(), start=1):
-                out[k::n] = found
+        with context.Pool(n - 1) as pool:
+            theirs = pool.map_async(_run_chunk, range(n - 1))
+            chunks = _take_chunks(cache)
+            for more in theirs.get():
+                chunks += more
     finally:
         _WORK = None
         gc.unfreeze()
+    out: list = [None] * len(jobs)
+    for lo, found in chunks:
+        out[lo : lo + len(found)] = found
     return out
 
 
