@@ -388,6 +388,9 @@ def main() -> None:
     parser.add_argument("--out", default=str(ROOT / "docs"))
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
     args = parser.parse_args()
+    from addon.memory import own_process
+
+    own_process()  # the kernels' memory as the command line has it (no huge-page faults)
     out = Path(args.out)
     (out / "bench").mkdir(parents=True, exist_ok=True)
     q = args.quick

@@ -1,0 +1,68 @@
+"""numpy's huge pages are off while the add-on works inside Blender, and back as they were
+after: each step of a modal cast, not between them; for good in the command line's own
+process (memory.py)."""
+
+from __future__ import annotations
+
+from addon import memory
+
+
+def huge_pages_on() -> bool:
+    """numpy's MADV_HUGEPAGE state now (read by setting it back as it was)."""
+    switch = memory._huge_page_switch()
+    state = switch(True)
+    switch(state)
+    return bool(state)
+
+
+def test_small_pages_hold_inside_and_restore_what_was_there():
+    switch = memory._huge_page_switch()
+    assert switch is not None  # numpy 1.26 and 2.x have it
+    for before in (True, False):
+        switch(before)
+        with memory.small_pages():
+            assert not huge_pages_on()
+        assert huge_pages_on() is before
+
+
+def test_a_modal_analysis_has_small_pages_in_its_steps_only():
+    switch = memory._huge_page_switch()
+    switch(True)
+    seen, closed = [], []
+
+    def steps():
+        try:
+            for k in range(3):
+                seen.append(huge_pages_on())
+                yield k
+            seen.append(huge_pages_on())
+            return "done"
+        finally:
+            closed.append(True)
+
+    wrapped = memory.steps_in_small_pages(steps())
+    assert next(wrapped) == 0 and huge_pages_on()  # Blender's own work between steps
+    assert next(wrapped) == 1 and huge_pages_on()
+    wrapped.close()  # Esc: the analysis is dropped, its generator closed with it
+    assert closed == [True] and seen == [False, False]
+    wrapped = memory.steps_in_small_pages(steps())
+    assert list(wrapped) == [0, 1, 2]
+    try:
+        next(memory.steps_in_small_pages(iter_return("value")))
+    except StopIteration as stop:
+        assert stop.value == "value"  # run_steps reads the analysis from it
+
+
+def iter_return(value):
+    return value
+    yield  # a generator that returns at once
+
+
+def test_the_command_line_process_turns_huge_pages_off_for_good():
+    switch = memory._huge_page_switch()
+    before = switch(True)
+    try:
+        memory.own_process()
+        assert not huge_pages_on()
+    finally:
+        switch(before)
