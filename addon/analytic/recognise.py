@@ -17,6 +17,7 @@ from __future__ import annotations
 import gc
 import hashlib
 import multiprocessing
+import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -355,7 +356,15 @@ def _run_jobs(meshes, bases, jobs, cache) -> list[Found]:
     # pages they are on: what exists now is left out of its collections (gc.freeze).
     gc.freeze()
     try:
-        with context.Pool(n - 1) as pool:
+        with warnings.catch_warnings():
+            # Python 3.12+ warns that a fork of a process with threads (Blender's, the
+            # pass's idle workers) may deadlock if the child takes a lock one of them
+            # holds: the children only run numpy on what they inherit (every module
+            # already imported, no Blender call, OpenBLAS re-made at the fork) and return.
+            warnings.filterwarnings("ignore", "This process .* is multi-threaded",
+                                    DeprecationWarning)  # fmt: skip
+            pool = context.Pool(n - 1)
+        with pool:
             theirs = pool.map_async(_run_chunk, range(n - 1))
             chunks = _take_chunks(cache)
             for more in theirs.get():
