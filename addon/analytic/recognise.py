@@ -6,10 +6,12 @@ holds the shared topology facts. The first kind that fits is the answer, with it
 mesh's deviation from the exact surface; when none does, the reason names each kind's
 objection.
 
-A mesh that many objects share (linked duplicates) is recognised once in its own space;
-each object then only needs the kinds an affine map takes that kind to (``FAMILIES``),
-fitted in its world space, and its deviation is its own mesh's mapped
-(``recognise_shared``).
+A mesh that many objects share (linked duplicates), and meshes that are affine copies of
+one another (``affine_copy``), are recognised once, in the first one's own space; each
+object then only needs the kinds an affine map takes that kind to (``FAMILIES``), fitted
+in its world space on its own vertices, and its deviation is its own mesh's mapped
+(``recognise_alike``). Each object's fit is a job; the command line shares the jobs out
+over forked processes (``PROCESSES``).
 """
 
 from __future__ import annotations
@@ -200,8 +202,8 @@ def recognise_alike(meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]
     Meshes of the same welded triangles whose vertices one affine map takes to another's
     (linked duplicates, and the same primitive added again and moved, scaled or turned
     with its transform applied: copies to within rounding, ``affine_copy``) are the first
-    one's under the composed map, each object then fitted as ``recognise_shared`` fits a
-    linked duplicate, on its own vertices; its deviation bound is the copy's plus how far
+    one's under the composed map, each object then fitted as a linked duplicate is, on
+    its own vertices; its deviation bound is the copy's plus how far
     its vertices are from the copy's (``MappedDeviation.residual``)."""
     out: list[list[Found | None]] = [[None] * len(m[2]) for m in meshes]
     cache = {} if cache is None else cache
