@@ -22,7 +22,7 @@ import numpy as np
 
 from .analytic import cull, workers
 from .analytic.image_pass import nearest_depth
-from .analytic.mesh import Deviation
+from .analytic.mesh import Deviation, rcross, rdot, rnorm
 from .analytic.packed import Packed, intersect_one
 from .analytic.tracer import Trace, intersect_pairs, points_and_normals
 
@@ -201,10 +201,10 @@ def _errors(shape, p: np.ndarray, n: np.ndarray, allowed: np.ndarray):
 def _angle(a: np.ndarray, b: np.ndarray, two_sided: bool) -> np.ndarray:
     """Degrees between the rows of a and b (unit vectors): atan2(|a x b|, a . b), exact
     near 0 where acos is not; a two-sided face's normal counts either way."""
-    cos = np.einsum("ij,ij->i", a, b)
+    cos = rdot(a, b)
     if two_sided:
         cos = np.abs(cos)
-    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=1), cos))
+    return np.degrees(np.arctan2(rnorm(rcross(a, b)), cos))
 
 
 def by_object(x: np.ndarray, m: int):
@@ -290,7 +290,7 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
     if len(rows):
         p_b, n_b = other.point[rows], other.normal[rows]
         allowed_s[rows] = tol.surface[x] + tol.outside[x] + slack
-        gap = np.linalg.norm(p_a - p_b, axis=1)  # a curved normal turns by gap / r
+        gap = rnorm(p_a - p_b)  # a curved normal turns by gap / r
         curvature = np.array([s.curvature_radius() for s in trace.shapes])
         allowed_n[rows] = tol.normal_deg[x] + np.degrees(gap / curvature[x]) + NORMAL_SLACK_DEG
 

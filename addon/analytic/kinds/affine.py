@@ -156,7 +156,7 @@ class AffineKind(Kind):
     def surface_parts(self, points):
         dist, normals = self.canonical_parts(self.canonical(points))
         world = normals @ self.inv  # the inverse transpose: (n, k, 3) rows
-        g = np.linalg.norm(world, axis=2)
+        g = rnorm(world)  # np.linalg.norm's bits, a third of its time
         with np.errstate(divide="ignore", invalid="ignore"):
             return dist / g, unit_rows(world.reshape(-1, 3)).reshape(world.shape)
 
