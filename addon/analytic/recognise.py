@@ -203,8 +203,8 @@ def recognise_alike(meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]
     (linked duplicates, and the same primitive added again and moved, scaled or turned
     with its transform applied: copies to within rounding, ``affine_copy``) are the first
     one's under the composed map, each object then fitted as a linked duplicate is, on
-    its own vertices; its deviation bound is the copy's plus how far
-    its vertices are from the copy's (``MappedDeviation.residual``)."""
+    its own vertices; its deviation bound is the copy's plus how far its vertices are
+    from the copy's (``MappedDeviation.residual``)."""
     out: list[list[Found | None]] = [[None] * len(m[2]) for m in meshes]
     cache = {} if cache is None else cache
     # (vertex count, hash of the welded triangles) -> the first meshes of their affine
