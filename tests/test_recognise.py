@@ -309,3 +309,47 @@ def test_geometry_nodes_primitives(empty_scene, node, inputs, kind):
         assert found.shape.height == pytest.approx(1.5 * inputs.get("Depth", 2), rel=1e-5)
     if kind == "sphere":
         assert found.shape.radius == pytest.approx(1.5 * inputs["Radius"], rel=1e-4)
+
+
+def test_small_sheared_cylinders_and_cones_with_their_transform_applied(empty_scene):
+    """Small cylinders, pointed and truncated cones of 20 sides, turned, unevenly scaled to
+    a fifth and sheared, the map applied to their vertices (as a grid of them is built):
+    each is its elliptic or oblique kind on its own. Their thin faces' normals round apart
+    by 1e-5 in single precision: a side generator from two of them, or a cap plane by the
+    most common normal to 6 decimals, missed them before. Truth: the ends' centres are the
+    map's images of Blender's, and every vertex lies on the fitted surface."""
+    rng = np.random.default_rng(7)
+    adds = {
+        "cylinder": lambda: bpy.ops.mesh.primitive_cylinder_add(vertices=20, depth=2),
+        "cone": lambda: bpy.ops.mesh.primitive_cone_add(vertices=20, depth=2),
+        "frustum": lambda: bpy.ops.mesh.primitive_cone_add(vertices=20, radius2=0.5, depth=2),
+    }
+    maps = {}
+    for i in range(36):
+        name = list(adds)[i % 3]
+        adds[name]()
+        obj = bpy.context.object
+        obj.name = f"{name}.{i:02d}"
+        shear = Matrix.Identity(4)
+        shear[0][1] = rng.uniform(-0.3, 0.3)
+        scale = Matrix.Diagonal([*rng.uniform(0.2, 0.45, 3), 1.0])
+        turn = Euler(rng.uniform(0, 2 * np.pi, 3).tolist()).to_matrix().to_4x4()
+        where = Matrix.Translation(((i % 6 - 2.5) * 4.0, (i // 6 - 2.5) * 4.0, 0))  # to 10 out
+        maps[obj.name] = where @ turn @ shear @ scale
+        obj.data.transform(maps[obj.name])
+    bpy.context.view_layer.update()
+    found = {o.name: o for o in recognise_scene(empty_scene, bpy.context.evaluated_depsgraph_get())}
+    for name, m in maps.items():
+        o = found[name]
+        assert o.kind == ("cylinder" if name.startswith("cylinder") else "cone"), (name, o.reason)
+        m = np.array(m)
+        ends = [m[:3, :3] @ (0, 0, z) + m[:3, 3] for z in (-1.0, 1.0)]
+        p = o.shape.params()
+        got = sorted([np.asarray(p["c1"]), np.asarray(p["c2"])], key=lambda c: tuple(c))
+        want = sorted(ends, key=lambda c: tuple(c))
+        if name.startswith("cone"):  # pointed: c2 is the apex, the end at z = 1
+            got, want = [np.asarray(p["c1"]), np.asarray(p["c2"])], ends
+        np.testing.assert_allclose(got, want, atol=1e-4, err_msg=name)  # 1e-4 of its size
+        verts = np.array([v.co for v in bpy.data.objects[name].data.vertices])  # mapped
+        gap = o.shape.surface_parts(verts)[0].min(axis=1)
+        assert gap.max() <= 1e-4, (name, gap.max())  # a wrong frame: 1e-1

@@ -119,6 +119,10 @@ def assert_as_alone(alone, found, obj, rtol: float = 1e-9, applied=None) -> None
             assert exact[key] <= bound * (1 + 1e-12) + 1e-15, (obj.name, key, exact[key], bound)
     surface = a.deviation.surface, b.deviation.surface
     assert surface[1] <= 1.2 * singular[0] / singular[-1] * surface[0], (obj.name, surface)
+    # 90 degrees bounds nothing: where the map gives no bound (a pointed cone's apex) the
+    # normals are measured, as alone.
+    if a.deviation.normal_deg < 45:
+        assert b.deviation.normal_deg < 90, (obj.name, a.deviation, b.deviation)
 
 
 def test_linked_duplicates_get_the_verdicts_they_would_get_alone(empty_scene, rng, monkeypatch):

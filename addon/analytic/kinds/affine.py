@@ -217,12 +217,13 @@ def affine_deviation(mesh: Mesh, shape: AffineKind, within: float = 1e-9) -> Dev
         bound = mesh.mapped.bound(mesh, shape)
         if bound is not None and bound.surface <= COARSEST * radius:
             far = mesh.mapped.residual
-            if not far:
+            if not far and bound.normal_deg < 90:
                 return bound
             # An affine copy: its vertices within ``far`` of the mapped mesh the bound is
             # of, so every point of its faces is (a gap or a poke grows by at most that);
             # the normals, which that does not bound, are its own, each face against the
             # part it has in its own mesh (the bound holds only if they keep their parts).
+            # So are they where the map gives no bound (90: a pointed cone's apex).
             part = mesh.linked.parts(type(shape))
             return Deviation(bound.surface + far, bound.outside + far,
                              normal_spread(mesh, shape, tri, part))  # fmt: skip

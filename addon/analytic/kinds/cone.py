@@ -383,19 +383,28 @@ def _end_normals(mesh: Mesh) -> list[np.ndarray]:
     main = np.where(a[:, 0] >= a[:, 1], np.where(a[:, 0] >= a[:, 2], 0, 2),
                     np.where(a[:, 1] >= a[:, 2], 1, 2))  # fmt: skip
     n = n * np.where(n[np.arange(len(n)), main] < 0, -1, 1)[:, None]
-    # The most common normal (to 6 decimals), the first in lexicographic order of equals,
-    # its first face's: as np.unique(axis=0) gives them, by one stable sort.
-    keys = np.round(n, 6)
+    out = [_most_common(n, 6)]
+    for loop in mesh.boundary_loops():
+        if len(loop) >= 3:
+            out.append(plane_normal(mesh.v[loop]))
+    # To 4 decimals too, last: a small sheared cone's cap faces round their normals apart
+    # by 1e-5 (single-precision vertices), so that to 6 the most common is a side quad's.
+    coarse = _most_common(n, 4)
+    if not any(np.array_equal(coarse, m) for m in out):
+        out.append(coarse)
+    return out
+
+
+def _most_common(n: np.ndarray, decimals: int) -> np.ndarray:
+    """The most common of the rows n (to ``decimals``), the first in lexicographic order of
+    equals, its first row: as np.unique(axis=0) gives them, by one stable sort."""
+    keys = np.round(n, decimals)
     order = np.lexsort((keys[:, 2], keys[:, 1], keys[:, 0]))
     ks = keys[order]
     differ = ks[1:] != ks[:-1]
     starts = np.flatnonzero(np.r_[True, differ[:, 0] | differ[:, 1] | differ[:, 2]])
     counts = np.diff(np.r_[starts, len(n)])
-    out = [n[order[starts[np.argmax(counts)]]]]
-    for loop in mesh.boundary_loops():
-        if len(loop) >= 3:
-            out.append(plane_normal(mesh.v[loop]))
-    return out
+    return n[order[starts[np.argmax(counts)]]]
 
 
 def fit_cone(mesh: Mesh) -> Found:

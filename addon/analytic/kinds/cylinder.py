@@ -856,7 +856,18 @@ def fit_affine_cylinder(mesh: Mesh) -> Found:
 
 def _fit_along_generator(mesh: Mesh, k: np.ndarray, side: np.ndarray) -> Found | None:
     """fit_affine_cylinder with the side's generator k (unit), held by the faces ``side``;
-    None if the mesh is no such cylinder."""
+    None if the mesh is no such cylinder.
+
+    A candidate from two faces' normals is off by their single-precision rounding (a
+    small sheared cylinder's thin side faces: 1e-5), so that some side faces do not hold
+    it to 1e-6: it is refined to the direction all the faces that hold it to 1e-3 are
+    closest to parallel to (least squares), and the side is the faces that hold that to
+    1e-4 (an end face is held to no better than 1e-3: checked below)."""
+    loose = np.abs(mesh.normal @ k) < 1e-3
+    if side.sum() < loose.sum() and loose.sum() >= 6:
+        refined = np.linalg.svd(mesh.normal[loose], full_matrices=False)[2][-1]
+        k = refined * np.sign(refined @ k)
+        side = np.abs(mesh.normal @ k) < 1e-4
     if k[np.argmax(np.abs(k))] < 0:  # c1 -> c2 along the generator's main direction
         k = -k
     if side.all():  # an open tube: the rims' plane gives the ends
