@@ -6,7 +6,7 @@ import sys
 # 1,000-object stride-64 run: 1.9 s with one, 2.2-2.5 s with two, on 2 cores).
 for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
-# And no huge pages for its arrays (memory.small_pages, for the workers it spawns too).
+# And no huge pages for its arrays (memory.own_process; the workers it spawns inherit it).
 os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
 
 from .cli import main  # noqa: E402

@@ -33,15 +33,11 @@ CULL_LIST_OBJECTS = 64
 
 def jsonable(value):
     """Plain JSON types: numpy scalars and arrays become floats and lists, inf/NaN null."""
-    kind = type(value)  # the plain types first, by identity: a report holds ~50 per object
+    kind = type(value)  # plain scalars first, by identity: a report holds ~50 per object
     if kind is float:
         return value if math.isfinite(value) else None
     if kind is str or kind is int or kind is bool or value is None:
         return value
-    if kind is dict:
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if kind is list or kind is tuple:
-        return [jsonable(v) for v in value]
     if isinstance(value, dict):
         return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):

@@ -186,6 +186,12 @@ def test_affine_copies_get_the_verdicts_they_would_get_alone(empty_scene, rng, m
         # Fitted on its own vertices, but told its structure by the first's: apart by the
         # rounding of separately built single-precision vertices.
         assert_as_alone(alone[obj.name], found[obj.name], obj, 1e-6, applied[obj.name])
+        # Blender built every vertex on the exact surface: the fit passes through them.
+        m = np.array(obj.matrix_world)
+        world = np.array([v.co for v in obj.data.vertices]) @ m[:3, :3].T + m[:3, 3]
+        gap = found[obj.name].shape.surface_parts(world)[0].min(axis=1)
+        size = np.ptp(world, axis=0).max()
+        assert gap.max() <= 1e-5 * size, (obj.name, gap.max(), size)
 
 
 def test_a_duplicate_the_shared_path_cannot_settle_is_recognised_alone(empty_scene):

@@ -130,8 +130,8 @@ class Spread:
     """Vertices about their centroid ``c`` by their singular value decomposition
     (``x - c = u diag(s) vt``): what affine_copy needs of the mesh copies are of."""
 
-    v: np.ndarray
     c: np.ndarray
+    x: np.ndarray  # the vertices less c
     u: np.ndarray
     s: np.ndarray
     vt: np.ndarray
@@ -139,8 +139,9 @@ class Spread:
     @classmethod
     def of(cls, v: np.ndarray) -> Spread:
         c = v.mean(axis=0)
-        u, s, vt = np.linalg.svd(v - c, full_matrices=False)
-        return cls(v, c, u, s, vt)
+        x = v - c
+        u, s, vt = np.linalg.svd(x, full_matrices=False)
+        return cls(c, x, u, s, vt)
 
     @property
     def rank(self) -> int:
@@ -178,14 +179,14 @@ def affine_copy(own: Spread, v: np.ndarray) -> tuple[np.ndarray, float] | None:
     c = v.mean(axis=0)
     y = v - c
     u, s, vt = own.u[:, :keep], own.s[:keep], own.vt
-    rows = vt[:keep].T @ ((u.T @ y) / s[:, None])  # y ~ x @ rows, x = own.v - own.c
+    rows = vt[:keep].T @ ((u.T @ y) / s[:, None])  # y ~ own.x @ rows
     if keep == 2:
         normal = np.cross(vt[0] @ rows, vt[1] @ rows)
         area = float(np.linalg.norm(normal))
         if not area > 0:
             return None
         rows = rows + np.sqrt(area) * np.outer(vt[2], normal / area)
-    residual = float(np.sqrt(np.max(np.sum((y - (own.v - own.c) @ rows) ** 2, axis=1))))
+    residual = float(np.sqrt(np.max(np.sum((y - own.x @ rows) ** 2, axis=1))))
     if not residual <= ALIKE * max(extent(v), 1e-300):
         return None
     out = np.eye(4)
@@ -290,8 +291,8 @@ def _plan_copies(meshes, alike, own_t, bases: list, jobs: list, cache) -> None:
     bases += [first] if other is first else [first, other]
     at_first, at_other = len(bases) - (1 if other is first else 2), len(bases) - 1
     for k, (i, v) in enumerate(alike):
-        base, to_base = (at_first, None) if k == 0 else (at_other, lift)
-        jobs += [(i, j, base, v, to_base) for j in range(len(meshes[i][2]))]
+        base, lift_of = (at_first, None) if k == 0 else (at_other, lift)
+        jobs += [(i, j, base, v, lift_of) for j in range(len(meshes[i][2]))]
 
 
 def _run_job(meshes, bases, job, cache) -> Found:
@@ -311,7 +312,7 @@ def _run_job(meshes, bases, job, cache) -> Found:
             copy = cache[("copy", i)]
             to_base = None if copy is None else copy[0] @ lift
         if to_base is not None:
-            found = _as_copy(b, v, b.t, b.topo, matrix, to_base)
+            found = _as_copy(b, v, matrix, to_base)
     return found if found is not None else recognise_mesh(verts, tris, matrix, cache)
 
 
@@ -380,8 +381,7 @@ def _run_jobs(meshes, bases, jobs, cache) -> list[Found]:
     return out
 
 
-def _as_copy(base: _Own, v: np.ndarray, t: np.ndarray, topo, matrix: np.ndarray,
-             to_base: np.ndarray) -> Found | None:  # fmt: skip
+def _as_copy(base: _Own, v: np.ndarray, matrix: np.ndarray, to_base: np.ndarray) -> Found | None:
     """The object of matrix ``matrix`` and welded vertices ``v`` (``to_base`` times the
     base's) recognised as a copy of ``base``, or None if that does not settle it."""
     problem, _ = transform_problem(matrix)
@@ -403,7 +403,7 @@ def _as_copy(base: _Own, v: np.ndarray, t: np.ndarray, topo, matrix: np.ndarray,
         return None
     # Every point of a face is this near its counterpart on the mapped mesh (barycentric).
     residual = 0.0 if world is mapped else float(rnorm(world - mapped).max()) * (1 + 1e-9)
-    mesh = Mesh(world, t, topo, quick=True)
+    mesh = Mesh(world, base.t, base.topo, quick=True)
     mesh.linked = base.fits
     mesh.mapped = MappedDeviation(composed, float(singular[0]), condition, residual)
     return first_fit(mesh, matrix, base.family)

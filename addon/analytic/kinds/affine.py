@@ -212,7 +212,6 @@ def affine_deviation(mesh: Mesh, shape: AffineKind, within: float = 1e-9) -> Dev
     bound holds (``MappedDeviation``). Points within ``within`` of its size from the
     solid count as in it (its boundary: a cap's rim edge)."""
     radius = shape.bounding_sphere()[1]
-    tri = mesh.v[mesh.t]  # (T, 3, 3)
     if mesh.mapped is not None:
         bound = mesh.mapped.bound(mesh, shape)
         if bound is not None and bound.surface <= COARSEST * radius:
@@ -226,7 +225,8 @@ def affine_deviation(mesh: Mesh, shape: AffineKind, within: float = 1e-9) -> Dev
             # So are they where the map gives no bound (90: a pointed cone's apex).
             part = mesh.linked.parts(type(shape))
             return Deviation(bound.surface + far, bound.outside + far,
-                             normal_spread(mesh, shape, tri, part))  # fmt: skip
+                             normal_spread(mesh, shape, mesh.v[mesh.t], part))  # fmt: skip
+    tri = mesh.v[mesh.t]  # (T, 3, 3)
     count = len(tri)
     part = shape.surface_parts(tri.mean(axis=1))[0].argmin(axis=1)
     canon_tri = shape.canonical(tri.reshape(-1, 3)).reshape(count, 3, 3)

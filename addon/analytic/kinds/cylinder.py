@@ -294,7 +294,7 @@ class Cylinder(Kind):
         return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
 
     def triangles_now(self, detail):
-        return tube_triangles(detail["segments"], detail) if "segments" in detail else None
+        return tube_triangles_now(detail)
 
 
 @dataclass(frozen=True)
@@ -461,7 +461,7 @@ class EllipticCylinder(AffineKind):
         return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
 
     def triangles_now(self, detail):
-        return tube_triangles(detail["segments"], detail) if "segments" in detail else None
+        return tube_triangles_now(detail)
 
 
 _UNIT = {}
@@ -629,6 +629,11 @@ def persp_cylinder(pin: Pinhole, cyl: Cylinder):
 
 
 # -- meshes -------------------------------------------------------------------------
+
+
+def tube_triangles_now(detail: dict) -> int | None:
+    """The triangles of the mesh a cylinder (right or elliptic) was read from."""
+    return tube_triangles(detail["segments"], detail) if "segments" in detail else None
 
 
 def tube_triangles(segments: int, detail: dict) -> int:
