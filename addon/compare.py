@@ -54,6 +54,16 @@ class Tolerance:
     normal_deg: np.ndarray  # (m,) face-normal spread
     slack: float  # single-precision allowance, scene units
 
+    @property
+    def shrink(self) -> np.ndarray:
+        """How far each primitive moves in (negative) to lie inside its mesh."""
+        return -(self.surface + self.slack)
+
+    @property
+    def grow(self) -> np.ndarray:
+        """How far each primitive moves out to hold its mesh."""
+        return self.outside + self.slack
+
 
 @dataclass
 class OtherHits:
@@ -125,7 +135,18 @@ def _offset(trace: Trace, by: np.ndarray, shell: bool = False) -> list:
     return [s.offset(float(d), shell) for s, d in zip(trace.shapes, by, strict=True)]
 
 
-def _first_must(trace: Trace, tol: Tolerance, other_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def shell_depth(trace: Trace, tol: Tolerance) -> np.ndarray | None:
+    """Per ray of a camera frame, its nearest distance to the primitives shrunk by their
+    allowances (inf: none), by one depth pass; None for other rays, or few of them
+    (``_first_must``). It needs no other caster's answer, so it may be worked out while
+    that caster runs."""
+    if trace.rays.shape is None or len(trace.rays) <= SHELL_PASS:
+        return None
+    return nearest_depth(trace.rays, _offset(trace, tol.shrink, True), trace.bounds)
+
+
+def _first_must(trace: Trace, tol: Tolerance, other_t: np.ndarray,
+                shells: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Per ray, by when it must have met some mesh (inf: no such point) and which object;
     inf for a ray whose other hit (at ``other_t``) comes before any such point can.
 
@@ -137,17 +158,18 @@ def _first_must(trace: Trace, tol: Tolerance, other_t: np.ndarray) -> tuple[np.n
     That point is never nearer than the ray's nearest inner surface, nor than its exact
     hit (the exact surface lies between t_in and t_out): only rays whose other hit lies
     beyond both (by the slack) need the shells object by object. On a camera frame the
-    nearest inner surface comes from one depth pass; elsewhere the exact hit bounds it.
+    nearest inner surface comes from one depth pass (``shells``, from ``shell_depth``);
+    elsewhere the exact hit bounds it.
     """
     rays, n = trace.rays, len(trace.rays)
     first = np.full(n, np.inf)
     which = np.full(n, -1)
-    shrink, grow = -(tol.surface + tol.slack), tol.outside + tol.slack
+    shrink, grow = tol.shrink, tol.grow
     hit = trace.nearest >= 0
     lower = np.full(n, np.inf)
     lower[hit] = trace.hit_t[trace.nearest[hit]]
-    if rays.shape is not None and n > SHELL_PASS:
-        lower = np.maximum(lower, nearest_depth(rays, _offset(trace, shrink, True), trace.bounds))
+    if shells is not None:
+        lower = np.maximum(lower, shells)
     # Half the slack as margin: the depth pass and the kernels below round differently.
     need = other_t > lower + 0.5 * tol.slack
     if not need.any():
@@ -235,8 +257,11 @@ def _in_open_shell(trace: Trace, other: OtherHits, tol: Tolerance, rows, x) -> n
     return out
 
 
-def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
-    """Classify every ray's other answer against the analytic hits (all rays at once)."""
+def compare(trace: Trace, other: OtherHits, tol: Tolerance,
+            shells: np.ndarray | bool = True) -> Comparison:  # fmt: skip
+    """Classify every ray's other answer against the analytic hits (all rays at once).
+
+    ``shells``: ``shell_depth(trace, tol)`` if the caller has it (True: worked out here)."""
     rays, n = trace.rays, len(trace.rays)
     slack = tol.slack
     other_t = np.full(n, np.inf)
@@ -246,7 +271,9 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
     why = np.zeros(n, dtype=np.int8)
     status = np.full(n, AGREE, dtype=np.int8)
 
-    first_must, in_obj = _first_must(trace, tol, other_t)
+    if shells is True:
+        shells = shell_depth(trace, tol)
+    first_must, in_obj = _first_must(trace, tol, other_t, shells)
     why[first_must + slack < other_t] = MISSED_IN_FRONT
 
     status[(other.obj == NO_HIT) & (trace.nearest >= 0)] = SILHOUETTE
@@ -269,7 +296,7 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance) -> Comparison:
     exact_t[rows] = t_x
     lost, found = ~np.isfinite(t_x), np.isfinite(t_x)
     if lost.any():  # no exact hit on X: fine if X grown by its rounding is hit (grazing)
-        outer = Packed(_offset(trace, tol.outside + slack))
+        outer = Packed(_offset(trace, tol.grow))
         r = rows[lost]
         t_out, _ = intersect_pairs(outer, rays, r, x[lost])
         grazing = np.isfinite(t_out) | _in_open_shell(trace, other, tol, r, x[lost])

@@ -6,6 +6,7 @@ hidden objects, baked overlays, and all of it far from the origin."""
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import bpy
 import numpy as np
@@ -14,12 +15,12 @@ from helpers.cli import run_cli
 from helpers.scenes import look_at
 
 from addon.analytic.rays import make_rays
-from addon.blender.analyse import analyse_scene
+from addon.blender.analyse import analyse_scene, analysis_steps
 from addon.blender.bake import bake
 from addon.blender.camera import camera_rays
 from addon.blender.files import save_copy
 from addon.blender.raycast_nodes import NAME
-from addon.compare import UNMODELLED
+from addon.compare import UNMODELLED, compare, tolerance
 from addon.overlays import CATEGORIES, build_overlay
 from addon.report import build_report
 
@@ -173,6 +174,54 @@ def test_bvh_agrees_with_baked_overlays_present_and_camera_rays(empty_scene, rng
     # The overlays' tubes are in front of the primitives, and neither caster sees them.
     names = {b.comparison.other.name[i] for i in range(len(rays))}
     assert not names & {"Bounds", "Rays", "Normals", "Disagreements", "Markers"}
+
+
+def test_the_comparison_worked_while_blender_casts_is_the_one_worked_after(empty_scene, rng):
+    """The analytic pass, the tolerances and the shells' depth pass run on a thread of their
+    own while Blender's cast runs: the verdicts are those of the comparison worked out
+    after it, and of the one that tries every ray's shells object by object (no depth
+    pass: the reference the depth pass only shortens)."""
+    artist_scene(rng)
+    look_at(empty_scene, (4, -14, 10), size=(120, 90))  # 10,800 rays: the depth pass runs
+    rays = camera_rays(empty_scene, empty_scene.camera, 1)
+    steps = analysis_steps(empty_scene, bpy.context.view_layer, rays, "tight", "bvh")
+    fractions = []
+    try:
+        while True:
+            fractions.append(next(steps))
+    except StopIteration as stop:
+        analysis = stop.value
+    assert fractions == sorted(fractions) and fractions[-1] < 1
+    deviations = [o.deviation for o in analysis.objects if o.shape is not None]
+    got = analysis.comparison
+    tol = tolerance(deviations, analysis.trace)
+    for shells in (True, None):
+        again = compare(analysis.trace, got.other, tol, shells)
+        assert np.array_equal(again.status, got.status)
+        assert np.array_equal(again.why, got.why)
+        assert np.array_equal(again.surface_error, got.surface_error, equal_nan=True)
+    assert (got.status == 1).sum() > 0 and (got.other.obj >= 0).sum() > 2000
+    # Blender's hits pushed deeper on some rays (as if it missed the mesh in front): the
+    # depth pass may skip a ray's shells only where no shell can be in front of its hit.
+    deeper = replace(got.other, point=got.other.point.copy())
+    pushed = np.flatnonzero(got.other.obj >= 0)[::7]
+    deeper.point[pushed] += 0.3 * rays.d_at(pushed).T
+    moved = [compare(analysis.trace, deeper, tol, shells) for shells in (True, None)]
+    assert np.array_equal(moved[0].why, moved[1].why)
+    assert (moved[0].why == 1).sum() > 0.9 * len(pushed)  # MISSED_IN_FRONT
+    assert {"recognise", "analytic_total", "bvh", "compare"} <= set(analysis.timings)
+
+
+def test_a_cast_stopped_midway_leaves_nothing_and_does_not_wait(empty_scene, rng):
+    artist_scene(rng, count=6)
+    look_at(empty_scene, (4, -14, 10), size=(160, 120))
+    rays = camera_rays(empty_scene, empty_scene.camera, 1)
+    before = {store: {x.name for x in store} for store in (bpy.data.objects, bpy.data.meshes)}
+    steps = analysis_steps(empty_scene, bpy.context.view_layer, rays, "tight", "bvh")
+    assert next(steps) == 0.05  # recognised; the analytic pass under way on its thread
+    steps.close()  # Esc
+    for store, names in before.items():
+        assert {x.name for x in store} == names
 
 
 def test_a_mirrored_primitives_normals_are_its_faces(empty_scene):

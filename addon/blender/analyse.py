@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Generator
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import bpy
@@ -12,7 +13,7 @@ from ..analytic.kinds import Bounds
 from ..analytic.rays import Rays
 from ..analytic.recognise import NAMES
 from ..analytic.tracer import Trace, trace
-from ..compare import Comparison, compare, tolerance
+from ..compare import Comparison, compare, shell_depth, tolerance
 from ..model import SceneObject, supported
 from .raycast import iter_scene_ray_cast
 from .raycast_nodes import nodes_ray_cast
@@ -57,28 +58,50 @@ def analysis_steps(
     if notes:  # nothing to compare: no ray casting either
         compare_with = "none"
     t1 = clock()
-    result = trace(rays, supported(objects), bounds, precision=precision)
-    timings = {"recognise": t1 - t0, **{f"analytic_{k}": v for k, v in result.timings.items()}}
-    yield 0.05
-    comparison = None
-    if compare_with != "none":
-        names = [s.name for s in result.shapes]
-        steps = ENGINES[compare_with](scene, view_layer, rays, names)
+    shapes = supported(objects)
+    deviations = [o.deviation for o in objects if o.shape is not None]
+    comparison, after = None, {}
+    if compare_with == "none":
+        result = trace(rays, shapes, bounds, precision=precision)
+        yield 0.05
+    else:
+        # Blender's cast releases the GIL and leaves part of the machine idle (about 1.6 of
+        # 2 cores here): the analytic pass, and the comparison's part that needs no other
+        # answer, run meanwhile on a thread of their own.
+        pool = ThreadPoolExecutor(1)
         try:
-            while True:
-                done = next(steps)
-                yield 0.05 + 0.9 * done / max(len(rays), 1)
-        except StopIteration as stop:
-            other = stop.value
-        deviations = [o.deviation for o in objects if o.shape is not None]
+            ahead = pool.submit(_ahead_of_compare, rays, shapes, bounds, precision,
+                                deviations, tolerances or {})  # fmt: skip
+            yield 0.05
+            steps = ENGINES[compare_with](scene, view_layer, rays, [s.name for s in shapes])
+            try:
+                while True:
+                    done = next(steps)
+                    yield 0.05 + 0.9 * done / max(len(rays), 1)
+            except StopIteration as stop:
+                other = stop.value
+            result, tol, shells = ahead.result()
+        finally:  # a cancelled analysis does not wait for the thread: it changes nothing
+            pool.shutdown(wait=False, cancel_futures=True)
         t2 = clock()
-        comparison = compare(result, other, tolerance(deviations, result, **(tolerances or {})))
-        timings[compare_with] = other.seconds
-        timings["compare"] = clock() - t2
+        comparison = compare(result, other, tol, shells)
+        after = {compare_with: other.seconds, "compare": clock() - t2}
+    timings = {"recognise": t1 - t0, **{f"analytic_{k}": v for k, v in result.timings.items()},
+               **after}  # fmt: skip
     timings["total"] = clock() - t0
     warnings = notes + origin_warnings(result) + render_differences(scene, view_layer, compare_with)
     return Analysis(objects, result, comparison, bpy.app.version_string, timings, warnings,
                     compare_with)  # fmt: skip
+
+
+def _ahead_of_compare(
+    rays: Rays, shapes: list, bounds: Bounds, precision: str, deviations: list, tolerances: dict
+) -> tuple:
+    """The analytic trace, the comparison's tolerances and its shells' depth pass:
+    everything of the comparison that needs no answer from Blender."""
+    result = trace(rays, shapes, bounds, precision=precision)
+    tol = tolerance(deviations, result, **tolerances)
+    return result, tol, shell_depth(result, tol)
 
 
 def nothing_to_check(scene: bpy.types.Scene, objects: list[SceneObject]) -> str:

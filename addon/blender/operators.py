@@ -92,7 +92,8 @@ def cast_now(context) -> tuple[Analysis, float]:
 
 def start_analysis(context):
     settings = context.scene.analytic_raycast
-    rays = rays_for(context)
+    with small_pages():  # a Full-HD frame's rays: 0.34 s in huge pages, 0.05 s in small
+        rays = rays_for(context)
     return steps_in_small_pages(analysis_steps(
         context.scene, context.view_layer, rays, settings.bounds, settings.compare_with
     ))  # fmt: skip
