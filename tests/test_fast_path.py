@@ -11,7 +11,7 @@ from addon.analytic.image_pass import TWO_THREADS, trace_frame
 from addon.analytic.kinds import Box, Cylinder, Sphere
 from addon.analytic.packed import Packed
 from addon.analytic.rays import Grid, grid_rays
-from addon.analytic.tracer import trace
+from addon.analytic.tracer import FEW_RAYS, KEEP_CODES, keeps_codes, trace
 
 
 def camera(rng, ortho: bool, width=160, height=90, stride=1) -> Grid:
@@ -293,3 +293,21 @@ def test_the_code_matrix_is_each_objects_own_cull(rng):
         assert 0 < (codes == 0).sum() < codes.size // 2  # both outcomes occur
         read = {(j, int(i)) for j, idx in candidates_of(codes) for i in idx}
         assert read == {(j, int(i)) for j, idx in candidate_rays(rays, shapes) for i in idx}
+
+
+def test_few_rays_on_many_objects_keep_every_hit_and_the_frames_nearest(rng):
+    """A stride-64 frame of a scene of thousands of objects (more pairs than KEEP_CODES):
+    the trace keeps every hit and the cull codes (keeps_codes), and its nearest hits and
+    candidates are the frame pass's. Parallel rays keep the frame pass."""
+    shapes = random_shapes(rng, 2400, ALL_KINDS)
+    rays = grid_rays(camera(rng, False, width=1280, height=720, stride=24))  # 30 x 54
+    assert len(rays) * len(shapes) > KEEP_CODES and len(rays) <= FEW_RAYS
+    assert keeps_codes(rays, len(shapes))
+    assert not keeps_codes(grid_rays(camera(rng, True, 1280, 720, 24)), len(shapes))
+    chosen = trace(rays, shapes)
+    assert chosen.complete and chosen.cull_codes is not None
+    frame = trace(rays, shapes, complete=False)
+    assert (frame.nearest >= 0).sum() > 200
+    assert_same_nearest(frame, chosen)
+    assert np.array_equal(frame.candidates_per_ray, chosen.candidates_per_ray)
+    assert chosen.pairs_culled == int(np.sum(chosen.cull_codes != 0)) == frame.pairs_culled

@@ -68,6 +68,21 @@ class Trace:
 
 # Keep every hit and the per-pair cull decisions up to this many (ray, object) pairs.
 KEEP_CODES = 1_000_000
+# And for up to FEW_RAYS rays from a point (a stride-64 frame has 510), up to MAX_CODES
+# pairs: there the code matrix (one bounding-sphere test of every pair at once, ~35 ns a
+# pair) costs less than the frame pass's work per object (~0.17 ms): 10,000 objects on
+# 510 rays took 0.34 s against 1.8 s. Parallel rays' code matrix is worked object by
+# object: not for them.
+FEW_RAYS = 4096
+MAX_CODES = 32_000_000
+
+
+def keeps_codes(rays: Rays, objects: int) -> bool:
+    """Whether a trace of these rays on ``objects`` objects keeps every hit and the cull
+    decisions of every pair (``trace``'s ``complete=None``)."""
+    pairs = len(rays) * objects
+    few = not rays.parallel and len(rays) <= FEW_RAYS and pairs <= MAX_CODES
+    return pairs <= KEEP_CODES or few
 
 
 def nearest_per_ray(n: int, hit_ray: np.ndarray) -> np.ndarray:
@@ -136,7 +151,8 @@ def trace(
 ) -> Trace:
     """Cull every (ray, object) pair, intersect the survivors, keep hits and nearest.
 
-    ``complete`` None: every hit for runs of up to KEEP_CODES pairs, else nearest only.
+    ``complete`` None: every hit for runs of up to KEEP_CODES pairs (and of few rays,
+    ``keeps_codes``), else nearest only.
     ``precision`` "single" intersects in float32 (faster, less exact): only on request;
     culling, points and normals stay in double, from the single-precision distances.
     ``codes``: the pairs' cull codes (``cull.code_matrix``) when the caller has them
@@ -146,7 +162,7 @@ def trace(
         raise ValueError(f"bounds must be 'seed' or 'tight', not {bounds!r}")
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be 'double' or 'single', not {precision!r}")
-    small = len(rays) * len(shapes) <= KEEP_CODES
+    small = keeps_codes(rays, len(shapes))
     if complete is None:
         complete = small
     if codes is not None:
