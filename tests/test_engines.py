@@ -217,11 +217,13 @@ def test_a_cast_stopped_midway_leaves_nothing_and_does_not_wait(empty_scene, rng
     look_at(empty_scene, (4, -14, 10), size=(160, 120))
     rays = camera_rays(empty_scene, empty_scene.camera, 1)
     before = {store: {x.name for x in store} for store in (bpy.data.objects, bpy.data.meshes)}
-    steps = analysis_steps(empty_scene, bpy.context.view_layer, rays, "tight", "bvh")
-    assert next(steps) == 0.05  # recognised; the analytic pass under way on its thread
-    steps.close()  # Esc
-    for store, names in before.items():
-        assert {x.name for x in store} == names
+    for stop_at in (1, 2):  # recognised (the analytic pass under way); Blender's cast done
+        steps = analysis_steps(empty_scene, bpy.context.view_layer, rays, "tight", "bvh")
+        done = [next(steps) for _ in range(stop_at)]
+        assert done[0] == 0.05 and done[-1] < 1
+        steps.close()  # Esc
+        for store, names in before.items():
+            assert {x.name for x in store} == names
 
 
 def test_a_mirrored_primitives_normals_are_its_faces(empty_scene):

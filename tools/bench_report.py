@@ -57,16 +57,13 @@ def user_section(u: dict) -> list[str]:
         goals = goal or ""
         lines.append(f"| {label} | " + " | ".join(cells) + f" | {goals} |")
 
+    def each_size(limits, value, unit=" s") -> str:
+        """Each size's goal and whether it is met: "≤ 3 s met, ≤ 5 s **not met**"."""
+        return ", ".join(f"≤ {limits(n):g}{unit} {_met(value(sizes[n]) <= limits(n))}"
+                         for n in counts)  # fmt: skip
+
     def goal(key, unit=" s"):
-        d = g[key]
-        parts = [f"≤ {d[n]:g}{unit}" for n in (100, 1000) if str(n) in sizes and n in d]
-        return (
-            ", ".join(parts)
-            + " "
-            + " ".join(
-                _met(sizes[str(n)][key + "_s"] <= d[n]) for n in (100, 1000) if str(n) in sizes
-            )
-        )
+        return each_size(lambda n: g[key][int(n)], lambda x: x[key + "_s"], unit)
 
     # JSON made the sizes' keys strings: numbers again (named keys, as report_mb's, stay).
     def keyed(v):
@@ -82,13 +79,9 @@ def user_section(u: dict) -> list[str]:
     row("… of which recognition", lambda x: x["bvh"]["timings_s"]["recognise"])
     row("… of which the analytic pass", lambda x: x["bvh"]["timings_s"]["analytic_total"])
     row("Scene.ray_cast, the frame (its rate on a stride-16 run)", lambda x: x["ray_cast_frame_s"])
-    cast_goal = ", ".join(f"≤ {g['cast_bvh'][int(n)]:g} s "
-                          f"{_met(sizes[n]['cast']['cast_s'] <= g['cast_bvh'][int(n)])}"
-                          for n in counts)  # fmt: skip
+    cast_goal = each_size(lambda n: g["cast_bvh"][int(n)], lambda x: x["cast"]["cast_s"])
     row("Cast in Blender (compare BVH, stride 1)", lambda x: x["cast"]["cast_s"], cast_goal)
-    bake_goal = f"≤ {g['bake_s']:g} s " + " ".join(
-        _met(sizes[n]["cast"]["bake_s"] <= g["bake_s"]) for n in counts
-    )
+    bake_goal = each_size(lambda n: g["bake_s"], lambda x: x["cast"]["bake_s"])
     row("Bake of that cast", lambda x: x["cast"]["bake_s"], bake_goal)
     row("the saved file", lambda x: x["cast"]["saved_mb"], unit=" MB")
     row("opening it (overlays evaluated)", lambda x: x["cast"]["open_saved_s"])
@@ -99,15 +92,14 @@ def user_section(u: dict) -> list[str]:
         f"≤ {mb['stride64']:g} MB", unit=" MB")  # fmt: skip
     row("the analytic pass, first frame in a process", lambda x: x["cold_frame"]["first_s"])
     row("… the next ones (best of four)", lambda x: x["cold_frame"]["warm_s"])
-    row("… first over next", lambda x: x["cold_frame"]["ratio"], "≤ 1.5 " + " ".join(
-        _met(sizes[n]["cold_frame"]["ratio"] <= 1.5) for n in counts), unit="×")  # fmt: skip
+    row("… first over next", lambda x: x["cold_frame"]["ratio"],
+        each_size(lambda n: 1.5, lambda x: x["cold_frame"]["ratio"], ""), unit="×")  # fmt: skip
     row("disagreements on the frame (BVH)", lambda x: x["bvh"]["summary"]["disagreements"],
         digits=6, unit="")  # fmt: skip
     row("BVH against Scene.ray_cast, stride 16: largest count gap, % of the rays",
-        lambda x: 100 * max(x["engine_gap"].values()), f"≤ {100 * AGREEMENT:g} % " + " ".join(
-            _met(max(sizes[n]["engine_gap"].values()) <= AGREEMENT
-                 and sizes[n]["engine_same_verdict"]) for n in counts if "engine_gap" in sizes[n]),
-        unit=" %")  # fmt: skip
+        lambda x: 100 * max(x["engine_gap"].values()),
+        each_size(lambda n: 100 * AGREEMENT, lambda x: 100 * max(x["engine_gap"].values())
+                  if x["engine_same_verdict"] else float("inf"), " %"), unit=" %")  # fmt: skip
     lines.append("")
     small, large = sizes.get("100"), sizes.get("1000")
     if small and large:
@@ -128,9 +120,9 @@ def user_section(u: dict) -> list[str]:
             size = big["stride64"]["report_mb"]
             lines.append(
                 f"| {big['objects']:,} distinct meshes | {more:.3g} s, report {size:.2g} MB | "
-                f"≤ {g['stride64_10000_over_100']:g} s, ≤ {mb['stride64_10000']:g} MB "
-                f"{_met(more <= g['stride64_10000_over_100'] and size <= mb['stride64_10000'])}"
-                " |"
+                f"≤ {g['stride64_10000_over_100']:g} s "
+                f"{_met(more <= g['stride64_10000_over_100'])}, ≤ {mb['stride64_10000']:g} MB "
+                f"{_met(size <= mb['stride64_10000'])} |"
             )
         lines.append("")
     return lines

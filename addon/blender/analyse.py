@@ -80,6 +80,8 @@ def analysis_steps(
                     yield 0.05 + 0.9 * done / max(len(rays), 1)
             except StopIteration as stop:
                 other = stop.value
+            finally:  # its temporary objects go now, also if this analysis is closed
+                steps.close()
             result, tol, shells = ahead.result()
         finally:  # a cancelled analysis does not wait for the thread: it changes nothing
             pool.shutdown(wait=False, cancel_futures=True)
