@@ -311,6 +311,46 @@ def test_geometry_nodes_primitives(empty_scene, node, inputs, kind):
         assert found.shape.radius == pytest.approx(1.5 * inputs["Radius"], rel=1e-4)
 
 
+def test_default_cones_turned_and_scaled_by_mesh_transform(empty_scene):
+    """Blender's default cone (32 sides, an NGON base) turned, scaled evenly and moved by
+    Mesh.transform, as a new user's scene had it: one fan triangle's single-precision
+    normal is up to 0.01 deg off the cap's plane, which at a third of the size is the fit's
+    tolerance; the cap's plane is fitted through all its vertices. The first map is that
+    scene's cone to the digits it was reported with (refused there: "has vertices beyond
+    its ends"); before, some of these were read with an axis 1e-5 of their size off.
+    Truth: the map's images of Blender's base centre and apex, a round base of the map's
+    scale square to the axis, and every vertex on the fitted surface."""
+    rng = np.random.default_rng(11)
+    maps = {"cone.00": (0.3223, (-17.017, 3.683, -2.584), (4.2838, 1.2716, 1.4661))}
+    for i in range(1, 40):
+        maps[f"cone.{i:02d}"] = (rng.uniform(0.2, 1.5), rng.uniform(-20, 20, 3).tolist(),
+                                 rng.uniform(0, 2 * np.pi, 3).tolist())  # fmt: skip
+    for name, (size, where, turn) in maps.items():
+        bpy.ops.mesh.primitive_cone_add()
+        obj = bpy.context.object
+        obj.name = name
+        m = Matrix.Translation(where) @ Euler(turn).to_matrix().to_4x4() @ Matrix.Scale(size, 4)
+        obj.data.transform(m)
+        maps[name] = np.array(m)
+    bpy.context.view_layer.update()
+    found = {o.name: o for o in recognise_scene(empty_scene, bpy.context.evaluated_depsgraph_get())}
+    for name, m in maps.items():
+        o = found[name]
+        assert o.kind == "cone", (name, o.reason)
+        p = o.shape.params()
+        want = [m[:3, :3] @ (0, 0, z) + m[:3, 3] for z in (-1.0, 1.0)]  # base centre, apex
+        np.testing.assert_allclose([p["c1"], p["c2"]], want, atol=1e-5, err_msg=name)
+        size = np.linalg.norm(m[:3, 0])  # the base's radius (Blender's is 1)
+        a, b = np.asarray(p["section"])
+        axis = m[:3, 2] / size
+        np.testing.assert_allclose([np.linalg.norm(a), np.linalg.norm(b)], size, rtol=1e-5)
+        assert max(abs(a @ b) / size**2, abs(a @ axis) / size, abs(b @ axis) / size) <= 1e-5
+        assert p["ratio"] == 0 and p["capped"], (name, p)
+        verts = np.array([v.co for v in bpy.data.objects[name].data.vertices])
+        gap = o.shape.surface_parts(verts)[0].min(axis=1)
+        assert gap.max() <= 1e-5, (name, gap.max())
+
+
 def test_small_sheared_cylinders_and_cones_with_their_transform_applied(empty_scene):
     """Small cylinders, pointed and truncated cones of 20 sides, turned, unevenly scaled to
     a fifth and sheared, the map applied to their vertices (as a grid of them is built):

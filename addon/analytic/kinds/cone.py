@@ -383,16 +383,34 @@ def _end_normals(mesh: Mesh) -> list[np.ndarray]:
     main = np.where(a[:, 0] >= a[:, 1], np.where(a[:, 0] >= a[:, 2], 0, 2),
                     np.where(a[:, 1] >= a[:, 2], 1, 2))  # fmt: skip
     n = n * np.where(n[np.arange(len(n)), main] < 0, -1, 1)[:, None]
-    out = [_most_common(n, 6)]
+    common = _most_common(n, 6)
+    out = [_plane_of_faces(mesh, n, common), common]
     for loop in mesh.boundary_loops():
         if len(loop) >= 3:
             out.append(plane_normal(mesh.v[loop]))
     # To 4 decimals too, last: a small sheared cone's cap faces round their normals apart
     # by 1e-5 (single-precision vertices), so that to 6 the most common is a side quad's.
     coarse = _most_common(n, 4)
-    if not any(np.array_equal(coarse, m) for m in out):
-        out.append(coarse)
+    for m in (_plane_of_faces(mesh, n, coarse), coarse):
+        if not any(np.array_equal(m, known) for known in out):
+            out.append(m)
     return out
+
+
+# Faces whose normals are this near (radians) one are taken to lie in its plane.
+IN_PLANE = 1e-3
+
+
+def _plane_of_faces(mesh: Mesh, n: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """The least-squares plane's normal through the vertices of the faces whose normals
+    ``n`` lie within IN_PLANE of ``normal`` (turned its way): a cap's, from all its
+    vertices, where one fan triangle's single-precision normal may be 0.01 deg off."""
+    near = np.flatnonzero(n @ normal >= np.cos(IN_PLANE) * np.linalg.norm(normal))
+    verts = np.unique(mesh.t[near])
+    if len(verts) < 3:
+        return normal
+    out = plane_normal(mesh.v[verts])
+    return out if out @ normal >= 0 else -out
 
 
 def _most_common(n: np.ndarray, decimals: int) -> np.ndarray:
