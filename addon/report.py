@@ -91,7 +91,7 @@ def object_entries(objects: list[SceneObject], trace: Trace, cmp: Comparison | N
     index = {s.name: j for j, s in enumerate(trace.shapes)}
     basis = trace.rays.basis
     m = len(trace.shapes)
-    rays_hit = np.bincount(trace.hit_obj, minlength=m)
+    rays_hit = trace.object_hits
     nearest = np.bincount(trace.hit_obj[trace.nearest[trace.nearest >= 0]], minlength=m)
     if cmp is not None:
         owner = np.where(cmp.other.obj >= 0, cmp.other.obj, -1)
@@ -216,7 +216,7 @@ def summary(trace: Trace, cmp: Comparison | None) -> dict:
         "pairs": trace.pairs,
         "pairs_culled": trace.pairs_culled,
         "hits": int(np.sum(trace.nearest >= 0)),
-        "hit_pairs": len(trace.hit_t),
+        "hit_pairs": int(trace.object_hits.sum()),
     }
     if cmp is None:
         out.update(

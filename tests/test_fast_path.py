@@ -76,6 +76,9 @@ def test_fast_path_equals_the_simple_path(rng, ortho, bounds, stride, kinds):
         assert hit == set(ALL_KINDS), hit
     # The blocks skip only pairs the seed's tests cull: the same count of candidates.
     assert np.array_equal(fast.candidates_per_ray, simple.candidates_per_ray)
+    # Each object's hits, nearest or not, counted as the depth pass goes: every hit's.
+    assert np.array_equal(fast.object_hits, simple.object_hits)
+    assert fast.object_hits.sum() > (fast.nearest >= 0).sum()  # objects behind others
     assert fast.pairs_culled == int(np.sum(code_matrix(explicit(rays), shapes, bounds) != 0))
 
 
@@ -310,4 +313,33 @@ def test_few_rays_on_many_objects_keep_every_hit_and_the_frames_nearest(rng):
     assert (frame.nearest >= 0).sum() > 200
     assert_same_nearest(frame, chosen)
     assert np.array_equal(frame.candidates_per_ray, chosen.candidates_per_ray)
+    assert np.array_equal(frame.object_hits, chosen.object_hits)
     assert chosen.pairs_culled == int(np.sum(chosen.cull_codes != 0)) == frame.pairs_culled
+
+
+@pytest.mark.parametrize("ortho", [True, False])
+def test_each_objects_hits_are_counted_alike_on_every_route(rng, ortho):
+    """``object_hits`` (a report's rays_hit, its summary's hit_pairs): how many rays hit
+    each object, nearest or not, and only before the rays' end (here a far clip plane
+    through the middle of the scene): the frame pass, the pass over loose rays and the
+    complete trace count the same."""
+    shapes = random_shapes(rng, 40, ALL_KINDS)
+    grid = camera(rng, ortho)
+    grid = Grid(grid.rows, grid.cols, grid.stride, grid.width, grid.height, grid.corners,
+                grid.matrix, grid.ortho, near=0.5, far=20.0)  # fmt: skip
+    rays = grid_rays(grid)
+    assert rays.t_max is not None
+    frame = trace(rays, shapes, complete=False)
+    loose = trace(explicit(rays), shapes, complete=False)
+    every = trace(explicit(rays), shapes, complete=True)
+    assert loose.rays.grid is None and not loose.complete and every.complete
+    for other in (loose, every):
+        assert np.array_equal(frame.object_hits, other.object_hits)
+    assert every.object_hits.sum() == len(every.hit_t) > (frame.nearest >= 0).sum()
+    # The clip plane cut some hits off: fewer than without it.
+    unclipped = trace(grid_rays(camera(np.random.default_rng(0), ortho)), shapes[:0])
+    assert unclipped.object_hits.sum() == 0
+    far = trace(explicit(grid_rays(Grid(grid.rows, grid.cols, grid.stride, grid.width,
+                                        grid.height, grid.corners, grid.matrix, grid.ortho,
+                                        near=0.5))), shapes, complete=True)  # fmt: skip
+    assert far.object_hits.sum() > every.object_hits.sum()

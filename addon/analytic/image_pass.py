@@ -43,6 +43,7 @@ class DepthImage:
     part: np.ndarray
     candidates: np.ndarray
     candidate_objects: np.ndarray  # (m,) bool: some pixel survived culling for the object
+    object_hits: np.ndarray  # (m,) how many rays hit each object, nearest or not
 
 
 def images(rays: Rays, a: np.ndarray) -> np.ndarray:
@@ -136,6 +137,11 @@ def plan(rays: Rays, shapes: list[Shape], j: int, bounds: Bounds, packed: Packed
     return Plan(b, inner, None if culls else survivors, kernel, culls)
 
 
+def at_end(ends: np.ndarray, rs: slice, cs: slice) -> np.ndarray:
+    """The rays' ends (a (rows, cols) image, or one shared (1,)) on a block."""
+    return ends if ends.ndim == 1 else ends[rs, cs]
+
+
 def overlap(rs: slice, cs: slice, b: tuple) -> tuple[slice, slice] | None:
     """The part of a band inside block ``b``, as slices, or None."""
     r0, r1 = max(rs.start, b[0]), min(rs.stop, b[1])
@@ -160,6 +166,9 @@ class DepthPass:
         views = (images(rays, rays.o), images(rays, rays.d),
                  images(cast, cast.o), images(cast, cast.d))  # fmt: skip
         self.seen = np.zeros(len(shapes), bool)  # some pixel survived culling, per object
+        self.hits = np.zeros(len(shapes), np.int64)  # rays that hit it, nearest or not
+        ends = rays.t_max  # where the rays end, as an image (None: unbounded)
+        self.ends = None if ends is None else ends.reshape(rays.shape) if len(ends) > 1 else ends
         axes, pin = pixels.axes_of(rays), pixels.pinhole_of(rays)
         blocks = perspective_blocks(rays, shapes) if not rays.parallel else None
         self.plans = [plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
@@ -184,9 +193,12 @@ class DepthPass:
                     sub[1].start - cs.start : sub[1].stop - cs.start]  # fmt: skip
         if sub is not None:
             view, winner = self.depth[sub], self.winner[sub]
-            closer = t < view  # strict: on a tie the earlier object keeps the pixel
+            hit = t < (np.inf if self.ends is None else at_end(self.ends, *sub))
             if kept is not None:
-                closer &= kept  # a hit only where the ray is a candidate
+                hit &= kept  # a hit only where the ray is a candidate
+            self.hits[j] += np.count_nonzero(hit)
+            closer = hit
+            closer &= t < view  # strict: on a tie the earlier object keeps the pixel
             np.copyto(view, t, where=closer)
             np.copyto(winner, j, where=closer)
             np.copyto(self.part[sub], pt, where=closer)
@@ -216,7 +228,8 @@ class DepthPass:
         self.depth[beyond] = np.inf
 
     def image(self) -> DepthImage:
-        return DepthImage(self.depth, self.winner, self.part, self.candidates, self.seen)
+        return DepthImage(self.depth, self.winner, self.part, self.candidates, self.seen,
+                          self.hits)  # fmt: skip
 
 
 @dataclass

@@ -48,6 +48,13 @@ class Trace:
     precision: str = "double"  # "single" only when asked for
     cull_codes: np.ndarray | None = None  # (n_rays, n_objects) cull.REASONS codes, small runs
     timings: dict = field(default_factory=dict)
+    # (m,) how many rays hit each object, nearest or not (counted by a nearest-only pass as
+    # it goes; a complete trace's are its hits): the same on every route.
+    object_hits: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.object_hits is None:  # every hit is here
+            self.object_hits = np.bincount(self.hit_obj, minlength=len(self.shapes))
 
     @property
     def pairs(self) -> int:
@@ -217,6 +224,7 @@ def _on_frame(rays, shapes, bounds, keep_codes, packed, exact, cast, t0) -> Trac
         rays, list(shapes), bounds, h.ray, h.obj, h.t, h.point.T, h.normal.T, h.nearest,
         f.candidates.ravel(), f.candidate_objects, False,
         cull_codes=cull.code_matrix(rays, shapes, bounds) if keep_codes else None,
+        object_hits=f.object_hits,
     )  # fmt: skip
     total = time.perf_counter() - t0
     # Hits are collected while the depth pass goes on: "normals" is only the time after it.
@@ -239,12 +247,14 @@ def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, 
     part = np.zeros(n, np.int8)
     tested = []  # each piece's candidate rays, counted once at the end
     candidate_objects = np.zeros(m, bool)
+    object_hits = np.zeros(m, np.int64)
 
     def work(batch):  # culling and intersection of a few pieces, in a worker thread
         kept = [(j, cull.survivors(rays, shapes[j], bounds, idx)) for j, idx in batch]
         if len(kept) == 1:  # one object's parameters broadcast over its rays: cheapest
             j, idx = kept[0]
-            return (kept, *intersect_one(packed, j, cast.o_at(idx), cast.d_at(idx)))
+            t, pt = intersect_one(packed, j, cast.o_at(idx), cast.d_at(idx))
+            return kept, t, np.broadcast_to(pt, t.shape)  # a one-part kind's part: (1,)
         idx = np.concatenate([k for _, k in kept])
         obj = np.concatenate([np.full(len(k), j) for j, k in kept])
         o = np.broadcast_to(cast.o_at(idx), (3, len(idx)))
@@ -263,6 +273,7 @@ def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, 
             at += len(idx)
             tested.append(idx)
             candidate_objects[j] |= len(idx) > 0
+            object_hits[j] += np.count_nonzero(tj < rays.t_max_at(idx))
             closer = tj < depth[idx]  # strict: on a tie the earlier object keeps the pixel
             won = idx[closer]
             depth[won], winner[won], part[won] = tj[closer], j, pj[closer]
@@ -281,6 +292,7 @@ def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, 
         point, normal, nearest, candidates,
         candidate_objects, False,
         cull_codes=cull.code_matrix(rays, shapes, bounds) if keep_codes else None,
+        object_hits=object_hits,
     )  # fmt: skip
     total = clock() - t0
     result.timings = {"cull_and_intersect": t1 - t0, "normals": total - (t1 - t0), "total": total}
