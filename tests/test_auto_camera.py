@@ -151,6 +151,7 @@ def test_a_file_with_a_camera_is_unaffected_and_a_camera_named_auto_wins(tmp_pat
 
 def test_the_panel_casts_from_the_auto_view(empty_scene):
     import addon
+    from addon.blender import state
 
     addon.register()
     try:
@@ -162,6 +163,9 @@ def test_the_panel_casts_from_the_auto_view(empty_scene):
         assert bpy.ops.analytic_raycast.cast() == {"FINISHED"}
         line = settings.summary
         assert line.startswith(f"{120 * 68:,} rays") and "0 disagree" in line, line
+        run = state.get(settings.run_id).summary  # every count the panel's line shows
+        for key, word in (("silhouette", "silhouette"), ("occluded", "occluded")):
+            assert f", {run[key]:,} {word}" in line, line
         hits = int(line.split(", ")[1].split()[0].replace(",", ""))
         assert hits > 100
     finally:

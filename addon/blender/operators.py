@@ -45,7 +45,8 @@ def summary_line(analysis: Analysis, seconds: float) -> str:
         f"{s['rays']:,} rays, {s['hits']:,} hits, {s['pairs_culled']:,}/{s['pairs']:,} pairs culled"
     )
     if analysis.comparison is not None:
-        line += f", {s['disagreements']:,} disagree, {s['flipped']:,} flipped"
+        line += (f", {s['disagreements']:,} disagree, {s['flipped']:,} flipped, "
+                 f"{s['silhouette']:,} silhouette, {s['occluded']:,} occluded")  # fmt: skip
     return f"{line}, {seconds:.2f} s"
 
 
