@@ -11,7 +11,7 @@ from addon.analytic.image_pass import TWO_THREADS, trace_frame
 from addon.analytic.kinds import Box, Cylinder, Sphere
 from addon.analytic.packed import Packed
 from addon.analytic.rays import Grid, grid_rays
-from addon.analytic.tracer import FEW_RAYS, KEEP_CODES, keeps_codes, trace
+from addon.analytic.tracer import FEW_RAYS, KEEP_CODES, MAX_CANDIDATES, keeps_codes, trace
 
 
 def camera(rng, ortho: bool, width=160, height=90, stride=1) -> Grid:
@@ -315,6 +315,14 @@ def test_few_rays_on_many_objects_keep_every_hit_and_the_frames_nearest(rng):
     assert np.array_equal(frame.candidates_per_ray, chosen.candidates_per_ray)
     assert np.array_equal(frame.object_hits, chosen.object_hits)
     assert chosen.pairs_culled == int(np.sum(chosen.cull_codes != 0)) == frame.pairs_culled
+    # Objects that each cover the whole frame (nested spheres about the point looked at):
+    # every pair a hit to hold, so the frame pass keeps the nearest only.
+    nested = [Sphere(f"s{i}", np.zeros(3), r) for i, r in enumerate(np.linspace(10, 19, 1500))]
+    assert len(rays) * len(nested) > MAX_CANDIDATES and keeps_codes(rays, len(nested))
+    big = trace(rays, nested)
+    assert not big.complete and big.cull_codes is None
+    assert (big.hit_obj == len(nested) - 1).all() and len(big.hit_t) == len(rays)
+    assert big.object_hits.sum() == len(rays) * len(nested)
 
 
 @pytest.mark.parametrize("ortho", [True, False])

@@ -82,6 +82,9 @@ KEEP_CODES = 1_000_000
 # object: not for them.
 FEW_RAYS = 4096
 MAX_CODES = 32_000_000
+# Unless more pairs than this survive culling (objects that each cover the whole frame,
+# every pair a hit to hold): then the frame pass, which keeps the nearest hits only.
+MAX_CANDIDATES = 2_000_000
 
 
 def keeps_codes(rays: Rays, objects: int) -> bool:
@@ -170,13 +173,24 @@ def trace(
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be 'double' or 'single', not {precision!r}")
     small = keeps_codes(rays, len(shapes))
+    spent = 0.0  # the few rays' code matrix, when the frame pass is taken after all
     if complete is None:
         complete = small
+        if small and codes is None and len(rays) * len(shapes) > KEEP_CODES:
+            start = time.perf_counter()
+            codes = cull.code_matrix(rays, shapes, bounds)
+            if np.count_nonzero(codes == cull.CANDIDATE) > MAX_CANDIDATES:
+                complete = small = False
+                codes = None
+            spent = time.perf_counter() - start
     if codes is not None:
         result = _complete(rays, shapes, bounds, True, PRECISIONS[precision], codes)
     else:
         run = _complete if complete else _nearest
         result = run(rays, shapes, bounds, small and complete, PRECISIONS[precision])
+    for key in ("cull", "cull_and_intersect", "total"):  # the code matrix is culling
+        if key in result.timings:
+            result.timings[key] += spent
     result.precision = precision
     return result
 
