@@ -193,6 +193,7 @@ class DepthPass:
                     sub[1].start - cs.start : sub[1].stop - cs.start]  # fmt: skip
         if sub is not None:
             view, winner = self.depth[sub], self.winner[sub]
+            # A hit at or beyond its ray's end (the far clip plane) is no hit.
             hit = t < (np.inf if self.ends is None else at_end(self.ends, *sub))
             if kept is not None:
                 hit &= kept  # a hit only where the ray is a candidate
@@ -216,16 +217,6 @@ class DepthPass:
             for j, p in enumerate(self.plans):
                 for rs, cs in bands(p.block):
                     seen[j] = self.band(j, rs, cs, seen[j])
-
-    def clip(self, rays: Rays) -> None:
-        """A nearest hit at or beyond its ray's end (the far clip plane) is no hit, as every
-        other hit of that ray lies farther still."""
-        if rays.t_max is None:
-            return
-        t_max = rays.t_max[0] if len(rays.t_max) == 1 else rays.t_max.reshape(rays.shape)
-        beyond = self.depth >= t_max
-        self.winner[beyond] = -1
-        self.depth[beyond] = np.inf
 
     def image(self) -> DepthImage:
         return DepthImage(self.depth, self.winner, self.part, self.candidates, self.seen,
@@ -331,7 +322,6 @@ def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
         run = DepthPass(rays, shapes, bounds, packed, cast,
                         pool.submit(buffers, rays.shape) if two else None)  # fmt: skip
     run.run()
-    run.clip(rays)
     ended = time.perf_counter()
     collect = Collector(rays, exact, run.image(), [p.block for p in run.plans])
     return run.image(), collect.run(2 if two else 1), ended
@@ -343,5 +333,4 @@ def nearest_depth(rays: Rays, shapes: list[Shape], bounds: Bounds) -> np.ndarray
     packed = Packed(shapes)
     run = DepthPass(rays, shapes, bounds, packed, rays)
     run.run()
-    run.clip(rays)
     return run.depth.reshape(rays.n)
