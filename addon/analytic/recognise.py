@@ -26,7 +26,7 @@ import numpy as np
 
 from .kinds import FAMILIES, FITS, Kind
 from .kinds.affine import MappedDeviation, OwnFits
-from .mesh import Found, Mesh, NotPrimitive, Unlikely, affine, extent, rnorm, topology, weld
+from .mesh import Found, Mesh, NotPrimitive, Unlikely, affine, rnorm, topology, weld
 
 NAMES = "a sphere, ellipsoid, cylinder, cone, box, plane or disc"
 # A linked duplicate whose map stretches some direction this many times more than another
@@ -155,14 +155,24 @@ def affine_signature(v: np.ndarray) -> np.ndarray:
     centroid in the frame that makes the vertices' covariance the identity (what is left
     of an affine map there is a rotation), in the directions they span (``Spread.rank``).
     Copies' are equal to within rounding."""
-    n = len(v)
+    return affine_signatures(v[None])[0]
+
+
+def affine_signatures(vs: np.ndarray) -> list[np.ndarray]:
+    """affine_signature of each of the meshes ``vs`` (N, V, 3) of as many vertices, at once
+    (a batch of 3x3 eigenproblems): a few microseconds a mesh, not a hundred."""
+    count, n = vs.shape[:2]
     if n < 4:
-        return np.zeros(0)
-    x = v - v.mean(axis=0)
-    lam, e = np.linalg.eigh(x.T @ x)  # ascending: the squared singular values
-    spans = lam > FLAT**2 * lam[-1]
-    some = x[np.linspace(0, n - 1, 8).astype(int)] @ e[:, spans]
-    return np.sqrt(n * np.sum(some**2 / lam[spans], axis=1))
+        return [np.zeros(0)] * count
+    x = vs - vs.mean(axis=1, keepdims=True)
+    lam, e = np.linalg.eigh(x.transpose(0, 2, 1) @ x)  # ascending: squared singular values
+    spans = lam > FLAT**2 * lam[:, -1:]
+    some = x[:, np.linspace(0, n - 1, 8).astype(int)] @ e
+    with np.errstate(divide="ignore", invalid="ignore"):
+        norm = np.where(spans[:, None, :], some**2 / lam[:, None, :], 0.0)
+    # The directions a mesh spans (Spread.rank: flat meshes span 2) are its numbers.
+    return [np.sqrt(n * norm[k].sum(axis=1)) if spans[k].all() else
+            np.sqrt(n * norm[k][:, spans[k]].sum(axis=1)) for k in range(count)]  # fmt: skip
 
 
 def affine_copy(own: Spread, v: np.ndarray) -> tuple[np.ndarray, float] | None:
@@ -173,26 +183,48 @@ def affine_copy(own: Spread, v: np.ndarray) -> tuple[np.ndarray, float] | None:
 
     A flat mesh fixes the map in its plane only: off it, the map takes the unit normal to
     the image's, scaled by the geometric mean of the plane's two stretches."""
+    return affine_copies(own, v[None])[0]
+
+
+# Vertices (copies x vertices) affine_copies works at a time: its arrays stay small.
+COPY_BATCH = 1 << 18
+
+
+def affine_copies(own: Spread, vs: np.ndarray) -> list[tuple[np.ndarray, float] | None]:
+    """affine_copy of each of the meshes ``vs`` (N, V, 3), in batches of 3x3 maps."""
+    count = len(vs)
     keep = own.rank
     if keep < 2:
-        return None
-    c = v.mean(axis=0)
-    y = v - c
+        return [None] * count
+    out: list = []
+    step = max(1, COPY_BATCH // max(vs.shape[1], 1))
     u, s, vt = own.u[:, :keep], own.s[:keep], own.vt
-    rows = vt[:keep].T @ ((u.T @ y) / s[:, None])  # y ~ own.x @ rows
-    if keep == 2:
-        normal = np.cross(vt[0] @ rows, vt[1] @ rows)
-        area = float(np.linalg.norm(normal))
-        if not area > 0:
-            return None
-        rows = rows + np.sqrt(area) * np.outer(vt[2], normal / area)
-    residual = float(np.sqrt(np.max(np.sum((y - own.x @ rows) ** 2, axis=1))))
-    if not residual <= ALIKE * max(extent(v), 1e-300):
-        return None
-    out = np.eye(4)
-    out[:3, :3] = rows.T
-    out[:3, 3] = c - rows.T @ own.c
-    return out, residual
+    for lo in range(0, count, step):
+        v = vs[lo : lo + step]
+        c = v.mean(axis=1)
+        y = v - c[:, None]
+        rows = vt[:keep].T @ ((u.T @ y) / s[:, None])  # y ~ own.x @ rows, (n, 3, 3)
+        flat_ok = np.ones(len(v), bool)
+        if keep == 2:
+            normal = np.cross(vt[0] @ rows, vt[1] @ rows)
+            area = np.sqrt(np.einsum("ni,ni->n", normal, normal))
+            flat_ok = area > 0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                rows = rows + np.sqrt(area)[:, None, None] * (
+                    vt[2][None, :, None] * (normal / area[:, None])[:, None, :]
+                )
+        off = y - own.x @ rows
+        residual = np.sqrt(np.einsum("nvi,nvi->nv", off, off).max(axis=1))
+        size = np.maximum(np.ptp(v, axis=1).max(axis=1), 1e-300)
+        for k in range(len(v)):
+            if not (flat_ok[k] and residual[k] <= ALIKE * size[k]):
+                out.append(None)
+                continue
+            a = np.eye(4)
+            a[:3, :3] = rows[k].T
+            a[:3, 3] = c[k] - rows[k].T @ own.c
+            out.append((a, float(residual[k])))
+    return out
 
 
 def recognise_alike(meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]],
@@ -212,12 +244,20 @@ def recognise_alike(meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]
     # signature, each with the meshes of its signature [(mesh index, welded vertices)],
     # and their signatures (a row each): a mesh is taken for a copy of the first whose
     # signature is its own to within 1e-6 (its job checks that, ``affine_copy``).
+    welded = [weld(verts, tris) for verts, tris, _ in meshes]
+    keys = [(len(v), t.shape, hashlib.blake2b(np.ascontiguousarray(t).data).digest())
+            for v, t in welded]  # fmt: skip
+    of_key: dict = {}
+    for i, key in enumerate(keys):
+        of_key.setdefault(key, []).append(i)
+    signs: list = [None] * len(meshes)
+    for same in of_key.values():  # the meshes of one key together
+        for i, sign in zip(same, affine_signatures(np.stack([welded[i][0] for i in same])),
+                           strict=True):  # fmt: skip
+            signs[i] = sign
     groups: dict = {}
-    for i, (verts, tris, _) in enumerate(meshes):
-        v, t = weld(verts, tris)
-        key = (len(v), t.shape, hashlib.blake2b(np.ascontiguousarray(t).data).digest())
+    for i, ((v, t), key, sign) in enumerate(zip(welded, keys, signs, strict=True)):
         firsts, signatures = groups.setdefault(key, ([], []))
-        sign = affine_signature(v)
         near = []
         if len(v) and signatures:
             gap = np.abs(np.array(signatures) - sign).max(axis=1, initial=0)
@@ -290,29 +330,28 @@ def _plan_copies(meshes, alike, own_t, bases: list, jobs: list, cache) -> None:
             other, lift = _Own.of(exact_v, own_t, topo, exact, spread), to
     bases += [first] if other is first else [first, other]
     at_first, at_other = len(bases) - (1 if other is first else 2), len(bases) - 1
+    # The maps of the copies from the first (all at once): None for one that is no copy.
+    copies = [None] + affine_copies(spread, np.stack([v for _, v in alike[1:]])) if len(
+        alike) > 1 else [None]  # fmt: skip
     for k, (i, v) in enumerate(alike):
-        base, lift_of = (at_first, None) if k == 0 else (at_other, lift)
-        jobs += [(i, j, base, v, lift_of) for j in range(len(meshes[i][2]))]
+        if k == 0:  # the first one's own objects: in its own space
+            base, to_base = at_first, np.eye(4)
+        elif copies[k] is None:
+            base, to_base = -1, None  # not a copy after all: on its own
+        else:
+            base, to_base = at_other, copies[k][0] @ lift
+        jobs += [(i, j, base, v, to_base) for j in range(len(meshes[i][2]))]
 
 
 def _run_job(meshes, bases, job, cache) -> Found:
     """One object's recognition: as a copy of its base where that settles it, else alone.
-    A job's ``lift`` (None for the base's own mesh) maps the base's space to that of the
-    mesh it is taken for a copy of; whether it is one is worked here (once a mesh)."""
-    i, j, base, v, lift = job
+    A job's ``to_base`` maps its base's space to its own mesh's (``_plan_copies``)."""
+    i, j, base, v, to_base = job
     verts, tris, matrices = meshes[i]
     matrix = np.asarray(matrices[j], dtype=np.float64)
     found = None
     if base >= 0:
-        b = bases[base]
-        to_base = np.eye(4)
-        if lift is not None:
-            if ("copy", i) not in cache:
-                cache[("copy", i)] = affine_copy(b.spread, v)
-            copy = cache[("copy", i)]
-            to_base = None if copy is None else copy[0] @ lift
-        if to_base is not None:
-            found = _as_copy(b, v, matrix, to_base)
+        found = _as_copy(bases[base], v, matrix, to_base)
     return found if found is not None else recognise_mesh(verts, tris, matrix, cache)
 
 

@@ -374,15 +374,36 @@ def cone_mesh(segments: int, ratio: float, fill: str) -> tuple[np.ndarray, list]
     return np.vstack(verts), faces
 
 
+def _main_positive(n: np.ndarray) -> np.ndarray:
+    """Rows n each turned so that its largest component (the first of equals) is positive."""
+    a = np.abs(n)
+    main = np.where(a[:, 0] >= a[:, 1], np.where(a[:, 0] >= a[:, 2], 0, 2),
+                    np.where(a[:, 1] >= a[:, 2], 1, 2))  # fmt: skip
+    return n * np.where(n[np.arange(len(n)), main] < 0, -1, 1)[:, None]
+
+
+def copied_end(mesh: Mesh) -> np.ndarray | None:
+    """For an affine copy of a mesh that is a cone in its own space: the normal of its own
+    end planes (canonical z = const) under the map, the inverse transpose of its axes'
+    third row, turned as _end_normals turns them. Its first candidate: the faces' own
+    normals often lead to it only by way of a failed try (an open cone's).
+
+    Not a linked duplicate's: its vertices are its own mesh's mapped, so that the fit
+    alone is reproduced to the bit from the same candidates; a copy's vertices are
+    rounded apart from the mapped ones (``MappedDeviation.residual``), and so is any fit
+    of them from the fit alone."""
+    if mesh.mapped is None or not mesh.mapped.residual:
+        return None
+    if not isinstance(mesh.linked.own.shape, Cone):
+        return None
+    axes = mesh.mapped.matrix[:3, :3] @ mesh.linked.own.shape.axes
+    return _main_positive(unit(np.linalg.inv(axes)[2])[None])[0]
+
+
 def _end_normals(mesh: Mesh) -> list[np.ndarray]:
     """Candidate normals of a cone's end planes: the most common face normal (a cap's),
     and the planes of the boundary loops (an open end's rim)."""
-    n = mesh.normal
-    a = np.abs(n)
-    # Each normal turned so that its largest component (the first of equals) is positive.
-    main = np.where(a[:, 0] >= a[:, 1], np.where(a[:, 0] >= a[:, 2], 0, 2),
-                    np.where(a[:, 1] >= a[:, 2], 1, 2))  # fmt: skip
-    n = n * np.where(n[np.arange(len(n)), main] < 0, -1, 1)[:, None]
+    n = _main_positive(mesh.normal)
     common = _most_common(n, 6)
     out = [_plane_of_faces(mesh, n, common), common]
     for loop in mesh.boundary_loops():
@@ -432,6 +453,12 @@ def fit_cone(mesh: Mesh) -> Found:
     if mesh.quick and not (top.closed or len(top.boundary_loops) in (1, 2)):
         raise Unlikely("its topology is not a cone's")  # _check_canonical's own checks
     last = NotPrimitive("its vertices are not on a cone's rings")
+    mapped = copied_end(mesh)
+    if mapped is not None:
+        try:
+            return _fit_along(mesh, mapped)
+        except NotPrimitive:
+            pass  # its own end planes are not the mapped ones: its faces tell
     for n_end in _end_normals(mesh):
         try:
             return _fit_along(mesh, unit(n_end))
@@ -466,7 +493,9 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
     centre, q = ellipse
     (a0, a1), (b0, b1) = principal_axes(q)
     c1 = centre[0] * u + centre[1] * w + values[[0, -1][base_i]] * n_end
-    a, b = a0 * u + a1 * w, b0 * u + b1 * w
+    # The section's semi-axes, each turned its main way: the same whichever way n_end was
+    # (a rim's plane comes from an SVD, of either sign).
+    a, b = _main_positive(np.stack([a0 * u + a1 * w, b0 * u + b1 * w]))
     if len(top) == 1:  # pointed: the apex
         apex = mesh.v[top[0]]
         ratio = 0.0
