@@ -109,6 +109,41 @@ def test_hit_mask_is_blenders_render(tmp_path, case):
     assert result["source"]["camera"]["clip"] == [data.clip_start, data.clip_end]
 
 
+def test_a_resolution_percentage_casts_the_frame_blender_renders(tmp_path):
+    """159 x 100 at 10 % renders 15 x 10 pixels, a frame of 3:2 (Blender takes its aspect
+    from the whole pixels it renders), not 159:100 (Camera.view_frame's). A plane's top
+    edge lies between the top row's rays of the two frames: the render shows that row
+    empty, the rows below it covered, and so must the rays."""
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    r = scene.render
+    r.resolution_x, r.resolution_y, r.resolution_percentage = 159, 100, 10
+    data = bpy.data.cameras.new("Cam")  # lens 50 mm, sensor 36 mm fitted to the width
+    cam = bpy.data.objects.new("Cam", data)
+    scene.collection.objects.link(cam)
+    cam.rotation_euler = (np.radians(90), 0, 0)  # at the origin, looking along +y
+    scene.camera = cam
+    # The top row's centre, 10 ahead: a half height of 0.36 / aspect at unit distance.
+    half = data.sensor_width / 2 / data.lens
+    rendered, unscaled = (10 * half / aspect * (1 - 1 / 10) for aspect in (15 / 10, 159 / 100))
+    edge = (rendered + unscaled) / 2
+    bpy.ops.mesh.primitive_plane_add(size=1, location=(0, 10, (edge - 20) / 2),
+                                     rotation=(np.radians(90), 0, 0))  # fmt: skip
+    bpy.context.object.scale = (40, edge + 20, 1)
+    path = tmp_path / "scene.blend"
+    save_copy(path)
+    truth = render_mask(scene, percentage=10)
+    assert truth.shape == (10, 15) and not truth[0].any() and truth[1:].all()
+    report = tmp_path / "report.json"
+    assert main(["validate", str(path), "--report", str(report), "--quiet"]) == 0
+    rays = json.loads(report.read_text())["rays"]
+    ours = np.zeros((10, 15), bool)
+    for ray in rays:
+        ours[tuple(ray["pixel"])] = bool(ray["hits"])
+    assert len(rays) == 150 and np.array_equal(ours, truth), ours.sum(axis=1)
+
+
 def test_the_cases_change_the_render(tmp_path):
     """Each camera case above differs from the plain view, so the test could fail."""
     counts = {}

@@ -39,12 +39,16 @@ def render_size(scene: bpy.types.Scene) -> tuple[int, int]:
 def view_frame(scene, camera, size: tuple[int, int] | None = None) -> np.ndarray:
     """The camera's frame corners (top-right, bottom-right, bottom-left, top-left), local.
 
-    For another resolution than the scene's, the frame is the one Blender would render at
-    that size: the resolution is set for the call and restored at once.
+    The frame is the one Blender renders at ``size`` pixels (the scene's render_size if
+    None): a render takes its aspect from the whole pixels it renders, the resolution
+    percentage applied and rounded down (159 x 100 at 10 % renders 15 x 10, a frame of
+    3:2), where ``Camera.view_frame`` takes the resolution's. Unless the two are in
+    proportion, the resolution is set for the call and restored at once.
     """
-    if size is None:
-        return np.array([list(c) for c in camera.data.view_frame(scene=scene)])
     r = scene.render
+    size = size or render_size(scene)
+    if size[0] * r.resolution_y == size[1] * r.resolution_x:  # the same aspect
+        return np.array([list(c) for c in camera.data.view_frame(scene=scene)])
     saved = r.resolution_x, r.resolution_y, r.resolution_percentage
     try:
         r.resolution_x, r.resolution_y, r.resolution_percentage = size[0], size[1], 100
@@ -141,7 +145,7 @@ def camera_rays(
         full = (len(range(0, height, stride)), len(range(0, width, stride)))
     grid = Grid(
         rows=len(rows), cols=len(cols), stride=stride, width=width, height=height,
-        corners=view_frame(scene, camera, (width, height) if size else None),
+        corners=view_frame(scene, camera, (width, height)),
         matrix=m, ortho=camera.data.type == "ORTHO", near=near, far=far,
         first=(rows.start, cols.start), full=full,
     )  # fmt: skip

@@ -19,8 +19,9 @@ from addon.blender.files import quiet
 SETTINGS = {"engine": "BLENDER_WORKBENCH", "film_transparent": True, "resolution_percentage": 100}
 
 
-def render_mask(scene: bpy.types.Scene, camera=None) -> np.ndarray:
-    """(rows, cols) bool, row 0 at the top: the pixels Blender's render covers.
+def render_mask(scene: bpy.types.Scene, camera=None, percentage: int = 100) -> np.ndarray:
+    """(rows, cols) bool, row 0 at the top: the pixels Blender's render covers, at this
+    resolution percentage.
 
     With a render border the picture is the whole frame (the border's inside rendered)
     unless it is cropped to the border, as Blender writes it. The scene's settings are
@@ -31,7 +32,7 @@ def render_mask(scene: bpy.types.Scene, camera=None) -> np.ndarray:
     saved_shading = (shading.light, shading.color_type, tuple(shading.single_color))
     saved_aa, saved_format = display.render_aa, (r.image_settings.file_format, r.filepath)
     try:
-        for key, value in SETTINGS.items():
+        for key, value in (SETTINGS | {"resolution_percentage": percentage}).items():
             setattr(r, key, value)
         display.render_aa = "OFF"
         shading.light, shading.color_type, shading.single_color = "FLAT", "SINGLE", (1, 1, 1)
