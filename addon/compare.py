@@ -331,6 +331,16 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance,
         items = [(j, sel[k : k + JUDGE_CHUNK]) for j, sel in by_object(x, len(trace.shapes))
                  for k in range(0, len(sel), JUDGE_CHUNK)]  # fmt: skip
         workers.each(judge, items, 1 if len(rows) < JUDGE_CHUNK else None)
+        # A normal found off is judged again at the exact hit on the same object, a point
+        # of the surface, and the nearer of the two counts: the other caster's point may
+        # lie off the part its face belongs to by its own rounding (float32 at 1e4 rounds
+        # to 1e-3, past a millimetre cone's apex, where the side's normal turns over).
+        # Both points are within ``gap`` of the face hit, which allowed_n allows for.
+        off = np.flatnonzero((norm_err[rows] > allowed_n[rows]) | (norm_err[rows] > 90))
+        for j, sel in by_object(x[off], len(trace.shapes)):
+            at = off[sel]
+            again = _errors(trace.shapes[j], p_a[at], n_b[at], allowed_s[rows[at]])[1]
+            norm_err[rows[at]] = np.minimum(norm_err[rows[at]], again)
         flipped[rows] = norm_err[rows] > 90
         for code, bad in (
             (FLIPPED, flipped[rows]),

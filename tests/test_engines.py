@@ -20,7 +20,7 @@ from addon.blender.bake import bake
 from addon.blender.camera import camera_rays
 from addon.blender.files import save_copy
 from addon.blender.raycast_nodes import NAME
-from addon.compare import UNMODELLED, compare, tolerance
+from addon.compare import DISAGREE, UNMODELLED, compare, tolerance
 from addon.overlays import CATEGORIES, build_overlay
 from addon.report import build_report
 
@@ -256,3 +256,42 @@ def test_validate_compares_by_bvh_by_default_and_names_the_engine(empty_scene, r
     rays = s_bvh["rays"]
     for key in COUNTS:
         assert abs(s_bvh[key] - s_rc[key]) <= max(1, 0.001 * rays), key
+
+
+@pytest.mark.parametrize("compare_with", ["ray_cast", "bvh"])
+@pytest.mark.parametrize("size, flip", [(1e-3, False), (0.3, True)])
+def test_cones_far_from_the_origin_are_judged_by_their_faces(empty_scene, compare_with, size,
+                                                             flip):  # fmt: skip
+    """A default cone 1e4 from the origin, seen from 12 of its sizes away. Scene.ray_cast
+    returns its points in single precision, rounded to 1e-3 there: on a cone of 1.2e-3
+    some lie past the apex, where the side's normal turns over, and its outward normals
+    were called flipped faces. A cone of 0.36 there whose faces are flipped still is."""
+    import bmesh
+
+    origin = np.array([1e4, 7e3, 3e3])
+    at = origin + size * np.array([0, 2, -2])
+    bpy.ops.mesh.primitive_cone_add(radius1=1.2 * size, depth=2.5 * size, location=at.tolist())
+    obj = bpy.context.object
+    if flip:
+        bm = bmesh.new()
+        bm.from_mesh(obj.data)
+        for face in bm.faces:
+            face.normal_flip()
+        bm.to_mesh(obj.data)
+        bm.free()
+    look_at(
+        empty_scene,
+        (origin + size * np.array([0, -12, 0.3])).tolist(),
+        (origin + size * np.array([0, 2, -2])).tolist(),
+        size=(240, 160),
+    )
+    empty_scene.camera.data.clip_start = 1e-4
+    got = analyse_scene(empty_scene, camera_rays(empty_scene, empty_scene.camera, 2), "tight",
+                        compare_with)  # fmt: skip
+    c = got.comparison
+    on = c.other.obj == 0
+    assert on.sum() > 300, on.sum()
+    if flip:  # all but the rays near its rim, where either part may be the face's
+        assert np.mean(c.flipped[on]) > 0.8, np.mean(c.flipped[on])
+    else:
+        assert not c.flipped.any() and not np.any(c.status == DISAGREE)
