@@ -34,17 +34,34 @@ def umask() -> int:
 
 
 def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
-    """The path, or InputError naming why it cannot be written (before any work is done)."""
+    """The path, or InputError naming why it cannot be written (before any work is done).
+
+    Beyond permissions, a file is made and removed in the nearest folder that exists:
+    root passes every permission test, yet /proc or a read-only mount refuses files."""
     path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{what} path is a folder: {path}")
-    parent = path.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise InputError(f"cannot write {what} {path}: {parent} is a file, not a folder")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise InputError(f"cannot write {what} {path}: permission denied in {parent}")
+    try:
+        if path.is_dir():
+            raise InputError(f"{what} path is a folder: {path}")
+        parent = path.parent
+        while not parent.exists():
+            parent = parent.parent
+        if not parent.is_dir():
+            raise InputError(f"cannot write {what} {path}: {parent} is a file, not a folder")
+        try:
+            longest = os.pathconf(parent, "PC_NAME_MAX")
+        except (OSError, ValueError):
+            longest = 255
+        for name in path.parts[len(parent.parts) :]:  # the folders to make, and the file
+            if len(os.fsencode(name)) > longest:
+                raise InputError(f"cannot write {what} {path}: a name in it is longer than "
+                                 f"{longest} bytes")  # fmt: skip
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise InputError(f"cannot write {what} {path}: permission denied in {parent}")
+        fd, probe = tempfile.mkstemp(dir=parent, prefix=".analytic-raycast-", suffix=".probe")
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as err:
+        raise InputError(f"cannot write {what} {path}: {err.strerror or err}") from None
     return path
 
 

@@ -30,8 +30,17 @@ SUMMARY_KEYS = (
 STATUSES = ("passed", "failed", "skipped", "error")
 
 
+def _is_dir(path: str) -> bool:
+    """Path.is_dir, False where the path cannot even be looked at (a name too long):
+    check_writable then says why."""
+    try:
+        return Path(path).is_dir()
+    except OSError:
+        return False
+
+
 def _is_dir_arg(path: str) -> bool:
-    return path.endswith(("/", os.sep)) or Path(path).is_dir()
+    return path.endswith(("/", os.sep)) or _is_dir(path)
 
 
 def shared_root(files: list[str]) -> Path:
@@ -81,7 +90,7 @@ def plan(
             raise InputError("--summary names the summary of a --report folder: end it with /")
         if Path(summary_name).name != summary_name or not summary_name.endswith(".json"):
             raise InputError(f"--summary is a file name ending in .json, not {summary_name}")
-    if many and Path(report).suffix.lower() == ".json" and not Path(report).is_dir():
+    if many and Path(report).suffix.lower() == ".json" and not _is_dir(report):
         raise InputError(f"with {len(files)} scenes --report must be a folder, not {report}")
     if save and len(files) > 1 and Path(save).suffix.lower() == ".blend":
         raise InputError(f"with {len(files)} scenes --save must be a folder, not {save}")

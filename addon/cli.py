@@ -425,6 +425,9 @@ def main(argv: list[str] | None = None, inside_blender: bool = False) -> int:
     except InputError as err:
         print(f"{PROG}: {err}" if not str(err).startswith(PROG) else str(err), file=sys.stderr)
         return BAD_INPUT
+    except OSError as err:  # a path the checks above let through: still one line
+        print(f"{PROG}: {err}", file=sys.stderr)
+        return BAD_INPUT
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; nothing more written", file=sys.stderr)
         return 130

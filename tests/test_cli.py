@@ -272,6 +272,33 @@ def test_every_bad_input_gets_one_line_exit_2_and_no_output(tmp_path):
         assert not list(tmp_path.glob(".out.json*")), "no half-written report left behind"
 
 
+def test_outputs_that_cannot_be_written_get_one_line_exit_2_and_no_output(tmp_path):
+    """A name longer than the file system takes (each output kind), and a folder where
+    files cannot be made though every permission test passes as root (/proc): refused
+    before any work, in one line, nothing written, the scene untouched."""
+    from pathlib import Path
+
+    from helpers.scenes import make_scene
+
+    scene = make_scene(tmp_path / "scene.blend", "PERSP", 3)
+    before = hashlib.sha256(scene.read_bytes()).hexdigest()
+    long = tmp_path / ("x" * 300)
+    out = tmp_path / "out.json"
+    cases = [["--report", f"{long}.json"], ["--save", f"{long}.blend"],
+             ["--junit", f"{long}.xml"], ["--images", str(long)], ["--html", str(long)],
+             ["--report", str(tmp_path / ("y" * 300) / "r.json")]]  # fmt: skip
+    if Path("/proc/self").exists():
+        cases += [["--save", "/proc/scene.blend"], ["--junit", "/proc/junit.xml"]]
+    for extra in cases:
+        report = [] if extra[0] == "--report" else ["--report", out]
+        done = run_cli("validate", scene, "--stride", "8", *extra, *report)
+        assert done.returncode == 2, (extra, done.stderr)
+        lines = done.stderr.strip().splitlines()
+        assert len(lines) == 1 and "cannot write" in lines[0], (extra, done.stderr)
+        assert not out.exists() and not list(tmp_path.glob(".*")), extra
+    assert hashlib.sha256(scene.read_bytes()).hexdigest() == before
+
+
 def test_single_precision_only_when_asked(tmp_path):
     prims = write_json(tmp_path / "p.json", SEED_PRIMITIVES)
     rays = write_json(tmp_path / "r.json", SEED_RAYS)

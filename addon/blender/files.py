@@ -70,8 +70,13 @@ def open_blend(path: str | os.PathLike) -> Path:
 def save_copy(path: str | os.PathLike) -> None:
     """Write the current file to a new path, leaving the open file's own path alone."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp.blend")
-    with quiet():
-        bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, compress=False)
-    os.replace(tmp, path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with quiet():
+            bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, compress=False)
+        os.replace(tmp, path)
+    except (OSError, RuntimeError) as err:  # Blender's "Cannot open file ... for writing"
+        tmp.unlink(missing_ok=True)
+        why = err.strerror if isinstance(err, OSError) and err.strerror else str(err).strip()
+        raise InputError(f"cannot save {path}: {why.splitlines()[-1] if why else err}") from None

@@ -92,7 +92,9 @@ class Disc(FlatKind):
         rho = np.hypot(s[:, 0], s[:, 1])
         radial = s[:, :2] / np.where(rho > 0, rho, 1)[:, None]
         grad = np.linalg.norm(radial @ self.inv[:2, :], axis=1)  # |grad rho| in the world
-        return np.maximum(rho - 1, 0) / grad
+        # At the centre (rho = 0, no direction) nothing is in excess.
+        excess = np.maximum(rho - 1, 0)
+        return np.divide(excess, grad, out=np.zeros_like(excess), where=grad > 0)
 
     def offset(self, distance, shell=False) -> Disc:
         low = np.linalg.svd(self.section(), compute_uv=False)[-1]
