@@ -220,12 +220,13 @@ def _errors(shape, p: np.ndarray, n: np.ndarray, allowed: np.ndarray):
     return dist[np.arange(k), nearest], angle
 
 
-def _angle(a: np.ndarray, b: np.ndarray, two_sided: bool) -> np.ndarray:
+def _angle(a: np.ndarray, b: np.ndarray, two_sided: bool | np.ndarray) -> np.ndarray:
     """Degrees between the rows of a and b (unit vectors): atan2(|a x b|, a . b), exact
-    near 0 where acos is not; a two-sided face's normal counts either way."""
+    near 0 where acos is not; a two-sided face's normal counts either way (per row, if
+    ``two_sided`` is an array)."""
     cos = rdot(a, b)
-    if two_sided:
-        cos = np.abs(cos)
+    if np.any(two_sided):
+        cos = np.where(two_sided, np.abs(cos), cos)
     return np.degrees(np.arctan2(rnorm(rcross(a, b)), cos))
 
 
@@ -255,6 +256,44 @@ def _in_open_shell(trace: Trace, other: OtherHits, tol: Tolerance, rows, x) -> n
         dist = shape.surface_parts(other.point[rows[sel]])[0].min(axis=1)
         out[sel] = dist <= tol.surface[j] + tol.outside[j] + tol.slack
     return out
+
+
+# Where the slack is more than this share of an object's bounding radius, the other
+# caster's rounded points say nothing of the part they are on: the exact hits alone judge
+# its normals.
+LOOSE_POINTS = 0.1
+
+
+def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, n_a, n_b,
+                         norm_err: np.ndarray, allowed_n: np.ndarray) -> None:  # fmt: skip
+    """Normals judged again at the exact hit on the same object (``p_a``, ``n_a``: a point
+    of its surface within ``gap`` of the face hit, which allowed_n allows for), where the
+    other caster's point judged them off (the nearer angle counts), and on every hit of
+    an object the slack makes that point meaningless on (LOOSE_POINTS).
+
+    The other caster's point may lie off the part its face belongs to by its rounding:
+    float32 at 1e4 rounds to 1e-3, past a millimetre cone's apex, where the side's normal
+    turns over; and there a slack of 0.08 puts every part of it near every point, so a
+    flipped face would pass. At the exact hit the normal is the part hit's, and where that
+    is off, the least angle over the parts within the mesh's deviation of it (at a rim or
+    an edge the face may belong to either side). The other point stays the judge of the
+    rest: an open tube's face hit through the sliver by its rim is the near wall, when the
+    exact hit is the far one."""
+    radius = np.array([s.bounding_sphere()[1] for s in trace.shapes])
+    loose = (tol.slack > LOOSE_POINTS * radius)[x]
+    need = np.flatnonzero(loose | (norm_err[rows] > allowed_n[rows]) | (norm_err[rows] > 90))
+    if not len(need):
+        return
+    two_sided = np.array([s.two_sided for s in trace.shapes])[x[need]]
+    again = _angle(n_a[need], n_b[need], two_sided)
+    off = np.flatnonzero((again > allowed_n[rows[need]]) | (again > 90))
+    reach = tol.surface[x] + tol.outside[x] + 1e-12 * (1 + np.abs(p_a).max(axis=1))
+    for j, sel in by_object(x[need[off]], len(trace.shapes)):
+        at = need[off[sel]]
+        least = _errors(trace.shapes[j], p_a[at], n_b[at], reach[at])[1]
+        again[off[sel]] = np.minimum(again[off[sel]], least)
+    r = rows[need]
+    norm_err[r] = np.where(loose[need], again, np.minimum(norm_err[r], again))
 
 
 def compare(trace: Trace, other: OtherHits, tol: Tolerance,
@@ -308,12 +347,13 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance,
     flipped = np.zeros(n, bool)
     allowed_s = np.full(n, np.nan)
     allowed_n = np.full(n, np.nan)
-    p_a = np.empty((len(rows), 3))
-    p_a[same] = trace.hit_point[near[same]]
+    # The exact hit on X, and the exact normal there.
+    p_a, n_a = np.empty((len(rows), 3)), np.empty((len(rows), 3))
+    p_a[same], n_a[same] = trace.hit_point[near[same]], trace.hit_normal[near[same]]
     ok = np.isfinite(t_x[rest])
-    p_a[rest[ok]] = points_and_normals(packed, rays, rows[rest[ok]], t_rest[ok], x[rest[ok]],
-                                       part_rest[ok])[0]  # fmt: skip
-    rows, x, p_a = rows[found], x[found], p_a[found]
+    p_a[rest[ok]], n_a[rest[ok]] = points_and_normals(packed, rays, rows[rest[ok]], t_rest[ok],
+                                                      x[rest[ok]], part_rest[ok])  # fmt: skip
+    rows, x, p_a, n_a = rows[found], x[found], p_a[found], n_a[found]
     if len(rows):
         p_b, n_b = other.point[rows], other.normal[rows]
         allowed_s[rows] = tol.surface[x] + tol.outside[x] + slack
@@ -331,16 +371,7 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance,
         items = [(j, sel[k : k + JUDGE_CHUNK]) for j, sel in by_object(x, len(trace.shapes))
                  for k in range(0, len(sel), JUDGE_CHUNK)]  # fmt: skip
         workers.each(judge, items, 1 if len(rows) < JUDGE_CHUNK else None)
-        # A normal found off is judged again at the exact hit on the same object, a point
-        # of the surface, and the nearer of the two counts: the other caster's point may
-        # lie off the part its face belongs to by its own rounding (float32 at 1e4 rounds
-        # to 1e-3, past a millimetre cone's apex, where the side's normal turns over).
-        # Both points are within ``gap`` of the face hit, which allowed_n allows for.
-        off = np.flatnonzero((norm_err[rows] > allowed_n[rows]) | (norm_err[rows] > 90))
-        for j, sel in by_object(x[off], len(trace.shapes)):
-            at = off[sel]
-            again = _errors(trace.shapes[j], p_a[at], n_b[at], allowed_s[rows[at]])[1]
-            norm_err[rows[at]] = np.minimum(norm_err[rows[at]], again)
+        _judge_at_exact_hits(trace, tol, rows, x, p_a, n_a, n_b, norm_err, allowed_n)
         flipped[rows] = norm_err[rows] > 90
         for code, bad in (
             (FLIPPED, flipped[rows]),

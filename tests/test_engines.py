@@ -259,13 +259,14 @@ def test_validate_compares_by_bvh_by_default_and_names_the_engine(empty_scene, r
 
 
 @pytest.mark.parametrize("compare_with", ["ray_cast", "bvh"])
-@pytest.mark.parametrize("size, flip", [(1e-3, False), (0.3, True)])
+@pytest.mark.parametrize("size, flip", [(1e-3, False), (1e-3, True), (0.3, True)])
 def test_cones_far_from_the_origin_are_judged_by_their_faces(empty_scene, compare_with, size,
                                                              flip):  # fmt: skip
     """A default cone 1e4 from the origin, seen from 12 of its sizes away. Scene.ray_cast
     returns its points in single precision, rounded to 1e-3 there: on a cone of 1.2e-3
     some lie past the apex, where the side's normal turns over, and its outward normals
-    were called flipped faces. A cone of 0.36 there whose faces are flipped still is."""
+    were called flipped faces; and the slack there (0.08) put every part of it near every
+    point, so that flipped faces passed. Judged at the exact hits, neither happens."""
     import bmesh
 
     origin = np.array([1e4, 7e3, 3e3])
