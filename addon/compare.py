@@ -259,41 +259,59 @@ def _in_open_shell(trace: Trace, other: OtherHits, tol: Tolerance, rows, x) -> n
 
 
 # Where the slack is more than this share of an object's bounding radius, the other
-# caster's rounded points say nothing of the part they are on: the exact hits alone judge
-# its normals.
+# caster's rounded points (and rays: Scene.ray_cast maps them into the object in single
+# precision) say nothing of which part of it they are on.
 LOOSE_POINTS = 0.1
+# The least |cos| between the ray and the exact normal for a face's facing to tell a flip.
+FACING = 0.1
+
+
+def loose_objects(trace: Trace, tol: Tolerance) -> np.ndarray:
+    """(m,) whether the slack is more than LOOSE_POINTS of each object's bounding radius."""
+    radius = np.array([s.bounding_sphere()[1] for s in trace.shapes])
+    return tol.slack > LOOSE_POINTS * radius
 
 
 def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, n_a, n_b,
-                         norm_err: np.ndarray, allowed_n: np.ndarray) -> None:  # fmt: skip
+                         norm_err: np.ndarray, allowed_n: np.ndarray) -> np.ndarray:  # fmt: skip
     """Normals judged again at the exact hit on the same object (``p_a``, ``n_a``: a point
-    of its surface within ``gap`` of the face hit, which allowed_n allows for), where the
-    other caster's point judged them off (the nearer angle counts), and on every hit of
-    an object the slack makes that point meaningless on (LOOSE_POINTS).
+    of its surface within ``gap`` of the face hit, which allowed_n allows for) where the
+    other caster's point judged them off, the nearer angle counting: against the part
+    hit, and where that is off, the least angle over the parts within the mesh's
+    deviation of it (at a rim or an edge the face may belong to either side). The other
+    point stays the judge where it is right: an open tube's face hit through the sliver
+    by its rim is the near wall, when the exact hit is the far one.
 
     The other caster's point may lie off the part its face belongs to by its rounding:
     float32 at 1e4 rounds to 1e-3, past a millimetre cone's apex, where the side's normal
-    turns over; and there a slack of 0.08 puts every part of it near every point, so a
-    flipped face would pass. At the exact hit the normal is the part hit's, and where that
-    is off, the least angle over the parts within the mesh's deviation of it (at a rim or
-    an edge the face may belong to either side). The other point stays the judge of the
-    rest: an open tube's face hit through the sliver by its rim is the near wall, when the
-    exact hit is the far one."""
-    radius = np.array([s.bounding_sphere()[1] for s in trace.shapes])
-    loose = (tol.slack > LOOSE_POINTS * radius)[x]
+    turns over. On an object the slack is that coarse on (``loose_objects``) the other
+    caster has answered for a ray off by a share of the object, so that its face may be
+    any part's: no angle is held against it (allowed_n 180), and a face is flipped when
+    its normal faces the ray's way and the exact hit's the other (FACING). Returns, per
+    row, whether it is flipped (rows of other objects: an angle over 90)."""
+    loose = loose_objects(trace, tol)[x]
     need = np.flatnonzero(loose | (norm_err[rows] > allowed_n[rows]) | (norm_err[rows] > 90))
-    if not len(need):
-        return
-    two_sided = np.array([s.two_sided for s in trace.shapes])[x[need]]
-    again = _angle(n_a[need], n_b[need], two_sided)
-    off = np.flatnonzero((again > allowed_n[rows[need]]) | (again > 90))
-    reach = tol.surface[x] + tol.outside[x] + 1e-12 * (1 + np.abs(p_a).max(axis=1))
-    for j, sel in by_object(x[need[off]], len(trace.shapes)):
-        at = need[off[sel]]
-        least = _errors(trace.shapes[j], p_a[at], n_b[at], reach[at])[1]
-        again[off[sel]] = np.minimum(again[off[sel]], least)
-    r = rows[need]
-    norm_err[r] = np.where(loose[need], again, np.minimum(norm_err[r], again))
+    if len(need):
+        two_sided = np.array([s.two_sided for s in trace.shapes])[x[need]]
+        again = _angle(n_a[need], n_b[need], two_sided)
+        off = np.flatnonzero((again > allowed_n[rows[need]]) | (again > 90))
+        reach = tol.surface[x] + tol.outside[x] + 1e-12 * (1 + np.abs(p_a).max(axis=1))
+        for j, sel in by_object(x[need[off]], len(trace.shapes)):
+            at = need[off[sel]]
+            least = _errors(trace.shapes[j], p_a[at], n_b[at], reach[at])[1]
+            again[off[sel]] = np.minimum(again[off[sel]], least)
+        r = rows[need]
+        norm_err[r] = np.where(loose[need], again, np.minimum(norm_err[r], again))
+    flipped = norm_err[rows] > 90
+    at = np.flatnonzero(loose)
+    if len(at):
+        d = trace.rays.d_at(rows[at])
+        d = np.broadcast_to(d, (3, len(at))).T
+        face, exact = rdot(n_b[at], d), rdot(n_a[at], d)
+        solid = ~np.array([s.two_sided for s in trace.shapes])[x[at]]
+        flipped[at] = solid & (face * exact < 0) & (np.abs(exact) > FACING)
+        allowed_n[rows[at]] = 180.0
+    return flipped
 
 
 def compare(trace: Trace, other: OtherHits, tol: Tolerance,
@@ -371,8 +389,8 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance,
         items = [(j, sel[k : k + JUDGE_CHUNK]) for j, sel in by_object(x, len(trace.shapes))
                  for k in range(0, len(sel), JUDGE_CHUNK)]  # fmt: skip
         workers.each(judge, items, 1 if len(rows) < JUDGE_CHUNK else None)
-        _judge_at_exact_hits(trace, tol, rows, x, p_a, n_a, n_b, norm_err, allowed_n)
-        flipped[rows] = norm_err[rows] > 90
+        flipped[rows] = _judge_at_exact_hits(trace, tol, rows, x, p_a, n_a, n_b, norm_err,
+                                             allowed_n)  # fmt: skip
         for code, bad in (
             (FLIPPED, flipped[rows]),
             (OFF_SURFACE, surf_err[rows] > allowed_s[rows]),

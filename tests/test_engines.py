@@ -20,7 +20,7 @@ from addon.blender.bake import bake
 from addon.blender.camera import camera_rays
 from addon.blender.files import save_copy
 from addon.blender.raycast_nodes import NAME
-from addon.compare import DISAGREE, UNMODELLED, compare, tolerance
+from addon.compare import DISAGREE, SILHOUETTE, UNMODELLED, compare, tolerance
 from addon.overlays import CATEGORIES, build_overlay
 from addon.report import build_report
 
@@ -260,18 +260,26 @@ def test_validate_compares_by_bvh_by_default_and_names_the_engine(empty_scene, r
 
 @pytest.mark.parametrize("compare_with", ["ray_cast", "bvh"])
 @pytest.mark.parametrize("size, flip", [(1e-3, False), (1e-3, True), (0.3, True)])
-def test_cones_far_from_the_origin_are_judged_by_their_faces(empty_scene, compare_with, size,
-                                                             flip):  # fmt: skip
-    """A default cone 1e4 from the origin, seen from 12 of its sizes away. Scene.ray_cast
-    returns its points in single precision, rounded to 1e-3 there: on a cone of 1.2e-3
-    some lie past the apex, where the side's normal turns over, and its outward normals
-    were called flipped faces; and the slack there (0.08) put every part of it near every
-    point, so that flipped faces passed. Judged at the exact hits, neither happens."""
+@pytest.mark.parametrize("add", ["cone", "cylinder"])
+def test_primitives_far_from_the_origin_are_judged_by_their_faces(empty_scene, compare_with,
+                                                                  size, flip, add):  # fmt: skip
+    """A default cone (or cylinder) 1e4 from the origin, seen from 12 of its sizes away.
+    Scene.ray_cast returns its points in single precision, rounded to 1e-3 there, and
+    maps the rays into the object so too: on a cone of 1.2e-3 some points lie past the
+    apex, where the side's normal turns over, and some rays meet a cylinder's cap where
+    the exact ray meets its side; its outward normals were called flipped faces. And the
+    slack there (0.08) put every part of it near every point, so that flipped faces
+    passed. Judged at the exact hits, and by which way the faces face, neither happens."""
     import bmesh
 
     origin = np.array([1e4, 7e3, 3e3])
     at = origin + size * np.array([0, 2, -2])
-    bpy.ops.mesh.primitive_cone_add(radius1=1.2 * size, depth=2.5 * size, location=at.tolist())
+    if add == "cone":
+        bpy.ops.mesh.primitive_cone_add(radius1=1.2 * size, depth=2.5 * size,
+                                        location=at.tolist())  # fmt: skip
+    else:  # turned, so that the camera sees a cap and the side
+        bpy.ops.mesh.primitive_cylinder_add(radius=size, depth=2 * size, location=at.tolist(),
+                                            rotation=(0.5, 0.3, 0.2))  # fmt: skip
     obj = bpy.context.object
     if flip:
         bm = bmesh.new()
@@ -292,7 +300,10 @@ def test_cones_far_from_the_origin_are_judged_by_their_faces(empty_scene, compar
     c = got.comparison
     on = c.other.obj == 0
     assert on.sum() > 300, on.sum()
-    if flip:  # all but the rays near its rim, where either part may be the face's
-        assert np.mean(c.flipped[on]) > 0.8, np.mean(c.flipped[on])
+    coarse = [w for w in got.warnings if "coarser than a tenth of" in w]
+    assert len(coarse) == 1 or size > 0.01, got.warnings  # said where it is so
+    if flip:  # all the rays judged but those near its rims, where either part may be the face's
+        judged = on & (c.status != SILHOUETTE)
+        assert judged.sum() > 200 and np.mean(c.flipped[judged]) > 0.8, np.mean(c.flipped[judged])
     else:
         assert not c.flipped.any() and not np.any(c.status == DISAGREE)

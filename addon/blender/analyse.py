@@ -8,12 +8,13 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import bpy
+import numpy as np
 
 from ..analytic.kinds import Bounds
 from ..analytic.rays import Rays
 from ..analytic.recognise import NAMES
 from ..analytic.tracer import Trace, trace
-from ..compare import Comparison, compare, shell_depth, tolerance
+from ..compare import Comparison, Tolerance, compare, loose_objects, shell_depth, tolerance
 from ..model import SceneObject, supported
 from .raycast import iter_scene_ray_cast
 from .raycast_nodes import nodes_ray_cast
@@ -88,6 +89,7 @@ def analysis_steps(
         t2 = clock()
         comparison = compare(result, other, tol, shells)
         after = {compare_with: other.seconds, "compare": clock() - t2}
+        notes += coarse_warnings(result, tol)
     timings = {"recognise": t1 - t0, **{f"analytic_{k}": v for k, v in result.timings.items()},
                **after}  # fmt: skip
     timings["total"] = clock() - t0
@@ -115,6 +117,20 @@ def nothing_to_check(scene: bpy.types.Scene, objects: list[SceneObject]) -> str:
         f"nothing to check: no primitive ({NAMES}) among the {len(objects)} objects "
         f"of scene {scene.name!r} ({names})"
     )
+
+
+def coarse_warnings(result: Trace, tol: Tolerance) -> list[str]:
+    """Objects the single-precision slack is coarse on (``compare.loose_objects``)."""
+    loose = np.flatnonzero(loose_objects(result, tol))
+    if not len(loose):
+        return []
+    names = [result.shapes[j].name for j in loose]
+    listed = ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+    return [
+        f"Blender's single-precision answers here (slack {tol.slack:.3g}) are coarser than "
+        f"a tenth of {listed}: their normals are held to no angle, and a face of theirs "
+        "is flipped when it faces the ray's way"
+    ]
 
 
 def origin_warnings(result: Trace) -> list[str]:
