@@ -224,13 +224,52 @@ def test_what_the_render_sees_otherwise_is_said(tmp_path, capsys):
     assert code == 0
     said = [w for w in json.loads((tmp_path / "r.json").read_text())["warnings"]
             if w.startswith("viewport and render differ:")]  # fmt: skip
-    assert len(said) == 4, said
+    assert len(said) == 5, said
     assert any(cube in w and "levels 0 in the viewport, 3 in renders" in w for w in said)
     assert any(sphere in w and "hidden in renders" in w for w in said)
     assert any(ring in w and "bvh engine does not see" in w for w in said)
     assert any(tube in w and "renders but is hidden in the viewport" in w for w in said)
-    assert len([x for x in capsys.readouterr().err.splitlines() if "render differ" in x]) == 4
+    assert any(w.endswith("not at its own place, where it is checked") for w in said)
+    assert len([x for x in capsys.readouterr().err.splitlines() if "render differ" in x]) == 5
     ours = read_png(tmp_path / "maps" / "scene" / "hit_mask.png")[::-1, :, 0] > 0.5
     open_blend(path)
     _, off_silhouette = mismatch(ours, render_mask(bpy.context.scene))
     assert off_silhouette > 0  # the render does see it otherwise
+
+
+def test_an_instancer_hidden_in_renders_is_said(tmp_path):
+    """A plane instancing its child sphere on its vertices, itself hidden in renders (Show
+    Instancer off): the viewport's ray casting hits the plane, and the child at its own
+    place, which the render shows neither of; each is said, and the render does differ
+    there."""
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    bpy.ops.mesh.primitive_plane_add(size=6, rotation=(np.radians(90), 0, 0))
+    plane = bpy.context.object
+    plane.instance_type = "VERTS"
+    plane.show_instancer_for_render = plane.show_instancer_for_viewport = False
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=1, location=(0, -0.5, 0))
+    child = bpy.context.object
+    child.parent = plane
+    data = bpy.data.cameras.new("Cam")
+    data.type, data.ortho_scale = "ORTHO", 14
+    cam = bpy.data.objects.new("Cam", data)
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0, -20, 0), (np.radians(90), 0, 0)
+    scene.camera = cam
+    scene.render.resolution_x, scene.render.resolution_y = 96, 54
+    names = plane.name, child.name
+    path = tmp_path / "scene.blend"
+    save_copy(path)
+    report = tmp_path / "r.json"
+    main(["validate", str(path), "--compare", "ray_cast", "--images", str(tmp_path / "maps"),
+          "--report", str(report), "--quiet"])  # fmt: skip
+    said = [w for w in json.loads(report.read_text())["warnings"] if "render differ" in w]
+    assert any(names[0] in w and "not rendered" in w for w in said), said
+    assert any(names[1] in w and "not at its own place" in w for w in said), said
+    ours = read_png(tmp_path / "maps" / "scene" / "hit_mask.png")[::-1, :, 0] > 0.5
+    open_blend(path)
+    truth = render_mask(bpy.context.scene)
+    centre = (27, 48)  # the plane and the child's own place: seen here, not rendered
+    assert ours[centre] and not truth[centre]

@@ -57,8 +57,26 @@ def render_differences(
         if changed:
             out.append(f"{PREFIX} {obj.name} is checked as the viewport evaluates it ("
                        + "; ".join(changed) + ")")  # fmt: skip
-        if obj.instance_type in ("VERTS", "FACES") and obj.children and compare_with == "bvh":
-            out.append(f"{PREFIX} {obj.name} instances its children on its "
-                       f"{obj.instance_type.lower()}, which the bvh engine does not see "
-                       "(--compare ray_cast does)")  # fmt: skip
+        if obj.instance_type in ("VERTS", "FACES") and obj.children:
+            out += instancer_differences(obj, view_layer, compare_with)
+    return out
+
+
+def instancer_differences(obj: bpy.types.Object, view_layer: bpy.types.ViewLayer,
+                          compare_with: str) -> list[str]:  # fmt: skip
+    """An object instancing its children on its vertices or faces: the instances (which
+    the bvh engine does not see), the instancer itself when it is not rendered, and its
+    children at their own places, which render only as its instances."""
+    out = []
+    if compare_with == "bvh":
+        out.append(f"{PREFIX} {obj.name} instances its children on its "
+                   f"{obj.instance_type.lower()}, which the bvh engine does not see "
+                   "(--compare ray_cast does)")  # fmt: skip
+    if obj.type in SURFACES and not obj.show_instancer_for_render:
+        out.append(f"{PREFIX} {obj.name} is not rendered (its Show Instancer for Render is "
+                   "off) but is checked: Blender's ray casting hits it")  # fmt: skip
+    for child in sorted(obj.children, key=lambda o: o.name):
+        if child.type in SURFACES and child.visible_get(view_layer=view_layer):
+            out.append(f"{PREFIX} {child.name} renders only as {obj.name}'s instances, not "
+                       "at its own place, where it is checked")  # fmt: skip
     return out
