@@ -272,9 +272,10 @@ def loose_objects(trace: Trace, tol: Tolerance) -> np.ndarray:
     return tol.slack > LOOSE_POINTS * radius
 
 
-def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, n_a, n_b,
+def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, exact_normals, n_b,
                          norm_err: np.ndarray, allowed_n: np.ndarray) -> np.ndarray:  # fmt: skip
-    """Normals judged again at the exact hit on the same object (``p_a``, ``n_a``: a point
+    """Normals judged again at the exact hit on the same object (``p_a``, and the normals
+    ``exact_normals(k)`` gives of the rows k: a point
     of its surface within ``gap`` of the face hit, which allowed_n allows for) where the
     other caster's point judged them off, the nearer angle counting: against the part
     hit, and where that is off, the least angle over the parts within the mesh's
@@ -293,12 +294,12 @@ def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, n_a, n_b,
     need = np.flatnonzero(loose | (norm_err[rows] > allowed_n[rows]) | (norm_err[rows] > 90))
     if len(need):
         two_sided = np.array([s.two_sided for s in trace.shapes])[x[need]]
-        again = _angle(n_a[need], n_b[need], two_sided)
+        again = _angle(exact_normals(need), n_b[need], two_sided)
         off = np.flatnonzero((again > allowed_n[rows[need]]) | (again > 90))
-        reach = tol.surface[x] + tol.outside[x] + 1e-12 * (1 + np.abs(p_a).max(axis=1))
         for j, sel in by_object(x[need[off]], len(trace.shapes)):
             at = need[off[sel]]
-            least = _errors(trace.shapes[j], p_a[at], n_b[at], reach[at])[1]
+            reach = tol.surface[j] + tol.outside[j] + 1e-12 * (1 + np.abs(p_a[at]).max(axis=1))
+            least = _errors(trace.shapes[j], p_a[at], n_b[at], reach)[1]
             again[off[sel]] = np.minimum(again[off[sel]], least)
         r = rows[need]
         norm_err[r] = np.where(loose[need], again, np.minimum(norm_err[r], again))
@@ -307,7 +308,7 @@ def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, n_a, n_b,
     if len(at):
         d = trace.rays.d_at(rows[at])
         d = np.broadcast_to(d, (3, len(at))).T
-        face, exact = rdot(n_b[at], d), rdot(n_a[at], d)
+        face, exact = rdot(n_b[at], d), rdot(exact_normals(at), d)
         solid = ~np.array([s.two_sided for s in trace.shapes])[x[at]]
         flipped[at] = solid & (face * exact < 0) & (np.abs(exact) > FACING)
         allowed_n[rows[at]] = 180.0
@@ -366,12 +367,25 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance,
     allowed_s = np.full(n, np.nan)
     allowed_n = np.full(n, np.nan)
     # The exact hit on X, and the exact normal there.
-    p_a, n_a = np.empty((len(rows), 3)), np.empty((len(rows), 3))
-    p_a[same], n_a[same] = trace.hit_point[near[same]], trace.hit_normal[near[same]]
+    p_a = np.empty((len(rows), 3))
+    p_a[same] = trace.hit_point[near[same]]
     ok = np.isfinite(t_x[rest])
-    p_a[rest[ok]], n_a[rest[ok]] = points_and_normals(packed, rays, rows[rest[ok]], t_rest[ok],
-                                                      x[rest[ok]], part_rest[ok])  # fmt: skip
-    rows, x, p_a, n_a = rows[found], x[found], p_a[found], n_a[found]
+    p_a[rest[ok]], n_rest = points_and_normals(packed, rays, rows[rest[ok]], t_rest[ok],
+                                               x[rest[ok]], part_rest[ok])  # fmt: skip
+    # Where each row's exact normal is, gathered only for the rows that need it: a hit of
+    # the trace (>= 0) or a row -1 - k of n_rest.
+    src = np.where(same, near, -1)
+    src[rest[ok]] = -1 - np.arange(int(ok.sum()))
+    rows, x, p_a, src = rows[found], x[found], p_a[found], src[found]
+
+    def exact_normals(k: np.ndarray) -> np.ndarray:
+        at = src[k]
+        out = np.empty((len(k), 3))
+        mine = at >= 0
+        out[mine] = trace.hit_normal[at[mine]]
+        out[~mine] = n_rest[-1 - at[~mine]]
+        return out
+
     if len(rows):
         p_b, n_b = other.point[rows], other.normal[rows]
         allowed_s[rows] = tol.surface[x] + tol.outside[x] + slack
@@ -389,7 +403,7 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance,
         items = [(j, sel[k : k + JUDGE_CHUNK]) for j, sel in by_object(x, len(trace.shapes))
                  for k in range(0, len(sel), JUDGE_CHUNK)]  # fmt: skip
         workers.each(judge, items, 1 if len(rows) < JUDGE_CHUNK else None)
-        flipped[rows] = _judge_at_exact_hits(trace, tol, rows, x, p_a, n_a, n_b, norm_err,
+        flipped[rows] = _judge_at_exact_hits(trace, tol, rows, x, p_a, exact_normals, n_b, norm_err,
                                              allowed_n)  # fmt: skip
         for code, bad in (
             (FLIPPED, flipped[rows]),
