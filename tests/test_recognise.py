@@ -341,11 +341,13 @@ def test_default_cones_turned_and_scaled_by_mesh_transform(empty_scene):
         want = [m[:3, :3] @ (0, 0, z) + m[:3, 3] for z in (-1.0, 1.0)]  # base centre, apex
         np.testing.assert_allclose([p["c1"], p["c2"]], want, atol=1e-5, err_msg=name)
         size = np.linalg.norm(m[:3, 0])  # the base's radius (Blender's is 1)
-        a, b = np.asarray(p["section"])
+        a, b = o.shape.axes[:, :2].T
         axis = m[:3, 2] / size
         np.testing.assert_allclose([np.linalg.norm(a), np.linalg.norm(b)], size, rtol=1e-5)
         assert max(abs(a @ b) / size**2, abs(a @ axis) / size, abs(b @ axis) / size) <= 1e-5
-        assert p["ratio"] == 0 and p["capped"], (name, p)
+        # Round to single precision: reported as the right circular cone it is.
+        np.testing.assert_allclose(p["radius1"], size, rtol=1e-5)
+        assert p["radius2"] == 0 and p["capped"], (name, p)
         verts = np.array([v.co for v in bpy.data.objects[name].data.vertices])
         gap = o.shape.surface_parts(verts)[0].min(axis=1)
         assert gap.max() <= 1e-5, (name, gap.max())

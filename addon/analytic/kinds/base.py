@@ -76,6 +76,30 @@ def spanning(vectors: np.ndarray, name: str) -> np.ndarray:
     return v
 
 
+# A fitted ellipse this round (relatively: its semi-axes' lengths, their cosine with each
+# other and with the axis it is square to) is a circle's, rounded apart by single-precision
+# vertices: a few 1e-7 of the coordinates, which for a small object away from the origin
+# is up to 1e-6 of its size or more. A tenth of ON_SURFACE, the fits' own tolerance.
+ROUND = 1e-5
+
+
+def rounded_section(a: np.ndarray, b: np.ndarray, axis: np.ndarray) -> tuple:
+    """A fitted ellipse's semi-axis vectors ``a``, ``b`` made a circle's when they are one
+    to within ROUND, square to ``axis`` (a cone's height, a disc's normal): of their mean
+    length, ``a``'s direction less its part along the axis, and ``b`` turned square to
+    both. Otherwise as they are."""
+    ra, rb = math.sqrt(float(a @ a)), math.sqrt(float(b @ b))
+    h = axis / math.sqrt(float(axis @ axis))
+    r = (ra + rb) / 2
+    if not (abs(ra - rb) <= ROUND * r and abs(a @ b) <= ROUND * ra * rb
+            and max(abs(a @ h) / ra, abs(b @ h) / rb) <= ROUND):  # fmt: skip
+        return a, b
+    e1 = a - (a @ h) * h
+    e1 = e1 / math.sqrt(float(e1 @ e1))
+    e2 = np.cross(h, e1)
+    return r * e1, (r if e2 @ b >= 0 else -r) * e2
+
+
 def box_around(ends: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
     """(8, 3) corners: each of two end points (2, 3) plus -+e1 -+e2."""
     return (ends[:, None, :] + (SIGNS @ np.array((e1, e2)))[None]).reshape(8, 3)

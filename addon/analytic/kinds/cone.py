@@ -47,7 +47,15 @@ from .affine import (
     image_ellipse_of,
     radial_bounds,
 )
-from .base import MeshArrays, box_around, positive_length, spanning, transform, vec
+from .base import (
+    MeshArrays,
+    box_around,
+    positive_length,
+    rounded_section,
+    spanning,
+    transform,
+    vec,
+)
 from .cylinder import MAX_SEGMENTS, PARALLEL_AXIS, plane_normal
 from .resolution import Resolution, polygon_triangles
 
@@ -508,6 +516,7 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
         apex = ct[0] * u + ct[1] * w + values[[-1, 0][base_i]] * n_end
         if not 0 < ratio < 1 - 1e-4:
             raise NotPrimitive("its rings are of one size: a cylinder, not a cone")
+    a, b = rounded_section(a, b, apex - c1)  # a right circular cone's, if nearly
     axes = np.stack([a, b, apex - c1], axis=1)
     if abs(np.linalg.det(axes)) < 1e-12 * np.abs(axes).max() ** 3:
         raise NotPrimitive("is degenerate")

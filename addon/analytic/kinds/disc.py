@@ -23,7 +23,7 @@ from ..mesh import (
     principal_axes,
     regular_polygon,
 )
-from .base import UNIT_CORNERS, MeshArrays, positive_length, transform, vec
+from .base import UNIT_CORNERS, MeshArrays, positive_length, rounded_section, transform, vec
 from .cylinder import MAX_SEGMENTS
 from .flat import FlatKind, flat_mesh
 from .resolution import Resolution, polygon_triangles, sagitta
@@ -113,6 +113,7 @@ class Disc(FlatKind):
         c2, q = ellipse
         (a0, a1), (b0, b1) = principal_axes(q)
         a, b = a0 * basis[0] + a1 * basis[1], b0 * basis[0] + b1 * basis[1]
+        a, b = rounded_section(a, b, np.cross(basis[0], basis[1]))  # a circle's, if nearly
         origin = centre + c2 @ basis
         shape = Disc.spanned("", origin, a, b)
         s = shape.canonical(mesh.v)
