@@ -79,6 +79,10 @@ def test_cylinders_of_every_cap_fill_and_vertex_count(empty_scene, fill, segment
         ("uv", (64, 32)),
         ("uv", (200, 100)),
         ("uv", (512, 256)),  # its first rings lie within the weld tolerance of the poles
+        # Fewer segments than six: its poles are the least fanned vertices, not the most.
+        ("uv", (3, 12)),
+        ("uv", (4, 9)),
+        ("uv", (5, 10)),
         ("ico", 1),
         ("ico", 3),
         ("ico", 6),
@@ -395,3 +399,46 @@ def test_small_sheared_cylinders_and_cones_with_their_transform_applied(empty_sc
         verts = np.array([v.co for v in bpy.data.objects[name].data.vertices])  # mapped
         gap = o.shape.surface_parts(verts)[0].min(axis=1)
         assert gap.max() <= 1e-4, (name, gap.max())  # a wrong frame: 1e-1
+
+
+def test_a_box_with_one_edge_bevelled_is_no_cylinder(empty_scene):
+    """A cube with one edge bevelled by hand (one segment) is a pentagonal prism, whose
+    five rim corners lie on some ellipse (any five points do) but are no affine image of a
+    regular pentagon: not an elliptic cylinder of 5 segments, which passed with a
+    deviation of 0.44 where the render lacked 7,590 of its pixels (a new user's trial)."""
+    import bmesh
+
+    bpy.ops.mesh.primitive_cube_add(size=2.0)
+    obj = bpy.context.object
+    bm = bmesh.new()
+    bm.from_mesh(obj.data)
+    edge = next(e for e in bm.edges if all(v.co.x < 0 and v.co.z < 0 for v in e.verts))
+    bmesh.ops.bevel(bm, geom=[edge], offset=0.2, segments=1, affect="EDGES", profile=0.5)
+    bm.to_mesh(obj.data)
+    bm.free()
+    found = read(empty_scene)[obj.name]
+    assert found.kind == "unsupported", (found.kind, found.detail)
+
+
+@pytest.mark.parametrize("move", [3e-5, 1e-4])
+def test_a_box_with_a_vertex_moved_deviates_by_the_move(empty_scene, tmp_path, move):
+    """A cube of size 2 with one corner moved by 1e-4 along x: its box's deviation is the
+    move (it was 0, and 1,312 of Blender's hits on the mesh it is failed, a new user's
+    trial), and Blender's ray casting agrees with it."""
+    from helpers.cli import run_cli
+    from helpers.scenes import look_at
+
+    from addon.blender.files import save_copy
+
+    bpy.ops.mesh.primitive_cube_add(size=2.0)
+    obj = bpy.context.object
+    corner = next(v for v in obj.data.vertices if tuple(v.co) == (-1.0, -1.0, -1.0))
+    corner.co.x += move
+    found = read(empty_scene)[obj.name]
+    assert found.kind == "box", found.reason
+    assert found.deviation.surface == pytest.approx(move, rel=0.02), found.deviation
+    look_at(empty_scene, (-5, -6, -3), size=(120, 120))
+    path = tmp_path / "moved.blend"
+    save_copy(path)
+    done = run_cli("validate", path, "--report", tmp_path / "r.json", "--quiet")
+    assert done.returncode == 0, done.stderr

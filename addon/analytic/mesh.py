@@ -285,7 +285,8 @@ class Mesh:
 
     def check_basic(self) -> None:
         if len(self.v) < 4 or len(self.t) < 2:
-            raise NotPrimitive(f"too few vertices or faces ({len(self.v)}, {len(self.t)})")
+            raise NotPrimitive(f"has too few vertices or faces ({len(self.v)} vertices, "
+                               f"{len(self.t)} triangles)")  # fmt: skip
         if not np.all(np.isfinite(self.v)):
             raise NotPrimitive("has non-finite vertex coordinates")
         if not self.topology.all_used:

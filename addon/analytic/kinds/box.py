@@ -18,7 +18,18 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..mesh import ON_SURFACE, PARALLEL, Deviation, Found, Mesh, NotPrimitive, affine, rcross, rnorm
+from ..mesh import (
+    ON_SURFACE,
+    PARALLEL,
+    Deviation,
+    Found,
+    Mesh,
+    NotPrimitive,
+    affine,
+    rcross,
+    rdot,
+    rnorm,
+)
 from ..numerics import dot, length, unit
 from ..pixels import Axes, Pinhole, summed
 from .base import (
@@ -363,4 +374,21 @@ def box_from(mesh: Mesh, local: np.ndarray) -> Found:
     except ValueError as err:
         raise NotPrimitive(f"is a box under a degenerate transform ({err})") from None
     detail = {"mesh": "cube"} if len(mesh.v) == 8 else {"mesh": "box", "vertices": len(mesh.v)}
-    return Found(shape, deviation=Deviation(0.0, 0.0, 0.0), detail=detail)
+    return Found(shape, deviation=box_deviation(mesh, n, lo, hi, tri_h, on), detail=detail)
+
+
+def box_deviation(mesh: Mesh, n: np.ndarray, lo, hi, tri_h: np.ndarray, on) -> Deviation:
+    """The mesh's deviation from its box: how far a face's vertices lie inside its plane
+    (the planes pass through the outermost vertices: none lies outside), and the angle of
+    each triangle's normal to its face's. Flat triangles are farthest at a vertex. Zero
+    for a box built exactly; a vertex moved by 1e-4 moves its faces' triangles so far."""
+    which = on.argmax(axis=1)  # per triangle its face: axis which % 3, at lo (< 3) or hi
+    axis = which % 3
+    plane = np.where(which < 3, lo[axis], hi[axis])
+    heights = np.take_along_axis(tri_h, axis[:, None, None], axis=2)[..., 0]  # (T, 3)
+    gap = float(np.abs(heights - plane[:, None]).max(initial=0))
+    if gap <= 16 * np.finfo(float).eps * float(np.abs(mesh.v).max(initial=0)):
+        gap = 0.0  # the rounding of the heights themselves: a box built exactly
+    face_n = n[axis]
+    turn = np.arctan2(rnorm(rcross(mesh.normal, face_n)), np.abs(rdot(mesh.normal, face_n)))
+    return Deviation(gap, 0.0, float(np.degrees(turn.max(initial=0))))

@@ -31,6 +31,7 @@ from ..mesh import (
     levels,
     perpendicular,
     principal_axes,
+    regular_polygon,
     ring_angles,
     rmax,
     rmin,
@@ -566,6 +567,8 @@ def _check_canonical(mesh: Mesh, s: np.ndarray, ratio: float, cap, level, side_v
     ang = ring_angles(s[ring_v, :2], ring, ring.max(initial=-1) + 1)
     if ang is None or not same_angles_rows(ang[0], ang[1:]).all():
         raise NotPrimitive("its rings are not one polygon, aligned")
+    if not regular_polygon(ang[0]):
+        raise NotPrimitive("its rings are not regular polygons")
     if cap.any():
         mesh.check_closed()
     else:

@@ -41,6 +41,7 @@ from ..mesh import (
     principal_axes,
     rcross,
     rdot,
+    regular_polygon,
     ring_angles,
     rnorm,
     same_angles_rows,
@@ -710,6 +711,8 @@ def fit_cylinder(mesh: Mesh, k: np.ndarray, deviation: bool = True,
     ang = ring_angles(rel[rim], level, len(values))  # (rings, segments), each sorted
     if ang is None or ang.shape[1] < 3 or not same_angles_rows(ang[0], ang[1:]).all():
         raise NotPrimitive("its rings are not one polygon, aligned")
+    if not regular_polygon(ang[0]):  # five points are on some ellipse: a bevelled box's
+        raise NotPrimitive("its rims are not regular polygons")
     rings, segments = ang.shape
     tri_z = z[mesh.t]
     off_lo, off_hi = np.abs(tri_z - lo) > tol, np.abs(tri_z - hi) > tol

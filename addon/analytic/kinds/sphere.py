@@ -275,7 +275,13 @@ def uv_structure(mesh: Mesh, c: np.ndarray) -> tuple[np.ndarray, int, int] | Non
     v, tol = mesh.v, mesh.tol
     fans = mesh.topology.fans
     rel = v - c
-    for p in mesh.topology.most_fanned[:32].tolist():
+    # A pole meets `segments` triangles, a ring's vertex six: the poles are among the most
+    # fanned from 6 segments on, and among the least below (3 segments and 12 rings have
+    # 33 ring vertices, more fanned than the poles).
+    most = mesh.topology.most_fanned
+    poles = most[:32].tolist()
+    poles += [p for p in most[::-1][:32].tolist() if fans[p] < 6 and p not in set(poles)]
+    for p in poles:
         far = rnorm(v - (2 * c - v[p]))
         q = int(np.argmin(far))
         if q == p or far[q] > tol:
