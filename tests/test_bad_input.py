@@ -109,7 +109,8 @@ def test_instanced_collections_and_linked_objects(empty_scene, tmp_path):
     rays = make_rays([(0, 0, -5), (4, 0, -5)], (0, 0, 1))
     result = analyse_scene(scene, rays)
     found = by_name(result)
-    assert found["Sphere"].kind == "sphere" and "library" in found["Sphere"].detail
+    linked = found["Sphere [library.blend]"]  # its full name: a local one may be "Sphere"
+    assert linked.kind == "sphere" and "library" in linked.detail
     instancer = next(o for o in result.objects if o.name.startswith("Group"))
     assert "instances collection 'Group'" in instancer.reason
     # Blender's ray_cast hits the instance: not the modelled cube (which is not in the scene).

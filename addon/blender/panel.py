@@ -85,7 +85,7 @@ class OBJECT_PT_analytic_raycast(bpy.types.Panel):
         if obj.type == "EMPTY":
             layout.prop(obj.analytic_raycast, "ray_source")
         run = state.get(context.scene.analytic_raycast.run_id)
-        found = run.objects().get(obj.name) if run else None
+        found = run.objects().get(obj.name_full) if run else None
         if found is None:
             layout.label(text="Not analysed: run Cast in the 3D view's sidebar")
             return

@@ -58,7 +58,8 @@ def iter_scene_ray_cast(
     ends = None if rays.t_max is None else np.broadcast_to(rays.t_max_at(slice(None)), n).tolist()
     # A hit on an instance (of an instanced collection) names the instanced object but
     # comes with the instance's matrix: that geometry is not the modelled object.
-    own = {name: scene.objects[name].matrix_world.copy() for name in modelled}
+    by_name = {o.name_full: o for o in scene.objects}
+    own = {name: by_name[name].matrix_world.copy() for name in modelled}
     frames: dict[tuple, int] = {}  # the matrices hits came with, by (object, matrix)
     frame_of = np.full(n, -1)
     with overlays_hidden(scene, view_layer) as depsgraph:
@@ -70,14 +71,14 @@ def iter_scene_ray_cast(
                 else:
                     hit, loc, nrm, _face, ob, matrix = cast(depsgraph, o, d, distance=ends[i])
                 if hit:
-                    names[i] = ob.name
-                    j = index.get(ob.name, UNMODELLED)
-                    if j >= 0 and matrix != own[ob.name]:
+                    names[i] = ob.name_full
+                    j = index.get(ob.name_full, UNMODELLED)
+                    if j >= 0 and matrix != own[ob.name_full]:
                         j = UNMODELLED
                     obj[i] = j
                     point[i] = loc
                     normal[i] = nrm
-                    key = (ob.name, tuple(map(tuple, matrix)))
+                    key = (ob.name_full, tuple(map(tuple, matrix)))
                     frame_of[i] = frames.setdefault(key, len(frames))
             yield min(lo + CHUNK, n)
         face_normals(scene, depsgraph, rays, frames, frame_of, normal)
@@ -118,7 +119,7 @@ def convention(scene, depsgraph, name: str, rays: Rays, rows, normal) -> str | N
     version = bpy.app.version_string
     if version in CONVENTION:
         return CONVENTION[version]
-    obj = scene.objects.get(name)
+    obj = next((o for o in scene.objects if o.name_full == name), None)
     if obj is None:
         return None
     m = np.array(obj.matrix_world, dtype=np.float64)

@@ -52,18 +52,18 @@ def scene_object(obj: bpy.types.Object, found: Found) -> SceneObject:
     modifiers = [m.name for m in obj.modifiers if m.show_viewport]
     if reason and modifiers:
         reason = f"{reason}; changed by modifiers: {', '.join(modifiers)}"
-    shape = found.shape.renamed(obj.name) if found.shape is not None else None
+    shape = found.shape.renamed(obj.name_full) if found.shape is not None else None
     detail = found.detail
     if obj.library is not None and shape is not None:
         detail = {**(detail or {}), "library": obj.library.filepath}
-    return SceneObject(obj.name, shape, reason, found.deviation, detail)
+    return SceneObject(obj.name_full, shape, reason, found.deviation, detail)
 
 
 def recognise_object(obj: bpy.types.Object, depsgraph, cache: dict | None = None) -> SceneObject:
     """The primitive an object's evaluated mesh forms under its world matrix."""
     if obj.type != "MESH":
         what = "an empty has no surface" if obj.type == "EMPTY" else f"a {obj.type.lower()} object"
-        return SceneObject(obj.name, None, f"{what}: only mesh objects are read")
+        return SceneObject(obj.name_full, None, f"{what}: only mesh objects are read")
     verts, tris = evaluated_arrays(obj, depsgraph)
     matrix = matrix_array(obj.evaluated_get(depsgraph).matrix_world)
     return scene_object(obj, recognise_mesh(verts, tris, matrix, cache))
@@ -72,7 +72,9 @@ def recognise_object(obj: bpy.types.Object, depsgraph, cache: dict | None = None
 def not_seen(obj: bpy.types.Object, view_layer, in_layer: set[str] | None = None) -> str | None:
     """Why Blender's ray_cast does not see ``obj`` (so neither do we), or None if it does.
     ``in_layer``: the names of the view layer's objects, when the caller has them."""
-    if obj.name not in (in_layer if in_layer is not None else view_layer.objects):
+    if in_layer is None:
+        in_layer = {o.name_full for o in view_layer.objects if o is not None}
+    if obj.name_full not in in_layer:
         return "excluded from the view layer: not analysed (ray_cast does not see it either)"
     if not obj.visible_get(view_layer=view_layer):
         return "hidden in the viewport: not analysed (ray_cast does not see it either)"
@@ -88,17 +90,17 @@ def recognise_scene(scene: bpy.types.Scene, depsgraph, view_layer=None) -> list[
     copies of another (the same primitive added again, its transform applied), are
     recognised once and mapped."""
     view_layer = view_layer or scene.view_layers[0]
-    in_layer = {o.name for o in view_layer.objects}  # a name lookup in it is linear
+    in_layer = {o.name_full for o in view_layer.objects if o is not None}  # a lookup is linear
     out: list[SceneObject | None] = []
     users: dict = {}  # mesh datablock, or an object with its own evaluated mesh -> [(at, obj)]
-    for obj in sorted(scene.objects, key=lambda o: o.name):
+    for obj in sorted(scene.objects, key=lambda o: o.name_full):
         if obj.type in NOT_GEOMETRY or ours(obj):  # our overlays are not the scene
             continue
         hidden = not_seen(obj, view_layer, in_layer)
         if hidden:
-            out.append(SceneObject(obj.name, None, hidden))
+            out.append(SceneObject(obj.name_full, None, hidden))
         elif obj.type == "EMPTY" and obj.instance_type == "COLLECTION" and obj.instance_collection:
-            out.append(SceneObject(obj.name, None, (
+            out.append(SceneObject(obj.name_full, None, (
                 f"instances collection {obj.instance_collection.name!r}: instanced geometry is "
                 "not analysed (ray_cast hits on it count as occluded)")))  # fmt: skip
         elif obj.type == "MESH":
