@@ -49,9 +49,11 @@ def targets_of(scene: bpy.types.Scene, view_layer: bpy.types.ViewLayer) -> list:
     return out
 
 
-def _node_group(targets: bpy.types.Collection) -> bpy.types.NodeTree:
+def _node_group(targets: bpy.types.Collection, count: int) -> bpy.types.NodeTree:
     """Points with "dir" and "len" -> the same points with "hit", "pos", "nrm" and "oid"
-    (the index of the object hit among the collection's)."""
+    (the index of the object hit among the collection's ``count``; plus ``count`` for a hit
+    on the instances an object's own evaluation makes, a Geometry Nodes modifier's, say:
+    that is not its mesh, and Scene.ray_cast returns it with the instance's matrix)."""
     group = bpy.data.node_groups.new(NAME, "GeometryNodeTree")
     face = group.interface
     face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
@@ -67,8 +69,34 @@ def _node_group(targets: bpy.types.Collection) -> bpy.types.NodeTree:
     tag.inputs["Name"].default_value = "oid"
     links.new(info.outputs[0], tag.inputs["Geometry"])
     links.new(nodes.new("GeometryNodeInputIndex").outputs[0], tag.inputs["Value"])
+    # Each object's own geometry realized first: the child collection and the object are
+    # two levels; what its own evaluation instances (a Geometry Nodes modifier's instances)
+    # stays instances, whose "oid" becomes its object's plus ``count``. Separate
+    # Components keeps that to the top level (Store Named Attribute would reach into the
+    # instances' geometry too), then everything is realized.
+    top = nodes.new("GeometryNodeRealizeInstances")
+    top.inputs["Realize All"].default_value = False
+    top.inputs["Depth"].default_value = 2
+    links.new(tag.outputs[0], top.inputs[0])
+    parts = nodes.new("GeometryNodeSeparateComponents")
+    links.new(top.outputs[0], parts.inputs[0])
+    oid = nodes.new("GeometryNodeInputNamedAttribute")
+    oid.data_type = "INT"
+    oid.inputs["Name"].default_value = "oid"
+    nested = nodes.new("ShaderNodeMath")
+    nested.operation = "ADD"
+    links.new(oid.outputs["Attribute"], nested.inputs[0])
+    nested.inputs[1].default_value = float(count)  # exact: counts stay far below 2^24
+    mark = nodes.new("GeometryNodeStoreNamedAttribute")
+    mark.data_type, mark.domain = "INT", "INSTANCE"
+    mark.inputs["Name"].default_value = "oid"
+    links.new(parts.outputs["Instances"], mark.inputs["Geometry"])
+    links.new(nested.outputs[0], mark.inputs["Value"])
+    join = nodes.new("GeometryNodeJoinGeometry")
+    links.new(mark.outputs[0], join.inputs[0])
+    links.new(parts.outputs["Mesh"], join.inputs[0])
     realize = nodes.new("GeometryNodeRealizeInstances")
-    links.new(tag.outputs[0], realize.inputs[0])
+    links.new(join.outputs[0], realize.inputs[0])
     cast = nodes.new("GeometryNodeRaycast")
     cast.data_type = "INT"
     if hasattr(cast, "mapping"):  # Blender 4.2 and 4.5: a property; later, an input
@@ -131,7 +159,7 @@ def _temporary(scene: bpy.types.Scene, targets: list):
             child.objects.link(obj)
         ray_obj = bpy.data.objects.new(NAME, bpy.data.meshes.new(NAME))
         made.append(ray_obj)  # its mesh is replaced by each chunk's: removed with it below
-        group = _node_group(top)
+        group = _node_group(top, len(targets))
         made.append(group)
         ray_obj.modifiers.new(NAME, "NODES").node_group = group
         scene.collection.objects.link(ray_obj)
@@ -219,7 +247,7 @@ def nodes_ray_cast(
     ends = np.broadcast_to(rays.t_max_at(slice(None)), n) if rays.t_max is not None else None
     with _temporary(scene, targets) as ray_obj:
         ray_obj.location = centre.tolist()
-        kinds = np.array([index.get(t.name, UNMODELLED) if t.type == "MESH" else UNMODELLED
+        kinds = np.array([index.get(t.name_full, UNMODELLED) if t.type == "MESH" else UNMODELLED
                           for t in targets])  # fmt: skip
         step = chunk or n
         for lo in range(0, n, step):
@@ -231,8 +259,9 @@ def nodes_ray_cast(
             hit = _read(out, "hit", bool, 1)
             where = np.flatnonzero(hit) + lo
             oid = _read(out, "oid", np.int32, 1)[hit]
-            obj[where] = kinds[oid]
-            member[where] = oid
+            inside = oid < len(targets)  # else an instance the object's evaluation made
+            obj[where] = np.where(inside, kinds[np.where(inside, oid, 0)], UNMODELLED)
+            member[where] = np.where(inside, oid, oid - len(targets))
             point[where] = _read(out, "pos", np.float32, 3)[hit] + centre
             nrm = _read(out, "nrm", np.float32, 3)[hit].astype(np.float64)
             normal[where] = nrm / np.linalg.norm(nrm, axis=1)[:, None]
@@ -243,7 +272,7 @@ def nodes_ray_cast(
         flip[member >= 0] = mirrored[member[member >= 0]]
         if flip.any() and keeps_winding(view_layer.depsgraph, targets, rays, member, flip, normal):
             normal[flip] *= -1
-        names = Names([t.name for t in targets], member)
+        names = Names([t.name_full for t in targets], member)
     return OtherHits(obj, names, point, normal, time.perf_counter() - start)
 
 
