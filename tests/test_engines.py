@@ -307,3 +307,68 @@ def test_primitives_far_from_the_origin_are_judged_by_their_faces(empty_scene, c
         assert judged.sum() > 200 and np.mean(c.flipped[judged]) > 0.8, np.mean(c.flipped[judged])
     else:
         assert not c.flipped.any() and not np.any(c.status == DISAGREE)
+
+
+def test_instances_an_objects_own_nodes_make_are_not_its_mesh(empty_scene):
+    """A cube whose Geometry Nodes modifier keeps it and adds spheres on its vertices: the
+    cube is modelled (its evaluated mesh is the cube), and Blender's hits on the spheres
+    come with the instances' matrices (Scene.ray_cast's answer): occluded, on both engines,
+    where the BVH engine called them hits on the cube the exact surface misses."""
+    bpy.ops.mesh.primitive_cube_add(size=3.0)
+    cube = bpy.context.object
+    tree = bpy.data.node_groups.new("OnVertices", "GeometryNodeTree")
+    tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    nodes, links = tree.nodes, tree.links
+    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    sphere = nodes.new("GeometryNodeMeshUVSphere")
+    sphere.inputs["Radius"].default_value = 0.6
+    on_points, join = (
+        nodes.new("GeometryNodeInstanceOnPoints"),
+        nodes.new("GeometryNodeJoinGeometry"),
+    )
+    links.new(given.outputs[0], on_points.inputs["Points"])
+    links.new(sphere.outputs["Mesh"], on_points.inputs["Instance"])
+    links.new(given.outputs[0], join.inputs[0])
+    links.new(on_points.outputs[0], join.inputs[0])
+    links.new(join.outputs[0], out.inputs[0])
+    cube.modifiers.new("GN", "NODES").node_group = tree
+    look_at(empty_scene, (0, -12, 3), size=(96, 72))
+    rays = camera_rays(empty_scene, empty_scene.camera, 1)
+    a, b = both(empty_scene, rays)
+    assert [o.kind for o in a.objects] == ["box"]
+    for got in (a, b):
+        c = got.comparison
+        assert np.sum(c.other.obj == UNMODELLED) > 200 and np.sum(c.other.obj == 0) > 500
+        assert not np.any(c.status == DISAGREE), [r for r in c.reason if r][:3]
+    assert np.array_equal(a.comparison.other.obj, b.comparison.other.obj)
+
+
+def test_a_linked_object_named_as_a_local_one_is_an_object_of_its_own(empty_scene, tmp_path):
+    """File > Link brings an object "Sphere" (a UV sphere) into a file whose own "Sphere" is
+    a cube: two objects, told apart by their full names ("Sphere [lib.blend]"), each
+    modelled as what it is; Blender's hits on each are judged against its own model (they
+    were keyed by the bare name: 276 false disagreements, a new user's trial)."""
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=1.5, location=(-3, 0, 0))
+    bpy.context.object.name = "Sphere"
+    library = tmp_path / "lib.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(library), copy=True)
+    for obj in list(bpy.data.objects):
+        bpy.data.objects.remove(obj)
+    bpy.ops.mesh.primitive_cube_add(size=2.0, location=(2, 0, 0))
+    bpy.context.object.name = "Sphere"
+    with bpy.data.libraries.load(str(library), link=True) as (_, linked):
+        linked.objects = ["Sphere"]
+    empty_scene.collection.objects.link(linked.objects[0])
+    look_at(empty_scene, (0, -12, 2), size=(96, 72))
+    rays = camera_rays(empty_scene, empty_scene.camera, 1)
+    for got in both(empty_scene, rays):
+        kinds = {o.name: o.kind for o in got.objects}
+        assert kinds == {"Sphere": "box", "Sphere [lib.blend]": "sphere"}, kinds
+        c = got.comparison
+        hit = {
+            name: np.sum(c.other.obj == j)
+            for j, name in enumerate(s.name for s in got.trace.shapes)
+        }
+        assert min(hit.values()) > 300, hit
+        assert not np.any(c.status == DISAGREE), [r for r in c.reason if r][:3]
