@@ -273,3 +273,49 @@ def test_an_instancer_hidden_in_renders_is_said(tmp_path):
     truth = render_mask(bpy.context.scene)
     centre = (27, 48)  # the plane and the child's own place: seen here, not rendered
     assert ours[centre] and not truth[centre]
+
+
+def test_a_collection_hidden_in_renders_and_a_background_set_are_said(tmp_path):
+    """A cube in a collection whose parent collection is hidden in renders (the camera
+    icon), and a sphere in the scene's background set: the viewport's ray casting sees
+    the cube and not the sphere, the render the other way round; each is said (neither
+    was: a new user's trial)."""
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    parent, child = bpy.data.collections.new("Parent"), bpy.data.collections.new("Child")
+    scene.collection.children.link(parent)
+    parent.children.link(child)
+    parent.hide_render = True
+    bpy.ops.mesh.primitive_cube_add(size=2, location=(-2, 0, 0))
+    cube = bpy.context.object
+    for coll in cube.users_collection:
+        coll.objects.unlink(cube)
+    child.objects.link(cube)
+    backdrop = bpy.data.scenes.new("Backdrop")
+    bpy.context.window.scene = backdrop
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=1, location=(2, 0, 0))
+    bpy.context.window.scene = scene
+    scene.background_set = backdrop
+    data = bpy.data.cameras.new("Cam")
+    data.type, data.ortho_scale = "ORTHO", 8
+    cam = bpy.data.objects.new("Cam", data)
+    scene.collection.objects.link(cam)
+    cam.location, cam.rotation_euler = (0, -10, 0), (np.radians(90), 0, 0)
+    scene.camera = cam
+    scene.render.resolution_x, scene.render.resolution_y = 96, 48
+    names = cube.name
+    path = tmp_path / "scene.blend"
+    save_copy(path)
+    report = tmp_path / "r.json"
+    main(["validate", str(path), "--scene", scene.name, "--images", str(tmp_path / "maps"),
+          "--report", str(report), "--quiet"])  # fmt: skip
+    said = [w for w in json.loads(report.read_text())["warnings"] if "render differ" in w]
+    assert any(names in w and "hidden in renders by its collection" in w for w in said), said
+    assert any("background set 'Backdrop'" in w for w in said), said
+    ours = read_png(tmp_path / "maps" / "scene" / "hit_mask.png")[::-1, :, 0] > 0.5
+    open_blend(path)
+    truth = render_mask(bpy.context.scene)
+    cube_px, sphere_px = (24, 24), (24, 72)
+    assert ours[cube_px] and not truth[cube_px]
+    assert truth[sphere_px] and not ours[sphere_px]

@@ -34,31 +34,76 @@ def modifier_differences(obj: bpy.types.Object) -> list[str]:
     return out
 
 
+def rendered_collections(scene: bpy.types.Scene) -> set:
+    """The scene's collections a render shows: none of them, nor any collection above
+    them, hidden in renders (the camera icon). Pointers, as collections of a library may
+    share names with local ones."""
+    out = set()
+
+    def walk(coll) -> None:
+        for child in coll.children:
+            if not child.hide_render and child.as_pointer() not in out:
+                out.add(child.as_pointer())
+                walk(child)
+
+    out.add(scene.collection.as_pointer())
+    walk(scene.collection)
+    return out
+
+
+def renders(obj: bpy.types.Object, shown_collections: set) -> bool:
+    """Whether a render shows the object: not hidden in renders itself, and in a
+    collection the render shows (``rendered_collections``)."""
+    if obj.hide_render:
+        return False
+    return any(c.as_pointer() in shown_collections for c in obj.users_collection)
+
+
 def render_differences(
     scene: bpy.types.Scene, view_layer: bpy.types.ViewLayer, compare_with: str
 ) -> list[str]:
     """Warnings for the objects the render sees otherwise than this check does."""
     out = []
-    for obj in sorted(scene.objects, key=lambda o: o.name):
+    shown_collections = rendered_collections(scene)
+    # (Just after the BVH engine's temporaries are removed the view layer's list may still
+    # hold their places, as None, until it is next updated.)
+    in_layer = {o.name_full for o in view_layer.objects if o is not None}
+    for obj in sorted(scene.objects, key=lambda o: o.name_full):
         if ours(obj):
             continue
+        name = obj.name_full
         shown = obj.visible_get(view_layer=view_layer)
-        if shown and obj.hide_render:
-            out.append(f"{PREFIX} {obj.name} is hidden in renders but checked (the viewport "
+        if shown and not renders(obj, shown_collections):
+            by = "" if obj.hide_render else " by its collection"
+            out.append(f"{PREFIX} {name} is hidden in renders{by} but checked (the viewport "
                        "shows it)")  # fmt: skip
             continue
         if not shown:  # hidden by its eye or its collection's viewport toggle: renders all the same
-            rendered = not obj.hide_render and not any(c.hide_render for c in obj.users_collection)
-            if rendered and obj.type in SURFACES and obj.name in view_layer.objects:
-                out.append(f"{PREFIX} {obj.name} renders but is hidden in the viewport: not "
+            if renders(obj, shown_collections) and obj.type in SURFACES and name in in_layer:
+                out.append(f"{PREFIX} {name} renders but is hidden in the viewport: not "
                            "checked")  # fmt: skip
             continue
         changed = modifier_differences(obj)
         if changed:
-            out.append(f"{PREFIX} {obj.name} is checked as the viewport evaluates it ("
+            out.append(f"{PREFIX} {name} is checked as the viewport evaluates it ("
                        + "; ".join(changed) + ")")  # fmt: skip
         if obj.instance_type in ("VERTS", "FACES") and obj.children:
             out += instancer_differences(obj, view_layer, compare_with)
+    return out + background_differences(scene)
+
+
+def background_differences(scene: bpy.types.Scene) -> list[str]:
+    """The scene's background set (and the set's own), which the render and the viewport
+    show but Blender's ray casting does not see (nor this check)."""
+    out, seen, current = [], {scene.as_pointer()}, scene.background_set
+    while current is not None and current.as_pointer() not in seen:
+        seen.add(current.as_pointer())
+        count = sum(1 for o in current.objects if o.type in SURFACES)
+        if count:
+            out.append(f"{PREFIX} the background set {current.name!r} shows {count} objects "
+                       "with a surface, which Blender's ray casting does not see: not "
+                       "checked")  # fmt: skip
+        current = current.background_set
     return out
 
 
@@ -69,14 +114,14 @@ def instancer_differences(obj: bpy.types.Object, view_layer: bpy.types.ViewLayer
     children at their own places, which render only as its instances."""
     out = []
     if compare_with == "bvh":
-        out.append(f"{PREFIX} {obj.name} instances its children on its "
+        out.append(f"{PREFIX} {obj.name_full} instances its children on its "
                    f"{obj.instance_type.lower()}, which the bvh engine does not see "
                    "(--compare ray_cast does)")  # fmt: skip
     if obj.type in SURFACES and not obj.show_instancer_for_render:
-        out.append(f"{PREFIX} {obj.name} is not rendered (its Show Instancer for Render is "
+        out.append(f"{PREFIX} {obj.name_full} is not rendered (its Show Instancer for Render is "
                    "off) but is checked: Blender's ray casting hits it")  # fmt: skip
     for child in sorted(obj.children, key=lambda o: o.name):
         if child.type in SURFACES and child.visible_get(view_layer=view_layer):
-            out.append(f"{PREFIX} {child.name} renders only as {obj.name}'s instances, not "
-                       "at its own place, where it is checked")  # fmt: skip
+            out.append(f"{PREFIX} {child.name_full} renders only as {obj.name_full}'s "
+                       "instances, not at its own place, where it is checked")  # fmt: skip
     return out
