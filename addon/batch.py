@@ -234,19 +234,24 @@ class Progress:
 
 def crashed(file: str) -> dict:
     """The report of a file whose worker died on it."""
-    return error_report(file, f"Blender crashed reading {file}")
+    return error_report(file, f"Blender crashed on {file} (its process died while the file "
+                              "was opened, analysed or rendered)")  # fmt: skip
 
 
 def run(
     tasks: list[Task], jobs: int = 1, progress: Callable[[str], None] | None = None
 ) -> list[dict]:
-    """Every task's report, in the tasks' order; ``jobs`` > 1 uses that many processes."""
+    """Every task's report, in the tasks' order, from ``jobs`` worker processes; one file
+    alone runs in this process. Several run in a worker even with one job, so that a
+    file Blender crashes on (a segfault no Python code can catch: an empty point cloud
+    in a Workbench render, say) is an error entry, not the end of the run."""
     state = Progress(tasks, progress)
     finished = state.finished
-    if jobs <= 1:
+    if len(tasks) <= 1:
         for i, task in enumerate(tasks):
             finished(i, *run_task(task))
         return state.reports
+    jobs = max(jobs, 1)
     pending = list(range(len(tasks)))
     while pending:  # a worker that dies takes its file with it; the others go on
         with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),

@@ -293,3 +293,23 @@ def test_scene_picks_one_scene_of_a_file(tmp_path):
     done = run_cli("validate", tmp_path / "two.blend", "--report", tmp_path / "x.json",
                    "--scene", "Missing")  # fmt: skip
     assert done.returncode == 2 and "no scene named 'Missing'" in done.stderr
+
+
+def test_a_file_blender_crashes_on_is_an_error_entry_even_with_one_job(scenes, tmp_path):
+    """A file that kills its process (SIGSEGV, as Blender does rendering an empty point
+    cloud in Workbench for --images, now and then: no Python code can catch it). With
+    several files and one job each runs in a worker, so that file is an error entry and
+    the others are still checked (the run died with it, no summary: a new user's trial)."""
+    crash = tmp_path / "crash.blend"
+    crash.write_bytes(scenes["persp"].read_bytes())
+    out = tmp_path / "reports"
+    site = Path(__file__).parent / "helpers" / "crash_site"
+    done = run_cli("validate", crash, scenes["ortho"], "--report", f"{out}/", "--quiet",
+                   path=(site,))  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    entries = {Path(e["file"]).name: e for e in load(out / "summary.json")["files"]}
+    assert entries["crash.blend"]["status"] == "error"
+    assert entries["crash.blend"]["reason"].startswith(f"Blender crashed on {crash}")
+    assert entries["ortho.blend"]["status"] == "passed"
+    reason = entries["crash.blend"]["reason"]
+    assert done.stderr.strip().splitlines() == [f"analytic-raycast: {reason}"]

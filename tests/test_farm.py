@@ -254,7 +254,7 @@ def test_a_dask_worker_dying_on_a_file_gives_it_an_error_report(forty, jobs2, tm
                        "--stride", STRIDE, "--dask", address, "--exit-zero", "--quiet")  # fmt: skip
     assert done.returncode == 0, done.stderr
     crash = load(out / "crash.json")
-    assert crash["error"] == f"Blender crashed reading {src / 'crash.blend'}"
+    assert crash["error"].startswith(f"Blender crashed on {src / 'crash.blend'} (")
     assert done.stderr.strip().splitlines() == [f"analytic-raycast: {crash['error']}"]
     reference, got = reports(jobs2[0]), reports(out)
     root = Path(os.path.commonpath(forty))

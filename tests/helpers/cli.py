@@ -11,9 +11,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent.parent
 
 
-def run_cli(*args, cwd=None) -> subprocess.CompletedProcess:
-    """``python -m addon ARGS`` in a fresh interpreter, as a pipeline would call it."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+def run_cli(*args, cwd=None, path: tuple = ()) -> subprocess.CompletedProcess:
+    """``python -m addon ARGS`` in a fresh interpreter, as a pipeline would call it
+    (``path``: folders put on its PYTHONPATH after the repository's)."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(map(str, (ROOT, *path))))
     return subprocess.run(
         [sys.executable, "-m", "addon", *map(str, args)],
         cwd=cwd or ROOT,
