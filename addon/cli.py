@@ -410,10 +410,10 @@ def main(argv: list[str] | None = None, inside_blender: bool = False) -> int:
     try:
         args = parser.parse_args(argv)
         args.inside_blender = inside_blender
-        from .memory import own_process, small_pages
+        from .memory import our_work, own_process
 
-        if inside_blender:  # Blender's process: small pages only while the command runs
-            with small_pages():
+        if inside_blender:  # Blender's process: our conditions only while the command runs
+            with our_work():
                 return args.run(args)
         # Our own process: small pages and freed arrays' pages kept for reuse, for good,
         # and recognition may fork onto every core.

@@ -60,12 +60,75 @@ def small_pages() -> Iterator[None]:
             switch(before)
 
 
+# numpy's OpenBLAS names its thread-count calls so (numpy 1.26's, numpy 2's).
+BLAS_CALLS = ("openblas_{}_num_threads64_", "scipy_openblas_{}_num_threads64_",
+              "openblas_{}_num_threads", "scipy_openblas_{}_num_threads")  # fmt: skip
+_BLAS: list = []  # [(get, set) or None], found once
+
+
+def _blas_threads() -> tuple | None:
+    """numpy's OpenBLAS thread-count (get, set) calls, or None where numpy has none (a
+    build on another BLAS): the library numpy loaded, opened again by its path."""
+    if not _BLAS:
+        import glob
+        import os
+
+        import numpy as np
+
+        found = None
+        libs = os.path.join(os.path.dirname(np.__file__), os.pardir, "numpy.libs")
+        for path in sorted(glob.glob(os.path.join(libs, "*openblas*"))):
+            try:
+                lib = ctypes.CDLL(path)
+            except OSError:
+                continue
+            for name in BLAS_CALLS:
+                get, put = (
+                    getattr(lib, name.format("get"), None),
+                    getattr(lib, name.format("set"), None),
+                )
+                if get is not None and put is not None:
+                    get.restype, put.argtypes = ctypes.c_int, (ctypes.c_int,)
+                    found = get, put
+                    break
+            if found:
+                break
+        _BLAS.append(found)
+    return _BLAS[0]
+
+
+@contextmanager
+def one_blas_thread() -> Iterator[None]:
+    """numpy's BLAS on one thread inside the block. Its threads spin on the recogniser's
+    and the comparison's many small matrices, against the pass's own threads and
+    Blender's: a 3 x 3 inverse took 77 us, not 2.6, beside a busy core."""
+    calls = _blas_threads()
+    if calls is None:
+        yield
+        return
+    get, put = calls
+    before = get()
+    put(1)
+    try:
+        yield
+    finally:
+        put(before)
+
+
+@contextmanager
+def our_work() -> Iterator[None]:
+    """What the add-on's work runs in inside Blender: small pages, one BLAS thread."""
+    with small_pages(), one_blas_thread():
+        yield
+
+
 def steps_in_small_pages(steps: Generator):
-    """The generator ``steps`` resumed in small pages each time (and not between, when
-    Blender runs other work: a modal operator's steps), closed with it; returns its value."""
+    """The generator ``steps`` resumed as our work each time (small pages, one BLAS thread;
+    not between, when Blender runs other work: a modal operator's steps), closed with it;
+    returns its value."""
     try:
         while True:
-            with small_pages():
+            with our_work():
                 try:
                     item = next(steps)
                 except StopIteration as stop:
@@ -77,8 +140,11 @@ def steps_in_small_pages(steps: Generator):
 
 def own_process() -> None:
     """The command line's own process (and its workers'): freed memory kept, no huge
-    pages, for good."""
+    pages, one BLAS thread (as ``python -m addon`` sets before numpy loads), for good."""
     keep_freed_memory()
     switch = _huge_page_switch()
     if switch is not None:
         switch(False)
+    calls = _blas_threads()
+    if calls is not None:
+        calls[1](1)

@@ -4,6 +4,8 @@ process (memory.py)."""
 
 from __future__ import annotations
 
+import pytest
+
 from addon import memory
 
 
@@ -66,3 +68,20 @@ def test_the_command_line_process_turns_huge_pages_off_for_good():
         assert not huge_pages_on()
     finally:
         switch(before)
+
+
+def test_one_blas_thread_holds_inside_and_restores_what_was_there():
+    """numpy's OpenBLAS on one thread inside the block (its threads spin on the many small
+    matrices of the recogniser against a busy core), the count before restored after."""
+    calls = memory._blas_threads()
+    if calls is None:
+        pytest.skip("this numpy has no OpenBLAS of its own")
+    get, put = calls
+    before = get()
+    put(2)
+    try:
+        with memory.one_blas_thread():
+            assert get() == 1
+        assert get() == 2
+    finally:
+        put(before)

@@ -7,7 +7,7 @@ import time
 import bpy
 
 from ..inputs import InputError, read_rays
-from ..memory import small_pages, steps_in_small_pages
+from ..memory import our_work, steps_in_small_pages
 from ..report import summary
 from . import bake as baking
 from . import state
@@ -93,7 +93,7 @@ def cast_now(context) -> tuple[Analysis, float]:
 
 def start_analysis(context):
     settings = context.scene.analytic_raycast
-    with small_pages():  # a Full-HD frame's rays: 0.34 s in huge pages, 0.05 s in small
+    with our_work():  # a Full-HD frame's rays: 0.34 s in huge pages, 0.05 s in small
         rays = rays_for(context)
     return steps_in_small_pages(analysis_steps(
         context.scene, context.view_layer, rays, settings.bounds, settings.compare_with
@@ -212,7 +212,7 @@ class ANALYTIC_RAYCAST_OT_bake(bpy.types.Operator):
         if not categories:
             self.report({"ERROR"}, "Nothing baked: every overlay is switched off in the panel")
             return {"CANCELLED"}
-        with small_pages():
+        with our_work():
             made = baking.bake(context.scene, overlay, categories, settings.color_mode.lower())
         counts = ", ".join(f"{obj['segments']} {k.lower()}" for k, obj in made.items())
         coll = baking.overlay_collection(context.scene)
