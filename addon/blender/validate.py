@@ -73,7 +73,8 @@ def validate_file(task: Task) -> dict:
     analysis = analyse_scene(
         scene, rays, opts.bounds, opts.compare, tolerances=tolerances, precision=opts.precision
     )
-    source = {"file": str(path), "scene": scene.name, "rays": opts.rays or "camera"}
+    source = {"file": str(path), "scene": scene.name, "view_layer": bpy.context.view_layer.name,
+              "rays": opts.rays or "camera"}  # fmt: skip
     if not opts.rays:
         source["camera"] = view or camera_source(scene, camera, rays)
     targets = {"gap": opts.target_gap, "normal_deg": opts.target_normal_deg}
