@@ -276,6 +276,7 @@ def test_scene_picks_one_scene_of_a_file(tmp_path):
     with quiet():
         bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "two.blend"))
     other = bpy.data.scenes.new("Other")
+    other.view_layers[0].name = "Other layer"
     other.camera = bpy.data.objects["Cam"]
     other.collection.objects.link(bpy.data.objects["Cam"])
     other.render.resolution_x, other.render.resolution_y = 30, 20
@@ -289,6 +290,9 @@ def test_scene_picks_one_scene_of_a_file(tmp_path):
         reports[name] = load(out)
     assert reports[None]["source"]["scene"] == "Scene"
     assert reports["Other"]["source"]["scene"] == "Other"
+    # The view layer checked is the scene's own, and said so.
+    assert reports["Other"]["source"]["view_layer"] == "Other layer"
+    assert reports[None]["source"]["view_layer"] == "ViewLayer"
     assert reports["Other"]["summary"]["rays"] == 30 * 20 and reports["Other"]["objects"] == []
     done = run_cli("validate", tmp_path / "two.blend", "--report", tmp_path / "x.json",
                    "--scene", "Missing")  # fmt: skip
