@@ -34,29 +34,28 @@ def modifier_differences(obj: bpy.types.Object) -> list[str]:
     return out
 
 
-def rendered_collections(scene: bpy.types.Scene) -> set:
-    """The scene's collections a render shows: none of them, nor any collection above
-    them, hidden in renders (the camera icon). Pointers, as collections of a library may
-    share names with local ones."""
-    out = set()
+def rendered_objects(scene: bpy.types.Scene) -> set:
+    """The objects in the scene's collections a render shows (none of them, nor any
+    collection above them, hidden in renders: the camera icon), as pointers (a library's
+    may share names with local ones). One walk of the tree: Object.users_collection costs
+    a pass over every collection and the scene's objects, each time."""
+    seen, out = set(), set()
 
     def walk(coll) -> None:
+        out.update(o.as_pointer() for o in coll.objects)
         for child in coll.children:
-            if not child.hide_render and child.as_pointer() not in out:
-                out.add(child.as_pointer())
+            if not child.hide_render and child.as_pointer() not in seen:
+                seen.add(child.as_pointer())
                 walk(child)
 
-    out.add(scene.collection.as_pointer())
     walk(scene.collection)
     return out
 
 
-def renders(obj: bpy.types.Object, shown_collections: set) -> bool:
+def renders(obj: bpy.types.Object, shown: set) -> bool:
     """Whether a render shows the object: not hidden in renders itself, and in a
-    collection the render shows (``rendered_collections``)."""
-    if obj.hide_render:
-        return False
-    return any(c.as_pointer() in shown_collections for c in obj.users_collection)
+    collection the render shows (``rendered_objects``)."""
+    return not obj.hide_render and obj.as_pointer() in shown
 
 
 def render_differences(
@@ -64,7 +63,7 @@ def render_differences(
 ) -> list[str]:
     """Warnings for the objects the render sees otherwise than this check does."""
     out = []
-    shown_collections = rendered_collections(scene)
+    rendered = rendered_objects(scene)
     # (Just after the BVH engine's temporaries are removed the view layer's list may still
     # hold their places, as None, until it is next updated.)
     in_layer = {o.name_full for o in view_layer.objects if o is not None}
@@ -73,13 +72,13 @@ def render_differences(
             continue
         name = obj.name_full
         shown = obj.visible_get(view_layer=view_layer)
-        if shown and not renders(obj, shown_collections):
+        if shown and not renders(obj, rendered):
             by = "" if obj.hide_render else " by its collection"
             out.append(f"{PREFIX} {name} is hidden in renders{by} but checked (the viewport "
                        "shows it)")  # fmt: skip
             continue
         if not shown:  # hidden by its eye or its collection's viewport toggle: renders all the same
-            if renders(obj, shown_collections) and obj.type in SURFACES and name in in_layer:
+            if renders(obj, rendered) and obj.type in SURFACES and name in in_layer:
                 out.append(f"{PREFIX} {name} renders but is hidden in the viewport: not "
                            "checked")  # fmt: skip
             continue
