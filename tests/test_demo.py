@@ -28,6 +28,15 @@ def test_demo_prints_the_seed_tables_and_writes_report_and_scene(tmp_path):
     assert "Box 2       [30, 35, 50, 55]             [30, 35, 50, 55]" in text
     assert "Sphere 1     culled: outside the bounding rectangle" in text
     assert "normal=(0, 0.2, -0.979796)" in text and "normal=(0, 0.8, -0.6)" in text
+    # Q4: the bounding spheres' test, by hand: sqrt(212.5), sqrt(112.5), sqrt(325),
+    # sqrt(125) and 10; Sphere 1's centre is sqrt(148) and sqrt(208) from the two rays.
+    section = text.split("Bounding spheres (Q4")[1].split("Hits, nearest first")[0]
+    q4 = {" ".join(line.split()[:2]): line for line in section.splitlines()[3:] if line.strip()}
+    for name, radius in (("Box 1", 212.5), ("Box 2", 112.5), ("Cylinder 1", 325),
+                         ("Cylinder 2", 125)):  # fmt: skip
+        assert f" {math.sqrt(radius):.6g} " in q4[name], q4[name]
+    sphere = q4["Sphere 1"].split()
+    assert sphere[-4:] == [f"{math.sqrt(148):.6g}", "culled", f"{math.sqrt(208):.6g}", "culled"]
 
     report = json.loads((tmp_path / "out" / "report.json").read_text())
     assert report["summary"]["passed"] and report["summary"]["disagreements"] == 0

@@ -111,13 +111,19 @@ def codes_at(rays: Rays, shape: Shape, bounds: Bounds, o, d, size: tuple) -> np.
     return sphere_test(centre.reshape(col) - o, d, radius * radius, size)
 
 
+def closest_approach(m: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The seed's Q4: for m = C - S and unit d (component-major), mu = (C - S).d, where the
+    ray S + mu d comes closest to C, and the perpendicular C - S - mu d there (not
+    |C - S|^2 - mu^2: no cancellation far from the origin)."""
+    mu = dot(m, d)
+    return mu, m - mu * d
+
+
 def sphere_test(m: np.ndarray, d: np.ndarray, r2, size: tuple) -> np.ndarray:
     """The seed's Q4 test, codes of ``size``: m = C - S and unit d component-major (any
     shapes broadcasting to (3, *size)), r2 the squared radius (or radii)."""
     codes = np.zeros(size, dtype=np.int8)
-    mu = dot(m, d)
-    # |C - S - mu d|^2 rather than |C - S|^2 - mu^2: no cancellation far from the origin.
-    perp = m - mu * d
+    mu, perp = closest_approach(m, d)
     codes[np.broadcast_to(dot(perp, perp) >= r2, size)] = BOUNDING_SPHERE
     outside = np.broadcast_to(dot(m, m) >= r2, size)
     codes[(codes == 0) & outside & np.broadcast_to(mu <= 0, size)] = BEHIND

@@ -105,6 +105,22 @@ def format_tables(analysis: Analysis) -> str:
                 ).ljust(44)
             )
         lines.append(f"  {s.name:<11}{''.join(cells)}")
+    lines += ["", "Bounding spheres (Q4, the test for rays of many directions, as a perspective",
+              "camera casts): |C - S - mu d|, mu = (C - S).d, against the radius r"]  # fmt: skip
+    lines.append(f"  {'object':<11} {'centre':<22} {'r':<9}" + "".join(
+        f"ray {i + 1}".ljust(30) for i in range(len(rays))))  # fmt: skip
+    o, d = rays.origins.T, rays.directions.T
+    for s in tr.shapes:
+        centre, radius = s.bounding_sphere()
+        _, perp = cull.closest_approach(centre[:, None] - o, d)
+        codes = cull.sphere_test(centre[:, None] - o, d, radius * radius, (len(rays),))
+        cells = [
+            f"{_num(np.sqrt(perp[:, i] @ perp[:, i]))} "
+            + ("could hit" if codes[i] == cull.CANDIDATE else "culled")
+            for i in range(len(rays))
+        ]
+        lines.append(f"  {s.name:<11} {_vec(centre):<22} {_num(radius):<9}"
+                     + "".join(c.ljust(30) for c in cells))  # fmt: skip
     lines += ["", "Hits, nearest first (analytic)                          Blender ray_cast"]
     for i in range(len(rays)):
         hits = tr.hits_of(i)
