@@ -256,6 +256,23 @@ def bad_cases(tmp_path):
         (["validate", corrupt, "--target-gap", "inf"], "must be a finite number > 0"),
         (["validate", corrupt, "--rays", rays, "--target-normal-deg", "180"], "below 180"),
         (["validate", corrupt, "--snapshot-view", "top"], "invalid choice"),
+        # Exactly singular axes: numpy's "Singular matrix" named nothing.
+        (
+            [
+                "cast",
+                prims_with(
+                    {
+                        "name": "E",
+                        "kind": "ellipsoid",
+                        "center": [0, 0, 0],
+                        "axes": [[1, 0, 0], [0, 1, 0], [1, 1, 0]],
+                    }
+                ),
+                "--rays",
+                rays,
+            ],
+            "span no volume",
+        ),  # fmt: skip
     ]
 
 

@@ -37,7 +37,11 @@ class AffineKind(Kind):
         object.__setattr__(self, "origin", vec(self.origin, "origin"))
         a = np.asarray(self.axes, dtype=np.float64).reshape(3, 3)
         object.__setattr__(self, "axes", a)
-        object.__setattr__(self, "_inv", np.linalg.inv(a))
+        try:
+            inv = np.linalg.inv(a)
+        except np.linalg.LinAlgError:  # numpy's "Singular matrix" names nothing
+            raise ValueError("its axes span no volume (they are degenerate)") from None
+        object.__setattr__(self, "_inv", inv)
 
     @property
     def inv(self) -> np.ndarray:
