@@ -155,7 +155,8 @@ def main() -> None:
         "The normal at a hit is the unit vector from the centre (or the axis) to the point, "
         "so its error is the point's absolute error over the radius: far from the origin, "
         "where a double's spacing is 1.5e-8 at 1e8, a unit sphere's normal is good to about "
-        "1e-8 rad however it is computed.",
+        "1e-8 rad when it is worked from the point (as a tracer's is; a small object far out: "
+        "a sphere of 1e-6 at 2.3e3, 4.6e-8 rad).",
         "",
         "Near tangency the problem itself is ill conditioned: a ray whose closest approach is "
         "r(1 − δ) meets the sphere at a chord of half-length r√(2δ), so a relative error ε in "
