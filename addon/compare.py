@@ -274,9 +274,9 @@ def loose_objects(trace: Trace, tol: Tolerance) -> np.ndarray:
 
 def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, exact_normals, n_b,
                          norm_err: np.ndarray, allowed_n: np.ndarray) -> np.ndarray:  # fmt: skip
-    """Normals judged again at the exact hit on the same object (``p_a``, and the normals
-    ``exact_normals(k)`` gives of the rows k: a point
-    of its surface within ``gap`` of the face hit, which allowed_n allows for) where the
+    """Normals judged again at the exact hit on the same object (``p_a``, a point of its
+    surface within ``gap`` of the face hit, which allowed_n allows for; ``exact_normals(k)``
+    gives the normals there of the rows k) where the
     other caster's point judged them off, the nearer angle counting: against the part
     hit, and where that is off, the least angle over the parts within the mesh's
     deviation of it (at a rim or an edge the face may belong to either side). The other
@@ -291,10 +291,10 @@ def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, exact_norma
     its normal faces the ray's way and the exact hit's the other (FACING). Returns, per
     row, whether it is flipped (rows of other objects: an angle over 90)."""
     loose = loose_objects(trace, tol)[x]
+    two_sided = np.array([s.two_sided for s in trace.shapes])[x]
     need = np.flatnonzero(loose | (norm_err[rows] > allowed_n[rows]) | (norm_err[rows] > 90))
     if len(need):
-        two_sided = np.array([s.two_sided for s in trace.shapes])[x[need]]
-        again = _angle(exact_normals(need), n_b[need], two_sided)
+        again = _angle(exact_normals(need), n_b[need], two_sided[need])
         off = np.flatnonzero((again > allowed_n[rows[need]]) | (again > 90))
         for j, sel in by_object(x[need[off]], len(trace.shapes)):
             at = need[off[sel]]
@@ -309,8 +309,7 @@ def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, exact_norma
         d = trace.rays.d_at(rows[at])
         d = np.broadcast_to(d, (3, len(at))).T
         face, exact = rdot(n_b[at], d), rdot(exact_normals(at), d)
-        solid = ~np.array([s.two_sided for s in trace.shapes])[x[at]]
-        flipped[at] = solid & (face * exact < 0) & (np.abs(exact) > FACING)
+        flipped[at] = ~two_sided[at] & (face * exact < 0) & (np.abs(exact) > FACING)
         allowed_n[rows[at]] = 180.0
     return flipped
 

@@ -122,7 +122,7 @@ def our_work() -> Iterator[None]:
         yield
 
 
-def steps_in_small_pages(steps: Generator):
+def steps_in_our_work(steps: Generator):
     """The generator ``steps`` resumed as our work each time (small pages, one BLAS thread;
     not between, when Blender runs other work: a modal operator's steps), closed with it;
     returns its value."""

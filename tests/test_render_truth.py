@@ -9,6 +9,7 @@ import json
 import bpy
 import numpy as np
 import pytest
+from helpers.scenes import look_at
 from helpers.workbench import mismatch, render_mask
 from mathutils import Euler, Matrix
 
@@ -252,13 +253,7 @@ def test_an_instancer_hidden_in_renders_is_said(tmp_path):
     bpy.ops.mesh.primitive_uv_sphere_add(radius=1, location=(0, -0.5, 0))
     child = bpy.context.object
     child.parent = plane
-    data = bpy.data.cameras.new("Cam")
-    data.type, data.ortho_scale = "ORTHO", 14
-    cam = bpy.data.objects.new("Cam", data)
-    scene.collection.objects.link(cam)
-    cam.location, cam.rotation_euler = (0, -20, 0), (np.radians(90), 0, 0)
-    scene.camera = cam
-    scene.render.resolution_x, scene.render.resolution_y = 96, 54
+    look_at(scene, (0, -20, 0), kind="ORTHO", size=(96, 54), scale=14)
     names = plane.name, child.name
     path = tmp_path / "scene.blend"
     save_copy(path)
@@ -297,13 +292,7 @@ def test_a_collection_hidden_in_renders_and_a_background_set_are_said(tmp_path):
     bpy.ops.mesh.primitive_uv_sphere_add(radius=1, location=(2, 0, 0))
     bpy.context.window.scene = scene
     scene.background_set = backdrop
-    data = bpy.data.cameras.new("Cam")
-    data.type, data.ortho_scale = "ORTHO", 8
-    cam = bpy.data.objects.new("Cam", data)
-    scene.collection.objects.link(cam)
-    cam.location, cam.rotation_euler = (0, -10, 0), (np.radians(90), 0, 0)
-    scene.camera = cam
-    scene.render.resolution_x, scene.render.resolution_y = 96, 48
+    look_at(scene, (0, -10, 0), kind="ORTHO", size=(96, 48), scale=8)
     names = cube.name
     path = tmp_path / "scene.blend"
     save_copy(path)

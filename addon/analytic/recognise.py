@@ -7,7 +7,7 @@ mesh's deviation from the exact surface; when none does, the reason names each k
 objection.
 
 A mesh that many objects share (linked duplicates), and meshes that are affine copies of
-one another (``affine_copy``), are recognised once, in the first one's own space; each
+one another (``affine_copies``), are recognised once, in the first one's own space; each
 object then only needs the kinds an affine map takes that kind to (``FAMILIES``), fitted
 in its world space on its own vertices, and its deviation is its own mesh's mapped
 (``recognise_alike``). Each object's fit is a job; the command line shares the jobs out
@@ -128,7 +128,7 @@ def recognise_shared(verts: np.ndarray, tris: np.ndarray, matrices: list[np.ndar
 @dataclass(frozen=True)
 class Spread:
     """Vertices about their centroid ``c`` by their singular value decomposition
-    (``x - c = u diag(s) vt``): what affine_copy needs of the mesh copies are of."""
+    (``x - c = u diag(s) vt``): what affine_copies needs of the mesh copies are of."""
 
     c: np.ndarray
     x: np.ndarray  # the vertices less c
@@ -150,40 +150,23 @@ class Spread:
         return 0 if not s[0] > 0 else 3 if s[2] > FLAT * s[0] else 2 if s[1] > FLAT * s[0] else 1
 
 
-def affine_signature(v: np.ndarray) -> np.ndarray:
-    """A few numbers an affine map leaves alone: how far some vertices are from the
-    centroid in the frame that makes the vertices' covariance the identity (what is left
-    of an affine map there is a rotation), in the directions they span (``Spread.rank``).
-    Copies' are equal to within rounding."""
-    return affine_signatures(v[None])[0]
-
-
-def affine_signatures(vs: np.ndarray) -> list[np.ndarray]:
-    """affine_signature of each of the meshes ``vs`` (N, V, 3) of as many vertices, at once
-    (a batch of 3x3 eigenproblems): a few microseconds a mesh, not a hundred."""
+def affine_signatures(vs: np.ndarray) -> np.ndarray:
+    """Per mesh of ``vs`` (N, V, 3), a few numbers an affine map leaves alone: how far some
+    vertices are from the centroid in the frame that makes the vertices' covariance the
+    identity (what is left of an affine map there is a rotation), in the directions they
+    span (``Spread.rank``). Copies' are equal to within rounding. (N, 8), all at once (a
+    batch of 3x3 eigenproblems): a few microseconds a mesh, not a hundred."""
     count, n = vs.shape[:2]
     if n < 4:
-        return [np.zeros(0)] * count
+        return np.zeros((count, 0))
     x = vs - vs.mean(axis=1, keepdims=True)
     lam, e = np.linalg.eigh(x.transpose(0, 2, 1) @ x)  # ascending: squared singular values
     spans = lam > FLAT**2 * lam[:, -1:]
     some = x[:, np.linspace(0, n - 1, 8).astype(int)] @ e
+    # Only the directions a mesh spans count (Spread.rank: a flat mesh spans 2).
     with np.errstate(divide="ignore", invalid="ignore"):
         norm = np.where(spans[:, None, :], some**2 / lam[:, None, :], 0.0)
-    # The directions a mesh spans (Spread.rank: flat meshes span 2) are its numbers.
-    return [np.sqrt(n * norm[k].sum(axis=1)) if spans[k].all() else
-            np.sqrt(n * norm[k][:, spans[k]].sum(axis=1)) for k in range(count)]  # fmt: skip
-
-
-def affine_copy(own: Spread, v: np.ndarray) -> tuple[np.ndarray, float] | None:
-    """The 4x4 affine map A with the vertices ``v`` ~ A ``own``'s (welded vertices of the
-    same triangles, row for row) and the largest distance of a vertex from its image;
-    None if ``own`` lies on a line or the map leaves a vertex further than ALIKE of the
-    extent.
-
-    A flat mesh fixes the map in its plane only: off it, the map takes the unit normal to
-    the image's, scaled by the geometric mean of the plane's two stretches."""
-    return affine_copies(own, v[None])[0]
+    return np.sqrt(n * norm.sum(axis=2))
 
 
 # Vertices (copies x vertices) affine_copies works at a time: its arrays stay small.
@@ -191,7 +174,13 @@ COPY_BATCH = 1 << 18
 
 
 def affine_copies(own: Spread, vs: np.ndarray) -> list[tuple[np.ndarray, float] | None]:
-    """affine_copy of each of the meshes ``vs`` (N, V, 3), in batches of 3x3 maps."""
+    """Per mesh of ``vs`` (N, V, 3: welded vertices of the same triangles as ``own``'s, row
+    for row), the 4x4 affine map A with its vertices ~ A ``own``'s and the largest distance
+    of a vertex from its image; None if ``own`` lies on a line or the map leaves a vertex
+    further than ALIKE of the extent. In batches of 3x3 maps.
+
+    A flat mesh fixes the map in its plane only: off it, the map takes the unit normal to
+    the image's, scaled by the geometric mean of the plane's two stretches."""
     count = len(vs)
     keep = own.rank
     if keep < 2:
@@ -234,7 +223,7 @@ def recognise_alike(meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]
 
     Meshes of the same welded triangles whose vertices one affine map takes to another's
     (linked duplicates, and the same primitive added again and moved, scaled or turned
-    with its transform applied: copies to within rounding, ``affine_copy``) are the first
+    with its transform applied: copies to within rounding, ``affine_copies``) are the first
     one's under the composed map, each object then fitted as a linked duplicate is, on
     its own vertices; its deviation bound is the copy's plus how far its vertices are
     from the copy's (``MappedDeviation.residual``)."""
@@ -243,7 +232,7 @@ def recognise_alike(meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]
     # (vertex count, hash of the welded triangles) -> the first meshes of their affine
     # signature, each with the meshes of its signature [(mesh index, welded vertices)],
     # and their signatures (a row each): a mesh is taken for a copy of the first whose
-    # signature is its own to within 1e-6 (its job checks that, ``affine_copy``).
+    # signature is its own to within 1e-6 (``affine_copies`` checks that).
     welded = [weld(verts, tris) for verts, tris, _ in meshes]
     keys = [(len(v), t.shape, hashlib.blake2b(np.ascontiguousarray(t).data).digest())
             for v, t in welded]  # fmt: skip
@@ -331,8 +320,8 @@ def _plan_copies(meshes, alike, own_t, bases: list, jobs: list, cache) -> None:
     bases += [first] if other is first else [first, other]
     at_first, at_other = len(bases) - (1 if other is first else 2), len(bases) - 1
     # The maps of the copies from the first (all at once): None for one that is no copy.
-    copies = [None] + affine_copies(spread, np.stack([v for _, v in alike[1:]])) if len(
-        alike) > 1 else [None]  # fmt: skip
+    others = [v for _, v in alike[1:]]
+    copies = [None] + (affine_copies(spread, np.stack(others)) if others else [])
     for k, (i, v) in enumerate(alike):
         if k == 0:  # the first one's own objects: in its own space
             base, to_base = at_first, np.eye(4)

@@ -7,7 +7,7 @@ import time
 import bpy
 
 from ..inputs import InputError, read_rays
-from ..memory import our_work, steps_in_small_pages
+from ..memory import our_work, steps_in_our_work
 from ..report import summary
 from . import bake as baking
 from . import state
@@ -95,7 +95,7 @@ def start_analysis(context):
     settings = context.scene.analytic_raycast
     with our_work():  # a Full-HD frame's rays: 0.34 s in huge pages, 0.05 s in small
         rays = rays_for(context)
-    return steps_in_small_pages(analysis_steps(
+    return steps_in_our_work(analysis_steps(
         context.scene, context.view_layer, rays, settings.bounds, settings.compare_with
     ))  # fmt: skip
 

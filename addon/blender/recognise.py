@@ -69,12 +69,17 @@ def recognise_object(obj: bpy.types.Object, depsgraph, cache: dict | None = None
     return scene_object(obj, recognise_mesh(verts, tris, matrix, cache))
 
 
+def layer_names(view_layer: bpy.types.ViewLayer) -> set[str]:
+    """The full names of the view layer's objects (a name lookup in its list is linear; and
+    just after the BVH engine's temporaries are removed the list may still hold their
+    places, as None, until the layer is next updated)."""
+    return {o.name_full for o in view_layer.objects if o is not None}
+
+
 def not_seen(obj: bpy.types.Object, view_layer, in_layer: set[str] | None = None) -> str | None:
     """Why Blender's ray_cast does not see ``obj`` (so neither do we), or None if it does.
     ``in_layer``: the names of the view layer's objects, when the caller has them."""
-    if in_layer is None:
-        in_layer = {o.name_full for o in view_layer.objects if o is not None}
-    if obj.name_full not in in_layer:
+    if obj.name_full not in (layer_names(view_layer) if in_layer is None else in_layer):
         return "excluded from the view layer: not analysed (ray_cast does not see it either)"
     if not obj.visible_get(view_layer=view_layer):
         return "hidden in the viewport: not analysed (ray_cast does not see it either)"
@@ -90,7 +95,7 @@ def recognise_scene(scene: bpy.types.Scene, depsgraph, view_layer=None) -> list[
     copies of another (the same primitive added again, its transform applied), are
     recognised once and mapped."""
     view_layer = view_layer or scene.view_layers[0]
-    in_layer = {o.name_full for o in view_layer.objects if o is not None}  # a lookup is linear
+    in_layer = layer_names(view_layer)
     out: list[SceneObject | None] = []
     users: dict = {}  # mesh datablock, or an object with its own evaluated mesh -> [(at, obj)]
     for obj in sorted(scene.objects, key=lambda o: o.name_full):

@@ -12,6 +12,7 @@ from __future__ import annotations
 import bpy
 
 from .raycast_nodes import SURFACES
+from .recognise import layer_names
 from .tags import ours
 
 PREFIX = "viewport and render differ:"
@@ -63,10 +64,7 @@ def render_differences(
 ) -> list[str]:
     """Warnings for the objects the render sees otherwise than this check does."""
     out = []
-    rendered = rendered_objects(scene)
-    # (Just after the BVH engine's temporaries are removed the view layer's list may still
-    # hold their places, as None, until it is next updated.)
-    in_layer = {o.name_full for o in view_layer.objects if o is not None}
+    rendered, in_layer = rendered_objects(scene), layer_names(view_layer)
     for obj in sorted(scene.objects, key=lambda o: o.name_full):
         if ours(obj):
             continue

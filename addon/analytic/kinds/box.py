@@ -26,8 +26,8 @@ from ..mesh import (
     Mesh,
     NotPrimitive,
     affine,
+    angle_deg,
     rcross,
-    rdot,
     rnorm,
 )
 from ..numerics import dot, length, unit
@@ -389,6 +389,5 @@ def box_deviation(mesh: Mesh, n: np.ndarray, lo, hi, tri_h: np.ndarray, on) -> D
     gap = float(np.abs(heights - plane[:, None]).max(initial=0))
     if gap <= 16 * np.finfo(float).eps * float(np.abs(mesh.v).max(initial=0)):
         gap = 0.0  # the rounding of the heights themselves: a box built exactly
-    face_n = n[axis]
-    turn = np.arctan2(rnorm(rcross(mesh.normal, face_n)), np.abs(rdot(mesh.normal, face_n)))
-    return Deviation(gap, 0.0, float(np.degrees(turn.max(initial=0))))
+    turn = angle_deg(mesh.normal, n[axis])  # to the face's normal, or its opposite
+    return Deviation(gap, 0.0, float(np.minimum(turn, 180 - turn).max(initial=0)))
