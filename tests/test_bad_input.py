@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import json
+import os
+import resource
+import subprocess
+import sys
+from pathlib import Path
 
 import bpy
 import numpy as np
 import pytest
-from helpers.cli import run_cli, write_json
+from helpers.cli import ROOT, run_cli, write_json
 
 import addon
 from addon.analytic.rays import make_rays
@@ -138,4 +143,76 @@ def test_a_ray_file_with_one_bad_entry_among_100000(tmp_path):
     assert done.returncode == 2
     assert done.stderr.strip() == (f"analytic-raycast: {path}: ray 73512 direction is not "
                                    "finite: [0, nan, 1]")  # fmt: skip
+    assert not (tmp_path / "out.json").exists()
+
+
+def run_bounded(*args, timeout: float = 60) -> subprocess.CompletedProcess:
+    """``python -m addon ARGS`` with at most 4 GB of address space: a read without end
+    fails there in seconds (MemoryError) instead of taking the machine's memory."""
+
+    def limit():
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run([sys.executable, "-m", "addon", *map(str, args)], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=timeout,
+                          preexec_fn=limit)  # fmt: skip
+
+
+def refused(done: subprocess.CompletedProcess, words: str) -> None:
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("analytic-raycast: "), done.stderr
+    assert words in lines[0], done.stderr
+
+
+def test_only_regular_files_are_read(tmp_path):
+    """A pipe waited for a writer for ever; /dev/zero was read until memory ran out."""
+    prims = write_json(tmp_path / "p.json", {"objects": [
+        {"name": "S", "kind": "sphere", "center": [0, 0, 0], "radius": 1}]})  # fmt: skip
+    rays = write_json(
+        tmp_path / "r.json", {"rays": [{"origin": [0, 0, -5], "direction": [0, 0, 1]}]}
+    )
+    pipe = tmp_path / "pipe.json"
+    os.mkfifo(pipe)
+    out = tmp_path / "out.json"
+    cases = [([pipe, "--rays", rays], "is a pipe, not a regular file"),
+             ([prims, "--rays", pipe], "is a pipe, not a regular file"),
+             ([tmp_path, "--rays", rays], "is a folder"),
+             ([prims, "--rays", tmp_path], "is a folder")]  # fmt: skip
+    if Path("/dev/zero").exists():
+        device = "/dev/zero is a device, not a regular file"
+        cases += [(["/dev/zero", "--rays", rays], device), ([prims, "--rays", "/dev/zero"], device)]
+    for args, words in cases:
+        refused(run_bounded("cast", *args, "--report", out), words)
+        assert not out.exists()
+    blend = tmp_path / "scene.blend"
+    blend.write_bytes(b"BLENDER-v500")
+    done = run_cli("validate", blend, "--rays", pipe, "--report", out)
+    refused(done, "is a pipe, not a regular file")
+
+
+def test_files_beyond_their_size_bound_are_refused_unread(tmp_path):
+    """A ray file larger than the memory available (a sparse one: nothing on disk), a
+    primitives file beyond 64 MB: refused by their size, with the bound, before a byte is
+    read (the ray file was read whole: MemoryError)."""
+    meminfo = Path("/proc/meminfo")
+    if not meminfo.exists():
+        pytest.skip("no /proc/meminfo: no MemAvailable to bound a ray file by")
+    free = next(int(line.split()[1]) * 1024 for line in meminfo.read_text().splitlines()
+                if line.startswith("MemAvailable:"))  # fmt: skip
+    prims = write_json(tmp_path / "p.json", {"objects": []})
+    rays = write_json(
+        tmp_path / "r.json", {"rays": [{"origin": [0, 0, -5], "direction": [0, 0, 1]}]}
+    )
+    huge = tmp_path / "huge.json"
+    with open(huge, "wb") as f:
+        f.truncate(free + 2**30)
+    done = run_bounded("cast", prims, "--rays", huge, "--report", tmp_path / "out.json")
+    refused(done, "a rays file may be (the memory available)")
+    big = tmp_path / "big.json"
+    with open(big, "wb") as f:
+        f.truncate(65_000_000)
+    done = run_bounded("cast", big, "--rays", rays, "--report", tmp_path / "out.json")
+    refused(done, f"{big} is 65 MB: larger than the 64 MB a primitives file may be")
     assert not (tmp_path / "out.json").exists()

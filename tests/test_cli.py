@@ -57,7 +57,7 @@ def test_cast_reports_the_seed_in_full_precision(tmp_path):
     done = run_cli("cast", prims, "--rays", rays, "--bounds", "seed", "--report", out)
     assert done.returncode == 0, done.stderr
     report = json.loads(out.read_text())
-    assert report["format"] == "analytic-raycast-report/3" and report["blender"] is None
+    assert report["format"] == "analytic-raycast-report/4" and report["blender"] is None
     assert report["bounds"] == "seed"
     rects = {o["name"]: o["rect"] for o in report["objects"]}
     assert rects["Cylinder 1"] == [10, 60, 40, 60]

@@ -151,6 +151,9 @@ class AffineKind(Kind):
         if out is not None and out is not x:
             out[...] = x
             x = out
+        zero = ~n.any(axis=0)
+        if zero.any():  # rounded onto the centre or the axis (from 2^53 sizes away): any normal
+            n[:, zero] = np.array([[1.0], [0.0], [0.0]])
         return x, unit(n)
 
     # -- comparison
@@ -183,14 +186,18 @@ def image_ellipse_of(centre: np.ndarray, vectors: np.ndarray, u, v, grow: float 
     """(centre, Q) of the projection onto (u, v) of {centre + vectors^T s : |s| <= 1}, grown
     by ``grow``; None when the projection is flat (seen edge-on)."""
     b = semi_axes_in(vectors, u, v)  # (k, 2)
-    spread = b.T @ b  # (2, 2): the projected shape matrix
+    top = float(np.abs(b).max())
+    # Semi-axes beyond 1e60 or below 1e-60 (the README's range reaches 1e+-100) are scaled
+    # to 1 first: the determinant is their fourth power, which would over- or underflow.
+    scale = top if top > 0 and not 1e-60 < top < 1e60 else 1.0
+    spread = (b / scale).T @ (b / scale)  # (2, 2): the projected shape matrix
     if np.linalg.det(spread) <= 1e-24 * np.trace(spread) ** 2:
         return None
     if grow > 0:  # a hair larger along both principal axes: conservative
         vals, vecs = np.linalg.eigh(spread)
-        spread = (vecs * (np.sqrt(vals) + grow) ** 2) @ vecs.T
+        spread = (vecs * (np.sqrt(vals) + grow / scale) ** 2) @ vecs.T
     c = np.array([centre @ u, centre @ v])
-    return c, np.linalg.inv(spread)
+    return c, np.linalg.inv(spread) / (scale * scale)
 
 
 # How far towards its face's centroid a vertex is taken for its exact normal.

@@ -61,14 +61,29 @@ def positive_length(value: float, name: str) -> float:
     return v
 
 
+def vector_length(value, name: str) -> float:
+    """|value| of a finite 3-vector, a length within the supported range, or ValueError
+    naming it. np.linalg.norm's bits; where its square leaves the doubles (a length below
+    1e-154 underflows to 0, one above 1e154 overflows) the length the message names is
+    worked again without squaring (math.hypot), so that it is the real one."""
+    v = np.asarray(value, dtype=np.float64).reshape(-1)
+    with np.errstate(all="ignore"):
+        n = float(np.linalg.norm(v))
+    if not LENGTHS[0] <= n <= LENGTHS[1]:
+        n = positive_length(math.hypot(*v.tolist()), name)
+    return n
+
+
 def spanning(vectors: np.ndarray, name: str) -> np.ndarray:
     """Vectors (rows) of lengths in range that are not degenerate (span their dimension)."""
     v = np.asarray(vectors, dtype=np.float64)
     if not np.isfinite(v).all():
         raise ValueError(f"{name} must be finite")
-    lengths = np.sqrt(np.einsum("ij,ij->i", v, v))
+    with np.errstate(all="ignore"):  # out of range: named below by the unsquared length
+        lengths = np.sqrt(np.einsum("ij,ij->i", v, v))
     for i, n in enumerate(lengths.tolist()):
-        positive_length(n, f"{name} {i + 1}'s length")
+        if not LENGTHS[0] <= n <= LENGTHS[1]:
+            lengths[i] = vector_length(v[i], f"{name} {i + 1}'s length")
     gram = (v / lengths[:, None]) @ (v / lengths[:, None]).T
     if not np.linalg.det(gram) > 1e-24:
         raise ValueError(f"{name} must span a {'volume' if len(v) == 3 else 'plane'} "
@@ -110,6 +125,20 @@ def parallelepiped(origin: np.ndarray, edges: np.ndarray) -> np.ndarray:
     return origin + UNIT_CORNERS @ edges
 
 
+def shown(value, width: int = 60) -> str:
+    """A JSON value as a message shows it: at most ``width`` characters of its JSON (on
+    one line: json escapes line breaks), whatever its size or depth."""
+    if isinstance(value, str | list) and len(value) > width:  # no need to write out the rest
+        value = value[:width]
+    elif isinstance(value, dict) and len(value) > width:
+        value = dict(list(value.items())[:width])
+    try:
+        text = json.dumps(value)
+    except (RecursionError, ValueError, TypeError):  # nested deeper than json writes
+        text = "[[[..." if isinstance(value, list) else "{...}"
+    return text if len(text) <= width else text[: width - 3] + "..."
+
+
 class Fields:
     """A JSON object's fields, read with one clear ValueError for anything wrong."""
 
@@ -123,7 +152,7 @@ class Fields:
             or len(value) != 3
             or not all(isinstance(c, (int, float)) and not isinstance(c, bool) for c in value)
         ):
-            raise ValueError(f"{key} must be a list of 3 numbers, got {json.dumps(value)[:60]}")
+            raise ValueError(f"{key} must be a list of 3 numbers, got {shown(value)}")
         try:
             out = [float(c) for c in value]
         except OverflowError:
@@ -135,13 +164,13 @@ class Fields:
     def vectors(self, key: str, count: int) -> list[list[float]]:
         value = self.obj.get(key)
         if not isinstance(value, list) or len(value) != count:
-            raise ValueError(f"{key} must be a list of {count} vectors")
+            raise ValueError(f"{key} must be a list of {count} vectors, got {shown(value)}")
         return [Fields({f"{key} {i + 1}": v}).vector(f"{key} {i + 1}") for i, v in enumerate(value)]
 
     def number(self, key: str) -> float:
         value = self.obj.get(key)
         if not isinstance(value, (int, float)) or isinstance(value, bool):
-            raise ValueError(f"{key} must be a number, got {json.dumps(value)[:40]}")
+            raise ValueError(f"{key} must be a number, got {shown(value, 40)}")
         try:
             value = float(value)
         except OverflowError:
@@ -153,7 +182,7 @@ class Fields:
     def flag(self, key: str, default: bool) -> bool:
         value = self.obj.get(key, default)
         if not isinstance(value, bool):
-            raise ValueError(f"{key} must be true or false")
+            raise ValueError(f"{key} must be true or false, got {shown(value, 40)}")
         return value
 
     def has(self, key: str) -> bool:

@@ -33,13 +33,14 @@ from ..mesh import (
 from ..numerics import dot, length, unit
 from ..pixels import Axes, Pinhole, summed
 from .base import (
+    LENGTHS,
     UNIT_CORNERS,
     Kind,
     MeshArrays,
     parallelepiped,
-    positive_length,
     transform,
-    vec,  # fmt: skip
+    vec,
+    vector_length,  # fmt: skip
 )
 
 FACES = np.array([-3, -2, -1, 1, 2, 3], np.int8)  # part codes: -+(i + 1), s_i = 0 or 1
@@ -64,9 +65,12 @@ class Box(Kind):
         e = np.asarray(self.edges, dtype=np.float64).reshape(3, 3)
         if not np.all(np.isfinite(e)):
             raise ValueError("edges must be finite")
-        for i, edge in enumerate(np.linalg.norm(e, axis=1)):
-            positive_length(edge, f"edge {i + 1}'s length")
-        scale = float(np.prod(np.linalg.norm(e, axis=1)))
+        with np.errstate(all="ignore"):  # out of range: named by vector_length
+            norms = np.linalg.norm(e, axis=1)
+        for i, edge in enumerate(norms.tolist()):
+            if not LENGTHS[0] <= edge <= LENGTHS[1]:
+                vector_length(e[i], f"edge {i + 1}'s length")
+        scale = float(np.prod(norms))
         with np.errstate(divide="ignore", invalid="ignore"):  # singular: no warning, a reason
             det = np.linalg.det(e)
         if scale == 0 or not abs(det) > 1e-12 * scale:

@@ -56,6 +56,7 @@ from .base import (
     spanning,
     transform,
     vec,
+    vector_length,
 )
 from .cylinder import MAX_SEGMENTS, PARALLEL_AXIS, plane_normal
 from .resolution import Resolution, polygon_triangles
@@ -92,12 +93,13 @@ class Cone(AffineKind):
         if not (np.isfinite(r2) and r2 >= 0):
             raise ValueError(f"radius2 must be finite and >= 0, got {radius2}")
         if r2 > r1:  # the base is the wider end
+            positive_length(r2, "radius2")
             c1, c2, r1, r2 = c2, c1, r2, r1
         if r2 == r1:
             raise ValueError("radius1 and radius2 are equal: that is a cylinder")
         h = c2 - c1
-        positive_length(np.linalg.norm(h), "height (|c2 - c1|)")
-        u, w = perpendicular(h / np.linalg.norm(h))
+        height = vector_length(h, "height (|c2 - c1|)")
+        u, w = perpendicular(h / height)
         return cls(name, c1, np.stack([u * r1, w * r1, h], axis=1), r2 / r1, capped)
 
     @property
@@ -135,6 +137,7 @@ class Cone(AffineKind):
         if fields.has("section"):
             a, b = spanning(np.array(fields.vectors("section", 2)), "section")
             h = vec(c2, "c2") - vec(c1, "c1")
+            vector_length(h, "height (|c2 - c1|)")
             return cls(name, c1, np.stack([a, b, h], axis=1), fields.number("ratio"), capped)
         return cls.right(name, c1, c2, fields.number("radius1"), fields.number("radius2"), capped)
 

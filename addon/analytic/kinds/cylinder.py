@@ -58,7 +58,16 @@ from .affine import (
     image_ellipse_of,
     radial_bounds,
 )
-from .base import Kind, MeshArrays, box_around, positive_length, spanning, transform, vec
+from .base import (
+    Kind,
+    MeshArrays,
+    box_around,
+    positive_length,
+    spanning,
+    transform,
+    vec,
+    vector_length,
+)
 from .resolution import Resolution, polygon_triangles, sagitta
 
 SIDE, CAP1, CAP2 = 0, 1, 2  # parts: the side, the disc at c1, the disc at c2
@@ -84,10 +93,9 @@ class Cylinder(Kind):
         object.__setattr__(self, "c1", vec(self.c1, "c1"))
         object.__setattr__(self, "c2", vec(self.c2, "c2"))
         r = positive_length(self.radius, "radius")
-        height = float(np.linalg.norm(self.c2 - self.c1))
-        if not height > 0:
+        if np.array_equal(self.c1, self.c2):
             raise ValueError("c1 and c2 must differ")
-        positive_length(height, "height (|c2 - c1|)")
+        height = vector_length(self.c2 - self.c1, "height (|c2 - c1|)")
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "capped", bool(self.capped))
         axis = (self.c2 - self.c1) / height
@@ -318,6 +326,9 @@ class EllipticCylinder(AffineKind):
     def from_ends(cls, name, c1, c2, section, capped=True) -> EllipticCylinder:
         c1, c2 = vec(c1, "c1"), vec(c2, "c2")
         a, b = spanning(np.asarray(section, float), "section")
+        if np.array_equal(c1, c2):
+            raise ValueError("c1 and c2 must differ")
+        vector_length(c2 - c1, "height (|c2 - c1|)")
         return cls(name, c1, np.stack([a, b, c2 - c1], axis=1), capped)
 
     @property
@@ -523,6 +534,12 @@ def cylinder_surface(p, c1, k, height, r, part, out=None):
         length2 += n[2] * n[2]
         np.sqrt(length2, out=length2)
         n /= length2
+    on_axis = on_side & (length2 == 0)
+    if on_axis.any():  # a side hit rounded onto the axis (from 2^53 radii away): any radius
+        ks = np.broadcast_to(k, n.shape)[:, on_axis]
+        e = np.where(np.abs(ks[0]) < 0.9, np.array([[1.0], [0], [0]]), np.array([[0], [1.0], [0]]))
+        e -= dot(e, ks) * ks
+        n[:, on_axis] = e / norm(e)
     np.copyto(radial, n * r, where=on_side)  # on the side: snapped to the radius
     np.copyto(n, np.where(on_cap1, -1.0, 1.0) * k, where=~on_side)  # on a cap: its normal
     z_snap = np.where(on_side, z, np.where(on_cap1, 0.0, height))

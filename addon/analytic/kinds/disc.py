@@ -23,7 +23,16 @@ from ..mesh import (
     principal_axes,
     regular_polygon,
 )
-from .base import UNIT_CORNERS, MeshArrays, positive_length, rounded_section, transform, vec
+from .base import (
+    UNIT_CORNERS,
+    MeshArrays,
+    positive_length,
+    rounded_section,
+    spanning,
+    transform,
+    vec,
+    vector_length,
+)
 from .cylinder import MAX_SEGMENTS
 from .flat import FlatKind, flat_mesh
 from .resolution import Resolution, polygon_triangles, sagitta
@@ -61,12 +70,14 @@ class Disc(FlatKind):
     def read(cls, name, fields) -> Disc:
         centre = vec(fields.vector("center"), "center")
         if fields.has("section"):
-            return cls.spanned(name, centre, *fields.vectors("section", 2))
+            return cls.spanned(name, centre, *spanning(np.array(fields.vectors("section", 2)),
+                                                      "section"))  # fmt: skip
         n = np.asarray(fields.vector("normal"))
         if not np.any(n):
             raise ValueError("normal must not be zero")
+        size = vector_length(n, "normal's length")
         r = positive_length(fields.number("radius"), "radius")
-        u, w = perpendicular(n / np.linalg.norm(n))
+        u, w = perpendicular(n / size)
         return cls.spanned(name, centre, u * r, w * r)
 
     def tight_extent(self, axis):

@@ -27,7 +27,7 @@ from .affine import (
     nearest_rotation,
     origin_distance,
 )
-from .base import UNIT_CORNERS, MeshArrays, spanning, transform
+from .base import UNIT_CORNERS, MeshArrays, spanning, transform, vector_length
 from .resolution import Resolution
 from .sphere import (
     Sphere,
@@ -68,7 +68,10 @@ class Ellipsoid(AffineKind):
 
     @classmethod
     def read(cls, name, fields) -> Ellipsoid:
-        return cls(name, fields.vector("center"), np.array(fields.vectors("axes", 3)).T)
+        axes = np.array(fields.vectors("axes", 3))
+        for i, axis in enumerate(axes):  # in range before they are inverted
+            vector_length(axis, f"axes {i + 1}'s length")
+        return cls(name, fields.vector("center"), axes.T)
 
     def describe(self) -> list[str]:
         s = self.semi_axes()

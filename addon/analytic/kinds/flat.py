@@ -16,7 +16,7 @@ import numpy as np
 
 from .. import pixels
 from ..mesh import Mesh, NotPrimitive
-from ..numerics import cross
+from ..numerics import cross, length
 from ..pixels import summed
 from .affine import AffineKind
 from .base import spanning
@@ -37,9 +37,18 @@ class FlatKind(AffineKind):
         """From an origin and two in-plane vectors (the normal made from them)."""
         a, b = np.asarray(a, float), np.asarray(b, float)
         n = cross(a, b)  # np.cross's bits, and np.linalg.norm's below
-        size = math.sqrt(float(n @ n)) if np.isfinite(n).all() else math.inf
+        finite = np.isfinite(n).all()
+        with np.errstate(all="ignore"):
+            square = float(n @ n) if finite else math.inf
+        # Edges of lengths in range span normals from 1e-200 long to 1e200: where the
+        # square leaves the normal doubles, the length is worked without it.
+        if 1e-300 < square < math.inf:
+            size = math.sqrt(square)
+        else:
+            size = length(n) if finite else math.inf
         if not (size > 0 and math.isfinite(size)):
             spanning(np.array([a, b]), "edges")  # the reason they span no plane
+            raise ValueError("edges must span a plane (they are degenerate)")
         return cls(name, origin, np.stack([a, b, n / size], axis=1), *rest)
 
     @property

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..mesh import PARALLEL, Deviation, Found, Mesh, NotPrimitive, affine, rcross, rnorm
-from .base import UNIT_CORNERS, MeshArrays, transform, vec
+from .base import UNIT_CORNERS, MeshArrays, spanning, transform, vec
 from .flat import FlatKind, flat_mesh
 
 
@@ -39,7 +39,7 @@ class Plane(FlatKind):
 
     @classmethod
     def read(cls, name, fields) -> Plane:
-        a, b = fields.vectors("edges", 2)
+        a, b = spanning(np.array(fields.vectors("edges", 2)), "edges")
         return cls.spanned(name, vec(fields.vector("apex"), "apex"), a, b)
 
     @staticmethod

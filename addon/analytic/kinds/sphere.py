@@ -213,6 +213,9 @@ def sphere_surface(p, c, r, out=None):
     length2 += n[1] * n[1]
     length2 += n[2] * n[2]
     np.sqrt(length2, out=length2)
+    if not length2.all():  # rounded onto the centre (a ray from 2^53 radii away): any point
+        n[:, length2 == 0] = np.array([[1.0], [0.0], [0.0]])
+        length2[length2 == 0] = 1.0
     n /= length2
     point = np.multiply(n, r, out=out)
     point += c
