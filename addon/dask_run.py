@@ -13,6 +13,12 @@ A worker that dies on a file (Blender crashing) takes its task with it; the sche
 tries the task elsewhere up to its allowed failures and then gives it up, and may give up
 a task that was only waiting on the same worker. Every task given up is tried once more,
 alone, after the others, so that a file is only blamed for its own crash.
+
+An address is refused in one line before any Client is made (a Client that fails half-way
+hangs its process for 20 s more, then prints a traceback): one that is blank or whose
+scheme cannot work here (ucx://, tls:// without Dask's TLS settings), and one where no
+Dask scheduler answers within CONNECT_TIMEOUT_S (nothing listening, a web server, a
+worker).
 """
 
 from __future__ import annotations
@@ -21,6 +27,8 @@ import dataclasses
 import logging
 import os
 import pickle
+import re
+import shlex
 import uuid
 from collections.abc import Callable
 
@@ -73,20 +81,17 @@ def run_on_dask(
     tasks: list[Task], address: str, progress: Callable[[str], None] | None = None
 ) -> list[dict]:
     """Every task's report, in the tasks' order, run on the cluster at ``address``."""
-    try:
-        from distributed import Client, as_completed
-        from distributed.scheduler import KilledWorker
-    except ImportError:
-        raise InputError(
-            "--dask needs dask[distributed]: pip install 'dask[distributed]'"
-        ) from None
+    security = _check_address(address)
+    from distributed import Client, as_completed
+    from distributed.scheduler import KilledWorker
+
     for name in ("distributed", "distributed.client"):  # what it says is the cluster's
         logging.getLogger(name).setLevel(logging.CRITICAL)
-    _check_address(address)
+    _check_scheduler(address, security)
     try:
-        client = Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+        client = Client(address, timeout=CONNECT_TIMEOUT_S, set_as_default=False, security=security)
     except (OSError, TimeoutError, ValueError) as err:
-        raise InputError(f"cannot reach the Dask scheduler at {address}: {err}") from None
+        raise InputError(f"cannot reach the Dask scheduler at {address}: {_line(err)}") from None
     with client:
         _check_workers(client, address)
         state = Progress(tasks, progress)
@@ -117,21 +122,123 @@ def run_on_dask(
     return state.reports
 
 
-def _check_address(address: str) -> None:
-    """InputError unless ``address`` reads as a scheduler's (a half-made Client would hang)."""
-    from distributed.comm.addressing import parse_address, parse_host_port
-    from distributed.comm.registry import get_backend
-
+def _check_address(address: str):
+    """The Security to connect with; InputError unless ``address`` reads as a scheduler's
+    that this Dask can reach by its scheme (a half-made Client would hang, or time out
+    with a traceback). Asks no network."""
+    shown = _shown(address)
+    if not address or re.search(r"\s", address) or not address.isprintable():
+        what = "it is blank" if not address.strip() else "it holds blanks or control characters"
+        raise InputError(
+            f"--dask {shown}: not a scheduler address ({what}); e.g. tcp://127.0.0.1:8786"
+        )
+    try:
+        import distributed
+        from distributed.comm.addressing import parse_address, parse_host_port
+        from distributed.comm.registry import get_backend
+        from distributed.security import Security
+    except ImportError:
+        raise InputError(
+            "--dask needs dask[distributed]: pip install 'dask[distributed]'"
+        ) from None
     try:
         scheme, location = parse_address(address)
-        if scheme not in NETWORK_SCHEMES:
+        if scheme not in NETWORK_SCHEMES + ("ucx",):
             raise ValueError(f"{scheme}:// is not one of {', '.join(NETWORK_SCHEMES)}")
         parse_host_port(location)
         get_backend(scheme)
     except (ValueError, ImportError) as err:
         raise InputError(
-            f"--dask {address}: not a scheduler address ({err}); e.g. tcp://127.0.0.1:8786"
+            f"--dask {shown}: not a scheduler address ({_line(err)}); e.g. tcp://127.0.0.1:8786"
         ) from None
+    if scheme == "ucx":  # its connector cannot be made: each Client hangs, then times out
+        raise InputError(
+            f"--dask {shown}: distributed {distributed.__version__} has no ucx:// (UCX-Py "
+            "support was removed from it); give the scheduler's tcp:// address"
+        )
+    try:  # the TLS settings of Dask's configuration, if any
+        security = Security()
+        tls = security.get_connection_args("client")["ssl_context"]
+    except (OSError, ValueError, TypeError) as err:  # ssl.SSLError is an OSError
+        raise InputError(
+            f"--dask {shown}: Dask's TLS settings cannot be used: {_line(err)}"
+        ) from None
+    if scheme in ("tls", "wss") and tls is None:
+        raise InputError(
+            f"--dask {shown}: {scheme}:// needs Dask's TLS settings, and they are not set "
+            "(distributed.comm.tls.ca-file and .client.cert, .client.key: e.g. "
+            "DASK_DISTRIBUTED__COMM__TLS__CA_FILE ...)"
+        )
+    return security
+
+
+def _check_scheduler(address: str, security) -> None:
+    """InputError unless a Dask scheduler answers at ``address`` within CONNECT_TIMEOUT_S.
+    The Client bounds its connection but not the handshake after it, so a port that
+    accepts and never answers (a web server, for tcp://) would hang it: this connects and
+    asks the peer who it is under a deadline of its own, before the Client is made."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def identity():
+        comm = await connect(
+            address, timeout=CONNECT_TIMEOUT_S, **security.get_connection_args("client")
+        )
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    not_dask = f"{address} is not a Dask scheduler"
+    try:  # a second more than connect's own timeout, which says why it could not connect
+        answer = asyncio.run(asyncio.wait_for(identity(), CONNECT_TIMEOUT_S + 1))
+    except OSError as err:  # TimeoutError too
+        silent = isinstance(err, TimeoutError) or isinstance(err.__cause__, TimeoutError)
+        unreachable = _unreachable(address)
+        if unreachable:
+            raise InputError(
+                f"cannot reach the Dask scheduler at {address}: {unreachable} (tried for "
+                f"{CONNECT_TIMEOUT_S} s)"
+            ) from None
+        if silent:
+            raise InputError(
+                f"{not_dask}: it took the connection but gave no Dask answer in "
+                f"{CONNECT_TIMEOUT_S} s"
+            ) from None
+        raise InputError(  # it hung up: not Dask, or TLS that does not fit
+            f"{not_dask}, or not one this Dask can talk to: {_line(err)}"
+        ) from None
+    except Exception as err:  # an answer that is no Dask message (msgpack's, tornado's ...)
+        raise InputError(f"{not_dask}: its answer is no Dask message ({_line(err)})") from None
+    kind = answer.get("type") if isinstance(answer, dict) else None
+    if not (isinstance(kind, str) and kind.endswith("Scheduler")):
+        raise InputError(f"{not_dask}: it says it is a {kind or 'stranger'}")
+
+
+def _unreachable(address: str) -> str | None:
+    """Why nothing takes a TCP connection at ``address``, None if something does (asked
+    once Dask's connection failed, to say which way)."""
+    import socket
+
+    from distributed.comm import parse_address, parse_host_port
+
+    try:
+        with socket.create_connection(parse_host_port(parse_address(address)[1]), timeout=2):
+            return None
+    except OSError as err:
+        return _line(err)
+
+
+def _shown(address: str) -> str:
+    """The address as one would type it, quoted when blank or odd, on one line."""
+    return shlex.quote(address) if address.isprintable() else repr(address)
+
+
+def _line(err: BaseException) -> str:
+    """An error's message on one line."""
+    return " ".join(str(err).split()) or type(err).__name__
 
 
 def _check_workers(client, address: str) -> None:

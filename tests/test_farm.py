@@ -283,8 +283,17 @@ def test_dask_refuses_workers_of_several_threads_and_a_missing_scheduler(forty, 
     assert "Traceback" not in rest and not (tmp_path / "gone/summary.json").exists()
     with local_cluster(workers=1, threads=2) as address:
         done = run_cli("validate", *forty[:2], "--report", f"{tmp_path}/r/", "--dask", address)
+        from distributed import Client
+
+        with Client(address, set_as_default=False) as client:
+            [worker] = client.scheduler_info()["workers"]
+        to_worker = run_cli("validate", *forty[:2], "--report", f"{tmp_path}/r/", "--dask", worker)
     assert done.returncode == 2
     assert "one thread each" in done.stderr and len(done.stderr.splitlines()) == 1
+    # A worker's address for the scheduler's: it answers, and says what it is.
+    assert to_worker.returncode == 2 and to_worker.stderr.splitlines() == [
+        f"analytic-raycast: {worker} is not a Dask scheduler: it says it is a Worker"
+    ], to_worker.stderr
     port = address.rsplit(":", 1)[1]  # closed now
     done = run_cli("validate", *forty[:2], "--report", f"{tmp_path}/r/",
                    "--dask", f"tcp://127.0.0.1:{port}")  # fmt: skip

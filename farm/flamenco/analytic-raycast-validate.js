@@ -13,6 +13,10 @@
 // the final merge skips. Tasks pass --exit-zero: a file that disagrees or cannot be read
 // is a verdict in its report, not a failed task (the Manager fails a job once 10% of
 // its tasks fail); a task still fails when its reports cannot be written.
+//
+// Paths are taken in normal form (/s/./a.blend and /s//a.blend are /s/a.blend, .. resolved
+// as text), so one file cannot be listed twice under two spellings, and a file outside
+// root (/s/../etc/x.blend under /s) is refused at submission.
 
 const JOB_TYPE = {
     label: "Analytic Raycast Validate",
@@ -40,12 +44,15 @@ function compileJob(job) {
         throw "command is empty: it should run the add-on, e.g. blender -b -c analytic_raycast";
     }
     const extra = shellSplit(String(settings.extra_args || ""));
-    const reportDir = String(settings.report_dir || "").trim().replace(/[\\/]+$/, "");
-    if (!isAbsolute(reportDir)) {
-        throw `report_dir must be an absolute path (workers run elsewhere), not "${reportDir}"`;
+    const reportText = String(settings.report_dir || "").trim();
+    if (!isAbsolute(reportText)) {
+        throw `report_dir must be an absolute path (workers run elsewhere), not "${reportText}"`;
     }
-    const given = String(settings.root || "").trim();
-    if (given && !isAbsolute(given)) throw `root must be an absolute path, not ${given}`;
+    const reportDir = folder(reportText, "report_dir").replace(/\/$/, "");
+    if (!reportDir) throw `report_dir must be a folder below the top, not "${reportText}"`;
+    const rootText = String(settings.root || "").trim();
+    if (rootText && !isAbsolute(rootText)) throw `root must be an absolute path, not ${rootText}`;
+    const given = rootText && folder(rootText, "root");
     const files = listFiles(String(settings.files || ""), given);
     const root = given || sharedFolder(files);
     const chunkSize = Number(settings.chunk_size);
@@ -98,31 +105,82 @@ function withDefaults(given) {
 }
 
 // The files, one a line: blank lines skipped, each absolute (or a Manager variable such
-// as {render}/a.blend, or relative to root when one is given), none twice.
+// as {render}/a.blend, or relative to root when one is given), in normal form (so that
+// /s/a.blend and /s/./a.blend are one file), under root when one is given, none twice
+// and no two sharing their outputs (as validate names them: the path less its suffix).
 function listFiles(text, root) {
     const files = [];
-    const seen = {};
+    const seen = Object.create(null);
     for (const line of text.split(/\r?\n/)) {
-        let file = line.trim();
-        if (!file) continue;
-        if (!isAbsolute(file)) {
-            if (!root) {
-                throw `${file}: give absolute paths, or a root for relative ones (workers run elsewhere)`;
-            }
-            file = path.join(root, file);
+        const given = line.trim();
+        if (!given) continue;
+        if (!isAbsolute(given) && !root) {
+            throw `${given}: give absolute paths, or a root for relative ones (workers run elsewhere)`;
         }
-        file = file.replace(/\\/g, "/");
-        if (root && !isUnder(file, root)) throw `${file} is not under root ${root}`;
-        if (seen[file]) throw `${file} is listed twice`;
-        seen[file] = true;
+        const file = normalised(isAbsolute(given) ? given : `${root.replace(/\/$/, "")}/${given}`);
+        const named = file == given ? given : `${given} (that is ${file})`;
+        if (root && !isUnder(file, root)) {
+            throw `${named} is not under root ${root}: list only files inside it`;
+        }
+        if (!root && climbs(file)) throw `${named}: .. climbs out of ${file.split("/")[0]}`;
+        // Linux reads //s/a.blend as /s/a.blend: taken for the same file, not a UNC share's
+        const same = file.replace(/^\/\//, "/");
+        const outputs = withoutSuffix(same);
+        const before = seen[outputs];
+        if (before && before.same == same) throw `${named} is listed twice (as ${before.given})`;
+        if (before) {
+            throw `${named} and ${before.given} would write the same reports (validate names ` +
+                "them by the file's path less its suffix)";
+        }
+        seen[outputs] = { same, given };
         files.push(file);
     }
     if (files.length == 0) throw "files lists no .blend file: one path a line";
     return files;
 }
 
+// A path in normal form, as Go's path.Clean lexically: forward slashes, no empty or "."
+// parts, ".." resolved against the part before it. Its start is kept: a drive letter
+// (C:/), a UNC share's // or a Manager variable ({render}); ".." at / or C:/ stays there,
+// as the system's does, and one above a variable is kept (climbs() finds it).
+function normalised(file) {
+    const text = String(file).replace(/\\/g, "/");
+    const start = /^([A-Za-z]:\/|\/\/(?=[^/])|\/|\{[^}]+\}(?=\/|$))/.exec(text);
+    const head = start ? start[0] : "";
+    const rooted = head.endsWith("/");
+    const parts = [];
+    for (const part of text.slice(head.length).split("/")) {
+        if (part == "" || part == ".") continue;
+        if (part == ".." && parts.length && parts[parts.length - 1] != "..") parts.pop();
+        else if (part != ".." || !rooted) parts.push(part);
+    }
+    if (rooted) return head + parts.join("/");
+    if (head) return [head].concat(parts).join("/");
+    return parts.join("/") || ".";
+}
+
+// Whether a path in normal form climbs out of its start ({render}/../x.blend).
+function climbs(file) {
+    return file.split("/").indexOf("..") >= 0;
+}
+
+// A folder setting (report_dir, root) in normal form; refused if it climbs out of its start.
+function folder(text, setting) {
+    const normal = normalised(text);
+    if (climbs(normal)) throw `${setting} ${text}: .. climbs out of ${normal.split("/")[0]}`;
+    return normal;
+}
+
+// The path less its suffix, as validate names a file's outputs (Python's Path.suffix:
+// a last dot that is neither the name's first nor its last character).
+function withoutSuffix(file) {
+    const slash = file.lastIndexOf("/");
+    const dot = file.lastIndexOf(".");
+    return dot > slash + 1 && dot < file.length - 1 ? file.slice(0, dot) : file;
+}
+
 function isUnder(file, root) {
-    const folder = root.replace(/\\/g, "/").replace(/\/$/, "");
+    const folder = root.replace(/\/$/, "");
     return file.slice(0, folder.length + 1) == `${folder}/`;
 }
 

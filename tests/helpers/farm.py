@@ -1,7 +1,8 @@
 """More files than one machine, without the machines: many small scenes to validate, the
 Flamenco job type compiled by node against a stand-in of the Manager's job compiler and
-its tasks run here in dependency order (as one worker would), and a Dask LocalCluster
-on loopback. Used by tests/test_farm.py and tools/bench_farm.py."""
+its tasks run here in dependency order (as one worker would), a Dask LocalCluster on
+loopback, and loopback ports that are no Dask scheduler's. Used by tests/test_farm.py,
+tests/test_farm_hostile.py and tools/bench_farm.py."""
 
 from __future__ import annotations
 
@@ -10,9 +11,11 @@ import json
 import os
 import shlex
 import shutil
+import socket
 import subprocess
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -165,3 +168,47 @@ def local_cluster(workers: int = 2, threads: int = 1, preload: Path | None = Non
 def python_cli() -> str:
     """The ``command`` setting that runs this repository's command line."""
     return shlex.join([sys.executable, "-m", "addon"])
+
+
+@contextlib.contextmanager
+def not_a_scheduler(kind: str):
+    """A loopback port that is no Dask scheduler's; yields its address (host:port).
+    ``silent``: accepts and never answers; ``garbage``: answers bytes that are no Dask
+    message, then holds the connection; ``http``: ``python -m http.server``."""
+    if kind == "http":
+        with tempfile.TemporaryDirectory() as empty:
+            server = subprocess.Popen(
+                [sys.executable, "-u", "-m", "http.server", "0", "--bind", "127.0.0.1",
+                 "--directory", empty], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                text=True,
+            )  # fmt: skip
+            try:  # "Serving HTTP on 127.0.0.1 port 41234 (http://127.0.0.1:41234/) ..."
+                yield f"127.0.0.1:{server.stdout.readline().split(' port ')[1].split()[0]}"
+            finally:
+                server.kill()
+                server.wait()
+        return
+    answer = {"silent": b"", "garbage": b"\xff" * 64 + b"no Dask here\r\n"}[kind]
+    listener = socket.create_server(("127.0.0.1", 0))
+    listener.settimeout(0.1)
+    held, stop = [], threading.Event()
+
+    def serve():
+        while not stop.is_set():
+            try:
+                conn, _ = listener.accept()
+            except TimeoutError:
+                continue
+            held.append(conn)  # kept open: the client sees no end, only no answer
+            conn.sendall(answer)
+
+    thread = threading.Thread(target=serve, daemon=True)
+    thread.start()
+    try:
+        yield f"127.0.0.1:{listener.getsockname()[1]}"
+    finally:
+        stop.set()
+        thread.join()
+        for conn in held:
+            conn.close()
+        listener.close()
