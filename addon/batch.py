@@ -16,18 +16,18 @@ from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 from pathlib import Path
 
-from .atomic import check_writable
+from .atomic import STDOUT, check_writable
 from .inputs import InputError
 from .memory import own_process
+from .schema import (
+    SUMMARY_PREFIX,
+    ReportError,
+    check_report,
+    entry_from_report,
+    error_report,
+    summarise,
+)
 from .tasks import Options, Task
-
-SUMMARY_FORMAT = "analytic-raycast-summary/2"
-READS = tuple(f"analytic-raycast-report/{n}" for n in (1, 2, 3))  # what merge reads
-SUMMARY_KEYS = (
-    "rays", "hits", "ray_cast_hits", "disagreements", "silhouette", "occluded", "flipped",
-    "max_surface_error", "max_normal_error_deg",
-)  # fmt: skip
-STATUSES = ("passed", "failed", "skipped", "error")
 
 
 def _is_dir(path: str) -> bool:
@@ -85,6 +85,8 @@ def plan(
     written, before any file is opened.
     """
     many = len(files) > 1 or _is_dir_arg(report)
+    if many and report == STDOUT:
+        raise InputError(f"--report - prints one file's report, not {len(files)}: give a folder")
     if summary_name is not None:
         if not many:
             raise InputError("--summary names the summary of a --report folder: end it with /")
@@ -126,66 +128,6 @@ def plan(
                 raise InputError(f"refusing to write images among the input files: {t.images}")
             check_writable(Path(t.images) / "hit_mask.png", "images")
     return tasks, summary
-
-
-def entry_from_report(report: dict, report_name: str | None) -> dict:
-    """A file's line in the summary, from its report alone (so merge gives the same)."""
-    source = report.get("source", {})
-    if report.get("format") == READS[0]:  # /1 named the file "scene"
-        entry = {"file": source.get("scene"), "scene": None, "report": report_name}
-    else:
-        entry = {"file": source.get("file"), "scene": source.get("scene"), "report": report_name}
-    if report.get("error"):
-        entry.update(status="error", reason=report["error"])
-        return entry
-    s = report["summary"]
-    entry["status"] = s.get("status") or ("passed" if s["passed"] else "failed")
-    entry.update({k: s.get(k) for k in SUMMARY_KEYS})
-    return entry
-
-
-def summarise(entries: list[dict]) -> dict:
-    """The summary across files: each file's line (in the order of their paths) and the
-    totals.
-
-    ``checked`` counts the files that had something to check (passed or failed), apart
-    from the skipped ones (nothing to check) and the unreadable ones (errors): "passed"
-    is true when none failed and none was unreadable."""
-    # One order whatever order the files came in, or however they were split into runs.
-    entries = sorted(entries, key=lambda e: (str(e.get("file")), str(e.get("report"))))
-    done = [e for e in entries if e["status"] in ("passed", "failed")]
-
-    def total(key):
-        values = [e[key] for e in done if e.get(key) is not None]
-        return sum(values) if values else None
-
-    def worst(key):
-        values = [e[key] for e in done if e.get(key) is not None]
-        return max(values) if values else None
-
-    count = {s: sum(e["status"] == s for e in entries) for s in STATUSES}
-    totals = {"files": len(entries), "checked": count["passed"] + count["failed"],
-              "passed": count["passed"], "failed": count["failed"],
-              "skipped": count["skipped"], "errors": count["error"]}  # fmt: skip
-    totals |= {k: total(k) for k in SUMMARY_KEYS[:7]}
-    totals |= {k: worst(k) for k in SUMMARY_KEYS[7:]}
-    return {
-        "format": SUMMARY_FORMAT,
-        "files": entries,
-        "totals": totals,
-        "passed": count["failed"] == 0 and count["error"] == 0,
-    }
-
-
-def error_report(file: str, reason: str) -> dict:
-    from .report import FORMAT
-
-    return {
-        "format": FORMAT,
-        "source": {"file": str(Path(file).resolve()), "scene": None},  # as a read file's
-        "error": reason,
-        "summary": {"passed": False, "status": "error"},
-    }
 
 
 def run_task(task: Task) -> tuple[dict, float]:
@@ -274,48 +216,50 @@ def run(
     return state.reports
 
 
-def report_files(paths: list[str]) -> list[Path]:
+def report_files(paths: list[str]) -> list[tuple[Path, Path]]:
     """The JSON files given, and every JSON file under the folders given (recursively),
-    in a stable order."""
+    in a stable order; each with its folder tree (the folder given, or the file's own
+    folder), the only place its pictures may be taken from."""
     out = []
     for p in map(Path, paths):
         if p.is_dir():
-            out += sorted(q for q in p.rglob("*.json") if q.is_file())
+            out += [(q, p) for q in sorted(p.rglob("*.json")) if q.is_file()]
         else:
-            out.append(p)
+            out.append((p, p.parent))
     return out
 
 
 def merge(
     paths: list[str],
     out: str | os.PathLike | None = None,
-    each: Callable[[dict, str], None] | None = None,
+    each: Callable[[dict, str, Path, Path], None] | None = None,
 ) -> tuple[dict, list[Path]]:
     """The summary of per-file reports, as ``validate`` writes it for a multi-file run,
     and the reports read. Folders are searched for reports; summaries among the inputs
     (a former merge or a multi-file run's) are recognised by their format and skipped.
+    Every report is checked (``schema.check_report``) before anything is made of it.
     Report names are relative to ``out``'s folder where they lie under it. ``each`` is
-    called with every report and its name (the reports themselves are not kept)."""
+    called with every report, its name, its path and its folder tree (the reports
+    themselves are not kept)."""
     from .inputs import load_json
 
     entries, read = [], []
     base = Path(out).resolve().parent if out is not None else None
-    for path in report_files(paths):
+    for path, tree in report_files(paths):
         report = load_json(path, "report")
         kind = report.get("format", "") if isinstance(report, dict) else ""
-        if isinstance(kind, str) and kind.startswith("analytic-raycast-summary/"):
+        if isinstance(kind, str) and kind.startswith(SUMMARY_PREFIX):
             continue
-        if kind not in READS:
-            raise InputError(f"{path}: not an analytic-raycast report")
+        try:
+            check_report(report)
+        except ReportError as err:
+            raise InputError(f"{path}: not a usable analytic-raycast report: {err}") from None
         name = path.name
         if base is not None and base in path.resolve().parents:
             name = str(path.resolve().relative_to(base))
-        try:
-            entries.append(entry_from_report(report, name))
-        except (KeyError, TypeError, AttributeError) as err:
-            raise InputError(f"{path}: an incomplete analytic-raycast report ({err})") from None
+        entries.append(entry_from_report(report, name))
         if each is not None:
-            each(report, name)
+            each(report, name, path, tree)
         read.append(path)
     if not entries:
         raise InputError("no reports to merge among " + ", ".join(map(str, paths)))

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from .analytic.kinds import BOUNDS_MODES
-from .atomic import check_writable
+from .atomic import Claim, check_writable, stream_kind
 from .inputs import InputError
 from .overlays import CATEGORIES, DEFAULT_CATEGORIES, parse_categories
 from .tasks import COMPARE
@@ -56,8 +56,9 @@ def build_parser() -> Parser:
         help="camera object (default: the scene camera); auto: an orthographic view framing "
         "every visible object, for files without a camera (default 960 x 540)",
     )
-    v.add_argument("--resolution", nargs=2, type=_positive_int, metavar=("W", "H"))
-    v.add_argument("--stride", type=_positive_int, default=1, help="every k-th pixel")
+    v.add_argument("--resolution", nargs=2, type=_pixels, metavar=("W", "H"),
+                   help=f"pixels (Blender renders {MIN_SIDE} to {MAX_SIDE:,} a side)")  # fmt: skip
+    v.add_argument("--stride", type=_stride, default=1, help="every k-th pixel")
     v.add_argument("--rays", help="RAYS.json instead of camera rays")
     v.add_argument("--bounds", choices=BOUNDS_MODES, default="tight")
     v.add_argument(
@@ -140,6 +141,13 @@ def build_parser() -> Parser:
         "reports", nargs="+", metavar="REPORT.json|DIR", help="reports, or folders of them"
     )
     merge.add_argument("--out", required=True, help="SUMMARY.json")
+    merge.add_argument(
+        "--images",
+        metavar="DIR",
+        action="append",
+        help="a folder the reports' maps were written to (validate --images), from which "
+        "--html may take pictures besides each report's own folder (repeatable)",
+    )
     _view_options(merge)
     _exit_zero(merge)
     merge.set_defaults(run=run_merge)
@@ -169,7 +177,9 @@ def _write_views(args, cases: list[dict]) -> None:
     if args.html:
         from .html_report import write_html
 
-        write_html(args.html, cases)
+        _, missing = write_html(args.html, cases)
+        for line in missing:  # what a report named and the page does not show
+            print(f"{PROG}: {line}", file=sys.stderr)
 
 
 def _exit_zero(parser: Parser) -> None:
@@ -184,6 +194,27 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, not {value}")
+    return value
+
+
+MIN_SIDE, MAX_SIDE = 4, 65536  # Blender's render resolution, a side
+
+
+def _pixels(text: str) -> int:
+    value = _positive_int(text)
+    if not MIN_SIDE <= value <= MAX_SIDE:
+        raise argparse.ArgumentTypeError(
+            f"Blender renders {MIN_SIDE} to {MAX_SIDE:,} pixels a side, not {value:,}"
+        )
+    return value
+
+
+def _stride(text: str) -> int:
+    value = _positive_int(text)
+    if value > MAX_SIDE:
+        raise argparse.ArgumentTypeError(
+            f"must be at most {MAX_SIDE:,} (a frame's largest side), not {value:,}"
+        )
     return value
 
 
@@ -249,19 +280,19 @@ def run_cast(args) -> int:
         report["warnings"].append("nothing to check: the primitives file lists no objects")
     write_json(out, report)
     _warn(report)
-    print(_summary_line(report, out))
+    _say(_summary_line(report, out), out)
     return OK
 
 
 def run_validate(args) -> int:
-    from .batch import entry_from_report, plan, run, stderr_progress, summarise
+    from .batch import plan
     from .tasks import Options
 
     if args.jobs > 1 and args.inside_blender:
         raise InputError("--jobs needs the bpy module: run `python -m addon validate` for that")
-    if args.dask and args.inside_blender:
+    if args.dask is not None and args.inside_blender:
         raise InputError("--dask needs the command line's Python: run `python -m addon validate`")
-    if args.dask and args.jobs > 1:
+    if args.dask is not None and args.jobs > 1:
         raise InputError("--dask runs the files on the cluster's workers: leave out --jobs")
     if args.rays:
         from .inputs import read_rays
@@ -295,19 +326,30 @@ def run_validate(args) -> int:
     tasks, summary_path = plan(
         args.scenes, args.report, images, args.save, options, args.root, args.summary
     )
-    progress = None if args.quiet else stderr_progress
+    with Claim(summary_path or tasks[0].report, "summary" if summary_path else "report"):
+        return _validate_planned(args, tasks, summary_path)
+
+
+def _validate_planned(args, tasks: list, summary_path: str | None) -> int:
+    from .batch import run, stderr_progress
     from .findings import file_case
+    from .schema import entry_from_report, summarise
+
+    progress = None if args.quiet else stderr_progress
+
+    def case(report: dict, task, name: str) -> dict:
+        return file_case(report, name, task.report, (task.images,) if task.images else ())
 
     if summary_path is None:  # one scene, one report: a bad file is bad input
         report = _validate_one(args, tasks[0])
         _warn(report)
-        _write_views(args, [file_case(report, tasks[0].report)])
+        _write_views(args, [case(report, tasks[0], tasks[0].report)])
         if progress:
-            print(_summary_line(report, Path(tasks[0].report)))
+            _say(_summary_line(report, Path(tasks[0].report)), tasks[0].report)
         return _verdict(args, OK if report["summary"]["passed"] else DISAGREE)
     from .report import write_json
 
-    if args.dask:
+    if args.dask is not None:
         from .dask_run import run_on_dask
 
         reports = run_on_dask(tasks, args.dask, progress)
@@ -322,7 +364,7 @@ def run_validate(args) -> int:
         _warn(report)
         name = str(Path(task.report).relative_to(base))
         entries.append(entry_from_report(report, name))
-        cases.append(file_case(report, name))
+        cases.append(case(report, task, name))
     summary = summarise(entries)
     write_json(summary_path, summary, "summary")
     _write_views(args, cases)
@@ -340,7 +382,7 @@ def run_validate(args) -> int:
 
 def _validate_one(args, task) -> dict:
     """A single file's report, here or on the Dask cluster; InputError for a bad file."""
-    if not args.dask:
+    if args.dask is None:
         from .blender.validate import validate_file
 
         return validate_file(task)
@@ -371,28 +413,51 @@ def _warn(report: dict) -> None:
 
 
 def run_merge(args) -> int:
+    out = _output(args.out, [], "summary")
+    _check_views(args, [])
+    with Claim(out, "summary"):
+        return _merge_claimed(args, out)
+
+
+def _merge_claimed(args, out: Path) -> int:
     from .batch import merge
     from .findings import file_case
     from .report import write_json
 
-    out = _output(args.out, [], "summary")
-    _check_views(args, [])
     cases: list[dict] = []
+    images = tuple(args.images or ())
+    for folder in images:
+        if not Path(folder).is_dir():
+            raise InputError(f"--images {folder}: not a folder")
 
-    def keep(report: dict, name: str) -> None:  # what the views need, not whole reports
-        cases.append(file_case(report, name))
+    def keep(report: dict, name: str, path: Path, tree: Path) -> None:
+        cases.append(file_case(report, name, path, (tree, *images)))  # not whole reports
 
-    summary, read = merge(args.reports, out, keep if args.junit or args.html else None)
+    summary, read = merge(args.reports, out, keep)
     out = _output(args.out, read, "summary")  # a summary among the inputs may be replaced
     _check_views(args, read)
     write_json(out, summary, "summary")
     _write_views(args, cases)
+    for entry in summary["files"]:
+        if entry["status"] == "error":
+            print(f"{PROG}: {entry['report']}: {entry['reason']}", file=sys.stderr)
     t = summary["totals"]
     print(
         f"{t['files']} reports merged: {t['passed']} passed, {t['failed']} failed, "
-        f"{t['skipped']} with nothing to check, {t['errors']} unreadable; summary: {out}"
+        f"{t['skipped']} with nothing to check, {t['errors']} unreadable; summary: {out}",
+        file=_line_stream(out),
     )
     return _verdict(args, OK if summary["passed"] else (BAD_INPUT if t["errors"] else DISAGREE))
+
+
+def _line_stream(output: str | Path):
+    """Where a run's last line goes: standard output, unless its output went into a stream
+    (``-``, /dev/stdout, a pipe): then standard error, so the stream holds the output alone."""
+    return sys.stderr if stream_kind(output) is not None else sys.stdout
+
+
+def _say(line: str, output: str | Path) -> None:
+    print(line, file=_line_stream(output))
 
 
 def _summary_line(report: dict, out: Path) -> str:

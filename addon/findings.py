@@ -8,10 +8,11 @@ and ``merge`` of the same reports give the same files. Nothing here imports bpy.
 from __future__ import annotations
 
 import math
-from pathlib import PurePath
+import os
+from pathlib import Path, PurePath
 
-from .batch import SUMMARY_KEYS, entry_from_report
 from .inputs import InputError
+from .schema import ReportError, check_report, entry_from_report
 
 RAYS_SHOWN = 100  # disagreeing rays kept per file (the report lists up to 1,000)
 STATUS_ORDER = {"failed": 0, "error": 1, "passed": 2, "skipped": 3}  # failures first
@@ -45,7 +46,7 @@ def _badness(ray: dict) -> tuple[float, float]:
 
 def disagreeing(report: dict) -> list[dict]:
     """The report's listed disagreeing rays, worst first."""
-    bad = [r for r in report.get("rays", []) if r.get("status") == "disagree"]
+    bad = [r for r in report.get("rays") or [] if r.get("status") == "disagree"]
     return [ray_line(r) for r in sorted(bad, key=_badness, reverse=True)]
 
 
@@ -64,39 +65,36 @@ def describe(ray: dict) -> str:
     )
 
 
-def file_case(report: dict, report_name: str | None) -> dict:
+def file_case(
+    report: dict,
+    report_name: str | None,
+    report_path: str | os.PathLike | None = None,
+    trees: tuple[str | os.PathLike, ...] = (),
+) -> dict:
     """A file's case: its summary line (as in summary.json) and what the views need.
-    InputError (one line) for a report that does not hold what a report holds."""
+    ``report_path`` is where the report lies (its pictures' paths are relative to its
+    folder) and ``trees`` the folders its pictures may be taken from. InputError (one
+    line) for a report that does not hold what a report holds (``schema.check_report``)."""
     try:
-        return _case(report, report_name)
-    except (KeyError, TypeError, AttributeError, ValueError) as err:
-        raise InputError(f"{report_name}: not a usable analytic-raycast report "
-                         f"({type(err).__name__}: {str(err)[:80]})") from None  # fmt: skip
-
-
-def _number(value: object) -> bool:
-    return value is None or (
-        isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-    )
-
-
-def _case(report: dict, report_name: str | None) -> dict:
+        check_report(report)
+    except ReportError as err:
+        raise InputError(f"{report_name}: not a usable analytic-raycast report: {err}") from None
     case = entry_from_report(report, report_name)
-    bad = next((k for k in SUMMARY_KEYS if not _number(case.get(k))), None)
-    if bad is not None or not isinstance(case.get("file"), (str, type(None))):
-        raise ValueError(f"its {bad or 'file'} is {case.get(bad or 'file')!r}")
     rays = disagreeing(report) if case["status"] == "failed" else []
-    source = report.get("source", {})
+    source = report.get("source") or {}
+    objects = report.get("objects") or []
     case.update(
         seconds=(report.get("timings_s") or {}).get("total"),
         worst=rays[0] if rays else None,
         rays_shown=rays[:RAYS_SHOWN],
         disagreements_listed=len(rays),
-        warnings=[str(w) for w in report.get("warnings", [])],
+        warnings=list(report.get("warnings") or []),
         camera=_view(source.get("camera")),
         images=report.get("images"),
-        objects=len(report.get("objects", [])),
-        modelled=sum(o.get("params") is not None for o in report.get("objects", [])),
+        objects=len(objects),
+        modelled=sum(o.get("params") is not None for o in objects),
+        report_dir=str(Path(report_path).resolve().parent) if report_path else None,
+        trees=[str(Path(t).resolve()) for t in trees],
     )
     return case
 
@@ -108,7 +106,7 @@ def _view(camera: object) -> dict | None:
     out = {k: camera.get(k) for k in ("camera", "projection", "stride")}
     if isinstance(camera.get("resolution"), list):
         out["resolution"] = [int(v) for v in camera["resolution"]]
-    if isinstance(camera.get("auto"), dict) and _number(camera["auto"].get("ortho_scale")):
+    if isinstance(camera.get("auto"), dict) and camera["auto"].get("ortho_scale") is not None:
         out["auto"] = {"ortho_scale": camera["auto"]["ortho_scale"]}
     return out
 

@@ -10,17 +10,23 @@ chosen file's pictures and disagreeing rays. Nothing here imports bpy.
 
 from __future__ import annotations
 
+import base64
+import contextlib
+import hashlib
 import html
 import json
 import os
+import re
+import stat
 from importlib.resources import files
 from pathlib import Path, PurePath
+from urllib.parse import quote
 
 from . import __version__
 from .atomic import write_bytes
-from .batch import summarise
 from .findings import case_order
 from .report import jsonable
+from .schema import summarise
 
 # The pictures a file can have, in the order the page shows them.
 PICTURES = {
@@ -40,8 +46,8 @@ ENTRY_KEYS = (
 )  # fmt: skip
 ROW_KEYS = ENTRY_KEYS + ("seconds", "worst", "rays_shown", "disagreements_listed", "warnings",
                          "camera", "objects", "modelled")  # fmt: skip
-CSP = ("default-src 'none'; img-src 'self' file: data:; style-src 'unsafe-inline'; "
-       "script-src 'unsafe-inline'")  # fmt: skip
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+MAX_PICTURE_BYTES = 256 << 20  # a 16k x 16k map is about 100 MB
 
 
 def _picture_file(entry: object) -> str | None:
@@ -53,10 +59,46 @@ def _picture_file(entry: object) -> str | None:
     return None
 
 
-def place_pictures(case: dict, k: int, folder: Path) -> list[dict]:
+def vet_picture(path: str, case: dict) -> tuple[Path | None, str | None]:
+    """A picture a report names, if it may be shown: inside the report's folder tree
+    (``case["trees"]``, resolved with every symlink followed; a relative path taken from
+    the report's own folder, never the current one), a regular file and a PNG by its
+    signature. Else (None, why not): a path in a report is a request to read a file."""
+    trees = [Path(t) for t in case.get("trees") or ()]
+    base = case.get("report_dir")
+    try:
+        given = Path(path)
+        if not given.is_absolute():
+            if base is None:
+                return None, "a relative path with no report folder to take it from"
+            given = Path(base) / given
+        real = given.resolve(strict=True)
+        if not any(real == t or t in real.parents for t in trees):
+            return None, "outside the report's folder"
+        info = real.stat()
+        if not stat.S_ISREG(info.st_mode):
+            return None, "not a regular file"
+        if info.st_size > MAX_PICTURE_BYTES:
+            return None, f"larger than {MAX_PICTURE_BYTES >> 20} MB"
+        with open(real, "rb") as f:
+            if f.read(len(PNG_SIGNATURE)) != PNG_SIGNATURE:
+                return None, "not a PNG file"
+    except (OSError, ValueError, RuntimeError):  # gone, unreadable, a NUL in it, a loop
+        return None, "not found"
+    return real, None
+
+
+def link(rel: PurePath) -> str:
+    """A relative URL of a path inside the page's folder: each segment percent-encoded (a
+    file named "javascript:..." or holding # ? % stays a file), led by "./"."""
+    return "./" + "/".join(quote(part, safe="") for part in rel.parts)
+
+
+def place_pictures(case: dict, k: int, folder: Path, made: list[Path]) -> list[dict]:
     """The case's pictures for the page: those already in ``folder`` (the maps of
     ``validate --html`` without ``--images``) are used where they are, the others copied
-    to folder/pictures/<k>/. A picture that is gone is listed with its path, not shown."""
+    to folder/pictures/<k>/ (each copy appended to ``made``). A picture that may not be
+    shown (``vet_picture``) is listed with its path and why, not shown."""
     images = _dict(case.get("images"))
     maps = _dict(images.get("maps"))
     sources = {"snapshot": images.get("snapshot"), **maps}
@@ -66,19 +108,21 @@ def place_pictures(case: dict, k: int, folder: Path) -> list[dict]:
         if path is None:
             continue
         scale = {k: v for k, v in _dict(maps.get(key)).items() if k != "file"}
-        item = {"key": key, "title": title, "scale": scale, "src": None, "path": path}
-        try:
-            src = Path(path).resolve()
-            inside = folder in src.parents
-            data = None if inside or not src.is_file() else src.read_bytes()
-        except (OSError, ValueError):  # unreadable, or no path at all: not shown
-            inside, data = False, None
-        if inside and src.is_file():
-            item["src"] = src.relative_to(folder).as_posix()
-        elif data is not None:
-            rel = Path(PICTURE_FOLDER, str(k), f"{key}.png")
-            write_bytes(folder / rel, data, "picture")
-            item["src"] = rel.as_posix()
+        item = {"key": key, "title": title, "scale": scale, "src": None, "path": path,
+                "why": None}  # fmt: skip
+        real, why = vet_picture(path, case)
+        if real is not None and folder in real.parents:
+            item["src"] = link(real.relative_to(folder))
+        elif real is not None:
+            data = real.read_bytes()[: MAX_PICTURE_BYTES + 1]
+            if data.startswith(PNG_SIGNATURE) and len(data) <= MAX_PICTURE_BYTES:
+                rel = PurePath(PICTURE_FOLDER, str(k), f"{key}.png")
+                write_bytes(folder / rel, data, "picture")
+                made.append(folder / rel)
+                item["src"] = link(rel)
+            else:  # changed since it was looked at
+                why = "not a PNG file"
+        item["why"] = why
         out.append(item)
     return out
 
@@ -95,7 +139,7 @@ def shared_folder(paths: list[str]) -> str | None:
     return os.path.commonpath([str(PurePath(p).parent) for p in paths])
 
 
-def page_data(cases: list[dict], folder: Path) -> dict:
+def page_data(cases: list[dict], folder: Path, made: list[Path] | None = None) -> dict:
     """What the page's script draws: totals and one row per file (pictures placed), each
     file named by its path under the folder they share."""
     cases = case_order(cases)
@@ -106,10 +150,20 @@ def page_data(cases: list[dict], folder: Path) -> dict:
         row = {key: case.get(key) for key in ROW_KEYS}
         row["i"] = k
         row["name"] = os.path.relpath(row["file"], under) if under and row["file"] else row["file"]
-        row["pictures"] = place_pictures(case, k, folder)
+        row["pictures"] = place_pictures(case, k, folder, made if made is not None else [])
         rows.append(row)
     return {"version": __version__, "totals": summary["totals"], "passed": summary["passed"],
             "under": under, "files": rows}  # fmt: skip
+
+
+def not_shown(data: dict) -> list[str]:
+    """One line per picture a report names that the page does not show, and why."""
+    return [
+        f"{row['report'] or row['file']}: picture {p['key']} not shown: {p['path']!r} is {p['why']}"
+        for row in data["files"]
+        for p in row["pictures"]
+        if p["src"] is None
+    ]
 
 
 def _script_json(data: dict) -> str:
@@ -119,6 +173,22 @@ def _script_json(data: dict) -> str:
     return text.replace("<", "\\u003c").replace(">", "\\u003e").replace("&", "\\u0026")
 
 
+def _hash(text: str) -> str:
+    """A CSP source for an inline element of exactly this text."""
+    digest = hashlib.sha256(text.encode("utf-8")).digest()
+    return f"'sha256-{base64.b64encode(digest).decode()}'"
+
+
+def policy(page: str) -> str:
+    """The page's Content Security Policy: nothing from anywhere but its own folder's
+    pictures, and only its own style and script, by their hashes (no 'unsafe-inline':
+    nothing a report's text could become runs or styles the page)."""
+    style = re.search(r"<style>(.*?)</style>", page, re.S).group(1)
+    script = re.search(r"<script>(.*?)</script>", page, re.S).group(1)
+    return (f"default-src 'none'; img-src 'self' file:; style-src {_hash(style)}; "
+            f"script-src {_hash(script)}; base-uri 'none'; form-action 'none'")  # fmt: skip
+
+
 def render_page(data: dict) -> str:
     """index.html's text."""
     page = files(__package__).joinpath("html_report.html").read_text(encoding="utf-8")
@@ -126,16 +196,32 @@ def render_page(data: dict) -> str:
     title = (f"Analytic Raycast: {t['files']:,} files, {t['passed']:,} passed, "
              f"{t['failed']:,} failed")  # fmt: skip
     return (
-        page.replace("@CSP@", html.escape(CSP))
+        page.replace("@CSP@", html.escape(policy(page)))
         .replace("@TITLE@", html.escape(title))
         .replace("@DATA@", _script_json(data))
     )
 
 
-def write_html(folder: str | os.PathLike, cases: list[dict]) -> Path:
-    """Write folder/index.html (last, whole) and its pictures; returns the page's path."""
+def write_html(folder: str | os.PathLike, cases: list[dict]) -> tuple[Path, list[str]]:
+    """Write folder/index.html (last, whole) and its pictures; the page's path and a line
+    for each picture not shown. On a failure nothing of it is left: the pictures copied
+    and the folders made are removed again."""
     folder = Path(folder).resolve()
-    data = page_data(cases, folder)
-    page = folder / "index.html"
-    write_bytes(page, render_page(data).encode("utf-8"), "HTML report")
-    return page
+    missing = [p for p in (folder, *folder.parents) if not p.exists()]
+    made: list[Path] = []
+    try:
+        data = page_data(cases, folder, made)
+        page = folder / "index.html"
+        write_bytes(page, render_page(data).encode("utf-8"), "HTML report")
+    except BaseException:
+        for path in made:
+            path.unlink(missing_ok=True)
+        for path in sorted({p for m in made for p in m.parents if folder in p.parents},
+                           key=lambda p: len(p.parts), reverse=True):  # fmt: skip
+            with contextlib.suppress(OSError):
+                path.rmdir()  # only if empty: pictures/<k>/
+        for path in missing:  # innermost first
+            with contextlib.suppress(OSError):
+                path.rmdir()
+        raise
+    return page, not_shown(data)

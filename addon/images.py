@@ -129,6 +129,18 @@ def maps(trace: Trace, comparison: Comparison | None = None) -> tuple[dict, dict
     return arrays, scales
 
 
+# Every picture a file's images folder may hold (its maps and the overlay snapshot).
+PICTURE_FILES = ("normal", "depth", "object_id", "hit_mask", "surface_diff", "normal_diff")
+PICTURE_FILES += ("snapshot",)
+
+
+def clear_maps(folder: str | Path) -> None:
+    """Remove the pictures an earlier run left in a file's images folder: the new set
+    replaces them, and none that this run does not write stays beside its report."""
+    for key in PICTURE_FILES:
+        (Path(folder) / f"{key}.png").unlink(missing_ok=True)
+
+
 def write_maps(folder: str | Path, trace: Trace, comparison: Comparison | None) -> dict:
     """Write every map as FOLDER/<map>.png; returns the report's "images" entry."""
     folder = Path(folder)

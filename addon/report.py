@@ -20,9 +20,9 @@ from .analytic.tracer import trace as analytic_trace
 from .atomic import write_bytes
 from .compare import NO_HIT, STATUS, Comparison, by_object
 from .model import SceneObject
+from .schema import REPORT_FORMAT
 from .trade import trades
 
-FORMAT = "analytic-raycast-report/3"
 # Up to this many rays every ray is listed; beyond it the disagreements (at most
 # LIST_DISAGREEMENTS) and an evenly spread sample of SAMPLE rays.
 LIST_ALL, LIST_DISAGREEMENTS, SAMPLE = 1000, 1000, 100
@@ -277,7 +277,7 @@ def build_report(
         detail = analytic_trace(subset, trace.shapes, trace.bounds, True, codes=codes)
         pairs = [(int(i), k) for k, i in enumerate(listed)]
     report = {
-        "format": FORMAT,
+        "format": REPORT_FORMAT,
         "version": __version__,
         "blender": blender,
         "bounds": trace.bounds,

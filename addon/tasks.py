@@ -13,6 +13,18 @@ from dataclasses import dataclass
 COMPARE = ("bvh", "ray_cast", "none")
 
 
+# Bytes a camera ray takes at a run's peak, beyond the process itself, with some to spare:
+# measured on 0.5 and 2 million rays of a small scene (peak RSS), the analysis alone 122,
+# Blender's BVH answer 280 more, the maps 120 to 145 more.
+RAY_BYTES = {"analysis": 160, "bvh": 320, "ray_cast": 160, "none": 0, "images": 180}
+
+
+def bytes_per_ray(compare: str, images: bool) -> float:
+    """What one camera ray costs a run that compares with ``compare`` and writes maps or
+    not: the frame is refused before it starts if its rays would not fit."""
+    return RAY_BYTES["analysis"] + RAY_BYTES[compare] + (RAY_BYTES["images"] if images else 0)
+
+
 @dataclass(frozen=True)
 class Options:
     """How every file is validated (the same for all files of a run)."""

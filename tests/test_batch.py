@@ -53,7 +53,7 @@ def test_several_files_with_a_corrupt_and_a_missing_one(scenes, tmp_path):
     assert summary["totals"]["errors"] == 2 and not summary["passed"]
     for name in ("ortho", "persp"):
         report = load(out / f"{name}.json")
-        assert report["format"] == "analytic-raycast-report/3"
+        assert report["format"] == "analytic-raycast-report/4"
         assert report["summary"]["rays"] == 72 * 48
         assert report["parallel"] == (name == "ortho")
         # Many rays: a sample is listed, every object carries its statistics.

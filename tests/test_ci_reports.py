@@ -135,6 +135,7 @@ def test_merge_refuses_a_malformed_report_in_one_line_and_writes_nothing(batch, 
     out, _ = batch
     reports = tmp_path / "reports"
     shutil.copytree(out / "reports", reports)
+    shutil.copytree(out / "html", tmp_path / "html")  # its maps: beside, as the reports name them
     (reports / "summary.json").unlink()
     passed = reports / "shots/ortho.json"
     good = load(passed)
@@ -153,7 +154,8 @@ def test_merge_refuses_a_malformed_report_in_one_line_and_writes_nothing(batch, 
     good["images"]["maps"]["normal"]["file"] = str(tmp_path / "gone.png")
     good["images"]["maps"]["depth"]["file"] = "bad\u0000path.png"
     passed.write_text(json.dumps(good))
-    done = run_cli("merge", reports, "--out", tmp_path / "s.json", "--html", tmp_path / "h")
+    done = run_cli("merge", reports, "--out", tmp_path / "s.json", "--html", tmp_path / "h",
+                   "--images", tmp_path / "html")  # fmt: skip
     assert done.returncode == 2, done.stderr  # the unreadable file among them
     data = json.loads(re.search(r'<script id="data" type="application/json">(.*?)</script>',
                                 (tmp_path / "h/index.html").read_text()).group(1))  # fmt: skip
@@ -313,24 +315,30 @@ def test_merge_html_copies_the_pictures_and_shows_a_snapshot(batch, tmp_path):
     shutil.copytree(out / "html", maps)  # the maps, elsewhere than the page to come
     summary = load(reports / "summary.json")
     k, failed = next((k, e) for k, e in enumerate(summary["files"]) if e["status"] == "failed")
-    snapshot = tmp_path / "snap.png"
+    snapshot = maps / "snap.png"
+
+    def moved(original: Path, name: str) -> str:  # a picture's path, now under maps/
+        where = (original.parent / name).resolve()  # relative to the report's own folder
+        return str(maps / where.relative_to(out / "html"))
+
     for path in reports.rglob("*.json"):
         report = load(path)
+        original = out / "reports" / path.relative_to(reports)
         images = report.get("images") or {}
         for entry in images.get("maps", {}).values():
-            entry["file"] = entry["file"].replace(str(out / "html"), str(maps))
+            entry["file"] = moved(original, entry["file"])
         if images.get("snapshot"):  # validate's own snapshot, moved with the maps
-            images["snapshot"] = images["snapshot"].replace(str(out / "html"), str(maps))
+            images["snapshot"] = moved(original, images["snapshot"])
         if path == reports / failed["report"]:
             shutil.copy(report["images"]["maps"]["normal"]["file"], snapshot)
             report["images"]["snapshot"] = str(snapshot)
         path.write_text(json.dumps(report))
     html = tmp_path / "merged"
-    done = run_cli("merge", reports, "--out", reports / "summary.json", "--html", html)
+    done = run_cli("merge", reports, "--out", reports / "summary.json", "--html", html,
+                   "--images", maps)  # fmt: skip
     assert done.returncode == 2, done.stderr
     assert (html / f"pictures/{k}/snapshot.png").read_bytes() == snapshot.read_bytes()
-    shutil.rmtree(maps)  # the maps' own folder is gone: the copies remain
-    snapshot.unlink()
+    shutil.rmtree(maps)  # the maps' own folder is gone (the snapshot with it): copies remain
     dom = Dom(chromium.dump_dom(html / "index.html", f"file={k}"))
     assert dom.detail == k
     assert dom.pictures == dict.fromkeys(MAPS | {"snapshot"}, "1")

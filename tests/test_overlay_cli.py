@@ -61,7 +61,7 @@ def test_images_write_the_snapshot_from_the_camera_the_auto_view_or_the_side(tmp
         report = json.loads((tmp_path / "r.json").read_text())
         info = report["images"]["snapshot_info"]
         assert info["overlays"] == "gpu" and info["view"] == view
-        picture = read_png(report["images"]["snapshot"])[::-1]
+        picture = read_png(tmp_path / report["images"]["snapshot"])[::-1]
         assert picture.shape == (128, 192, 4) and info["size"] == [192, 128]
         assert set(info["legend"]) == {"gap", "normal_angle"}
         assert coloured(picture, info) > 20, args  # the overlays are drawn
@@ -98,7 +98,7 @@ def test_where_gpu_drawing_is_refused_the_baked_overlays_are_rendered(tmp_path, 
     assert not [d for d in (*bpy.data.objects, *bpy.data.meshes, *bpy.data.materials,
                             *bpy.data.collections) if d.get(TAG)]  # fmt: skip
     # The baked marks are in the picture: the normals' tubes in their heat colours.
-    assert coloured(read_png(report["images"]["snapshot"])[::-1], info) > 10
+    assert coloured(read_png(tmp_path / report["images"]["snapshot"])[::-1], info) > 10
 
 
 def coloured(picture: np.ndarray, info: dict) -> int:

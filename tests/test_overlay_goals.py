@@ -81,7 +81,7 @@ def test_the_snapshot_has_the_overlays_and_the_legend_of_the_reports_extremes(va
     tmp, report = validated
     images, summary = report["images"], report["summary"]
     info = images["snapshot_info"]
-    assert images["snapshot"] == str(tmp / "images" / "mixed" / "snapshot.png")
+    assert images["snapshot"] == "images/mixed/snapshot.png"  # from the report's folder
     assert info["overlays"] == "gpu" and info["view"] == "camera" and info["size"] == [*SIZE]
     legend = report["overlays"]["legend"]
     assert report["overlays"]["categories"] == ["hits", "normals", "disagreements", "heat"]
@@ -96,7 +96,7 @@ def test_the_snapshot_has_the_overlays_and_the_legend_of_the_reports_extremes(va
     assert legend["normal_angle"]["min"] == min(angles)
     assert legend["gap"]["units"] == "scene units" and legend["normal_angle"]["units"] == "deg"
     # The snapshot shows both ramps where it says, blue (min) to red (max).
-    picture = read_png(images["snapshot"])[::-1]
+    picture = read_png(tmp / images["snapshot"])[::-1]
     assert picture.shape == (SIZE[1], SIZE[0], 4)
     for measure in ("gap", "normal_angle"):
         shown = info["legend"][measure]

@@ -83,7 +83,7 @@ def test_merge_refuses_an_incomplete_report_in_one_line(tmp_path):
 
     write_json(tmp_path / "bad.json", {"format": "analytic-raycast-report/2", "source": {}})
     done = run_cli("merge", tmp_path, "--out", tmp_path / "summary.json")
-    assert done.returncode == 2 and "incomplete analytic-raycast report" in done.stderr
+    assert done.returncode == 2 and "not a usable analytic-raycast report" in done.stderr
     assert len(done.stderr.strip().splitlines()) == 1 and not (tmp_path / "summary.json").exists()
 
 

@@ -299,7 +299,9 @@ def make_rays(
         raise ValueError(problem)
     o_cm = o.reshape(3, 1) if o.ndim == 1 else np.ascontiguousarray(o.T)
     g_cm = g.reshape(3, 1) if g.ndim == 1 else np.ascontiguousarray(g.T)
-    d_cm = unit_rows(g_cm.T).T.copy()
+    d_cm = np.empty_like(g_cm)
+    for part in chunks(g_cm.shape[1]):  # a chunk at a time: no temporaries of every ray
+        d_cm[:, part] = unit_rows(g_cm[:, part].T).T
     full = None
     if d_cm.shape[1] == 1 or np.all(d_cm == d_cm[:, :1]):  # exactly parallel: exact tests
         w = d_cm[:, 0].copy()
@@ -309,6 +311,37 @@ def make_rays(
         if g_cm.shape[1] > 1 and np.all(g_cm == g_cm[:, :1]):
             g_cm = g_cm[:, :1]
     return Rays(o_cm, d_cm, g_cm, full, shape, stride, grid)
+
+
+def window_pixels(start: int, stop: int, stride: int) -> range:
+    """The pixels of [start, stop) a frame casts at ``stride``: the multiples of it (so that
+    a render border keeps the whole frame's grid)."""
+    return range(-(-start // stride) * stride, stop, stride)
+
+
+def stride_that_fits(rows: tuple[int, int], cols: tuple[int, int], stride: int,
+                     bytes_per_ray: float, budget: float) -> int | None:  # fmt: skip
+    """The smallest stride, from ``stride`` on, at which the rays of the window rows x cols
+    surely fit in ``budget`` bytes at ``bytes_per_ray``; None if not even one ray does.
+
+    A side of n pixels casts at most ceil(n / k) at stride k (exactly that from a window
+    at 0), a count that never grows with k, so a bisection finds it, thin frames too."""
+
+    def fits(k: int) -> bool:
+        most = -(-(rows[1] - rows[0]) // k) * -(-(cols[1] - cols[0]) // k)
+        return most * bytes_per_ray <= budget
+
+    top = max(rows[1], cols[1], stride)  # one ray a side at most
+    if not fits(top):
+        return None
+    low, high = stride, top
+    while low < high:
+        mid = (low + high) // 2
+        if fits(mid):
+            high = mid
+        else:
+            low = mid + 1
+    return low
 
 
 def grid_rays(grid: Grid) -> Rays:

@@ -15,6 +15,7 @@ from mathutils import Quaternion
 
 from ..analytic.rays import Grid, Rays, grid_rays
 from ..inputs import InputError
+from .camera import BYTES_PER_RAY, check_memory
 from .recognise import NOT_GEOMETRY, matrix_array
 from .tags import ours
 
@@ -88,12 +89,14 @@ def auto_rays(
     view_layer: bpy.types.ViewLayer,
     stride: int = 1,
     size: tuple[int, int] | None = None,
+    cost: float = BYTES_PER_RAY,
 ) -> tuple[Rays, dict]:
     """The auto view's rays (every ``stride``-th pixel, row 0 at the top) and what the
     report says of the view (``source.camera``)."""
     if stride < 1:
         raise InputError(f"stride must be at least 1, not {stride}")
     width, height = size or AUTO_SIZE
+    check_memory((0, height), (0, width), stride, (width, height), cost)
     rotation = np.array([list(r) for r in Quaternion(DEFAULT_VIEW).normalized().to_matrix()])
     points = visible_corners(scene, view_layer)
     view = frame_points(points, rotation, (width, height))

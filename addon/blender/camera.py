@@ -5,27 +5,34 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..analytic.rays import Grid, Rays, grid_rays, make_rays
-from ..inputs import InputError
+from ..analytic.rays import Grid, Rays, grid_rays, make_rays, stride_that_fits, window_pixels
+from ..inputs import InputError, available_memory
 from .recognise import matrix_array
 
 # The object property (an add-on PropertyGroup, stored with the file) marking ray sources.
 SOURCE_GROUP, SOURCE_FLAG = "analytic_raycast", "ray_source"
-# What one ray costs in memory through the analysis (rays and their near-plane origins,
-# depth buffer, hits, normals).
-BYTES_PER_RAY = 330
+# What one ray costs in memory through the analysis alone (rays and their near-plane
+# origins, depth buffer, hits, normals: 122 bytes measured at peak), with some to spare.
+BYTES_PER_RAY = 160
+USABLE = 0.8  # of the memory free, for one run
 
 
-def available_memory() -> int:
-    """Bytes this machine can still give (MemAvailable), or 8 GB if it does not say."""
-    try:
-        with open("/proc/meminfo") as f:
-            for line in f:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return 8 * 2**30
+def check_memory(rows: tuple[int, int], cols: tuple[int, int], stride: int,
+                 size: tuple[int, int], cost: float = BYTES_PER_RAY) -> None:  # fmt: skip
+    """InputError, before anything is allocated, when the window's rays at ``stride`` would
+    take more memory than is free (``cost`` bytes a ray, as ``tasks.bytes_per_ray`` says
+    of the run asked for), naming the stride that fits."""
+    n = len(window_pixels(*rows, stride)) * len(window_pixels(*cols, stride))
+    free = available_memory()
+    if n * cost <= USABLE * free:
+        return
+    need = stride_that_fits(rows, cols, stride, cost, USABLE * free)
+    advice = f"use a stride of {need} or more" if need else "not even one ray fits"
+    raise InputError(
+        f"{size[0]:,} x {size[1]:,} pixels at stride {stride} is {n:,} rays, about "
+        f"{n * cost / 2**30:,.1f} GB with what was asked for, and {free / 2**30:,.1f} GB are "
+        f"free: {advice}"
+    )
 
 
 def render_size(scene: bpy.types.Scene) -> tuple[int, int]:
@@ -99,6 +106,7 @@ def camera_rays(
     camera: bpy.types.Object | None = None,
     stride: int = 1,
     size: tuple[int, int] | None = None,
+    cost: float = BYTES_PER_RAY,
 ) -> Rays:
     """A ray through the centre of every ``stride``-th pixel of the frame, row 0 at the top.
 
@@ -124,16 +132,8 @@ def camera_rays(
     border = border_window(scene, (width, height))
     x0, x1, y0, y1 = (0, width, 0, height) if border is None else (*border["x"], *border["y"])
     top = height - y1  # the border's first row, counted from the top
-    first = (-(-top // stride) * stride, -(-x0 // stride) * stride)  # multiples of stride
-    rows, cols = range(first[0], height - y0, stride), range(first[1], x1, stride)
-    n, free = len(cols) * len(rows), available_memory()
-    if n * BYTES_PER_RAY > 0.8 * free:  # refused before anything is allocated
-        need = int(np.ceil(np.sqrt(n * BYTES_PER_RAY / (0.8 * free)) * stride))
-        raise InputError(
-            f"{width:,} x {height:,} pixels at stride {stride} is {n:,} rays, about "
-            f"{n * BYTES_PER_RAY / 2**30:,.0f} GB, and {free / 2**30:,.0f} GB are free: "
-            f"use a stride of {need} or more"
-        )
+    check_memory((top, height - y0), (x0, x1), stride, (width, height), cost)
+    rows, cols = window_pixels(top, height - y0, stride), window_pixels(x0, x1, stride)
     if len(cols) == 0 or len(rows) == 0:
         what = "its render border holds" if border else "it renders"
         raise InputError(f"camera {camera.name!r}: {what} no pixels ({width} x {height})")

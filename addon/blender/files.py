@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import shutil
+import stat
 import sys
 import tempfile
 from contextlib import contextmanager
@@ -10,6 +12,7 @@ from pathlib import Path
 
 import bpy
 
+from ..atomic import stream_kind, umask
 from ..inputs import InputError
 
 # A .blend starts with "BLENDER", or is gzip- or zstd-compressed.
@@ -68,15 +71,29 @@ def open_blend(path: str | os.PathLike) -> Path:
 
 
 def save_copy(path: str | os.PathLike) -> None:
-    """Write the current file to a new path, leaving the open file's own path alone."""
+    """Write the current file to a new path, leaving the open file's own path alone.
+
+    Blender saves into a folder of its own beside the target, then the copy is renamed
+    into place: Blender never overwrites a file there, so it leaves no backup (.blend1)
+    of one, and a run that dies leaves only that hidden folder, not a file beside the
+    output."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp.blend")
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(dir=path.parent, prefix=f".{path.name}.", suffix=".saving"))
         with quiet():
-            bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, compress=False)
-        os.replace(tmp, path)
+            bpy.ops.wm.save_as_mainfile(filepath=str(tmp / path.name), copy=True, compress=False)
+        if stream_kind(path) is not None:  # a device or a pipe: written into, not replaced
+            with open(tmp / path.name, "rb") as src, open(path, "wb") as dst:
+                shutil.copyfileobj(src, dst)
+            return
+        mode = stat.S_IMODE(path.stat().st_mode) if path.is_file() else 0o666 & ~umask()
+        os.chmod(tmp / path.name, mode)
+        os.replace(tmp / path.name, path)
     except (OSError, RuntimeError) as err:  # Blender's "Cannot open file ... for writing"
-        tmp.unlink(missing_ok=True)
         why = err.strerror if isinstance(err, OSError) and err.strerror else str(err).strip()
         raise InputError(f"cannot save {path}: {why.splitlines()[-1] if why else err}") from None
+    finally:
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)

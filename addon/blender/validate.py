@@ -2,17 +2,19 @@
 
 from __future__ import annotations
 
+import os
 from contextlib import nullcontext
 from pathlib import Path
 
 import bpy
 
 from ..analytic.rays import Rays
-from ..images import write_maps
+from ..atomic import stream_kind
+from ..images import clear_maps, write_maps
 from ..inputs import InputError, read_rays
 from ..overlays import Overlay, build_overlay, snapshot_every
 from ..report import build_report, write_json
-from ..tasks import Task
+from ..tasks import Task, bytes_per_ray
 from .analyse import analyse_scene
 from .auto_view import AUTO, auto_rays
 from .bake import bake
@@ -55,15 +57,17 @@ def validate_file(task: Task) -> dict:
     opts = task.options
     path = open_blend(task.file)
     notes, view = [], None
+    cost = bytes_per_ray(opts.compare, bool(task.images))
     try:
         scene = find_scene(opts.scene)
         if opts.rays:
             rays = read_rays(opts.rays)
         elif opts.camera == AUTO and not _is_camera(bpy.data.objects.get(AUTO)):
-            rays, view = auto_rays(scene, bpy.context.view_layer, opts.stride, opts.resolution)
+            rays, view = auto_rays(scene, bpy.context.view_layer, opts.stride, opts.resolution,
+                                   cost)  # fmt: skip
         else:
             camera = find_camera(scene, opts.camera)
-            rays = camera_rays(scene, camera, opts.stride, opts.resolution)
+            rays = camera_rays(scene, camera, opts.stride, opts.resolution, cost)
             if opts.camera == AUTO:
                 notes.append(f"--camera auto: the file's camera named {AUTO!r} is used, "
                              "not an automatic view")  # fmt: skip
@@ -92,17 +96,61 @@ def validate_file(task: Task) -> dict:
         every = snapshot_every(rays.stride) if rays.grid is not None else 1
         overlay = build_overlay(analysis.trace, analysis.comparison, every=every)
         report["overlays"] = overlay.info(opts.overlays) | {"every": every}
-    if task.images:
-        report["images"] = write_maps(task.images, analysis.trace, analysis.comparison)
-        shot = overlay_snapshot(scene, overlay, rays, None if view else camera, task, report)
-        report["images"] |= shot
-    if task.save:
-        bake(scene, overlay, opts.overlays)
-        save_copy(task.save)
-        report["saved"] = task.save
-    if task.report:
-        write_json(task.report, report)
+    # The file's outputs as one set: the report last, the mark that the set is whole. Maps
+    # of an earlier run that this one does not replace go first; if the set cannot be
+    # finished, what was written of it goes too.
+    written: list[Path] = []
+    try:
+        if task.images:
+            clear_maps(task.images)
+            report["images"] = write_maps(task.images, analysis.trace, analysis.comparison)
+            written += [Path(m["file"]) for m in report["images"]["maps"].values()]
+            shot = overlay_snapshot(scene, overlay, rays, None if view else camera, task, report)
+            written += [Path(shot["snapshot"])] if shot["snapshot"] else []
+            report["images"] |= shot
+            report["images"] = relative_pictures(report["images"], task.report)
+        if task.save:
+            bake(scene, overlay, opts.overlays)
+            save_copy(task.save)
+            written.append(Path(task.save))
+            report["saved"] = task.save
+        if task.report:
+            write_json(task.report, report)
+    except BaseException:
+        for path in written:
+            path.unlink(missing_ok=True)
+        raise
     return report
+
+
+SNAPSHOT_SIDE = 4096  # the snapshot's longer side at most (4K UHD's 3840 stays whole)
+
+
+def snapshot_size(width: int, height: int) -> tuple[int, int]:
+    """The snapshot's pixels: the frame's, scaled down to SNAPSHOT_SIDE on its longer side
+    (a 65,536-pixel frame is no picture to render, draw on, or look at), and at least the
+    4 a side Blender renders."""
+    scale = min(1.0, SNAPSHOT_SIDE / max(width, height))
+    return max(4, round(width * scale)), max(4, round(height * scale))
+
+
+def relative_pictures(images: dict, report: str | None) -> dict:
+    """The report's picture paths relative to the report's own folder, where a reader
+    (merge) looks for them, whatever folder the run was started in; absolute without a
+    report file (or when it is standard output)."""
+    if not report or stream_kind(report) is not None:
+        base = None
+    else:
+        base = Path(report).resolve().parent
+
+    def rel(path: str) -> str:
+        full = Path(path).resolve()
+        return os.path.relpath(full, base) if base is not None else str(full)
+
+    out = dict(images, maps={k: dict(m, file=rel(m["file"])) for k, m in images["maps"].items()})
+    if out.get("snapshot"):
+        out["snapshot"] = rel(out["snapshot"])
+    return out
 
 
 def overlay_snapshot(
@@ -118,7 +166,7 @@ def overlay_snapshot(
     the report's ``images`` entries for it. A Blender that refuses headless gpu drawing gets
     the baked overlays rendered instead, and a warning says so."""
     opts, grid = task.options, rays.grid
-    size = (grid.width, grid.height)
+    size = snapshot_size(grid.width, grid.height)
     path = str(Path(task.images) / "snapshot.png")
     if opts.snapshot_view == "side":
         frame = side_view(scene, rays.directions[0] if rays.parallel else
@@ -130,7 +178,12 @@ def overlay_snapshot(
     else:
         place = nullcontext(camera)
     with place as cam:
-        info = snapshot(scene, overlay, path, cam, size, categories=opts.overlays)
+        try:
+            info = snapshot(scene, overlay, path, cam, size, categories=opts.overlays)
+        except RuntimeError as err:  # Blender's own ("Failed to allocate GPU buffers")
+            why = " ".join(str(err).split()) or type(err).__name__
+            report["warnings"].append(f"snapshot: not rendered at {size[0]} x {size[1]}: {why}")
+            return {"snapshot": None, "snapshot_info": {"size": list(size), "error": why}}
     if info["overlays"] != "gpu":
         report["warnings"].append(
             "snapshot: this Blender refused headless gpu drawing, so the baked overlays were "
