@@ -93,8 +93,9 @@ def check_writable(path: str | os.PathLike, what: str = "output") -> Path:
             longest = 255
         for name in path.parts[len(parent.parts) :]:  # the folders to make, and the file
             if len(os.fsencode(name)) > longest:
-                raise InputError(f"cannot write {what} {path}: a name in it is longer than "
-                                 f"{longest} bytes")  # fmt: skip
+                raise InputError(
+                    f"cannot write {what} {path}: a name in it is longer than {longest} bytes"
+                )
         if not os.access(parent, os.W_OK | os.X_OK):
             raise InputError(f"cannot write {what} {path}: permission denied in {parent}")
         fd, probe = tempfile.mkstemp(dir=parent, prefix=".analytic-raycast-", suffix=".probe")

@@ -176,8 +176,11 @@ class Progress:
 
 def crashed(file: str) -> dict:
     """The report of a file whose worker died on it."""
-    return error_report(file, f"Blender crashed on {file} (its process died while the file "
-                              "was opened, analysed or rendered)")  # fmt: skip
+    return error_report(
+        file,
+        f"Blender crashed on {file} (its process died while the file "
+        "was opened, analysed or rendered)",
+    )
 
 
 def run(
@@ -196,8 +199,9 @@ def run(
     jobs = max(jobs, 1)
     pending = list(range(len(tasks)))
     while pending:  # a worker that dies takes its file with it; the others go on
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn"),
-                                 initializer=own_process) as pool:  # fmt: skip
+        with ProcessPoolExecutor(
+            max_workers=jobs, mp_context=get_context("spawn"), initializer=own_process
+        ) as pool:
             futures = {i: pool.submit(run_task, tasks[i]) for i in pending}
             pending = []
             for i, future in futures.items():
@@ -207,8 +211,9 @@ def run(
                     pending.append(i)
         if pending:  # run the survivors of a crash one by one to find the culprit
             i = pending.pop(0)
-            with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn"),
-                                     initializer=own_process) as pool:  # fmt: skip
+            with ProcessPoolExecutor(
+                max_workers=1, mp_context=get_context("spawn"), initializer=own_process
+            ) as pool:
                 try:
                     finished(i, *pool.submit(run_task, tasks[i]).result())
                 except BrokenProcessPool:

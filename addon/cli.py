@@ -56,8 +56,13 @@ def build_parser() -> Parser:
         help="camera object (default: the scene camera); auto: an orthographic view framing "
         "every visible object, for files without a camera (default 960 x 540)",
     )
-    v.add_argument("--resolution", nargs=2, type=_pixels, metavar=("W", "H"),
-                   help=f"pixels (Blender renders {MIN_SIDE} to {MAX_SIDE:,} a side)")  # fmt: skip
+    v.add_argument(
+        "--resolution",
+        nargs=2,
+        type=_pixels,
+        metavar=("W", "H"),
+        help=f"pixels (Blender renders {MIN_SIDE} to {MAX_SIDE:,} a side)",
+    )
     v.add_argument("--stride", type=_stride, default=1, help="every k-th pixel")
     v.add_argument("--rays", help="RAYS.json instead of camera rays")
     v.add_argument("--bounds", choices=BOUNDS_MODES, default="tight")
@@ -106,8 +111,11 @@ def build_parser() -> Parser:
         help="the mesh trade: each object's resolution for face normals within Y degrees",
     )
     v.add_argument("--report", required=True, help="OUT.json, or a folder for several scenes")
-    v.add_argument("--images", metavar="DIR", help="PNG maps per scene and its overlay "
-                   "snapshot: DIR/<scene>/*.png")  # fmt: skip
+    v.add_argument(
+        "--images",
+        metavar="DIR",
+        help="PNG maps per scene and its overlay snapshot: DIR/<scene>/*.png",
+    )
     _view_options(v)
     v.add_argument("--save", metavar="OUT.blend|DIR", help="a copy with baked overlays")
     v.add_argument(
@@ -118,9 +126,12 @@ def build_parser() -> Parser:
         help="what --save bakes and the snapshot shows, comma-separated from "
         f"{', '.join(CATEGORIES)}, or all (default: {','.join(DEFAULT_CATEGORIES)})",
     )
-    v.add_argument("--snapshot-view", choices=("camera", "side"), default="camera",
-                   help="the snapshot's view: the rays' camera, or a side view framing the "
-                   "scene")  # fmt: skip
+    v.add_argument(
+        "--snapshot-view",
+        choices=("camera", "side"),
+        default="camera",
+        help="the snapshot's view: the rays' camera, or a side view framing the scene",
+    )
     v.add_argument(
         "--root",
         metavar="PATH",
@@ -129,10 +140,17 @@ def build_parser() -> Parser:
     )
     v.add_argument("--jobs", type=_positive_int, default=1, help="worker processes")
     v.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    v.add_argument("--summary", metavar="NAME.json", help="the summary's name in the report "
-                   "folder (default summary.json): one per task of a farm")  # fmt: skip
-    v.add_argument("--dask", metavar="ADDRESS", help="run the files on a Dask cluster, given "
-                   "its scheduler's address (tcp://host:8786)")  # fmt: skip
+    v.add_argument(
+        "--summary",
+        metavar="NAME.json",
+        help="the summary's name in the report "
+        "folder (default summary.json): one per task of a farm",
+    )
+    v.add_argument(
+        "--dask",
+        metavar="ADDRESS",
+        help="run the files on a Dask cluster, given its scheduler's address (tcp://host:8786)",
+    )
     _exit_zero(v)
     v.set_defaults(run=run_validate)
 
@@ -183,8 +201,11 @@ def _write_views(args, cases: list[dict]) -> None:
 
 
 def _exit_zero(parser: Parser) -> None:
-    parser.add_argument("--exit-zero", action="store_true", help="exit 0 once the reports "
-                        "are written (for farms: the verdicts are in them)")  # fmt: skip
+    parser.add_argument(
+        "--exit-zero",
+        action="store_true",
+        help="exit 0 once the reports are written (for farms: the verdicts are in them)",
+    )
 
 
 def _positive_int(text: str) -> int:

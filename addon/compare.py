@@ -145,8 +145,9 @@ def shell_depth(trace: Trace, tol: Tolerance) -> np.ndarray | None:
     return nearest_depth(trace.rays, _offset(trace, tol.shrink, True), trace.bounds)
 
 
-def _first_must(trace: Trace, tol: Tolerance, other_t: np.ndarray,
-                shells: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def _first_must(
+    trace: Trace, tol: Tolerance, other_t: np.ndarray, shells: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
     """Per ray, by when it must have met some mesh (inf: no such point) and which object;
     inf for a ray whose other hit (at ``other_t``) comes before any such point can.
 
@@ -214,8 +215,9 @@ def _errors(shape, p: np.ndarray, n: np.ndarray, allowed: np.ndarray):
     many = np.flatnonzero(~one)  # at a rim or an edge: the least angle over the near parts
     if len(many):
         parts = normals.shape[1]
-        each = _angle(normals[many].reshape(-1, 3), np.repeat(n[many], parts, axis=0),
-                      shape.two_sided).reshape(-1, parts)  # fmt: skip
+        each = _angle(
+            normals[many].reshape(-1, 3), np.repeat(n[many], parts, axis=0), shape.two_sided
+        ).reshape(-1, parts)
         angle[many] = np.where(near[many], each, np.inf).min(axis=1)
     return dist[np.arange(k), nearest], angle
 
@@ -272,8 +274,17 @@ def loose_objects(trace: Trace, tol: Tolerance) -> np.ndarray:
     return tol.slack > LOOSE_POINTS * radius
 
 
-def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, exact_normals, n_b,
-                         norm_err: np.ndarray, allowed_n: np.ndarray) -> np.ndarray:  # fmt: skip
+def _judge_at_exact_hits(
+    trace: Trace,
+    tol: Tolerance,
+    rows,
+    x,
+    p_a,
+    exact_normals,
+    n_b,
+    norm_err: np.ndarray,
+    allowed_n: np.ndarray,
+) -> np.ndarray:
     """Normals judged again at the exact hit on the same object (``p_a``, a point of its
     surface within ``gap`` of the face hit, which allowed_n allows for; ``exact_normals(k)``
     gives the normals there of the rows k) where the
@@ -314,8 +325,9 @@ def _judge_at_exact_hits(trace: Trace, tol: Tolerance, rows, x, p_a, exact_norma
     return flipped
 
 
-def compare(trace: Trace, other: OtherHits, tol: Tolerance,
-            shells: np.ndarray | bool = True) -> Comparison:  # fmt: skip
+def compare(
+    trace: Trace, other: OtherHits, tol: Tolerance, shells: np.ndarray | bool = True
+) -> Comparison:
     """Classify every ray's other answer against the analytic hits (all rays at once).
 
     ``shells``: ``shell_depth(trace, tol)`` if the caller has it (True: worked out here)."""
@@ -369,8 +381,9 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance,
     p_a = np.empty((len(rows), 3))
     p_a[same] = trace.hit_point[near[same]]
     ok = np.isfinite(t_x[rest])
-    p_a[rest[ok]], n_rest = points_and_normals(packed, rays, rows[rest[ok]], t_rest[ok],
-                                               x[rest[ok]], part_rest[ok])  # fmt: skip
+    p_a[rest[ok]], n_rest = points_and_normals(
+        packed, rays, rows[rest[ok]], t_rest[ok], x[rest[ok]], part_rest[ok]
+    )
     # Where each row's exact normal is, gathered only for the rows that need it: a hit of
     # the trace (>= 0) or a row -1 - k of n_rest.
     src = np.where(same, near, -1)
@@ -399,11 +412,15 @@ def compare(trace: Trace, other: OtherHits, tol: Tolerance,
             surf, angle = _errors(trace.shapes[j], p_b[sel], n_b[sel], allowed_s[rows[sel]])
             surf_err[rows[sel]], norm_err[rows[sel]] = surf, angle
 
-        items = [(j, sel[k : k + JUDGE_CHUNK]) for j, sel in by_object(x, len(trace.shapes))
-                 for k in range(0, len(sel), JUDGE_CHUNK)]  # fmt: skip
+        items = [
+            (j, sel[k : k + JUDGE_CHUNK])
+            for j, sel in by_object(x, len(trace.shapes))
+            for k in range(0, len(sel), JUDGE_CHUNK)
+        ]
         workers.each(judge, items, 1 if len(rows) < JUDGE_CHUNK else None)
-        flipped[rows] = _judge_at_exact_hits(trace, tol, rows, x, p_a, exact_normals, n_b, norm_err,
-                                             allowed_n)  # fmt: skip
+        flipped[rows] = _judge_at_exact_hits(
+            trace, tol, rows, x, p_a, exact_normals, n_b, norm_err, allowed_n
+        )
         for code, bad in (
             (FLIPPED, flipped[rows]),
             (OFF_SURFACE, surf_err[rows] > allowed_s[rows]),

@@ -72,9 +72,13 @@ def absolute(task: Task) -> Task:
 
     options = dataclasses.replace(task.options, rays=here(task.options.rays))
     return dataclasses.replace(
-        task, file=here(task.file), report=here(task.report), images=here(task.images),
-        save=here(task.save), options=options,
-    )  # fmt: skip
+        task,
+        file=here(task.file),
+        report=here(task.report),
+        images=here(task.images),
+        save=here(task.save),
+        options=options,
+    )
 
 
 def run_on_dask(

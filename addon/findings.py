@@ -141,5 +141,7 @@ def failure_message(case: dict) -> str:
 
 
 def skipped_message(case: dict) -> str:
-    return next((w for w in case.get("warnings", []) if w.startswith("nothing to check")),
-                "nothing to check")  # fmt: skip
+    return next(
+        (w for w in case.get("warnings", []) if w.startswith("nothing to check")),
+        "nothing to check",
+    )

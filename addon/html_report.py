@@ -40,12 +40,31 @@ PICTURES = {
 }
 PICTURE_FOLDER = "pictures"
 ENTRY_KEYS = (
-    "file", "scene", "report", "status", "reason", "rays", "hits", "ray_cast_hits",
-    "disagreements", "silhouette", "occluded", "flipped", "max_surface_error",
+    "file",
+    "scene",
+    "report",
+    "status",
+    "reason",
+    "rays",
+    "hits",
+    "ray_cast_hits",
+    "disagreements",
+    "silhouette",
+    "occluded",
+    "flipped",
+    "max_surface_error",
     "max_normal_error_deg",
-)  # fmt: skip
-ROW_KEYS = ENTRY_KEYS + ("seconds", "worst", "rays_shown", "disagreements_listed", "warnings",
-                         "camera", "objects", "modelled")  # fmt: skip
+)
+ROW_KEYS = ENTRY_KEYS + (
+    "seconds",
+    "worst",
+    "rays_shown",
+    "disagreements_listed",
+    "warnings",
+    "camera",
+    "objects",
+    "modelled",
+)
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 MAX_PICTURE_BYTES = 256 << 20  # a 16k x 16k map is about 100 MB
 
@@ -108,8 +127,7 @@ def place_pictures(case: dict, k: int, folder: Path, made: list[Path]) -> list[d
         if path is None:
             continue
         scale = {k: v for k, v in _dict(maps.get(key)).items() if k != "file"}
-        item = {"key": key, "title": title, "scale": scale, "src": None, "path": path,
-                "why": None}  # fmt: skip
+        item = {"key": key, "title": title, "scale": scale, "src": None, "path": path, "why": None}
         real, why = vet_picture(path, case)
         if real is not None and folder in real.parents:
             item["src"] = link(real.relative_to(folder))
@@ -152,8 +170,13 @@ def page_data(cases: list[dict], folder: Path, made: list[Path] | None = None) -
         row["name"] = os.path.relpath(row["file"], under) if under and row["file"] else row["file"]
         row["pictures"] = place_pictures(case, k, folder, made if made is not None else [])
         rows.append(row)
-    return {"version": __version__, "totals": summary["totals"], "passed": summary["passed"],
-            "under": under, "files": rows}  # fmt: skip
+    return {
+        "version": __version__,
+        "totals": summary["totals"],
+        "passed": summary["passed"],
+        "under": under,
+        "files": rows,
+    }
 
 
 def not_shown(data: dict) -> list[str]:
@@ -185,16 +208,19 @@ def policy(page: str) -> str:
     nothing a report's text could become runs or styles the page)."""
     style = re.search(r"<style>(.*?)</style>", page, re.S).group(1)
     script = re.search(r"<script>(.*?)</script>", page, re.S).group(1)
-    return (f"default-src 'none'; img-src 'self' file:; style-src {_hash(style)}; "
-            f"script-src {_hash(script)}; base-uri 'none'; form-action 'none'")  # fmt: skip
+    return (
+        f"default-src 'none'; img-src 'self' file:; style-src {_hash(style)}; "
+        f"script-src {_hash(script)}; base-uri 'none'; form-action 'none'"
+    )
 
 
 def render_page(data: dict) -> str:
     """index.html's text."""
     page = files(__package__).joinpath("html_report.html").read_text(encoding="utf-8")
     t = data["totals"]
-    title = (f"Analytic Raycast: {t['files']:,} files, {t['passed']:,} passed, "
-             f"{t['failed']:,} failed")  # fmt: skip
+    title = (
+        f"Analytic Raycast: {t['files']:,} files, {t['passed']:,} passed, {t['failed']:,} failed"
+    )
     return (
         page.replace("@CSP@", html.escape(policy(page)))
         .replace("@TITLE@", html.escape(title))
@@ -216,8 +242,11 @@ def write_html(folder: str | os.PathLike, cases: list[dict]) -> tuple[Path, list
     except BaseException:
         for path in made:
             path.unlink(missing_ok=True)
-        for path in sorted({p for m in made for p in m.parents if folder in p.parents},
-                           key=lambda p: len(p.parts), reverse=True):  # fmt: skip
+        for path in sorted(
+            {p for m in made for p in m.parents if folder in p.parents},
+            key=lambda p: len(p.parts),
+            reverse=True,
+        ):
             with contextlib.suppress(OSError):
                 path.rmdir()  # only if empty: pictures/<k>/
         for path in missing:  # innermost first

@@ -70,8 +70,12 @@ def _size(n: float) -> str:
     return f"{int(n)} bytes"
 
 
-_NOT_REGULAR = ((stat.S_ISFIFO, "a pipe"), (stat.S_ISCHR, "a device"),
-                (stat.S_ISBLK, "a device"), (stat.S_ISSOCK, "a socket"))  # fmt: skip
+_NOT_REGULAR = (
+    (stat.S_ISFIFO, "a pipe"),
+    (stat.S_ISCHR, "a device"),
+    (stat.S_ISBLK, "a device"),
+    (stat.S_ISSOCK, "a socket"),
+)
 
 
 def open_input(path: str | Path, what: str, limit: int, bound: str = "") -> tuple[BinaryIO, int]:
@@ -96,8 +100,10 @@ def open_input(path: str | Path, what: str, limit: int, bound: str = "") -> tupl
             kind = next((n for test, n in _NOT_REGULAR if test(info.st_mode)), "a special file")
             raise InputError(f"{what} file {path} is {kind}, not a regular file")
         if info.st_size > limit:
-            raise InputError(f"{what} file {path} is {_size(info.st_size)}: larger than the "
-                             f"{_size(limit)} a {what} file may be{bound}")  # fmt: skip
+            raise InputError(
+                f"{what} file {path} is {_size(info.st_size)}: larger than the "
+                f"{_size(limit)} a {what} file may be{bound}"
+            )
         if nonblock:
             os.set_blocking(fd, True)
         return os.fdopen(fd, "rb"), info.st_size
@@ -117,8 +123,10 @@ def _read_all(f: BinaryIO, path: Path, what: str, limit: int) -> bytes:
     except OSError as err:
         raise InputError(f"cannot read {what} file {path}: {err.strerror or err}") from None
     if total > limit:
-        raise InputError(f"{what} file {path} grew while it was read, past the "
-                         f"{_size(limit)} a {what} file may be")  # fmt: skip
+        raise InputError(
+            f"{what} file {path} grew while it was read, past the "
+            f"{_size(limit)} a {what} file may be"
+        )
     return b"".join(parts)
 
 
@@ -166,8 +174,10 @@ def _vector(value, where: str, limit: bool = True) -> list[float]:
     if not all(math.isfinite(c) for c in out):
         raise InputError(f"{where} is not finite: {value}")
     if limit and max(abs(c) for c in out) > MAX_COORDINATE:
-        raise InputError(f"{where} is outside the supported range (coordinates within "
-                         f"+-{MAX_COORDINATE:g}): {value}")  # fmt: skip
+        raise InputError(
+            f"{where} is outside the supported range (coordinates within "
+            f"+-{MAX_COORDINATE:g}): {value}"
+        )
     return out
 
 
@@ -186,8 +196,25 @@ _TRIPLE = rb"\[" + _WS + (_WS + b"," + _WS).join([_NUMBER] * 3) + _WS + rb"\]"
 
 
 def _entry(first: bytes, second: bytes) -> bytes:
-    return (rb"\{" + _WS + first + _WS + b":" + _WS + _TRIPLE + _WS + b"," + _WS + second
-            + _WS + b":" + _WS + _TRIPLE + _WS + rb"\}")  # fmt: skip
+    return (
+        rb"\{"
+        + _WS
+        + first
+        + _WS
+        + b":"
+        + _WS
+        + _TRIPLE
+        + _WS
+        + b","
+        + _WS
+        + second
+        + _WS
+        + b":"
+        + _WS
+        + _TRIPLE
+        + _WS
+        + rb"\}"
+    )
 
 
 _KEYS = (b'"origin"', b'"direction"')
@@ -195,10 +222,13 @@ _KEYS = (b'"origin"', b'"direction"')
 # backtracking, one pass over the text), the list's last entry, and whether the direction
 # comes first.
 _FAST = tuple(
-    (re.compile(b"(?:" + _entry(a, b) + _WS + b"," + _WS + b")*+"),
-     re.compile(_entry(a, b) + _WS + rb"\]"), swapped)
+    (
+        re.compile(b"(?:" + _entry(a, b) + _WS + b"," + _WS + b")*+"),
+        re.compile(_entry(a, b) + _WS + rb"\]"),
+        swapped,
+    )
     for (a, b), swapped in ((_KEYS, False), (_KEYS[::-1], True))
-)  # fmt: skip
+)
 _HEAD = re.compile(_WS + rb"\{" + _WS + b'"rays"' + _WS + b":" + _WS + rb"\[" + _WS)
 _SPACE = re.compile(_WS)
 # All but the numbers, once "direction" is gone (no letter of "origin" is in a number).
@@ -225,12 +255,15 @@ class _Text:
             try:
                 data = self.f.read(max(self.block, need))
             except OSError as err:
-                raise InputError(f"cannot read rays file {self.path}: "
-                                 f"{err.strerror or err}") from None  # fmt: skip
+                raise InputError(
+                    f"cannot read rays file {self.path}: {err.strerror or err}"
+                ) from None
             self.read += len(data)
             if self.read > self.limit:
-                raise InputError(f"rays file {self.path} grew while it was read, past the "
-                                 f"{_size(self.limit)} a rays file may be")  # fmt: skip
+                raise InputError(
+                    f"rays file {self.path} grew while it was read, past the "
+                    f"{_size(self.limit)} a rays file may be"
+                )
             self.buf, self.pos, self.eof = self.buf[self.pos :] + data, 0, not data
 
     def offset(self) -> int:
@@ -265,8 +298,9 @@ class _Text:
             try:  # not final: an incomplete character at the end waits for the next window
                 text, _ = codecs.utf_8_decode(data, "strict", final)
             except UnicodeDecodeError as err:
-                raise InputError(f"cannot read rays file {self.path}: not UTF-8 "
-                                 f"({err.reason})") from None  # fmt: skip
+                raise InputError(
+                    f"cannot read rays file {self.path}: not UTF-8 ({err.reason})"
+                ) from None
             try:
                 value, end = _DECODER.raw_decode(text)
             except json.JSONDecodeError as err:
@@ -277,8 +311,7 @@ class _Text:
                     continue
                 raise self.invalid(_what(err), self.pos + len(text[: err.pos].encode())) from None
             except RecursionError:
-                raise InputError(f"{self.path}: JSON nested too deeply to be a rays "
-                                 "file") from None  # fmt: skip
+                raise InputError(f"{self.path}: JSON nested too deeply to be a rays file") from None
             except ValueError as err:  # an integer of more digits than Python converts
                 raise InputError(f"{self.path}: not usable JSON ({err})") from None
             if not final and end >= len(text) - 1:  # a number may go on past the window
@@ -507,8 +540,9 @@ def read_rays(path: str | Path, *, block: int = BLOCK) -> Rays:
                     "available"
                 )
             f.seek(0)
-            origins, directions = _whole_rays(_parse(_read_all(f, path, "rays", free), path,
-                                                     "rays"), path)  # fmt: skip
+            origins, directions = _whole_rays(
+                _parse(_read_all(f, path, "rays", free), path, "rays"), path
+            )
     # (n, 3) views of the component-major arrays: make_rays keeps them without a copy.
     return make_rays(origins.T, directions.T)
 
@@ -539,8 +573,11 @@ def read_primitives(path: str | Path) -> list[Shape]:
         names.add(name)
         kind = obj.get("kind")
         if not isinstance(kind, str) or kind not in READERS:
-            what = f"unknown kind {kind[:40]!r}" if isinstance(kind, str) else (
-                f"kind must be a string, got {shown(kind, 40)}")  # fmt: skip
+            what = (
+                f"unknown kind {kind[:40]!r}"
+                if isinstance(kind, str)
+                else (f"kind must be a string, got {shown(kind, 40)}")
+            )
             raise InputError(f"{where}: {what} ({', '.join(READERS)})")
         try:  # what the checks let through must not leave the doubles unsaid
             with np.errstate(over="raise", divide="raise", invalid="raise"):
@@ -548,6 +585,7 @@ def read_primitives(path: str | Path) -> list[Shape]:
         except (ValueError, np.linalg.LinAlgError) as err:
             raise InputError(f"{where}: {err}") from None
         except FloatingPointError as err:
-            raise InputError(f"{where}: its parameters leave the range of double "
-                             f"arithmetic ({err})") from None  # fmt: skip
+            raise InputError(
+                f"{where}: its parameters leave the range of double arithmetic ({err})"
+            ) from None
     return shapes

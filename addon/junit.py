@@ -41,8 +41,9 @@ def testcase(case: dict) -> ET.Element:
         more = (case.get("disagreements") or 0) - len(shown)
         if more > 0:
             body.append(f"... and {more:,} more: see the report")
-        fail = ET.SubElement(el, "failure", message=_text(failure_message(case)),
-                             type="disagreement")  # fmt: skip
+        fail = ET.SubElement(
+            el, "failure", message=_text(failure_message(case)), type="disagreement"
+        )
         fail.text = _text("\n".join(body))
     elif status == "error":
         ET.SubElement(el, "error", message=_text(case.get("reason")), type="unreadable")
@@ -62,9 +63,14 @@ def junit_xml(cases: list[dict]) -> bytes:
     cases = case_order(cases)
     count = {s: sum(c["status"] == s for c in cases) for s in ("failed", "error", "skipped")}
     total = _seconds(sum(c.get("seconds") or 0.0 for c in cases))
-    attrs = {"name": SUITE, "tests": str(len(cases)), "failures": str(count["failed"]),
-             "errors": str(count["error"]), "skipped": str(count["skipped"]),
-             "time": total}  # fmt: skip
+    attrs = {
+        "name": SUITE,
+        "tests": str(len(cases)),
+        "failures": str(count["failed"]),
+        "errors": str(count["error"]),
+        "skipped": str(count["skipped"]),
+        "time": total,
+    }
     root = ET.Element("testsuites", {k: v for k, v in attrs.items() if k != "skipped"})
     suite = ET.SubElement(root, "testsuite", attrs)
     suite.extend(testcase(c) for c in cases)

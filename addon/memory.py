@@ -61,8 +61,12 @@ def small_pages() -> Iterator[None]:
 
 
 # numpy's OpenBLAS names its thread-count calls so (numpy 1.26's, numpy 2's).
-BLAS_CALLS = ("openblas_{}_num_threads64_", "scipy_openblas_{}_num_threads64_",
-              "openblas_{}_num_threads", "scipy_openblas_{}_num_threads")  # fmt: skip
+BLAS_CALLS = (
+    "openblas_{}_num_threads64_",
+    "scipy_openblas_{}_num_threads64_",
+    "openblas_{}_num_threads",
+    "scipy_openblas_{}_num_threads",
+)
 _BLAS: list = []  # [(get, set) or None], found once
 
 

@@ -31,14 +31,24 @@ DEFAULT_CATEGORIES = ("hits", "normals", "disagreements", "heat")
 LAYERS = ("Bounds", "Rays", "Normals", "Disagreements", "Markers")  # baked as one object each
 STYLES = {  # per layer: each style's name and colour (RGBA, linear)
     "Bounds": (("candidate", (1.0, 0.75, 0.05, 1.0)), ("culled", (0.35, 0.35, 0.4, 1.0))),
-    "Rays": (("hit", (0.1, 0.8, 0.2, 1.0)), ("missed", (0.75, 0.2, 0.15, 1.0)),
-             ("culled", (0.3, 0.3, 0.9, 1.0))),
-    "Normals": (("agree", (0.0, 0.85, 1.0, 1.0)), ("off", (1.0, 0.5, 0.0, 1.0)),
-                ("flipped", (1.0, 0.0, 1.0, 1.0)), ("not compared", (0.8, 0.8, 0.8, 1.0))),
+    "Rays": (
+        ("hit", (0.1, 0.8, 0.2, 1.0)),
+        ("missed", (0.75, 0.2, 0.15, 1.0)),
+        ("culled", (0.3, 0.3, 0.9, 1.0)),
+    ),
+    "Normals": (
+        ("agree", (0.0, 0.85, 1.0, 1.0)),
+        ("off", (1.0, 0.5, 0.0, 1.0)),
+        ("flipped", (1.0, 0.0, 1.0, 1.0)),
+        ("not compared", (0.8, 0.8, 0.8, 1.0)),
+    ),
     "Disagreements": (("ray", (1.0, 0.0, 0.6, 1.0)),),
-    "Markers": (("analytic hit", (1.0, 1.0, 1.0, 1.0)), ("ray_cast hit", (1.0, 0.05, 0.05, 1.0)),
-                ("heat", (1.0, 1.0, 0.0, 1.0))),
-}  # fmt: skip
+    "Markers": (
+        ("analytic hit", (1.0, 1.0, 1.0, 1.0)),
+        ("ray_cast hit", (1.0, 0.05, 0.05, 1.0)),
+        ("heat", (1.0, 1.0, 0.0, 1.0)),
+    ),
+}
 # Which category shows which style of a layer.
 SHOWN_BY = {
     "Bounds": ("bounds", "bounds"),
@@ -52,8 +62,9 @@ COLORS = {name: [s[1] for s in styles] for name, styles in STYLES.items()}
 HEAT = 2  # the Markers' heat style
 NOT_COMPARED = 3  # the Normals' style without a ray_cast normal to judge
 # The error heat's colour ramp, low to high (linear RGB), and the steps a bake keeps.
-RAMP = np.array([(0.05, 0.15, 0.9), (0.0, 0.7, 0.9), (0.1, 0.85, 0.2), (0.95, 0.85, 0.05),
-                 (0.95, 0.1, 0.05)])  # fmt: skip
+RAMP = np.array(
+    [(0.05, 0.15, 0.9), (0.0, 0.7, 0.9), (0.1, 0.85, 0.2), (0.95, 0.85, 0.05), (0.95, 0.1, 0.05)]
+)
 HEAT_STEPS = 12
 NORMAL_COLORS = ("heat", "agreement", "direction")  # how normals are coloured
 # Sizes, as shares of each mark's object's bounding radius r (and of the ray spacing s
@@ -107,8 +118,14 @@ class Lines:
         return len(self.start)
 
     def subset(self, keep: np.ndarray) -> Lines:
-        return Lines(self.start[keep], self.end[keep], self.category[keep], self.radius[keep],
-                     self.value[keep], self.ray[keep])  # fmt: skip
+        return Lines(
+            self.start[keep],
+            self.end[keep],
+            self.category[keep],
+            self.radius[keep],
+            self.value[keep],
+            self.ray[keep],
+        )
 
     def counts(self, kind: str) -> dict[str, int]:
         return {n: int(np.sum(self.category == i)) for i, n in enumerate(CATEGORY_NAMES[kind])}
@@ -136,8 +153,9 @@ class Points:
         return len(self.at)
 
     def subset(self, keep: np.ndarray) -> Points:
-        return Points(self.at[keep], self.category[keep], self.radius[keep], self.value[keep],
-                      self.ray[keep])  # fmt: skip
+        return Points(
+            self.at[keep], self.category[keep], self.radius[keep], self.value[keep], self.ray[keep]
+        )
 
     def counts(self, kind: str = "Markers") -> dict[str, int]:
         return {n: int(np.sum(self.category == i)) for i, n in enumerate(CATEGORY_NAMES[kind])}
@@ -154,8 +172,13 @@ class Overlay:
     legend: dict = field(default_factory=dict)  # measure -> {"min", "max", "units"} or None
 
     def of(self, kind: str) -> Lines | Points:
-        return {"Bounds": self.bounds, "Rays": self.rays, "Normals": self.normals,
-                "Disagreements": self.disagreements, "Markers": self.markers}[kind]  # fmt: skip
+        return {
+            "Bounds": self.bounds,
+            "Rays": self.rays,
+            "Normals": self.normals,
+            "Disagreements": self.disagreements,
+            "Markers": self.markers,
+        }[kind]
 
     def counts(self) -> dict[str, dict[str, int]]:
         return {kind: self.of(kind).counts(kind) for kind in LAYERS}
@@ -222,14 +245,19 @@ class Overlay:
     def shown_legend(self, categories, normal_colors: str = "heat") -> dict:
         """The legend of the heat the categories show: the markers' gap, the normals'
         angle when they are coloured by it."""
-        shows = {"gap": "heat" in categories,
-                 "normal_angle": "normals" in categories and normal_colors == "heat"}  # fmt: skip
+        shows = {
+            "gap": "heat" in categories,
+            "normal_angle": "normals" in categories and normal_colors == "heat",
+        }
         return {m: s for m, s in self.legend.items() if shows[m] and s is not None}
 
     def info(self, categories, normal_colors: str = "heat") -> dict:
         """What a report says of the overlays drawn or baked: categories and legend."""
-        return {"categories": [c for c in CATEGORIES if c in categories],
-                "normal_colors": normal_colors, "legend": self.legend}  # fmt: skip
+        return {
+            "categories": [c for c in CATEGORIES if c in categories],
+            "normal_colors": normal_colors,
+            "legend": self.legend,
+        }
 
 
 def parse_categories(text: str) -> tuple[str, ...]:
@@ -242,9 +270,11 @@ def parse_categories(text: str) -> tuple[str, ...]:
         return DEFAULT_CATEGORIES
     bad = [n for n in names if n not in CATEGORIES]
     if bad or not names:
-        raise ValueError(f"unknown overlay categor{'ies' if len(bad) > 1 else 'y'} "
-                         f"{', '.join(map(repr, bad)) or repr(text)} (known: "
-                         f"{', '.join(CATEGORIES)}, or all, default)")  # fmt: skip
+        raise ValueError(
+            f"unknown overlay categor{'ies' if len(bad) > 1 else 'y'} "
+            f"{', '.join(map(repr, bad)) or repr(text)} (known: "
+            f"{', '.join(CATEGORIES)}, or all, default)"
+        )
     return tuple(c for c in CATEGORIES if c in names)
 
 
@@ -366,8 +396,9 @@ def ray_lines(trace: Trace) -> Lines:
     start_t[miss], end_t[miss] = _across_objects(trace, miss)
     o, d = rays.origins, rays.directions
     category = np.where(hit, 0, np.where(trace.candidates_per_ray > 0, 1, 2)).astype(np.int8)
-    return Lines(o + start_t[:, None] * d, o + end_t[:, None] * d, category, radius,
-                 ray=np.arange(n))  # fmt: skip
+    return Lines(
+        o + start_t[:, None] * d, o + end_t[:, None] * d, category, radius, ray=np.arange(n)
+    )
 
 
 def normal_lines(trace: Trace, comparison: Comparison | None, length: float = 0.0) -> Lines:
@@ -399,8 +430,9 @@ def disagreement_marks(trace: Trace, comparison: Comparison | None) -> tuple[Lin
     nearer of its two hits (the analytic one, ray_cast's) to the farther, and a marker on
     each hit; and a heat marker at every ray_cast hit on a modelled object, whose value is
     that hit's distance from the exact surface."""
-    empty = Points(np.zeros((0, 3)), np.zeros(0, np.int8), np.zeros(0), np.zeros(0),
-                   np.zeros(0, int))  # fmt: skip
+    empty = Points(
+        np.zeros((0, 3)), np.zeros(0, np.int8), np.zeros(0), np.zeros(0), np.zeros(0, int)
+    )
     if comparison is None:
         return _empty_lines(), empty
     rays, r = trace.rays, object_radii(trace)
@@ -418,8 +450,7 @@ def disagreement_marks(trace: Trace, comparison: Comparison | None) -> tuple[Lin
     lead = RAY_LEAD * size if rays.grid is not None else np.inf  # as ray_lines draws them
     start = o + np.maximum(first - lead, 0.0)[:, None] * d
     end = o + np.fmax(t_a, t_b)[:, None] * d
-    lines = Lines(start, end, np.zeros(len(bad), np.int8), TUBE["Disagreements"] * size,
-                  ray=bad)  # fmt: skip
+    lines = Lines(start, end, np.zeros(len(bad), np.int8), TUBE["Disagreements"] * size, ray=bad)
     at = [trace.hit_point[k[ours]], other.point[bad[theirs]]]
     category = [np.zeros(int(ours.sum()), np.int8), np.ones(int(theirs.sum()), np.int8)]
     radius = [MARKER["analytic hit"] * size[ours], MARKER["ray_cast hit"] * size[theirs]]
@@ -430,11 +461,19 @@ def disagreement_marks(trace: Trace, comparison: Comparison | None) -> tuple[Lin
     at.append(spots)
     category.append(np.full(len(known), HEAT, np.int8))
     radius.append(np.minimum(MARKER["heat"] * r[other.obj[known]], MARKER_SPACING * spacing))
-    value = [np.full(int(ours.sum()), np.nan), np.full(int(theirs.sum()), np.nan),
-             comparison.surface_error[known]]  # fmt: skip
+    value = [
+        np.full(int(ours.sum()), np.nan),
+        np.full(int(theirs.sum()), np.nan),
+        comparison.surface_error[known],
+    ]
     ray = [bad[ours], bad[theirs], known]
-    points = Points(np.concatenate(at), np.concatenate(category), np.concatenate(radius),
-                    np.concatenate(value), np.concatenate(ray))  # fmt: skip
+    points = Points(
+        np.concatenate(at),
+        np.concatenate(category),
+        np.concatenate(radius),
+        np.concatenate(value),
+        np.concatenate(ray),
+    )
     return lines, points
 
 
@@ -442,9 +481,10 @@ def heat_legend(comparison: Comparison | None) -> dict:
     """The range of each heat measure over every ray compared (what the report's extremes
     are taken over): {"gap": {"min", "max", "units"}, "normal_angle": ...}, None without."""
     out = {}
-    for measure, values in (("gap", None if comparison is None else comparison.surface_error),
-                            ("normal_angle", None if comparison is None
-                             else comparison.normal_error_deg)):  # fmt: skip
+    for measure, values in (
+        ("gap", None if comparison is None else comparison.surface_error),
+        ("normal_angle", None if comparison is None else comparison.normal_error_deg),
+    ):
         finite = values[np.isfinite(values)] if values is not None else np.zeros(0)
         out[measure] = (
             {"min": float(finite.min()), "max": float(finite.max()), "units": UNITS[measure]}
@@ -457,8 +497,11 @@ def heat_legend(comparison: Comparison | None) -> dict:
 def legend_text(legend: dict) -> list[str]:
     """A line per heat measure, as the panel and the snapshot print it."""
     names = {"gap": "gap", "normal_angle": "normal angle"}
-    return [f"{names[m]} {s['min']:.3g} - {s['max']:.3g} {s['units']}"
-            for m, s in legend.items() if s is not None]  # fmt: skip
+    return [
+        f"{names[m]} {s['min']:.3g} - {s['max']:.3g} {s['units']}"
+        for m, s in legend.items()
+        if s is not None
+    ]
 
 
 def build_overlay(
@@ -528,13 +571,46 @@ SCREEN_PIXELS = 1.5  # the width a baked mark gets in a snapshot rendered from t
 
 # A unit icosahedron: each marker is baked as one, at its radius.
 _T = (1 + 5**0.5) / 2
-ICOSAHEDRON = np.array([(-1, _T, 0), (1, _T, 0), (-1, -_T, 0), (1, -_T, 0), (0, -1, _T),
-                        (0, 1, _T), (0, -1, -_T), (0, 1, -_T), (_T, 0, -1), (_T, 0, 1),
-                        (-_T, 0, -1), (-_T, 0, 1)]) / np.sqrt(1 + _T * _T)  # fmt: skip
-ICOSAHEDRON_FACES = np.array([
-    (0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4),
-    (11, 10, 2), (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8), (3, 8, 9),
-    (4, 9, 5), (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)])  # fmt: skip
+ICOSAHEDRON = np.array(
+    [
+        (-1, _T, 0),
+        (1, _T, 0),
+        (-1, -_T, 0),
+        (1, -_T, 0),
+        (0, -1, _T),
+        (0, 1, _T),
+        (0, -1, -_T),
+        (0, 1, -_T),
+        (_T, 0, -1),
+        (_T, 0, 1),
+        (-_T, 0, -1),
+        (-_T, 0, 1),
+    ]
+) / np.sqrt(1 + _T * _T)
+ICOSAHEDRON_FACES = np.array(
+    [
+        (0, 11, 5),
+        (0, 5, 1),
+        (0, 1, 7),
+        (0, 7, 10),
+        (0, 10, 11),
+        (1, 5, 9),
+        (5, 11, 4),
+        (11, 10, 2),
+        (10, 7, 6),
+        (7, 1, 8),
+        (3, 9, 4),
+        (3, 4, 2),
+        (3, 2, 6),
+        (3, 6, 8),
+        (3, 8, 9),
+        (4, 9, 5),
+        (2, 4, 11),
+        (6, 2, 10),
+        (8, 6, 7),
+        (9, 8, 1),
+    ]
+)
 
 
 def marker_mesh(points: Points) -> tuple[np.ndarray, np.ndarray]:

@@ -24,8 +24,15 @@ def trade(obj: SceneObject, gap: float | None = None, normal_deg: float | None =
 def assess(obj: SceneObject, gap: float | None, normal_deg: float | None):
     """The trade, and the mesh the targets take (None: no target, or no resolution)."""
     d = obj.deviation
-    out = {"gap": d.surface, "gap_share": d.surface / object_size(obj), "normal_deg": d.normal_deg,
-           "triangles": None, "target": None, "needed": None, "reason": None}  # fmt: skip
+    out = {
+        "gap": d.surface,
+        "gap_share": d.surface / object_size(obj),
+        "normal_deg": d.normal_deg,
+        "triangles": None,
+        "target": None,
+        "needed": None,
+        "reason": None,
+    }
     detail = obj.detail or {}
     try:
         out["triangles"] = obj.shape.triangles_now(detail)
@@ -59,8 +66,10 @@ def describe(res: Resolution) -> str:
 def panel_lines(obj: SceneObject, gap: float | None, normal_deg: float | None) -> list[str]:
     """The object properties' lines: the measured deviation and what the targets take."""
     t, res = assess(obj, gap, normal_deg)
-    lines = [f"Mesh gap {t['gap']:.3g} ({100 * t['gap_share']:.3g}% of its size), "
-             f"normals within {t['normal_deg']:.3g} deg"]  # fmt: skip
+    lines = [
+        f"Mesh gap {t['gap']:.3g} ({100 * t['gap_share']:.3g}% of its size), "
+        f"normals within {t['normal_deg']:.3g} deg"
+    ]
     if t["triangles"] is not None:
         lines.append(f"Now {t['triangles']:,} triangles")
     if res is None:

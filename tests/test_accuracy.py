@@ -38,17 +38,25 @@ def test_the_frame_kernels_against_the_reference(rng, ortho):
     """The frame pass's kernels (a column part plus a row part) on sampled pixels of a
     frame, each kind of object alone in view, against the 60-digit reference."""
     rays = grid_rays(camera(rng, ortho, width=96, height=54))
-    shapes = [Sphere("s", rng.normal(size=3), 3.0),
-              Cylinder("c", rng.normal(size=3) - 2, rng.normal(size=3) + 2, 1.5),
-              Box("b", rng.normal(size=3) - 2, random_rotation(rng) * 3.5)]  # fmt: skip
+    shapes = [
+        Sphere("s", rng.normal(size=3), 3.0),
+        Cylinder("c", rng.normal(size=3) - 2, rng.normal(size=3) + 2, 1.5),
+        Box("b", rng.normal(size=3) - 2, random_rotation(rng) * 3.5),
+    ]
     # Every other kind under a random affine map, as big in view; the flat ones turned
     # to face the camera (edge on, they would cover a few pixels).
-    shapes += [random_shape(rng, kind, kind, c=rng.normal(size=3)) for kind in
-               ("ellipsoid", "elliptic_cylinder", "cone")]  # fmt: skip
+    shapes += [
+        random_shape(rng, kind, kind, c=rng.normal(size=3))
+        for kind in ("ellipsoid", "elliptic_cylinder", "cone")
+    ]
     for k in range(3, len(shapes)):
         s = shapes[k]
-        shapes[k] = type(s)(s.name, s.origin, s.axes * 2.5, *[getattr(s, f) for f in
-                            ("ratio", "capped") if hasattr(s, f)])  # fmt: skip
+        shapes[k] = type(s)(
+            s.name,
+            s.origin,
+            s.axes * 2.5,
+            *[getattr(s, f) for f in ("ratio", "capped") if hasattr(s, f)],
+        )
     right, up = rays.grid.matrix[:3, 0], rays.grid.matrix[:3, 1]
     tilt = np.cross(right, up) * 0.4
     shapes.append(Plane.spanned("p", -3 * right - 2 * up, 6 * right + tilt, 4 * up))

@@ -166,8 +166,7 @@ def test_an_open_tube_seen_obliquely_agrees(empty_scene, eye):
     cmp = result.comparison
     assert np.sum(cmp.status == DISAGREE) == 0, [r for r in cmp.reason if r][:3]
     # The sliver's rays are there, and counted with the silhouette.
-    inside = (cmp.other.obj == 0) & ~np.isin(np.arange(len(cmp.status)),
-                                             result.trace.hit_ray)  # fmt: skip
+    inside = (cmp.other.obj == 0) & ~np.isin(np.arange(len(cmp.status)), result.trace.hit_ray)
     assert inside.sum() > 50 and np.all(cmp.status[inside] == SILHOUETTE)
 
 

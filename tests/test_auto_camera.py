@@ -58,8 +58,9 @@ def test_auto_view_frames_every_visible_object(tmp_path):
     # Opt-in: without --camera auto the file is refused as before.
     done = run_cli("validate", scene, "--report", out)
     assert done.returncode == 2 and "has no camera to cast rays from" in done.stderr
-    done = run_cli("validate", scene, "--camera", "auto", "--stride", "3", "--report", out,
-                   "--images", img)  # fmt: skip
+    done = run_cli(
+        "validate", scene, "--camera", "auto", "--stride", "3", "--report", out, "--images", img
+    )
     assert done.returncode == 0, done.stderr
     report = load(out)
     view = report["source"]["camera"]
@@ -98,8 +99,11 @@ def test_auto_view_frames_every_visible_object(tmp_path):
     assert made.grid_pixel(i).tolist() == ray["pixel"]
     scn.render.resolution_x, scn.render.resolution_y = 960, 540
     part = bpy.data.objects["Part"]
-    boxes = [(o.name, o.matrix_world, o.bound_box) for o in scn.objects
-             if o.type == "MESH" and o.name != "Hidden"]  # fmt: skip
+    boxes = [
+        (o.name, o.matrix_world, o.bound_box)
+        for o in scn.objects
+        if o.type == "MESH" and o.name != "Hidden"
+    ]
     boxes.append(("Instance", bpy.data.objects["Instance"].matrix_world, part.bound_box))
     assert len(boxes) == 5
     seen = []
@@ -180,8 +184,17 @@ def test_nothing_to_frame_or_check_is_skipped(tmp_path, what):
         bpy.ops.mesh.primitive_monkey_add()
     save_copy(tmp_path / "f.blend")
     out = tmp_path / "r.json"
-    done = run_cli("validate", tmp_path / "f.blend", "--camera", "auto", "--stride", "8",
-                   "--report", out, "--quiet")  # fmt: skip
+    done = run_cli(
+        "validate",
+        tmp_path / "f.blend",
+        "--camera",
+        "auto",
+        "--stride",
+        "8",
+        "--report",
+        out,
+        "--quiet",
+    )
     assert done.returncode == 0, done.stderr
     assert "nothing to check" in done.stderr
     report = load(out)

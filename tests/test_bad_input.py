@@ -137,12 +137,15 @@ def test_a_ray_file_with_one_bad_entry_among_100000(tmp_path):
     rays[73_512]["direction"] = [0, float("nan"), 1]
     path = tmp_path / "rays.json"
     path.write_text(json.dumps({"rays": rays}))  # writes NaN, which Python's json reads back
-    prims = write_json(tmp_path / "p.json", {"objects": [
-        {"name": "S", "kind": "sphere", "center": [0, 0, 0], "radius": 1}]})  # fmt: skip
+    prims = write_json(
+        tmp_path / "p.json",
+        {"objects": [{"name": "S", "kind": "sphere", "center": [0, 0, 0], "radius": 1}]},
+    )
     done = run_cli("cast", prims, "--rays", path, "--report", tmp_path / "out.json")
     assert done.returncode == 2
-    assert done.stderr.strip() == (f"analytic-raycast: {path}: ray 73512 direction is not "
-                                   "finite: [0, nan, 1]")  # fmt: skip
+    assert done.stderr.strip() == (
+        f"analytic-raycast: {path}: ray 73512 direction is not finite: [0, nan, 1]"
+    )
     assert not (tmp_path / "out.json").exists()
 
 
@@ -154,9 +157,15 @@ def run_bounded(*args, timeout: float = 60) -> subprocess.CompletedProcess:
         resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
 
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.run([sys.executable, "-m", "addon", *map(str, args)], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=timeout,
-                          preexec_fn=limit)  # fmt: skip
+    return subprocess.run(
+        [sys.executable, "-m", "addon", *map(str, args)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        preexec_fn=limit,
+    )
 
 
 def refused(done: subprocess.CompletedProcess, words: str) -> None:
@@ -168,18 +177,22 @@ def refused(done: subprocess.CompletedProcess, words: str) -> None:
 
 def test_only_regular_files_are_read(tmp_path):
     """A pipe waited for a writer for ever; /dev/zero was read until memory ran out."""
-    prims = write_json(tmp_path / "p.json", {"objects": [
-        {"name": "S", "kind": "sphere", "center": [0, 0, 0], "radius": 1}]})  # fmt: skip
+    prims = write_json(
+        tmp_path / "p.json",
+        {"objects": [{"name": "S", "kind": "sphere", "center": [0, 0, 0], "radius": 1}]},
+    )
     rays = write_json(
         tmp_path / "r.json", {"rays": [{"origin": [0, 0, -5], "direction": [0, 0, 1]}]}
     )
     pipe = tmp_path / "pipe.json"
     os.mkfifo(pipe)
     out = tmp_path / "out.json"
-    cases = [([pipe, "--rays", rays], "is a pipe, not a regular file"),
-             ([prims, "--rays", pipe], "is a pipe, not a regular file"),
-             ([tmp_path, "--rays", rays], "is a folder"),
-             ([prims, "--rays", tmp_path], "is a folder")]  # fmt: skip
+    cases = [
+        ([pipe, "--rays", rays], "is a pipe, not a regular file"),
+        ([prims, "--rays", pipe], "is a pipe, not a regular file"),
+        ([tmp_path, "--rays", rays], "is a folder"),
+        ([prims, "--rays", tmp_path], "is a folder"),
+    ]
     if Path("/dev/zero").exists():
         device = "/dev/zero is a device, not a regular file"
         cases += [(["/dev/zero", "--rays", rays], device), ([prims, "--rays", "/dev/zero"], device)]
@@ -199,8 +212,11 @@ def test_files_beyond_their_size_bound_are_refused_unread(tmp_path):
     meminfo = Path("/proc/meminfo")
     if not meminfo.exists():
         pytest.skip("no /proc/meminfo: no MemAvailable to bound a ray file by")
-    free = next(int(line.split()[1]) * 1024 for line in meminfo.read_text().splitlines()
-                if line.startswith("MemAvailable:"))  # fmt: skip
+    free = next(
+        int(line.split()[1]) * 1024
+        for line in meminfo.read_text().splitlines()
+        if line.startswith("MemAvailable:")
+    )
     prims = write_json(tmp_path / "p.json", {"objects": []})
     rays = write_json(
         tmp_path / "r.json", {"rays": [{"origin": [0, 0, -5], "direction": [0, 0, 1]}]}

@@ -171,8 +171,9 @@ def test_save_compare_none_stride_and_tolerance(scenes, tmp_path):
     # Blender's hit too far behind the exact surface is said so, with the distances.
     reasons = [r["reason"] for r in report["rays"] if r["status"] == "disagree"]
     behind = [r for r in reasons if "behind its exact surface (allowed " in r]
-    assert behind and not any(" is in front" in r and r.split()[2] in r.split(" but ")[1]
-                              for r in reasons), reasons[:3]  # fmt: skip
+    assert behind and not any(
+        " is in front" in r and r.split()[2] in r.split(" but ")[1] for r in reasons
+    ), reasons[:3]
 
 
 def test_blender_c_command_shares_the_parser(scenes, tmp_path):
@@ -208,8 +209,19 @@ def test_outputs_are_named_by_path_so_they_never_collide(scenes, tmp_path):
     out, img, saved = tmp_path / "reports", tmp_path / "images", tmp_path / "copies"
     old = os.umask(0o022)
     try:
-        done = run_cli("validate", *files, "--report", f"{out}/", "--images", img,
-                       "--save", f"{saved}/", "--stride", "6", "--quiet")  # fmt: skip
+        done = run_cli(
+            "validate",
+            *files,
+            "--report",
+            f"{out}/",
+            "--images",
+            img,
+            "--save",
+            f"{saved}/",
+            "--stride",
+            "6",
+            "--quiet",
+        )
     finally:
         os.umask(old)
     assert done.returncode == 0, done.stderr
@@ -227,8 +239,7 @@ def test_outputs_are_named_by_path_so_they_never_collide(scenes, tmp_path):
     written = [p for d in (out, img, saved) for p in d.rglob("*") if p.is_file()]
     assert written and {stat.S_IMODE(p.stat().st_mode) for p in written} == {0o644}
     # The same names when the files are split into runs, given the same root.
-    done = run_cli("validate", files[1], "--report", f"{tmp_path}/one/", "--root", src,
-                   "--quiet")  # fmt: skip
+    done = run_cli("validate", files[1], "--report", f"{tmp_path}/one/", "--root", src, "--quiet")
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "one/b/scene.json").is_file()
     done = run_cli("validate", scenes["ortho"], "--report", f"{tmp_path}/x/", "--root", src)
@@ -284,8 +295,13 @@ def test_scene_picks_one_scene_of_a_file(tmp_path):
     reports = {}
     for name in (None, "Other"):
         out = tmp_path / f"{name}.json"
-        done = run_cli("validate", tmp_path / "two.blend", "--report", out,
-                       *(["--scene", name] if name else []))  # fmt: skip
+        done = run_cli(
+            "validate",
+            tmp_path / "two.blend",
+            "--report",
+            out,
+            *(["--scene", name] if name else []),
+        )
         assert done.returncode == 0, done.stderr
         reports[name] = load(out)
     assert reports[None]["source"]["scene"] == "Scene"
@@ -294,8 +310,9 @@ def test_scene_picks_one_scene_of_a_file(tmp_path):
     assert reports["Other"]["source"]["view_layer"] == "Other layer"
     assert reports[None]["source"]["view_layer"] == "ViewLayer"
     assert reports["Other"]["summary"]["rays"] == 30 * 20 and reports["Other"]["objects"] == []
-    done = run_cli("validate", tmp_path / "two.blend", "--report", tmp_path / "x.json",
-                   "--scene", "Missing")  # fmt: skip
+    done = run_cli(
+        "validate", tmp_path / "two.blend", "--report", tmp_path / "x.json", "--scene", "Missing"
+    )
     assert done.returncode == 2 and "no scene named 'Missing'" in done.stderr
 
 
@@ -308,8 +325,9 @@ def test_a_file_blender_crashes_on_is_an_error_entry_even_with_one_job(scenes, t
     crash.write_bytes(scenes["persp"].read_bytes())
     out = tmp_path / "reports"
     site = Path(__file__).parent / "helpers" / "crash_site"
-    done = run_cli("validate", crash, scenes["ortho"], "--report", f"{out}/", "--quiet",
-                   path=(site,))  # fmt: skip
+    done = run_cli(
+        "validate", crash, scenes["ortho"], "--report", f"{out}/", "--quiet", path=(site,)
+    )
     assert done.returncode == 2, done.stderr
     entries = {Path(e["file"]).name: e for e in load(out / "summary.json")["files"]}
     assert entries["crash.blend"]["status"] == "error"

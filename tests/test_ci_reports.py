@@ -55,9 +55,11 @@ def test_junit_counts_and_cases_match_the_summary(batch):
     t = summary["totals"]
     xml = JUnitXml.fromfile(str(out / "junit.xml"))
     (suite,) = list(xml)
-    assert (suite.tests, suite.failures, suite.errors, suite.skipped) == (
-        t["files"], t["failed"], t["errors"], t["skipped"]
-    ) == (5, 1, 1, 1)  # fmt: skip
+    assert (
+        (suite.tests, suite.failures, suite.errors, suite.skipped)
+        == (t["files"], t["failed"], t["errors"], t["skipped"])
+        == (5, 1, 1, 1)
+    )
     cases = {(c.classname, c.name): c for c in suite}
     assert len(cases) == t["files"]
     for entry in summary["files"]:
@@ -91,15 +93,18 @@ def test_junit_counts_and_cases_match_the_summary(batch):
                 f"{worst['hits'][0]['object']}, ray_cast {obj}: {worst['reason']}"
             ) in message
             lines = results[0].text.splitlines()
-            assert len(lines) == 21 and lines[-1] == f"... and {entry['disagreements'] - 20:,} " \
-                "more: see the report"  # fmt: skip
+            assert (
+                len(lines) == 21
+                and lines[-1] == f"... and {entry['disagreements'] - 20:,} more: see the report"
+            )
 
 
 def test_merge_gives_the_same_junit_and_a_single_file_one_case(batch, tmp_path):
     out, files = batch
     merged = tmp_path / "merged.xml"
-    done = run_cli("merge", out / "reports", "--out", out / "reports/summary.json",
-                   "--junit", merged)  # fmt: skip
+    done = run_cli(
+        "merge", out / "reports", "--out", out / "reports/summary.json", "--junit", merged
+    )
     assert done.returncode == 2, done.stderr
     assert merged.read_bytes() == (out / "junit.xml").read_bytes()
     one = tmp_path / "one.xml"
@@ -139,26 +144,51 @@ def test_merge_refuses_a_malformed_report_in_one_line_and_writes_nothing(batch, 
     (reports / "summary.json").unlink()
     passed = reports / "shots/ortho.json"
     good = load(passed)
-    for bad in ({"summary": {**good["summary"], "rays": "many"}}, {"warnings": 5},
-                {"source": {**good["source"], "file": 3}}):  # fmt: skip
+    for bad in (
+        {"summary": {**good["summary"], "rays": "many"}},
+        {"warnings": 5},
+        {"source": {**good["source"], "file": 3}},
+    ):
         passed.write_text(json.dumps({**good, **bad}))
-        done = run_cli("merge", reports, "--out", tmp_path / "s.json", "--junit",
-                       tmp_path / "j.xml", "--html", tmp_path / "h")  # fmt: skip
+        done = run_cli(
+            "merge",
+            reports,
+            "--out",
+            tmp_path / "s.json",
+            "--junit",
+            tmp_path / "j.xml",
+            "--html",
+            tmp_path / "h",
+        )
         assert done.returncode == 2, done.stderr + done.stdout
         lines = done.stderr.strip().splitlines()
-        assert len(lines) == 1 and "shots/ortho.json: not a usable analytic-raycast report" \
-            in lines[0], (bad, done.stdout)  # fmt: skip
-        assert not any(p.exists() for p in (tmp_path / "s.json", tmp_path / "j.xml",
-                                            tmp_path / "h"))  # fmt: skip
+        assert (
+            len(lines) == 1 and "shots/ortho.json: not a usable analytic-raycast report" in lines[0]
+        ), (bad, done.stdout)
+        assert not any(
+            p.exists() for p in (tmp_path / "s.json", tmp_path / "j.xml", tmp_path / "h")
+        )
     # A picture that is gone (or no path at all) is named on the page, not shown.
     good["images"]["maps"]["normal"]["file"] = str(tmp_path / "gone.png")
     good["images"]["maps"]["depth"]["file"] = "bad\u0000path.png"
     passed.write_text(json.dumps(good))
-    done = run_cli("merge", reports, "--out", tmp_path / "s.json", "--html", tmp_path / "h",
-                   "--images", tmp_path / "html")  # fmt: skip
+    done = run_cli(
+        "merge",
+        reports,
+        "--out",
+        tmp_path / "s.json",
+        "--html",
+        tmp_path / "h",
+        "--images",
+        tmp_path / "html",
+    )
     assert done.returncode == 2, done.stderr  # the unreadable file among them
-    data = json.loads(re.search(r'<script id="data" type="application/json">(.*?)</script>',
-                                (tmp_path / "h/index.html").read_text()).group(1))  # fmt: skip
+    data = json.loads(
+        re.search(
+            r'<script id="data" type="application/json">(.*?)</script>',
+            (tmp_path / "h/index.html").read_text(),
+        ).group(1)
+    )
     row = next(f for f in data["files"] if f["report"] == "reports/shots/ortho.json")
     pictures = {p["key"]: p["src"] for p in row["pictures"]}
     assert pictures["normal"] is None and pictures["depth"] is None
@@ -182,8 +212,13 @@ class Dom(HTMLParser):
             if key in a:
                 self.links.append(a[key])
         if tag == "tr" and "data-i" in a:
-            self.rows.append({"i": int(a["data-i"]), "status": a["data-status"],
-                              "chosen": "chosen" in (a.get("class") or "")})  # fmt: skip
+            self.rows.append(
+                {
+                    "i": int(a["data-i"]),
+                    "status": a["data-status"],
+                    "chosen": "chosen" in (a.get("class") or ""),
+                }
+            )
         elif tag == "td" and "data-key" in a:
             self._cell = a["data-key"]
             self.rows[-1][self._cell] = ""
@@ -284,8 +319,9 @@ def test_html_report_in_chromium(batch, tmp_path):
     # Sorted by a column, a page of two at a time, and filtered.
     for key in ("rays", "max_normal_error_deg", "file"):
         for desc in (False, True):
-            dom = Dom(chromium.dump_dom(page, f"sort={key}&dir={'desc' if desc else 'asc'}"
-                                        "&per=2&page=2"))  # fmt: skip
+            dom = Dom(
+                chromium.dump_dom(page, f"sort={key}&dir={'desc' if desc else 'asc'}&per=2&page=2")
+            )
             want = expected_order(entries, key, desc)[2:4]
             for row, entry in zip(dom.rows, want, strict=True):
                 check_row(row, entry, under)
@@ -334,8 +370,9 @@ def test_merge_html_copies_the_pictures_and_shows_a_snapshot(batch, tmp_path):
             report["images"]["snapshot"] = str(snapshot)
         path.write_text(json.dumps(report))
     html = tmp_path / "merged"
-    done = run_cli("merge", reports, "--out", reports / "summary.json", "--html", html,
-                   "--images", maps)  # fmt: skip
+    done = run_cli(
+        "merge", reports, "--out", reports / "summary.json", "--html", html, "--images", maps
+    )
     assert done.returncode == 2, done.stderr
     assert (html / f"pictures/{k}/snapshot.png").read_bytes() == snapshot.read_bytes()
     shutil.rmtree(maps)  # the maps' own folder is gone (the snapshot with it): copies remain

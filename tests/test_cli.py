@@ -209,7 +209,7 @@ def bad_cases(tmp_path):
                 ),
             ],
             "too large for a double",
-        ),  # fmt: skip
+        ),
         (
             [
                 "cast",
@@ -222,7 +222,7 @@ def bad_cases(tmp_path):
                 rays,
             ],
             "too large for a double",
-        ),  # fmt: skip
+        ),
         (["cast", raw("deep", "[" * 100_000 + "]" * 100_000), "--rays", rays], "nested too deeply"),
         (
             [
@@ -232,16 +232,16 @@ def bad_cases(tmp_path):
                 rays,
             ],
             "outside the supported range (1e-100 to 1e+100)",
-        ),  # fmt: skip
+        ),
         (
             ["cast", prims, "--rays", rays_with({"origin": [1e200, 0, 0], "direction": [0, 0, 1]})],
             "outside the supported range",
-        ),  # fmt: skip
+        ),
         (["cast", prims, "--rays", rays, "--report", text / "r.json"], "is a file, not a folder"),
         (
             ["cast", prims, "--rays", rays, "--report", "/proc/analytic-raycast.json"],
             "cannot write report",
-        ),  # fmt: skip
+        ),
         (["validate", tmp_path / "missing.blend", "--rays", rays], "not found"),
         (["validate", notblend, "--rays", rays], "not a .blend file"),
         (["validate", corrupt, "--rays", rays], "cannot open"),
@@ -272,7 +272,7 @@ def bad_cases(tmp_path):
                 rays,
             ],
             "span no volume",
-        ),  # fmt: skip
+        ),
     ]
 
 
@@ -301,9 +301,14 @@ def test_outputs_that_cannot_be_written_get_one_line_exit_2_and_no_output(tmp_pa
     before = hashlib.sha256(scene.read_bytes()).hexdigest()
     long = tmp_path / ("x" * 300)
     out = tmp_path / "out.json"
-    cases = [["--report", f"{long}.json"], ["--save", f"{long}.blend"],
-             ["--junit", f"{long}.xml"], ["--images", str(long)], ["--html", str(long)],
-             ["--report", str(tmp_path / ("y" * 300) / "r.json")]]  # fmt: skip
+    cases = [
+        ["--report", f"{long}.json"],
+        ["--save", f"{long}.blend"],
+        ["--junit", f"{long}.xml"],
+        ["--images", str(long)],
+        ["--html", str(long)],
+        ["--report", str(tmp_path / ("y" * 300) / "r.json")],
+    ]
     if Path("/proc/self").exists():
         cases += [["--save", "/proc/scene.blend"], ["--junit", "/proc/junit.xml"]]
     for extra in cases:
@@ -360,15 +365,31 @@ def test_outputs_honour_the_umask(tmp_path):
 
 def test_cast_reads_every_kind_and_finds_hits_worked_by_hand(tmp_path):
     objects = [
-        {"name": "E", "kind": "ellipsoid", "center": [0, 0, 0],
-         "axes": [[2, 0, 0], [0, 1, 0], [0, 0, 1]]},
-        {"name": "C", "kind": "cone", "c1": [10, 0, 0], "c2": [10, 0, 2], "radius1": 1,
-         "radius2": 0},
+        {
+            "name": "E",
+            "kind": "ellipsoid",
+            "center": [0, 0, 0],
+            "axes": [[2, 0, 0], [0, 1, 0], [0, 0, 1]],
+        },
+        {
+            "name": "C",
+            "kind": "cone",
+            "c1": [10, 0, 0],
+            "c2": [10, 0, 2],
+            "radius1": 1,
+            "radius2": 0,
+        },
         {"name": "P", "kind": "plane", "apex": [20, 0, 0], "edges": [[2, 0, 0], [0, 1, 0]]},
         {"name": "D", "kind": "disc", "center": [35, 0, 0], "normal": [1, 0, 0], "radius": 1},
-        {"name": "Y", "kind": "cylinder", "c1": [40, 0, 0], "c2": [40, 0, 2],
-         "section": [[2, 0, 0], [0, 1, 0]], "capped": False},
-    ]  # fmt: skip
+        {
+            "name": "Y",
+            "kind": "cylinder",
+            "c1": [40, 0, 0],
+            "c2": [40, 0, 2],
+            "section": [[2, 0, 0], [0, 1, 0]],
+            "capped": False,
+        },
+    ]
     rays = [
         ((0, 0, -5), (0, 0, 1)),  # E's bottom: z = -1, t = 4
         ((10.5, 0, -1), (0, 0, 1)),  # C's base cap: t = 1
@@ -379,20 +400,32 @@ def test_cast_reads_every_kind_and_finds_hits_worked_by_hand(tmp_path):
         ((37, 0, 1), (1, 0, 0)),  # Y's side at x = 38: t = 1
     ]
     prims = write_json(tmp_path / "p.json", {"objects": objects})
-    rays_f = write_json(tmp_path / "r.json",
-                        {"rays": [{"origin": o, "direction": d} for o, d in rays]})  # fmt: skip
+    rays_f = write_json(
+        tmp_path / "r.json", {"rays": [{"origin": o, "direction": d} for o, d in rays]}
+    )
     out = tmp_path / "o.json"
     done = run_cli("cast", prims, "--rays", rays_f, "--report", out)
     assert done.returncode == 0, done.stderr
     report = json.loads(out.read_text())
-    assert [o["kind"] for o in report["objects"]] == ["ellipsoid", "cone", "plane", "disc",
-                                                      "cylinder"]  # fmt: skip
+    assert [o["kind"] for o in report["objects"]] == [
+        "ellipsoid",
+        "cone",
+        "plane",
+        "disc",
+        "cylinder",
+    ]
     assert report["objects"][1]["params"]["radius1"] == 1.0
     assert report["objects"][4]["params"]["section"] == [[2, 0, 0], [0, 1, 0]]
     first = [r["hits"][0] if r["hits"] else None for r in report["rays"]]
-    expect = [("E", 4, (0, 0, -1)), ("C", 1, (0, 0, -1)),
-              ("C", 2.5, (-2 / np.sqrt(5), 0, 1 / np.sqrt(5))), ("P", 3, (0, 0, 1)),
-              ("D", 5, (-1, 0, 0)), None, ("Y", 1, (-1, 0, 0))]  # fmt: skip
+    expect = [
+        ("E", 4, (0, 0, -1)),
+        ("C", 1, (0, 0, -1)),
+        ("C", 2.5, (-2 / np.sqrt(5), 0, 1 / np.sqrt(5))),
+        ("P", 3, (0, 0, 1)),
+        ("D", 5, (-1, 0, 0)),
+        None,
+        ("Y", 1, (-1, 0, 0)),
+    ]
     for hit, want in zip(first, expect, strict=True):
         if want is None:
             assert hit is None

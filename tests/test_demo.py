@@ -32,8 +32,12 @@ def test_demo_prints_the_seed_tables_and_writes_report_and_scene(tmp_path):
     # sqrt(125) and 10; Sphere 1's centre is sqrt(148) and sqrt(208) from the two rays.
     section = text.split("Bounding spheres (Q4")[1].split("Hits, nearest first")[0]
     q4 = {" ".join(line.split()[:2]): line for line in section.splitlines()[3:] if line.strip()}
-    for name, radius in (("Box 1", 212.5), ("Box 2", 112.5), ("Cylinder 1", 325),
-                         ("Cylinder 2", 125)):  # fmt: skip
+    for name, radius in (
+        ("Box 1", 212.5),
+        ("Box 2", 112.5),
+        ("Cylinder 1", 325),
+        ("Cylinder 2", 125),
+    ):
         assert f" {math.sqrt(radius):.6g} " in q4[name], q4[name]
     sphere = q4["Sphere 1"].split()
     assert sphere[-4:] == [f"{math.sqrt(148):.6g}", "culled", f"{math.sqrt(208):.6g}", "culled"]

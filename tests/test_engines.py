@@ -70,8 +70,11 @@ def artist_scene(rng, offset=(0.0, 0.0, 0.0), count=14) -> None:
             bm.to_mesh(mesh)
             bm.free()
         else:
-            mesh.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)], [],
-                             [(0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)])  # fmt: skip
+            mesh.from_pydata(
+                [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1)],
+                [],
+                [(0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)],
+            )
         ob = bpy.data.objects.new(f"src_{kind}", mesh)
         ob.location = loc
         source.objects.link(ob)
@@ -111,8 +114,9 @@ def both(scene, rays):
 
 
 def summary_of(analysis):
-    return build_report(analysis.objects, analysis.trace, analysis.comparison,
-                        compare=analysis.compare)["summary"]  # fmt: skip
+    return build_report(
+        analysis.objects, analysis.trace, analysis.comparison, compare=analysis.compare
+    )["summary"]
 
 
 def assert_same(a, b, n, same_object=0.999):
@@ -261,8 +265,9 @@ def test_validate_compares_by_bvh_by_default_and_names_the_engine(empty_scene, r
 @pytest.mark.parametrize("compare_with", ["ray_cast", "bvh"])
 @pytest.mark.parametrize("size, flip", [(1e-3, False), (1e-3, True), (0.3, True)])
 @pytest.mark.parametrize("add", ["cone", "cylinder"])
-def test_primitives_far_from_the_origin_are_judged_by_their_faces(empty_scene, compare_with,
-                                                                  size, flip, add):  # fmt: skip
+def test_primitives_far_from_the_origin_are_judged_by_their_faces(
+    empty_scene, compare_with, size, flip, add
+):
     """A default cone (or cylinder) 1e4 from the origin, seen from 12 of its sizes away.
     Scene.ray_cast returns its points in single precision, rounded to 1e-3 there, and
     maps the rays into the object so too: on a cone of 1.2e-3 some points lie past the
@@ -275,11 +280,11 @@ def test_primitives_far_from_the_origin_are_judged_by_their_faces(empty_scene, c
     origin = np.array([1e4, 7e3, 3e3])
     at = origin + size * np.array([0, 2, -2])
     if add == "cone":
-        bpy.ops.mesh.primitive_cone_add(radius1=1.2 * size, depth=2.5 * size,
-                                        location=at.tolist())  # fmt: skip
+        bpy.ops.mesh.primitive_cone_add(radius1=1.2 * size, depth=2.5 * size, location=at.tolist())
     else:  # turned, so that the camera sees a cap and the side
-        bpy.ops.mesh.primitive_cylinder_add(radius=size, depth=2 * size, location=at.tolist(),
-                                            rotation=(0.5, 0.3, 0.2))  # fmt: skip
+        bpy.ops.mesh.primitive_cylinder_add(
+            radius=size, depth=2 * size, location=at.tolist(), rotation=(0.5, 0.3, 0.2)
+        )
     obj = bpy.context.object
     if flip:
         bm = bmesh.new()
@@ -295,8 +300,9 @@ def test_primitives_far_from_the_origin_are_judged_by_their_faces(empty_scene, c
         size=(240, 160),
     )
     empty_scene.camera.data.clip_start = 1e-4
-    got = analyse_scene(empty_scene, camera_rays(empty_scene, empty_scene.camera, 2), "tight",
-                        compare_with)  # fmt: skip
+    got = analyse_scene(
+        empty_scene, camera_rays(empty_scene, empty_scene.camera, 2), "tight", compare_with
+    )
     c = got.comparison
     on = c.other.obj == 0
     assert on.sum() > 300, on.sum()

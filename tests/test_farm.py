@@ -47,8 +47,11 @@ def reports(folder: Path) -> dict:
 
 def progress(stderr: str) -> list[str]:
     """The progress lines, their timings left out."""
-    return [re.sub(r" \([0-9.]+ s(, about [0-9]+ s left)?\)$", "", line)
-            for line in stderr.splitlines() if line.startswith("[")]  # fmt: skip
+    return [
+        re.sub(r" \([0-9.]+ s(, about [0-9]+ s left)?\)$", "", line)
+        for line in stderr.splitlines()
+        if line.startswith("[")
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -86,8 +89,19 @@ def test_exit_zero_and_a_summary_per_task(tmp_path):
     # Two tasks, one folder, a summary each; then merge, and a single run to compare.
     out, root = tmp_path / "farm", tmp_path / "src"
     for name, part in (("summary-1.json", files[:3]), ("summary-2.json", files[3:])):
-        done = run_cli("validate", *part, "--root", root, "--report", f"{out}/",
-                       "--summary", name, "--exit-zero", "--stride", "4")  # fmt: skip
+        done = run_cli(
+            "validate",
+            *part,
+            "--root",
+            root,
+            "--report",
+            f"{out}/",
+            "--summary",
+            name,
+            "--exit-zero",
+            "--stride",
+            "4",
+        )
         assert done.returncode == 0, done.stderr
     assert [load(out / f"summary-{k}.json")["totals"]["files"] for k in (1, 2)] == [3, 2]
     done = run_cli("validate", *files, "--report", f"{tmp_path}/whole/", "--stride", "4")
@@ -151,15 +165,26 @@ def test_the_flamenco_job_type_authors_chunks_and_a_merge(tmp_path):
     merge = tasks["merge"]
     assert set(merge["dependencies"]) == {tasks[n]["uuid"] for n in list(tasks)[:3]}
     assert merge["commands"][0]["parameters"]["args"] == [
-        "-b", "-c", "analytic_raycast", "merge", "/farm/reports/",
-        "--out", "/farm/reports/summary.json", "--exit-zero",
-    ]  # fmt: skip
+        "-b",
+        "-c",
+        "analytic_raycast",
+        "merge",
+        "/farm/reports/",
+        "--out",
+        "/farm/reports/summary.json",
+        "--exit-zero",
+    ]
     # Settings as a farm gives them: a variable, quotes, a root for relative paths.
-    job = compile_job({
-        "files": "a/x.blend\nb/y.blend", "root": "{shots}/s1", "report_dir": "{out}/r",
-        "command": "'{blender}' -b -c analytic_raycast", "chunk_size": 1,
-        "extra_args": '--stride 4 --scene "Main 2"',
-    })  # fmt: skip
+    job = compile_job(
+        {
+            "files": "a/x.blend\nb/y.blend",
+            "root": "{shots}/s1",
+            "report_dir": "{out}/r",
+            "command": "'{blender}' -b -c analytic_raycast",
+            "chunk_size": 1,
+            "extra_args": '--stride 4 --scene "Main 2"',
+        }
+    )
     first = job["tasks"][0]["commands"][0]["parameters"]
     assert first["exe"] == "{blender}" and len(job["tasks"]) == 3
     assert first["args"][3:6] == ["validate", "{shots}/s1/a/x.blend", "--root"]
@@ -184,8 +209,13 @@ def test_the_flamenco_job_type_authors_chunks_and_a_merge(tmp_path):
 @pytest.mark.main_only
 def test_the_flamenco_commands_give_the_summary_of_jobs_2(forty, jobs2, tmp_path):
     out = tmp_path / "reports"
-    settings = {"files": "\n".join(map(str, forty)), "report_dir": str(out), "chunk_size": 14,
-                "command": python_cli(), "extra_args": f"--stride {STRIDE}"}  # fmt: skip
+    settings = {
+        "files": "\n".join(map(str, forty)),
+        "report_dir": str(out),
+        "chunk_size": 14,
+        "command": python_cli(),
+        "extra_args": f"--stride {STRIDE}",
+    }
     job = compile_job(settings)
     assert [t["name"] for t in job["tasks"]] == [f"validate-00{i}" for i in (1, 2, 3)] + ["merge"]
     (tmp_path / "worker").mkdir()
@@ -210,13 +240,33 @@ def test_dask_gives_the_reports_and_progress_of_jobs_2(forty, jobs2, tmp_path):
     out, here = tmp_path / "reports", Path(os.path.commonpath(forty))
     relative = [f.relative_to(here) for f in forty]  # the workers run in folders of their own
     with local_cluster() as address:
-        done = run_cli("validate", *relative, "--report", f"{os.path.relpath(out, here)}/",
-                       "--stride", STRIDE, "--dask", address, cwd=here)  # fmt: skip
+        done = run_cli(
+            "validate",
+            *relative,
+            "--report",
+            f"{os.path.relpath(out, here)}/",
+            "--stride",
+            STRIDE,
+            "--dask",
+            address,
+            cwd=here,
+        )
         # One file, one report, as without --dask: a bad one is bad input, nothing written.
         corrupt = relative.index(Path("a/scene-039.blend"))
-        single = [run_cli("validate", relative[k], "--report", tmp_path / f"{k}.json",
-                          "--stride", STRIDE, "--dask", address, cwd=here)
-                  for k in (0, 1, corrupt)]  # fmt: skip
+        single = [
+            run_cli(
+                "validate",
+                relative[k],
+                "--report",
+                tmp_path / f"{k}.json",
+                "--stride",
+                STRIDE,
+                "--dask",
+                address,
+                cwd=here,
+            )
+            for k in (0, 1, corrupt)
+        ]
     assert [d.returncode for d in single] == [0, 1, 2]  # passes, fails (flipped), corrupt
     assert "Missing DNA block" in single[2].stderr and len(single[2].stderr.splitlines()) == 1
     assert not (tmp_path / f"{corrupt}.json").exists()
@@ -250,8 +300,18 @@ def test_a_dask_worker_dying_on_a_file_gives_it_an_error_report(forty, jobs2, tm
     # No second chance: the file queued behind crash.blend on its worker is given up with it.
     failures = {"DASK_DISTRIBUTED__SCHEDULER__ALLOWED_FAILURES": "0"}
     with local_cluster(preload=CRASH_PRELOAD, env=failures) as address:
-        done = run_cli("validate", *sorted(src.iterdir()), "--report", f"{out}/",
-                       "--stride", STRIDE, "--dask", address, "--exit-zero", "--quiet")  # fmt: skip
+        done = run_cli(
+            "validate",
+            *sorted(src.iterdir()),
+            "--report",
+            f"{out}/",
+            "--stride",
+            STRIDE,
+            "--dask",
+            address,
+            "--exit-zero",
+            "--quiet",
+        )
     assert done.returncode == 0, done.stderr
     crash = load(out / "crash.json")
     assert crash["error"].startswith(f"Blender crashed on {src / 'crash.blend'} (")
@@ -272,10 +332,22 @@ def test_a_dask_worker_dying_on_a_file_gives_it_an_error_report(forty, jobs2, tm
 def test_dask_refuses_workers_of_several_threads_and_a_missing_scheduler(forty, tmp_path):
     with local_cluster() as address:  # a scheduler that goes away during the run
         run = subprocess.Popen(
-            [sys.executable, "-m", "addon", "validate", *map(str, forty), "--report",
-             f"{tmp_path}/gone/", "--dask", address], env=cli_env(), cwd=tmp_path,
-            stderr=subprocess.PIPE, text=True,
-        )  # fmt: skip
+            [
+                sys.executable,
+                "-m",
+                "addon",
+                "validate",
+                *map(str, forty),
+                "--report",
+                f"{tmp_path}/gone/",
+                "--dask",
+                address,
+            ],
+            env=cli_env(),
+            cwd=tmp_path,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
         first = run.stderr.readline()
     rest = run.stderr.read()
     assert run.wait(60) == 2 and first.startswith("[1/40]"), first + rest
@@ -295,8 +367,9 @@ def test_dask_refuses_workers_of_several_threads_and_a_missing_scheduler(forty, 
         f"analytic-raycast: {worker} is not a Dask scheduler: it says it is a Worker"
     ], to_worker.stderr
     port = address.rsplit(":", 1)[1]  # closed now
-    done = run_cli("validate", *forty[:2], "--report", f"{tmp_path}/r/",
-                   "--dask", f"tcp://127.0.0.1:{port}")  # fmt: skip
+    done = run_cli(
+        "validate", *forty[:2], "--report", f"{tmp_path}/r/", "--dask", f"tcp://127.0.0.1:{port}"
+    )
     assert done.returncode == 2 and "cannot reach the Dask scheduler" in done.stderr
     assert len(done.stderr.splitlines()) == 1 and not (tmp_path / "r").exists()
 
@@ -310,9 +383,12 @@ def test_what_dask_is_sent_unpickles_without_the_add_on(tmp_path):
     from addon.batch import Options, Task
     from addon.dask_run import _sent_by_value
 
-    sent = cloudpickle.dumps((_sent_by_value("addon.dask_run"), pickle.dumps(
-        Task("/x.blend", "/r/x.json", None, None, Options())
-    )))  # fmt: skip
+    sent = cloudpickle.dumps(
+        (
+            _sent_by_value("addon.dask_run"),
+            pickle.dumps(Task("/x.blend", "/r/x.json", None, None, Options())),
+        )
+    )
     (tmp_path / "sent.pickle").write_bytes(sent)
     code = (
         "import importlib.util, pickle, sys\n"
@@ -321,6 +397,11 @@ def test_what_dask_is_sent_unpickles_without_the_add_on(tmp_path):
         "print(type(payload).__name__, callable(validate))\n"
     )
     clean = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    done = subprocess.run([sys.executable, "-c", code, str(tmp_path / "sent.pickle")],
-                          cwd=tmp_path, env=clean, capture_output=True, text=True)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path / "sent.pickle")],
+        cwd=tmp_path,
+        env=clean,
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0 and done.stdout.split() == ["bytes", "True"], done.stderr

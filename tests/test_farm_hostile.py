@@ -26,9 +26,13 @@ def timed_cli(*args, cwd: Path) -> tuple[subprocess.CompletedProcess, float]:
     that outlives twice the bound fails the test rather than waiting for it."""
     start = time.monotonic()
     done = subprocess.run(
-        [sys.executable, "-m", "addon", *map(str, args)], cwd=cwd, env=cli_env(),
-        capture_output=True, text=True, timeout=2 * BOUND_S,
-    )  # fmt: skip
+        [sys.executable, "-m", "addon", *map(str, args)],
+        cwd=cwd,
+        env=cli_env(),
+        capture_output=True,
+        text=True,
+        timeout=2 * BOUND_S,
+    )
     return done, time.monotonic() - start
 
 
@@ -89,8 +93,15 @@ def test_blank_and_unusable_dask_addresses_are_input_errors():
     pytest.importorskip("distributed")
     from addon.dask_run import _check_address
 
-    for address in ("", " ", "\t\n", "ucx://127.0.0.1:8786", "tls://127.0.0.1:8786",
-                    "wss://127.0.0.1:8786", "tcp://127.0.0.1:8786\n"):  # fmt: skip
+    for address in (
+        "",
+        " ",
+        "\t\n",
+        "ucx://127.0.0.1:8786",
+        "tls://127.0.0.1:8786",
+        "wss://127.0.0.1:8786",
+        "tcp://127.0.0.1:8786\n",
+    ):
         with pytest.raises(InputError) as refused:
             _check_address(address)
         assert len(str(refused.value).splitlines()) == 1, refused.value
@@ -130,18 +141,27 @@ def test_the_flamenco_job_type_refuses_files_outside_root_and_second_spellings()
     refused("listed twice", files="C:\\s\\a.blend\nC:/s/./a.blend")
     refused("would write the same reports", files="/s/a.blend\n/s/a.blend1")
     # Outside root, by .. however deep, named with what it comes to.
-    refused("/s/../../../etc/passwd.blend (that is /etc/passwd.blend) is not under root /s",
-            files="/s/../../../etc/passwd.blend", root="/s")  # fmt: skip
-    refused("../../etc/passwd.blend (that is /etc/passwd.blend) is not under root /s",
-            files="../../etc/passwd.blend", root="/s/")  # fmt: skip
+    refused(
+        "/s/../../../etc/passwd.blend (that is /etc/passwd.blend) is not under root /s",
+        files="/s/../../../etc/passwd.blend",
+        root="/s",
+    )
+    refused(
+        "../../etc/passwd.blend (that is /etc/passwd.blend) is not under root /s",
+        files="../../etc/passwd.blend",
+        root="/s/",
+    )
     refused("is not under root {shots}/s1", files="{shots}/s1/../s2/x.blend", root="{shots}/s1")
     refused("is not under root {shots}/s1", files="a/../../x.blend", root="{shots}/s1")
     refused("is not under root C:/s", files="C:\\s\\..\\t\\a.blend", root="C:\\s")
     # A Manager variable's folder is as far up as .. can go; a root or report_dir too.
     refused(".. climbs out of {render}", files="{render}/../x.blend")
     refused("root {shots}/..: .. climbs out of {shots}", files="/s/a.blend", root="{shots}/..")
-    refused("report_dir {out}/a/../../r: .. climbs out of {out}", files="/s/a.blend",
-            report_dir="{out}/a/../../r")  # fmt: skip
+    refused(
+        "report_dir {out}/a/../../r: .. climbs out of {out}",
+        files="/s/a.blend",
+        report_dir="{out}/a/../../r",
+    )
 
 
 @pytest.mark.main_only
@@ -149,10 +169,23 @@ def test_the_flamenco_job_type_passes_each_path_in_normal_form():
     # The same tasks as for the plain spelling of every path.
     plain = compile_job({"files": "/s/a.blend\n/s/b/c.blend", "report_dir": "/r/x"})
     odd = compile_job({"files": "/s/./a.blend\n/s//b/../b/c.blend", "report_dir": "/r//y/../x/"})
-    assert validate_args(odd) == validate_args(plain) == [[
-        "/s/a.blend", "/s/b/c.blend", "--root", "/s", "--report", "/r/x/",
-        "--summary", "summary-validate-001.json", "--exit-zero",
-    ]]  # fmt: skip
+    assert (
+        validate_args(odd)
+        == validate_args(plain)
+        == [
+            [
+                "/s/a.blend",
+                "/s/b/c.blend",
+                "--root",
+                "/s",
+                "--report",
+                "/r/x/",
+                "--summary",
+                "summary-validate-001.json",
+                "--exit-zero",
+            ]
+        ]
+    )
     assert [t["commands"] for t in odd["tasks"]] == [t["commands"] for t in plain["tasks"]]
     rooted = compile_job({"files": "a.blend\nb/./c.blend", "root": "/s/t/../", "report_dir": "/r"})
     assert validate_args(rooted)[0][:4] == ["/s/a.blend", "/s/b/c.blend", "--root", "/s"]
@@ -166,9 +199,14 @@ def test_the_flamenco_job_type_passes_each_path_in_normal_form():
         "--report",
         "D:/r/",
     ]
-    variables = compile_job({"files": "a.blend\n./b//c.blend", "root": "{shots}/s1/",
-                             "report_dir": "{out}/./r"})  # fmt: skip
+    variables = compile_job(
+        {"files": "a.blend\n./b//c.blend", "root": "{shots}/s1/", "report_dir": "{out}/./r"}
+    )
     assert validate_args(variables)[0][:6] == [
-        "{shots}/s1/a.blend", "{shots}/s1/b/c.blend", "--root", "{shots}/s1", "--report",
+        "{shots}/s1/a.blend",
+        "{shots}/s1/b/c.blend",
+        "--root",
+        "{shots}/s1",
+        "--report",
         "{out}/r/",
-    ]  # fmt: skip
+    ]

@@ -26,8 +26,9 @@ def camera(rng, ortho: bool, width=160, height=90, stride=1) -> Grid:
     m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, up, -forward, eye
     half_w, z = (9.0, -1.0) if ortho else (0.45, -1.0)
     half_h = half_w * height / width
-    corners = np.array([[half_w, half_h, z], [half_w, -half_h, z], [-half_w, -half_h, z],
-                        [-half_w, half_h, z]])  # fmt: skip
+    corners = np.array(
+        [[half_w, half_h, z], [half_w, -half_h, z], [-half_w, -half_h, z], [-half_w, half_h, z]]
+    )
     rows, cols = len(range(0, height, stride)), len(range(0, width, stride))
     return Grid(rows, cols, stride, width, height, corners, m, ortho)
 
@@ -111,8 +112,11 @@ def test_objects_on_the_frame_edges_and_beyond(rng, ortho):
 def test_a_camera_inside_a_sphere_and_objects_behind_it(rng):
     grid = camera(rng, ortho=False)
     eye, back = grid.matrix[:3, 3], grid.matrix[:3, 2]
-    shapes = [Sphere("around", eye, 3.0), Sphere("behind", eye + 10 * back, 2.0),
-              Box("straddling", eye - 0.5 * back, np.eye(3) * 2)]  # fmt: skip
+    shapes = [
+        Sphere("around", eye, 3.0),
+        Sphere("behind", eye + 10 * back, 2.0),
+        Box("straddling", eye - 0.5 * back, np.eye(3) * 2),
+    ]
     rays = grid_rays(grid)
     fast = trace(rays, shapes, complete=False)
     simple = trace(explicit(rays), shapes, complete=True)
@@ -185,8 +189,9 @@ def test_far_from_the_origin(rng, ortho):
     grid = camera(rng, ortho)
     m = grid.matrix.copy()
     m[:3, 3] += shift
-    grid = Grid(grid.rows, grid.cols, grid.stride, grid.width, grid.height, grid.corners, m,
-                grid.ortho)  # fmt: skip
+    grid = Grid(
+        grid.rows, grid.cols, grid.stride, grid.width, grid.height, grid.corners, m, grid.ortho
+    )
     shapes = []
     for s in random_shapes(rng, 16):
         if isinstance(s, Sphere):
@@ -210,8 +215,7 @@ def test_the_same_frame_trace_on_one_thread_and_two(rng, ortho):
     rays = grid_rays(camera(rng, ortho, width=1024, height=512))
     assert len(rays) >= TWO_THREADS  # large enough for the second thread
     packed = Packed(shapes)
-    results = [trace_frame(rays, shapes, "tight", packed, packed, rays, threads=n)
-               for n in (1, 2)]  # fmt: skip
+    results = [trace_frame(rays, shapes, "tight", packed, packed, rays, threads=n) for n in (1, 2)]
     (f1, h1, _), (f2, h2, _) = results
     assert len(h1.ray) > 100000
     for name in ("ray", "obj", "t", "point", "normal", "nearest"):
@@ -258,8 +262,15 @@ def test_a_tie_goes_to_the_lower_index(threads):
     listed first keeps the pixel, as in the simple path."""
     rows, cols = 512, 1024
     half_w, half_h = 10.0, 5.0
-    corners = np.array([[half_w, half_h, -1], [half_w, -half_h, -1], [-half_w, -half_h, -1],
-                        [-half_w, half_h, -1]], float)  # fmt: skip
+    corners = np.array(
+        [
+            [half_w, half_h, -1],
+            [half_w, -half_h, -1],
+            [-half_w, -half_h, -1],
+            [-half_w, half_h, -1],
+        ],
+        float,
+    )
     m = np.eye(4)
     m[:3, 3] = (0, 0, 20)
     grid = Grid(rows, cols, 1, cols, rows, corners, m, True)
@@ -333,8 +344,18 @@ def test_each_objects_hits_are_counted_alike_on_every_route(rng, ortho):
     complete trace count the same."""
     shapes = random_shapes(rng, 40, ALL_KINDS)
     grid = camera(rng, ortho)
-    grid = Grid(grid.rows, grid.cols, grid.stride, grid.width, grid.height, grid.corners,
-                grid.matrix, grid.ortho, near=0.5, far=20.0)  # fmt: skip
+    grid = Grid(
+        grid.rows,
+        grid.cols,
+        grid.stride,
+        grid.width,
+        grid.height,
+        grid.corners,
+        grid.matrix,
+        grid.ortho,
+        near=0.5,
+        far=20.0,
+    )
     rays = grid_rays(grid)
     assert rays.t_max is not None
     frame = trace(rays, shapes, complete=False)
@@ -347,7 +368,23 @@ def test_each_objects_hits_are_counted_alike_on_every_route(rng, ortho):
     # The clip plane cut some hits off: fewer than without it.
     unclipped = trace(grid_rays(camera(np.random.default_rng(0), ortho)), shapes[:0])
     assert unclipped.object_hits.sum() == 0
-    far = trace(explicit(grid_rays(Grid(grid.rows, grid.cols, grid.stride, grid.width,
-                                        grid.height, grid.corners, grid.matrix, grid.ortho,
-                                        near=0.5))), shapes, complete=True)  # fmt: skip
+    far = trace(
+        explicit(
+            grid_rays(
+                Grid(
+                    grid.rows,
+                    grid.cols,
+                    grid.stride,
+                    grid.width,
+                    grid.height,
+                    grid.corners,
+                    grid.matrix,
+                    grid.ortho,
+                    near=0.5,
+                )
+            )
+        ),
+        shapes,
+        complete=True,
+    )
     assert far.object_hits.sum() > every.object_hits.sum()

@@ -89,9 +89,28 @@ def cast(prims: bytes, rays: bytes) -> tuple[int, str, dict | None]:
 
 # -- well-formed files ---------------------------------------------------------------
 
-EXTREMES = [0.0, -0.0, 1e-300, -1e-300, 1e300, -1e300, 1e-100, 1e100, -1e100, 1.5e-100,
-            9.99e99, 5e-324, 1.7976931348623157e308, 1e-200, 1e200, 1e-160, 1e160, math.nan,
-            math.inf, -math.inf]  # fmt: skip
+EXTREMES = [
+    0.0,
+    -0.0,
+    1e-300,
+    -1e-300,
+    1e300,
+    -1e300,
+    1e-100,
+    1e100,
+    -1e100,
+    1.5e-100,
+    9.99e99,
+    5e-324,
+    1.7976931348623157e308,
+    1e-200,
+    1e200,
+    1e-160,
+    1e160,
+    math.nan,
+    math.inf,
+    -math.inf,
+]
 SMALL = st.floats(-20, 20) | st.integers(-20, 20)
 EXTREME = (
     st.sampled_from(EXTREMES)
@@ -123,15 +142,21 @@ KINDS = {
     "ellipsoid": shape("ellipsoid", {"center": vector(), "axes": vectors(3)}),
     "cylinder": shape("cylinder", {"c1": vector(), "c2": vector(), "radius": POSITIVE}, CAPPED)
     | shape("cylinder", {"c1": vector(), "c2": vector(), "section": vectors(2)}, CAPPED),
-    "cone": shape("cone", {"c1": vector(), "c2": vector(), "radius1": POSITIVE,
-                           "radius2": st.just(0) | POSITIVE}, CAPPED)
-    | shape("cone", {"c1": vector(), "c2": vector(), "section": vectors(2),
-                     "ratio": st.floats(0, 1) | EXTREME}, CAPPED),
+    "cone": shape(
+        "cone",
+        {"c1": vector(), "c2": vector(), "radius1": POSITIVE, "radius2": st.just(0) | POSITIVE},
+        CAPPED,
+    )
+    | shape(
+        "cone",
+        {"c1": vector(), "c2": vector(), "section": vectors(2), "ratio": st.floats(0, 1) | EXTREME},
+        CAPPED,
+    ),
     "box": shape("box", {"apex": vector(), "edges": vectors(3)}),
     "plane": shape("plane", {"apex": vector(), "edges": vectors(2)}),
     "disc": shape("disc", {"center": vector(), "normal": vector(), "radius": POSITIVE})
     | shape("disc", {"center": vector(), "section": vectors(2)}),
-}  # fmt: skip
+}
 
 
 @st.composite
@@ -152,14 +177,19 @@ def scaled_scene(draw) -> tuple[list[dict], list[dict]]:
         {"kind": "ellipsoid", "center": c, "axes": [e1, (np.array(e2) / 2).tolist(), e3]},
         {"kind": "cylinder", "c1": c, "c2": c2, "radius": s / 2, "capped": draw(st.booleans())},
         {"kind": "cylinder", "c1": c, "c2": c2, "section": [e1, (np.array(e2) * 3).tolist()]},
-        {"kind": "cone", "c1": c, "c2": c2, "radius1": s, "radius2": draw(st.sampled_from(
-            [0, s / 3]))},
+        {
+            "kind": "cone",
+            "c1": c,
+            "c2": c2,
+            "radius1": s,
+            "radius2": draw(st.sampled_from([0, s / 3])),
+        },
         {"kind": "cone", "c1": c, "c2": c2, "section": [e1, e2], "ratio": 0.5},
         {"kind": "box", "apex": c, "edges": [e1, e2, e3]},
         {"kind": "plane", "apex": c, "edges": [e1, e2]},
         {"kind": "disc", "center": c, "normal": e3, "radius": s},
         {"kind": "disc", "center": c, "section": [e1, (np.array(e2) / 4).tolist()]},
-    ]  # fmt: skip
+    ]
     chosen = draw(st.lists(st.sampled_from(objects), min_size=1, max_size=4))
     rays = []
     for _ in range(draw(st.integers(1, 6))):
@@ -209,24 +239,81 @@ def well_formed_rays(draw) -> dict:
 # -- serialising and mutating --------------------------------------------------------
 
 RAW = [
-    "NaN", "Infinity", "-Infinity", "1e400", "-1e400", "-0", "-0.0", "1" + "0" * 400,
-    "1" * 5000, "01", ".5", "+1", "1.", "1e", "-", "tru", "nul", '"\\ud800"', "1E5", "1e-5",
-    "[" * 3000 + "]" * 3000, "[" * 120 + "1" + "]" * 120, '{"a": ' * 60 + "1" + "}" * 60,
-    "[]", "{}", '""', "true", "false", "null", '"1.5"', '"sphere"', "[1, 2]", "[1, 2, 3, 4]",
-    "[[1, 2, 3]]", '[1, "2", 3]', "[true, false, null]", "[1e400, 0, 0]", "[0, 0, 0]",
-    "[NaN, 0, 1]", '[1, 2, 3] "x"', "[1 2 3]", "[1,,2,3]", "[1, 2, 3,]",
-]  # fmt: skip
+    "NaN",
+    "Infinity",
+    "-Infinity",
+    "1e400",
+    "-1e400",
+    "-0",
+    "-0.0",
+    "1" + "0" * 400,
+    "1" * 5000,
+    "01",
+    ".5",
+    "+1",
+    "1.",
+    "1e",
+    "-",
+    "tru",
+    "nul",
+    '"\\ud800"',
+    "1E5",
+    "1e-5",
+    "[" * 3000 + "]" * 3000,
+    "[" * 120 + "1" + "]" * 120,
+    '{"a": ' * 60 + "1" + "}" * 60,
+    "[]",
+    "{}",
+    '""',
+    "true",
+    "false",
+    "null",
+    '"1.5"',
+    '"sphere"',
+    "[1, 2]",
+    "[1, 2, 3, 4]",
+    "[[1, 2, 3]]",
+    '[1, "2", 3]',
+    "[true, false, null]",
+    "[1e400, 0, 0]",
+    "[0, 0, 0]",
+    "[NaN, 0, 1]",
+    '[1, 2, 3] "x"',
+    "[1 2 3]",
+    "[1,,2,3]",
+    "[1, 2, 3,]",
+]
 WRONG = st.one_of(
-    st.none(), st.booleans(), st.text(max_size=5), st.lists(st.integers(-3, 3), max_size=4),
-    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2), NUMBER,
+    st.none(),
+    st.booleans(),
+    st.text(max_size=5),
+    st.lists(st.integers(-3, 3), max_size=4),
+    st.dictionaries(st.text(max_size=3), st.integers(), max_size=2),
+    NUMBER,
     st.sampled_from(["1.5", "sphere", "", "origin"]),
-)  # fmt: skip
+)
 # Bytes spliced in: not UTF-8 (a stray continuation byte, a cut sequence, a surrogate),
 # NUL, a byte-order mark in the middle, JSON's own punctuation.
-JUNK = [b"\xff", b"\xc3", b"\xed\xa0\x80", b"\x00", b"\xef\xbb\xbf", b",", b"]", b"}", b"{", b'"',
-        b" \t\n"]  # fmt: skip
-FORMATS = [{}, {"separators": (",", ":")}, {"indent": 1}, {"indent": "\t"},
-           {"separators": (" ,\r\n", " :  ")}]  # fmt: skip
+JUNK = [
+    b"\xff",
+    b"\xc3",
+    b"\xed\xa0\x80",
+    b"\x00",
+    b"\xef\xbb\xbf",
+    b",",
+    b"]",
+    b"}",
+    b"{",
+    b'"',
+    b" \t\n",
+]
+FORMATS = [
+    {},
+    {"separators": (",", ":")},
+    {"indent": 1},
+    {"indent": "\t"},
+    {"separators": (" ,\r\n", " :  ")},
+]
 
 
 def placed(value):
@@ -291,11 +378,23 @@ def serialised(draw, values, mutate: bool) -> bytes:
     return data
 
 
-PRIMS = {"objects": [{"name": "S", "kind": "sphere", "center": [0, 0, 0], "radius": 1},
-                     {"name": "B", "kind": "box", "apex": [2, -1, -1],
-                      "edges": [[1, 0, 0], [0, 2, 0], [0, 0, 2]]}]}  # fmt: skip
-RAYS = {"rays": [{"origin": [0.1, 0.2, -5], "direction": [0, 0, 1]},
-                 {"origin": [-5, 0, 0.5], "direction": [1, 0, 0.01]}]}  # fmt: skip
+PRIMS = {
+    "objects": [
+        {"name": "S", "kind": "sphere", "center": [0, 0, 0], "radius": 1},
+        {
+            "name": "B",
+            "kind": "box",
+            "apex": [2, -1, -1],
+            "edges": [[1, 0, 0], [0, 2, 0], [0, 0, 2]],
+        },
+    ]
+}
+RAYS = {
+    "rays": [
+        {"origin": [0.1, 0.2, -5], "direction": [0, 0, 1]},
+        {"origin": [-5, 0, 0.5], "direction": [1, 0, 0.01]},
+    ]
+}
 
 
 def primitives_case(mutate: bool):
@@ -357,8 +456,9 @@ def read_by_json(data: bytes) -> tuple[np.ndarray, np.ndarray] | None:
             return None
         o, d = ray.get("origin"), ray.get("direction")
         for v in (o, d):
-            if not (isinstance(v, list) and len(v) == 3
-                    and all(type(c) in (int, float) for c in v)):  # fmt: skip
+            if not (
+                isinstance(v, list) and len(v) == 3 and all(type(c) in (int, float) for c in v)
+            ):
                 return None
         try:
             o, d = [float(c) for c in o], [float(c) for c in d]
@@ -512,26 +612,49 @@ def test_a_kind_that_is_not_a_string_is_named(kind):
 @pytest.mark.parametrize(
     "obj, words",
     [
-        ({"kind": "disc", "center": [0, 0, 0], "normal": [1e-200, 1e-200, 0], "radius": 1},
-         "normal's length 1.41421e-200 is outside the supported range (1e-100 to 1e+100)"),
-        ({"kind": "box", "apex": [0, 0, 0], "edges": [[1e300, 0, 0], [0, 1, 0], [0, 0, 1]]},
-         "edge 1's length 1e+300 is outside the supported range"),
-        ({"kind": "plane", "apex": [0, 0, 0], "edges": [[0, 1, 0], [1e300, 0, 0]]},
-         "edges 2's length 1e+300 is outside the supported range"),
-        ({"kind": "ellipsoid", "center": [0, 0, 0],
-          "axes": [[1e-200, 0, 0], [0, 1e-200, 0], [0, 0, 1e-200]]},
-         "axes 1's length 1e-200 is outside the supported range"),
-        ({"kind": "cylinder", "c1": [0, 0, 0], "c2": [0, 0, 1e-300], "radius": 1},
-         "height (|c2 - c1|) 1e-300 is outside the supported range"),
-        ({"kind": "cylinder", "c1": [0, 0, 0], "c2": [0, 0, 1],
-          "section": [[1e-300, 0, 0], [0, 1, 0]]},
-         "section 1's length 1e-300 is outside the supported range"),
-        ({"kind": "cone", "c1": [0, 0, 0], "c2": [0, 0, 1], "radius1": 1, "radius2": 1e300},
-         "radius2 1e+300 is outside the supported range"),
-        ({"kind": "disc", "center": [0, 0, 0], "section": [[1e-200, 0, 0], [0, 1e-200, 0]]},
-         "section 1's length 1e-200 is outside the supported range"),
+        (
+            {"kind": "disc", "center": [0, 0, 0], "normal": [1e-200, 1e-200, 0], "radius": 1},
+            "normal's length 1.41421e-200 is outside the supported range (1e-100 to 1e+100)",
+        ),
+        (
+            {"kind": "box", "apex": [0, 0, 0], "edges": [[1e300, 0, 0], [0, 1, 0], [0, 0, 1]]},
+            "edge 1's length 1e+300 is outside the supported range",
+        ),
+        (
+            {"kind": "plane", "apex": [0, 0, 0], "edges": [[0, 1, 0], [1e300, 0, 0]]},
+            "edges 2's length 1e+300 is outside the supported range",
+        ),
+        (
+            {
+                "kind": "ellipsoid",
+                "center": [0, 0, 0],
+                "axes": [[1e-200, 0, 0], [0, 1e-200, 0], [0, 0, 1e-200]],
+            },
+            "axes 1's length 1e-200 is outside the supported range",
+        ),
+        (
+            {"kind": "cylinder", "c1": [0, 0, 0], "c2": [0, 0, 1e-300], "radius": 1},
+            "height (|c2 - c1|) 1e-300 is outside the supported range",
+        ),
+        (
+            {
+                "kind": "cylinder",
+                "c1": [0, 0, 0],
+                "c2": [0, 0, 1],
+                "section": [[1e-300, 0, 0], [0, 1, 0]],
+            },
+            "section 1's length 1e-300 is outside the supported range",
+        ),
+        (
+            {"kind": "cone", "c1": [0, 0, 0], "c2": [0, 0, 1], "radius1": 1, "radius2": 1e300},
+            "radius2 1e+300 is outside the supported range",
+        ),
+        (
+            {"kind": "disc", "center": [0, 0, 0], "section": [[1e-200, 0, 0], [0, 1e-200, 0]]},
+            "section 1's length 1e-200 is outside the supported range",
+        ),
     ],
-)  # fmt: skip
+)
 def test_parameters_out_of_range_are_refused_by_their_real_cause(obj, words):
     """Lengths whose squares leave the doubles were refused as "edges must be finite",
     "got 0.0" or "c1 and c2 must differ", or after numpy's overflow warnings."""
@@ -560,8 +683,11 @@ def test_flat_shapes_whose_normals_square_out_of_range_are_cast():
 
 def test_a_huge_ellipsoid_is_culled_without_overflow():
     """Semi-axes of 1e78: the determinant of its projected shape (1e312) overflowed."""
-    big = {"kind": "ellipsoid", "center": [0, 0, 0],
-           "axes": [[1e78, 0, 0], [0, 5e77, 0], [0, 0, 1e78]]}  # fmt: skip
+    big = {
+        "kind": "ellipsoid",
+        "center": [0, 0, 0],
+        "axes": [[1e78, 0, 0], [0, 5e77, 0], [0, 0, 1e78]],
+    }
     status, _, report = cast(objects(big), rays(([0, 0, -1e79], [0, 0, 1e79])))
     assert status == 0 and first_hit(report)["t"] == pytest.approx(9e78)
 
@@ -572,10 +698,14 @@ def test_a_huge_ellipsoid_is_culled_without_overflow():
         {"kind": "sphere", "center": [0, 0, 0], "radius": 1},
         {"kind": "ellipsoid", "center": [0, 0, 0], "axes": [[1, 0, 0], [0, 0.5, 0], [0, 0, 1]]},
         {"kind": "cylinder", "c1": [0, 0, -1], "c2": [0, 0, 1], "radius": 1},
-        {"kind": "cylinder", "c1": [0, 0, -1], "c2": [0, 0, 1],
-         "section": [[1, 0, 0], [0, 0.5, 0]]},
+        {
+            "kind": "cylinder",
+            "c1": [0, 0, -1],
+            "c2": [0, 0, 1],
+            "section": [[1, 0, 0], [0, 0.5, 0]],
+        },
     ],
-)  # fmt: skip
+)
 def test_a_hit_rounded_onto_the_centre_still_has_a_normal(obj):
     """A ray from 1e16 away (2^53 radii): its hit point rounds to the centre (or onto a
     cylinder's axis), where the normal was 0 / 0: numpy's warning, or NaN in the report
@@ -588,9 +718,11 @@ def test_a_hit_rounded_onto_the_centre_still_has_a_normal(obj):
 def test_a_block_that_ends_on_a_comma():
     """The fuzzer's: with blocks of 64 bytes one ended just after the comma between two
     entries, and the space that followed was taken for an entry."""
-    data = (b'{"rays": [{"origin": [0.0, 1.4606025912600593, 0], "direction": [1.139633686572644, '
-            b'4.62980984747545, -2.488603480589996e-264]}, {"origin": [0.0, 0.0, 0.0], '
-            b'"direction": [0.0, 0.0, 1.0]}]}')  # fmt: skip
+    data = (
+        b'{"rays": [{"origin": [0.0, 1.4606025912600593, 0], "direction": [1.139633686572644, '
+        b'4.62980984747545, -2.488603480589996e-264]}, {"origin": [0.0, 0.0, 0.0], '
+        b'"direction": [0.0, 0.0, 1.0]}]}'
+    )
     for block in (1, 7, 64, 100, 1 << 24):
         check_stream(data, block)
 

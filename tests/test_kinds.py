@@ -120,8 +120,9 @@ def test_shells_hold_the_solid_and_extents_hold_its_surface(rng, kind):
             lo, hi = shape.extent(axis, bounds)
             assert np.all((p @ axis >= lo - 1e-9 * r) & (p @ axis <= hi + 1e-9 * r))
     assert np.all(np.linalg.norm(p - c, axis=1) <= r * (1 + 1e-12))
-    ellipse = shape.image_ellipse(np.array([1.0, 0, 0]), np.array([0.0, 1, 0]),
-                                  np.array([0.0, 0, 1]), "tight")  # fmt: skip
+    ellipse = shape.image_ellipse(
+        np.array([1.0, 0, 0]), np.array([0.0, 1, 0]), np.array([0.0, 0, 1]), "tight"
+    )
     if ellipse is not None:  # the projection along z lies inside it
         (cx, cy), q = ellipse
         dxy = p[:, :2] - [cx, cy]
@@ -137,8 +138,10 @@ def test_flat_kinds_edge_rules_and_the_cone_apex():
     # From below and above: hits, the normal facing the ray; in the plane and on an edge: none.
     assert (r.nearest >= 0).tolist() == [True, True, False, False, False, True]
     assert r.hit_normal[r.nearest[:2]].tolist() == [[0, 0, -1], [0, 0, 1]]
-    r = trace(make_rays([(0.3, 0.4, -1), (1, 0, -1), (0.5, 0.5, 0)], [(0, 0, 1)] * 2 + [(1, 0, 0)]),
-              [disc])  # fmt: skip
+    r = trace(
+        make_rays([(0.3, 0.4, -1), (1, 0, -1), (0.5, 0.5, 0)], [(0, 0, 1)] * 2 + [(1, 0, 0)]),
+        [disc],
+    )
     assert (r.nearest >= 0).tolist() == [True, False, False]  # on the rim and in the plane: none
     cone = Cone.right("c", (0, 0, 0), (0, 0, 2), 1.0, 0.0, capped=True)
     # Down through the apex, the line inside the cone: a hit at the apex, along the axis.

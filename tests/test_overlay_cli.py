@@ -19,9 +19,22 @@ from addon.blender.tags import TAG
 def test_save_bakes_the_chosen_categories_and_the_report_says_which(tmp_path):
     scene = make_scene(tmp_path / "s.blend", "PERSP", seed=3)
     out = tmp_path / "copy.blend"
-    done = run_cli("validate", scene, "--report", tmp_path / "r.json", "--save", out,
-                   "--overlays", "normals,hits,bounds", "--target-gap", "0.002",
-                   "--target-normal-deg", "2", "--stride", "2")  # fmt: skip
+    done = run_cli(
+        "validate",
+        scene,
+        "--report",
+        tmp_path / "r.json",
+        "--save",
+        out,
+        "--overlays",
+        "normals,hits,bounds",
+        "--target-gap",
+        "0.002",
+        "--target-normal-deg",
+        "2",
+        "--stride",
+        "2",
+    )
     assert done.returncode == 0, done.stderr
     report = json.loads((tmp_path / "r.json").read_text())
     assert report["overlays"]["categories"] == ["hits", "normals", "bounds"]
@@ -29,8 +42,9 @@ def test_save_bakes_the_chosen_categories_and_the_report_says_which(tmp_path):
     assert sorted(o.name for o in bpy.data.objects if o.get(TAG)) == ["Bounds", "Normals", "Rays"]
     # At stride 2 the marks are thinned to every 4th ray across and down: one per 8 pixels.
     assert report["overlays"]["every"] == 4 and report["rays_listed"]["all"]
-    kept = [r for r in report["rays"] if r["hits"] and r["pixel"][0] % 8 == 0
-            and r["pixel"][1] % 8 == 0]  # fmt: skip
+    kept = [
+        r for r in report["rays"] if r["hits"] and r["pixel"][0] % 8 == 0 and r["pixel"][1] % 8 == 0
+    ]
     assert len(bpy.data.objects["Normals"].data.edges) == len(kept) > 5
     rays = bpy.data.objects["Rays"].data
     styles = np.empty(len(rays.vertices), np.int32)
@@ -52,11 +66,26 @@ def test_save_bakes_the_chosen_categories_and_the_report_says_which(tmp_path):
 
 def test_images_write_the_snapshot_from_the_camera_the_auto_view_or_the_side(tmp_path):
     scene = make_scene(tmp_path / "s.blend", "ORTHO", seed=4)
-    for args, view in (([], "camera"), (["--camera", "auto"], "camera"),
-                       (["--snapshot-view", "side"], "side")):  # fmt: skip
+    for args, view in (
+        ([], "camera"),
+        (["--camera", "auto"], "camera"),
+        (["--snapshot-view", "side"], "side"),
+    ):
         images, out = tmp_path / f"img-{len(args)}", tmp_path / f"copy-{len(args)}.blend"
-        done = run_cli("validate", scene, "--report", tmp_path / "r.json", "--images", images,
-                       "--save", out, "--resolution", "192", "128", *args)  # fmt: skip
+        done = run_cli(
+            "validate",
+            scene,
+            "--report",
+            tmp_path / "r.json",
+            "--images",
+            images,
+            "--save",
+            out,
+            "--resolution",
+            "192",
+            "128",
+            *args,
+        )
         assert done.returncode == 0, done.stderr
         report = json.loads((tmp_path / "r.json").read_text())
         info = report["images"]["snapshot_info"]
@@ -71,8 +100,9 @@ def test_images_write_the_snapshot_from_the_camera_the_auto_view_or_the_side(tmp
         assert not [o for o in bpy.data.objects if o.get(TAG) and o.type == "CAMERA"]
 
 
-def test_where_gpu_drawing_is_refused_the_baked_overlays_are_rendered(tmp_path, monkeypatch,
-                                                                     capsys):  # fmt: skip
+def test_where_gpu_drawing_is_refused_the_baked_overlays_are_rendered(
+    tmp_path, monkeypatch, capsys
+):
     """A Blender that refuses headless gpu drawing (as 4.x did before a render): the snapshot
     renders the baked overlays instead, says so in the report and on stderr, and leaves no
     overlay behind in the file."""
@@ -85,8 +115,20 @@ def test_where_gpu_drawing_is_refused_the_baked_overlays_are_rendered(tmp_path, 
         raise SystemError("gpu drawing is not available in background mode")
 
     monkeypatch.setattr(snapshot, "draw_offscreen", refused)
-    status = main(["validate", str(scene), "--report", str(tmp_path / "r.json"), "--images",
-                   str(tmp_path / "img"), "--resolution", "192", "128", "--quiet"])  # fmt: skip
+    status = main(
+        [
+            "validate",
+            str(scene),
+            "--report",
+            str(tmp_path / "r.json"),
+            "--images",
+            str(tmp_path / "img"),
+            "--resolution",
+            "192",
+            "128",
+            "--quiet",
+        ]
+    )
     assert status == 0
     report = json.loads((tmp_path / "r.json").read_text())
     info = report["images"]["snapshot_info"]
@@ -95,8 +137,11 @@ def test_where_gpu_drawing_is_refused_the_baked_overlays_are_rendered(tmp_path, 
     assert len(said) == 1 and "baked overlays were rendered" in said[0]
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "snapshot: this Blender refused headless gpu drawing" in err[0]
-    assert not [d for d in (*bpy.data.objects, *bpy.data.meshes, *bpy.data.materials,
-                            *bpy.data.collections) if d.get(TAG)]  # fmt: skip
+    assert not [
+        d
+        for d in (*bpy.data.objects, *bpy.data.meshes, *bpy.data.materials, *bpy.data.collections)
+        if d.get(TAG)
+    ]
     # The baked marks are in the picture: the normals' tubes in their heat colours.
     assert coloured(read_png(tmp_path / report["images"]["snapshot"])[::-1], info) > 10
 

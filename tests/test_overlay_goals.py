@@ -58,8 +58,18 @@ def coverage(before: np.ndarray, after: np.ndarray) -> tuple[float, float]:
 def validated(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("goals")
     scene = mixed_scene(tmp / "mixed.blend", size=SIZE)
-    done = run_cli("validate", scene, "--stride", "8", "--save", tmp / "copy.blend",
-                   "--images", tmp / "images", "--report", tmp / "report.json")  # fmt: skip
+    done = run_cli(
+        "validate",
+        scene,
+        "--stride",
+        "8",
+        "--save",
+        tmp / "copy.blend",
+        "--images",
+        tmp / "images",
+        "--report",
+        tmp / "report.json",
+    )
     assert done.returncode == 0, done.stderr
     return tmp, json.loads((tmp / "report.json").read_text())
 
@@ -70,8 +80,10 @@ def test_the_baked_overlays_leave_the_scene_in_view(validated, side):
     assert report["summary"]["rays"] == 40 * 23 and report["summary"]["hits"] > 200
     before, after = workbench(tmp / "mixed.blend", side), workbench(tmp / "copy.blend", side)
     frame, objects = coverage(before, after)
-    print(f"{'side' if side else 'camera'}: {frame:.1%} of the frame, {objects:.1%} of "
-          f"the objects' pixels changed")  # fmt: skip
+    print(
+        f"{'side' if side else 'camera'}: {frame:.1%} of the frame, {objects:.1%} of "
+        f"the objects' pixels changed"
+    )
     assert frame <= (0.35 if side else 0.25)
     assert objects <= 0.5
     assert frame >= 0.005 and objects >= 0.02  # and they are there to be seen

@@ -52,8 +52,12 @@ def ray_sets(draw):
 def exact_hits(shape, rays) -> np.ndarray:
     """t of every ray against the shape, with no culling at all."""
     n = len(rays)
-    return intersect(Packed([shape]), np.broadcast_to(rays.o, (3, n)),
-                     np.broadcast_to(rays.d, (3, n)), np.zeros(n, int))[0]  # fmt: skip
+    return intersect(
+        Packed([shape]),
+        np.broadcast_to(rays.o, (3, n)),
+        np.broadcast_to(rays.d, (3, n)),
+        np.zeros(n, int),
+    )[0]
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -82,8 +86,11 @@ def test_the_nearest_hit_is_the_minimum_over_objects(objs, rays):
 
 
 @settings(max_examples=150, deadline=None)
-@given(st.lists(shapes(), min_size=1, max_size=4), ray_sets(),
-       st.floats(-300, 300).map(lambda e: 10.0**e))  # fmt: skip
+@given(
+    st.lists(shapes(), min_size=1, max_size=4),
+    ray_sets(),
+    st.floats(-300, 300).map(lambda e: 10.0**e),
+)
 def test_results_do_not_change_when_the_direction_is_scaled(objs, rays, scale):
     a = trace(rays, objs, complete=True)
     b = trace(make_rays(rays.origins, rays.given * scale), objs, complete=True)

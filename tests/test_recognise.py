@@ -239,8 +239,9 @@ def test_a_square_prism_is_a_box_whatever_its_cap_fill(empty_scene, fill):
         return
     assert found.kind == "box", found.reason
     m = world(obj)
-    corners = [(1.5 * np.cos(a), 1.5 * np.sin(a), z) for a in np.arange(4) * np.pi / 2
-               for z in (-1.5, 1.5)]  # fmt: skip
+    corners = [
+        (1.5 * np.cos(a), 1.5 * np.sin(a), z) for a in np.arange(4) * np.pi / 2 for z in (-1.5, 1.5)
+    ]
     expected = np.array(corners) @ m[:3, :3].T + m[:3, 3]
     d = np.linalg.norm(found.shape.vertices()[:, None] - expected[None], axis=2)
     assert d.min(axis=1).max() < 1e-4 and sorted(d.argmin(axis=1)) == list(range(8))
@@ -297,7 +298,7 @@ def test_modifiers_that_move_nothing_keep_the_primitive(empty_scene, modifier):
             "GeometryNodeMeshCylinder",
             {"Vertices": 20, "Side Segments": 3, "Fill Segments": 2, "Radius": 0.7, "Depth": 2.5},
             "cylinder",
-        ),  # fmt: skip
+        ),
         ("GeometryNodeMeshCylinder", {"Vertices": 16, "fill_type": "TRIANGLE_FAN"}, "cylinder"),
         ("GeometryNodeMeshCylinder", {"Vertices": 12, "fill_type": "NONE"}, "cylinder"),
         ("GeometryNodeMeshCube", {"Vertices X": 3, "Vertices Y": 4, "Vertices Z": 2}, "box"),
@@ -327,8 +328,11 @@ def test_default_cones_turned_and_scaled_by_mesh_transform(empty_scene):
     rng = np.random.default_rng(11)
     maps = {"cone.00": (0.3223, (-17.017, 3.683, -2.584), (4.2838, 1.2716, 1.4661))}
     for i in range(1, 40):
-        maps[f"cone.{i:02d}"] = (rng.uniform(0.2, 1.5), rng.uniform(-20, 20, 3).tolist(),
-                                 rng.uniform(0, 2 * np.pi, 3).tolist())  # fmt: skip
+        maps[f"cone.{i:02d}"] = (
+            rng.uniform(0.2, 1.5),
+            rng.uniform(-20, 20, 3).tolist(),
+            rng.uniform(0, 2 * np.pi, 3).tolist(),
+        )
     for name, (size, where, turn) in maps.items():
         bpy.ops.mesh.primitive_cone_add()
         obj = bpy.context.object

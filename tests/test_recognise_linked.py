@@ -97,8 +97,9 @@ def assert_as_alone(alone, found, obj, rtol: float = 1e-9, applied=None) -> None
     for key, value in pa.items():
         value = np.asarray(value, float)
         scale = max(np.abs(value).max(), 1.0)
-        np.testing.assert_allclose(pb[key], value, rtol=rtol, atol=rtol * scale,
-                                   err_msg=f"{obj.name} {key}")  # fmt: skip
+        np.testing.assert_allclose(
+            pb[key], value, rtol=rtol, atol=rtol * scale, err_msg=f"{obj.name} {key}"
+        )
     # The shared deviation is its own mesh's mapped: a bound of the object's own, and
     # not a loose one (the map stretches one way at most kappa times more than another).
     # A copy's fit is of its own vertices by way of the first's (the side's generator
@@ -136,8 +137,16 @@ def test_linked_duplicates_get_the_verdicts_they_would_get_alone(empty_scene, rn
         assert_as_alone(alone[obj.name], linked[obj.name], obj)
         kinds.add(type(alone[obj.name].shape).__name__)
     # Non-uniform scales and shears turn spheres and cylinders into their affine kinds.
-    assert {"Sphere", "Ellipsoid", "Cylinder", "EllipticCylinder", "Cone", "Box", "Plane",
-            "Disc"} <= kinds  # fmt: skip
+    assert {
+        "Sphere",
+        "Ellipsoid",
+        "Cylinder",
+        "EllipticCylinder",
+        "Cone",
+        "Box",
+        "Plane",
+        "Disc",
+    } <= kinds
 
 
 def affine_map(rng, flat: bool) -> np.ndarray:
@@ -269,8 +278,11 @@ def test_recognition_forked_onto_two_cores_gives_what_one_process_gives(monkeypa
     alone = recognise_scene(scene, depsgraph)
     starts = []
     real = analytic.multiprocessing.get_context
-    monkeypatch.setattr(analytic.multiprocessing, "get_context",
-                        lambda method: starts.append(method) or real(method))  # fmt: skip
+    monkeypatch.setattr(
+        analytic.multiprocessing,
+        "get_context",
+        lambda method: starts.append(method) or real(method),
+    )
     monkeypatch.setattr(analytic, "PROCESSES", 2)
     monkeypatch.setattr(analytic, "PARALLEL_MIN", 4)
     forked = recognise_scene(scene, depsgraph)

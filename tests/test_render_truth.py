@@ -83,9 +83,18 @@ def setup(case: str) -> None:
 CASES = [
     f"{kind} {what}"
     for kind in ("PERSP", "ORTHO")
-    for what in ("plain", "scaled 2 1 1", "scaled 0.5", "under a 0.01 rig", "sheared by its rig",
-                 "clip start cuts", "clip end cuts", "border", "border cropped")
-]  # fmt: skip
+    for what in (
+        "plain",
+        "scaled 2 1 1",
+        "scaled 0.5",
+        "under a 0.01 rig",
+        "sheared by its rig",
+        "clip start cuts",
+        "clip end cuts",
+        "border",
+        "border cropped",
+    )
+]
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -94,8 +103,17 @@ def test_hit_mask_is_blenders_render(tmp_path, case):
     path = tmp_path / "scene.blend"
     save_copy(path)
     report = tmp_path / "report.json"
-    code = main(["validate", str(path), "--images", str(tmp_path / "maps"),
-                 "--report", str(report), "--quiet"])  # fmt: skip
+    code = main(
+        [
+            "validate",
+            str(path),
+            "--images",
+            str(tmp_path / "maps"),
+            "--report",
+            str(report),
+            "--quiet",
+        ]
+    )
     assert code == 0
     result = json.loads(report.read_text())
     ours = read_png(tmp_path / "maps" / "scene" / "hit_mask.png")[::-1, :, 0] > 0.5
@@ -103,7 +121,12 @@ def test_hit_mask_is_blenders_render(tmp_path, case):
     truth = render_mask(bpy.context.scene)
     differ, off_silhouette = mismatch(ours, truth)
     assert truth.sum() > 20 and off_silhouette == 0 and differ <= 0.01 * truth.size, (
-        case, int(truth.sum()), int(ours.sum()), differ, off_silhouette)  # fmt: skip
+        case,
+        int(truth.sum()),
+        int(ours.sum()),
+        differ,
+        off_silhouette,
+    )
     assert result["summary"]["hits"] == ours.sum()
     assert not [w for w in result["warnings"] if w.startswith("viewport and render differ")]
     data = bpy.data.cameras[0]
@@ -129,8 +152,9 @@ def test_a_resolution_percentage_casts_the_frame_blender_renders(tmp_path):
     half = data.sensor_width / 2 / data.lens
     rendered, unscaled = (10 * half / aspect * (1 - 1 / 10) for aspect in (15 / 10, 159 / 100))
     edge = (rendered + unscaled) / 2
-    bpy.ops.mesh.primitive_plane_add(size=1, location=(0, 10, (edge - 20) / 2),
-                                     rotation=(np.radians(90), 0, 0))  # fmt: skip
+    bpy.ops.mesh.primitive_plane_add(
+        size=1, location=(0, 10, (edge - 20) / 2), rotation=(np.radians(90), 0, 0)
+    )
     bpy.context.object.scale = (40, edge + 20, 1)
     path = tmp_path / "scene.blend"
     save_copy(path)
@@ -148,8 +172,14 @@ def test_a_resolution_percentage_casts_the_frame_blender_renders(tmp_path):
 def test_the_cases_change_the_render(tmp_path):
     """Each camera case above differs from the plain view, so the test could fail."""
     counts = {}
-    for case in ("PERSP plain", "PERSP clip start cuts", "PERSP clip end cuts", "ORTHO plain",
-                 "ORTHO scaled 0.5", "ORTHO sheared by its rig"):  # fmt: skip
+    for case in (
+        "PERSP plain",
+        "PERSP clip start cuts",
+        "PERSP clip end cuts",
+        "ORTHO plain",
+        "ORTHO scaled 0.5",
+        "ORTHO sheared by its rig",
+    ):
         setup(case)
         counts[case] = int(render_mask(bpy.context.scene).sum())
     assert counts["PERSP clip end cuts"] < 0.8 * counts["PERSP plain"]
@@ -168,8 +198,9 @@ def test_a_zero_scale_camera_is_refused(tmp_path, capsys):
     assert not (tmp_path / "r.json").exists()
 
 
-@pytest.mark.parametrize("fractions", [(0.2, 0.85, 0.1, 0.7), (0.7, 0.9, 0.0, 1.0),
-                                       (0.13, 0.71, 0.21, 0.83)])  # fmt: skip
+@pytest.mark.parametrize(
+    "fractions", [(0.2, 0.85, 0.1, 0.7), (0.7, 0.9, 0.0, 1.0), (0.13, 0.71, 0.21, 0.83)]
+)
 def test_the_border_covers_the_pixels_blender_renders(fractions):
     """The border's pixels, rounded as Blender rounds them (0.7 of 90 rows is 63 in its
     single precision, 62 in double): a plane filling the frame renders exactly there."""
@@ -220,11 +251,23 @@ def test_what_the_render_sees_otherwise_is_said(tmp_path, capsys):
     cube, sphere, ring, tube = cube.name, sphere.name, ring.name, tube.name  # opened anew
     path = tmp_path / "scene.blend"
     save_copy(path)
-    code = main(["validate", str(path), "--images", str(tmp_path / "maps"),
-                 "--report", str(tmp_path / "r.json"), "--quiet"])  # fmt: skip
+    code = main(
+        [
+            "validate",
+            str(path),
+            "--images",
+            str(tmp_path / "maps"),
+            "--report",
+            str(tmp_path / "r.json"),
+            "--quiet",
+        ]
+    )
     assert code == 0
-    said = [w for w in json.loads((tmp_path / "r.json").read_text())["warnings"]
-            if w.startswith("viewport and render differ:")]  # fmt: skip
+    said = [
+        w
+        for w in json.loads((tmp_path / "r.json").read_text())["warnings"]
+        if w.startswith("viewport and render differ:")
+    ]
     assert len(said) == 5, said
     assert any(cube in w and "levels 0 in the viewport, 3 in renders" in w for w in said)
     assert any(sphere in w and "hidden in renders" in w for w in said)
@@ -258,8 +301,19 @@ def test_an_instancer_hidden_in_renders_is_said(tmp_path):
     path = tmp_path / "scene.blend"
     save_copy(path)
     report = tmp_path / "r.json"
-    main(["validate", str(path), "--compare", "ray_cast", "--images", str(tmp_path / "maps"),
-          "--report", str(report), "--quiet"])  # fmt: skip
+    main(
+        [
+            "validate",
+            str(path),
+            "--compare",
+            "ray_cast",
+            "--images",
+            str(tmp_path / "maps"),
+            "--report",
+            str(report),
+            "--quiet",
+        ]
+    )
     said = [w for w in json.loads(report.read_text())["warnings"] if "render differ" in w]
     assert any(names[0] in w and "not rendered" in w for w in said), said
     assert any(names[1] in w and "not at its own place" in w for w in said), said
@@ -297,8 +351,19 @@ def test_a_collection_hidden_in_renders_and_a_background_set_are_said(tmp_path):
     path = tmp_path / "scene.blend"
     save_copy(path)
     report = tmp_path / "r.json"
-    main(["validate", str(path), "--scene", scene.name, "--images", str(tmp_path / "maps"),
-          "--report", str(report), "--quiet"])  # fmt: skip
+    main(
+        [
+            "validate",
+            str(path),
+            "--scene",
+            scene.name,
+            "--images",
+            str(tmp_path / "maps"),
+            "--report",
+            str(report),
+            "--quiet",
+        ]
+    )
     said = [w for w in json.loads(report.read_text())["warnings"] if "render differ" in w]
     assert any(names in w and "hidden in renders by its collection" in w for w in said), said
     assert any("background set 'Backdrop'" in w for w in said), said

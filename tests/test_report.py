@@ -55,16 +55,35 @@ def test_object_colours_are_told_apart_and_the_palette_is_the_key():
 def test_merge_reads_reports_of_format_1_2_and_3(tmp_path):
     from addon.batch import merge
 
-    summary = {"rays": 10, "hits": 4, "ray_cast_hits": 4, "disagreements": 0, "silhouette": 0,
-               "occluded": 0, "flipped": 0, "max_surface_error": 1e-3,
-               "max_normal_error_deg": 0.5, "passed": True}  # fmt: skip
-    old = {"format": "analytic-raycast-report/1", "source": {"scene": "/x/old.blend"},
-           "summary": summary}  # fmt: skip
+    summary = {
+        "rays": 10,
+        "hits": 4,
+        "ray_cast_hits": 4,
+        "disagreements": 0,
+        "silhouette": 0,
+        "occluded": 0,
+        "flipped": 0,
+        "max_surface_error": 1e-3,
+        "max_normal_error_deg": 0.5,
+        "passed": True,
+    }
+    old = {
+        "format": "analytic-raycast-report/1",
+        "source": {"scene": "/x/old.blend"},
+        "summary": summary,
+    }
     failed = summary | {"disagreements": 2, "passed": False, "status": "failed"}
-    new = {"format": "analytic-raycast-report/2",
-           "source": {"file": "/x/new.blend", "scene": "Scene"}, "summary": failed}  # fmt: skip
-    newest = new | {"format": "analytic-raycast-report/3", "compare": "bvh", "summary": summary,
-                    "source": {"file": "/x/newest.blend", "scene": "Scene"}}  # fmt: skip
+    new = {
+        "format": "analytic-raycast-report/2",
+        "source": {"file": "/x/new.blend", "scene": "Scene"},
+        "summary": failed,
+    }
+    newest = new | {
+        "format": "analytic-raycast-report/3",
+        "compare": "bvh",
+        "summary": summary,
+        "source": {"file": "/x/newest.blend", "scene": "Scene"},
+    }
     write_json(tmp_path / "old.json", old)
     write_json(tmp_path / "new.json", new)
     write_json(tmp_path / "newest.json", newest)

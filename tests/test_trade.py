@@ -32,7 +32,7 @@ CASES = {
         Cone.right("tk", (0, 0, 0), (0, 0, 1.5), 1.3, 0.4),
         {"fill": "TRIFAN"},
         19,
-    ),  # fmt: skip
+    ),
     "elliptic cone": (Cone("ek", (0, 0, 0), SHEAR, 0.3, True), {}, 22),
     "disc": (Disc.spanned("d", (0, 0, 1), (1.5, 0, 0.2), (0, 0.6, 0.3)), {}, 25),
 }
@@ -144,12 +144,13 @@ def test_ico_spheres_take_subdivisions():
 
 
 ADD = {
-    "Sphere": lambda n, **kw: bpy.ops.mesh.primitive_uv_sphere_add(segments=n, ring_count=n // 2,
-                                                                   **kw),
+    "Sphere": lambda n, **kw: bpy.ops.mesh.primitive_uv_sphere_add(
+        segments=n, ring_count=n // 2, **kw
+    ),
     "Cylinder": lambda n, **kw: bpy.ops.mesh.primitive_cylinder_add(vertices=n, **kw),
     "Cone": lambda n, **kw: bpy.ops.mesh.primitive_cone_add(vertices=n, **kw),
     "Icosphere": lambda n, **kw: bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=n, **kw),
-}  # fmt: skip
+}
 
 
 @pytest.mark.parametrize("name", ADD)
@@ -171,8 +172,9 @@ def test_the_reports_trade_rebuilt_in_blender_meets_its_targets(empty_scene, nam
     obj, trade = analysed()
     assert trade["target"] == {"gap": gap, "normal_deg": angle}
     assert trade["gap"] == obj.deviation.surface and trade["triangles"] == _triangles(name)
-    assert trade["gap_share"] == pytest.approx(obj.deviation.surface /
-                                               obj.shape.bounding_sphere()[1])  # fmt: skip
+    assert trade["gap_share"] == pytest.approx(
+        obj.deviation.surface / obj.shape.bounding_sphere()[1]
+    )
     needed = trade["needed"]
     level = needed.get("segments") or needed["subdivisions"]
     assert trade["reason"] is None and needed["gap"] <= gap and needed["normal_deg"] <= angle

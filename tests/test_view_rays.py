@@ -49,8 +49,9 @@ def test_a_view_through_the_camera_gives_the_camera_rays(empty_scene, kind, stri
     # Equal to the single precision of the matrices a region holds.
     np.testing.assert_allclose(got.origins, want.origins, atol=2e-6 * 8)
     np.testing.assert_allclose(got.directions, want.directions, atol=1e-6)
-    np.testing.assert_allclose(got.t_max_at(np.arange(len(got))),
-                               want.t_max_at(np.arange(len(want))), rtol=1e-5)  # fmt: skip
+    np.testing.assert_allclose(
+        got.t_max_at(np.arange(len(got))), want.t_max_at(np.arange(len(want))), rtol=1e-5
+    )
     grid = view_grid(view, window, size, stride)
     assert (grid.near, grid.far) == pytest.approx((0.5, 40.0), rel=1e-5)
     assert grid.ortho == (kind == "ORTHO")
@@ -85,9 +86,14 @@ def test_a_free_view_casts_what_it_shows(empty_scene):
 def perspective(near: float, far: float, w: int, h: int) -> np.ndarray:
     """A perspective projection of 50 degrees vertical field, as a region's window_matrix."""
     f = 1 / np.tan(np.radians(25))
-    return np.array([[f * h / w, 0, 0, 0], [0, f, 0, 0],
-                     [0, 0, -(far + near) / (far - near), -2 * far * near / (far - near)],
-                     [0, 0, -1, 0]])  # fmt: skip
+    return np.array(
+        [
+            [f * h / w, 0, 0, 0],
+            [0, f, 0, 0],
+            [0, 0, -(far + near) / (far - near), -2 * far * near / (far - near)],
+            [0, 0, -1, 0],
+        ]
+    )
 
 
 def test_cast_from_view_casts_through_the_3d_viewport(empty_scene):
@@ -108,8 +114,12 @@ def test_cast_from_view_casts_through_the_3d_viewport(empty_scene):
         r3d = area.spaces.active.region_3d
         assert bpy.ops.analytic_raycast.cast() == {"FINISHED"}
         rays = state.get(settings.run_id).analysis.trace.rays
-        want = view_rays(matrix_array(r3d.view_matrix), matrix_array(r3d.window_matrix),
-                         (region.width, region.height), 16)  # fmt: skip
+        want = view_rays(
+            matrix_array(r3d.view_matrix),
+            matrix_array(r3d.window_matrix),
+            (region.width, region.height),
+            16,
+        )
         assert rays.shape == want.shape == (-(-region.height // 16), -(-region.width // 16))
         np.testing.assert_array_equal(rays.origins, want.origins)
         assert state.get(settings.run_id).summary["hits"] > 0

@@ -168,8 +168,9 @@ def test_snapshot_shows_the_overlays_where_they_project(empty_scene, tmp_path):
     cam = build(empty_scene, "PERSP")
     bpy.ops.analytic_raycast.cast()
     overlay = state.overlay(current_run(), 0.0)
-    info = snapshot(empty_scene, overlay, tmp_path / "snap.png", line_width=3,
-                    categories=("bounds",))  # fmt: skip
+    info = snapshot(
+        empty_scene, overlay, tmp_path / "snap.png", line_width=3, categories=("bounds",)
+    )
     assert info == {"size": [160, 120], "overlays": "gpu", "legend": {}}
     picture = read_png(tmp_path / "snap.png")
     assert picture.shape == (120, 160, 4)
@@ -255,8 +256,9 @@ def test_overlays_are_found_by_our_tag_scene_by_scene(empty_scene):
     bpy.ops.scene.new(type="FULL_COPY")
     copy = bpy.context.scene
     assert copy != first and len(overlay_objects(copy)) == 4
-    assert {o.name for o in overlay_objects(copy)}.isdisjoint(o.name for o in
-                                                             overlay_objects(first))  # fmt: skip
+    assert {o.name for o in overlay_objects(copy)}.isdisjoint(
+        o.name for o in overlay_objects(first)
+    )
     copy.analytic_raycast.normal_length = 0.3
     assert bpy.ops.analytic_raycast.cast() == {"FINISHED"}
     run = current_run()
@@ -398,15 +400,18 @@ def test_bake_colours_the_heat_in_steps_of_the_legend(empty_scene):
     overlay = state.overlay(current_run(), 0.0)
     markers = bpy.data.objects["Markers"]
     names = [slot.material.name for slot in markers.material_slots]
-    assert names[:2] == ["Analytic Raycast Markers analytic hit",
-                         "Analytic Raycast Markers ray_cast hit"]  # fmt: skip
+    assert names[:2] == [
+        "Analytic Raycast Markers analytic hit",
+        "Analytic Raycast Markers ray_cast hit",
+    ]
     assert len(names) == 2 + HEAT_STEPS
     index = np.empty(len(markers.data.polygons), np.int32)
     markers.data.polygons.foreach_get("material_index", index)
     heat = overlay.markers.category == HEAT
     lo, hi = overlay.legend["gap"]["min"], overlay.legend["gap"]["max"]
-    step = np.clip(((overlay.markers.value[heat] - lo) / (hi - lo) * HEAT_STEPS).astype(int),
-                   0, HEAT_STEPS - 1)  # fmt: skip
+    step = np.clip(
+        ((overlay.markers.value[heat] - lo) / (hi - lo) * HEAT_STEPS).astype(int), 0, HEAT_STEPS - 1
+    )
     np.testing.assert_array_equal(index[::20], 2 + step)  # 20 faces a marker
     # Each marker a closed icosahedron about its hit point, sized as the overlay says.
     mesh = markers.data

@@ -63,8 +63,9 @@ def far_from_origin() -> list[str]:
         s = 10.0**e
         with quiet():
             bpy.ops.wm.read_factory_settings(use_empty=True)
-        bpy.ops.mesh.primitive_cube_add(size=2, location=(s, 0.7 * s, 0.3 * s),
-                                        rotation=(0.3, 0.2, 0.1))  # fmt: skip
+        bpy.ops.mesh.primitive_cube_add(
+            size=2, location=(s, 0.7 * s, 0.3 * s), rotation=(0.3, 0.2, 0.1)
+        )
         bpy.context.view_layer.update()
         loc = np.array(bpy.context.object.matrix_world)[:3, 3]  # as Blender stores it
         n = 200
@@ -108,8 +109,10 @@ def frame_pass() -> list[str]:
                 result = trace(rays, [shape], complete=False)
                 hits = np.flatnonzero(result.nearest >= 0)
                 misses = np.flatnonzero(result.nearest < 0)
-                idx = np.r_[rng.choice(hits, min(200, len(hits)), replace=False),
-                            rng.choice(misses, min(40, len(misses)), replace=False)]  # fmt: skip
+                idx = np.r_[
+                    rng.choice(hits, min(200, len(hits)), replace=False),
+                    rng.choice(misses, min(40, len(misses)), replace=False),
+                ]
                 e = errors_at(result, shape, rays, idx)
                 rows.append(
                     f"| {'orthographic' if ortho else 'perspective'} | {offset:.3g} | "

@@ -128,8 +128,12 @@ def embree(rays, verts, tris) -> dict | None:
         path = Path(tmp) / "scene.npz"
         r = np.concatenate([rays.origins, rays.directions], axis=1).astype(np.float32)
         np.savez(path, vertices=verts, triangles=tris, rays=r)
-        out = subprocess.run([str(BENCH_PY), str(ROOT / "tools" / "bench_embree.py"), str(path)],
-                             capture_output=True, text=True, check=True)  # fmt: skip
+        out = subprocess.run(
+            [str(BENCH_PY), str(ROOT / "tools" / "bench_embree.py"), str(path)],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
         return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -158,11 +162,17 @@ def frame(width: int, height: int, count: int, with_blender: bool) -> dict:
         grid = camera(width, height, ortho)
         first, best, result, timings = best_of(lambda g=grid: traced(g, shapes))
         rays = result.rays
-        row = {"analytic_first_s": first, "analytic_s": best, "rays": len(rays),
-               "rays_s": timings["rays"], "depth_s": timings["cull_and_intersect"],
-               "normals_s": timings["normals"],
-               "hits": int((result.nearest >= 0).sum()), "pairs_tested":
-               int(result.candidates_per_ray.sum()), "pairs": result.pairs}  # fmt: skip
+        row = {
+            "analytic_first_s": first,
+            "analytic_s": best,
+            "rays": len(rays),
+            "rays_s": timings["rays"],
+            "depth_s": timings["cull_and_intersect"],
+            "normals_s": timings["normals"],
+            "hits": int((result.nearest >= 0).sum()),
+            "pairs_tested": int(result.candidates_per_ray.sum()),
+            "pairs": result.pairs,
+        }
         result = None
         threads, workers.THREADS = workers.THREADS, 1
         try:  # the same pass on one thread: what the second one buys
@@ -209,8 +219,10 @@ def kinds_mix(width: int, height: int, count: int = 100, rounds: int = REPEATS) 
     out = {}
     for ortho in (True, False):
         grid = camera(width, height, ortho)
-        scenes = {"seed": primitives(count, 1.5, kinds=SEED_KINDS),
-                  "all": primitives(count, 1.5, kinds=ALL_KINDS)}  # fmt: skip
+        scenes = {
+            "seed": primitives(count, 1.5, kinds=SEED_KINDS),
+            "all": primitives(count, 1.5, kinds=ALL_KINDS),
+        }
         best = dict.fromkeys(scenes, float("inf"))
         for _ in range(rounds):
             for key, shapes in scenes.items():
@@ -218,8 +230,7 @@ def kinds_mix(width: int, height: int, count: int = 100, rounds: int = REPEATS) 
                 result = trace(grid_rays(grid), shapes, complete=False)
                 best[key] = min(best[key], time.perf_counter() - start)
                 del result
-        out["ortho" if ortho else "persp"] = {"seconds": best,
-                                              "ratio": best["all"] / best["seed"]}  # fmt: skip
+        out["ortho" if ortho else "persp"] = {"seconds": best, "ratio": best["all"] / best["seed"]}
     return out
 
 
@@ -241,8 +252,9 @@ def peak_memory(width: int, height: int, count: int) -> dict:
     out = {}
     for ortho in (True, False):
         src = code % (str(ROOT), str(ROOT / "tools"), count, width, height, ortho)
-        done = subprocess.run([sys.executable, "-c", src], capture_output=True, text=True,
-                              check=True)  # fmt: skip
+        done = subprocess.run(
+            [sys.executable, "-c", src], capture_output=True, text=True, check=True
+        )
         base, peak = map(int, done.stdout.split()[-2:])
         out["ortho" if ortho else "persp"] = {"peak_mb": peak / 1024, "baseline_mb": base / 1024}
     return out
@@ -269,11 +281,17 @@ def culling_modes(width: int, height: int, count: int) -> list:
     rows.append({"mode": "none", "pairs_tested": len(flat) * len(shapes), "seconds": best})
     for bounds in ("seed", "tight"):
         first, best, r, _ = best_of(lambda b=bounds: trace(flat, shapes, b, complete=False), 1)
-        rows.append({"mode": bounds, "pairs_tested": int(r.candidates_per_ray.sum()),
-                     "seconds": best})  # fmt: skip
+        rows.append(
+            {"mode": bounds, "pairs_tested": int(r.candidates_per_ray.sum()), "seconds": best}
+        )
     first, best, r, _ = best_of(lambda: trace(rays, shapes, "tight", complete=False), 1)
-    rows.append({"mode": "image-space (tight)", "pairs_tested": int(r.candidates_per_ray.sum()),
-                 "seconds": best})  # fmt: skip
+    rows.append(
+        {
+            "mode": "image-space (tight)",
+            "pairs_tested": int(r.candidates_per_ray.sum()),
+            "seconds": best,
+        }
+    )
     return rows
 
 
@@ -293,14 +311,15 @@ def precision(width: int, height: int, count: int) -> dict:
         na, nb = a.hit_normal[a.nearest[same]], b.hit_normal[b.nearest[same]]
         cos = np.clip(np.einsum("ij,ij->i", na, nb), -1, 1)
         out["ortho" if ortho else "persp"] = {
-            "double_s": t64, "single_s": t32,
+            "double_s": t64,
+            "single_s": t32,
             "max_rel_distance_error": float(np.max(np.abs(tb - ta) / ta)),
             "max_normal_error_deg": float(np.degrees(np.arccos(cos)).max()),
             "hit_mask_differences": int(np.sum((a.nearest >= 0) != (b.nearest >= 0))),
             "different_object": int(
                 np.sum(a.hit_obj[a.nearest[both]] != b.hit_obj[b.nearest[both]])
             ),
-        }  # fmt: skip
+        }
     return out
 
 
@@ -314,11 +333,14 @@ def objects_sweep(width: int, height: int, counts: list[int]) -> list:
         verts, tris = world_triangles()
         idx = sample(rays, 5000)
         e = embree(rays, verts, tris)
-        rows.append({
-            "objects": count, "analytic_us_per_ray": 1e6 * best / len(rays),
-            "ray_cast_us_per_ray": 1e6 * scene_ray_cast_per_ray(rays, idx),
-            "embree_us_per_ray": 1e6 * e["cast_s"] / len(rays) if e else None,
-        })  # fmt: skip
+        rows.append(
+            {
+                "objects": count,
+                "analytic_us_per_ray": 1e6 * best / len(rays),
+                "ray_cast_us_per_ray": 1e6 * scene_ray_cast_per_ray(rays, idx),
+                "embree_us_per_ray": 1e6 * e["cast_s"] / len(rays) if e else None,
+            }
+        )
     return rows
 
 
@@ -328,11 +350,11 @@ SWEEP = {
     "sphere": Sphere("mesh", (0, 0, 0), 1.0),
     "ellipsoid": Ellipsoid(
         "mesh", (0, 0, 0), np.array([[1.0, 0.2, 0], [0, 0.6, 0.1], [0.1, 0, 1.3]])
-    ),  # fmt: skip
+    ),
     "cylinder": Cylinder("mesh", (0, -1, 0), (0, 1, 0), 1.0, True),
     "elliptic_cylinder": EllipticCylinder(
         "mesh", (0, -1, 0), np.array([[1.0, 0, 0.3], [0, 0, 2.0], [0, 0.6, 0]]), True
-    ),  # fmt: skip
+    ),
     "cone": Cone.right("mesh", (0, -1, 0), (0, 1, 0), 1.0, 0.0, True),
     "disc": Disc.spanned("mesh", (0, 0, 0), (1.0, 0, 0), (0, 0.8, 0.3)),
 }
@@ -359,28 +381,42 @@ def mesh_sweep(segments: list[int], rays_per: int = 20000) -> list:
             cmp = result.comparison
             hits = exact.nearest >= 0
             all_idx = np.arange(len(rays))
-            rows.append({
-                "kind": kind, "segments": n, "triangles": len(tris),
-                "ray_cast_us_per_ray": 1e6 * scene_ray_cast_per_ray(rays, all_idx[:5000]),
-                "bvhtree_us_per_ray": 1e6 * bvhtree_per_ray(rays, all_idx[:5000], verts, tris),
-                "analytic_us_per_ray": 1e6 * analytic_s / len(rays),
-                "silhouette_miss_rate": float(np.sum(cmp.status == SILHOUETTE) / hits.sum()),
-                "worst_surface_distance": float(np.nanmax(cmp.surface_error)),
-                "worst_normal_deg": float(np.nanmax(cmp.normal_error_deg)),
-                "sagitta": result.objects[0].deviation.surface,
-                "disagreements": int(np.sum(~cmp.agree)),
-                "recognised": result.objects[0].kind, "name": obj.name,
-            })  # fmt: skip
+            rows.append(
+                {
+                    "kind": kind,
+                    "segments": n,
+                    "triangles": len(tris),
+                    "ray_cast_us_per_ray": 1e6 * scene_ray_cast_per_ray(rays, all_idx[:5000]),
+                    "bvhtree_us_per_ray": 1e6 * bvhtree_per_ray(rays, all_idx[:5000], verts, tris),
+                    "analytic_us_per_ray": 1e6 * analytic_s / len(rays),
+                    "silhouette_miss_rate": float(np.sum(cmp.status == SILHOUETTE) / hits.sum()),
+                    "worst_surface_distance": float(np.nanmax(cmp.surface_error)),
+                    "worst_normal_deg": float(np.nanmax(cmp.normal_error_deg)),
+                    "sagitta": result.objects[0].deviation.surface,
+                    "disagreements": int(np.sum(~cmp.agree)),
+                    "recognised": result.objects[0].kind,
+                    "name": obj.name,
+                }
+            )
     return rows
 
 
 def machine() -> dict:
     o3d = None
     if BENCH_PY.exists():
-        o3d = subprocess.run([str(BENCH_PY), "-c", "import open3d; print(open3d.__version__)"],
-                             capture_output=True, text=True).stdout.strip() or None  # fmt: skip
-    return machine_basics() | {"numpy": np.__version__, "bpy": bpy.app.version_string,
-                               "open3d": o3d}  # fmt: skip
+        o3d = (
+            subprocess.run(
+                [str(BENCH_PY), "-c", "import open3d; print(open3d.__version__)"],
+                capture_output=True,
+                text=True,
+            ).stdout.strip()
+            or None
+        )
+    return machine_basics() | {
+        "numpy": np.__version__,
+        "bpy": bpy.app.version_string,
+        "open3d": o3d,
+    }
 
 
 def main() -> None:
@@ -412,7 +448,7 @@ def main() -> None:
         ("precision", lambda: precision(w, h, 100)),
         ("objects", lambda: objects_sweep(w // 2, h // 2, counts)),
         ("mesh", lambda: mesh_sweep(segments, 2500 if q else 20000)),
-    ]  # fmt: skip
+    ]
     for name, step in steps:
         start = time.perf_counter()
         print(f"bench: {name} ...", file=sys.stderr, flush=True)
@@ -421,9 +457,15 @@ def main() -> None:
     results["peak_rss_mb_of_bench"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     (out / "bench" / "results.json").write_text(json.dumps(results, indent=1))
     if BENCH_PY.exists():
-        subprocess.run([str(BENCH_PY), str(ROOT / "tools" / "bench_plot.py"),
-                        str(out / "bench" / "results.json"), str(out / "benchmarks.png")],
-                       check=True)  # fmt: skip
+        subprocess.run(
+            [
+                str(BENCH_PY),
+                str(ROOT / "tools" / "bench_plot.py"),
+                str(out / "bench" / "results.json"),
+                str(out / "benchmarks.png"),
+            ],
+            check=True,
+        )
     from bench_report import write_markdown
 
     write_markdown(results, out / "BENCHMARKS.md")

@@ -29,8 +29,11 @@ def main(path: str, repeats: int = 3) -> None:
         result = scene.cast_rays(rays)
         times.append(time.perf_counter() - start)
         hits = int(np.isfinite(result["t_hit"].numpy()).sum())
-    print(json.dumps({"build_s": build, "cast_s": min(times), "hits": hits,
-                      "open3d": o3d.__version__}))  # fmt: skip
+    print(
+        json.dumps(
+            {"build_s": build, "cast_s": min(times), "hits": hits, "open3d": o3d.__version__}
+        )
+    )
 
 
 if __name__ == "__main__":

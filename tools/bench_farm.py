@@ -42,8 +42,13 @@ GOAL_RATIO = 1.5  # Dask's wall time at most this many times --jobs 2's
 
 def cli(*args: str) -> tuple[float, subprocess.CompletedProcess]:
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "addon", *map(str, args)], cwd=ROOT,
-                          env=cli_env(), capture_output=True, text=True)  # fmt: skip
+    done = subprocess.run(
+        [sys.executable, "-m", "addon", *map(str, args)],
+        cwd=ROOT,
+        env=cli_env(),
+        capture_output=True,
+        text=True,
+    )
     return time.perf_counter() - start, done
 
 
@@ -66,9 +71,12 @@ def ratio(runs: list[float], reference: list[float]) -> float:
 def machine() -> dict:
     node_version = subprocess.run([node(), "--version"], capture_output=True, text=True)
     return machine_basics() | {
-        "bpy": version("bpy"), "dask": version("dask"), "distributed": version("distributed"),
-        "node": node_version.stdout.strip(), "load_average": os.getloadavg(),
-    }  # fmt: skip
+        "bpy": version("bpy"),
+        "dask": version("dask"),
+        "distributed": version("distributed"),
+        "node": node_version.stdout.strip(),
+        "load_average": os.getloadavg(),
+    }
 
 
 def main() -> None:
@@ -80,14 +88,22 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         files = build_scenes(tmp / "scenes", FILES)
-        runs = {"jobs2": [], "dask_cold": [], "dask_warm": [], "cluster_start": [],
-                "flamenco": []}  # fmt: skip
+        runs = {"jobs2": [], "dask_cold": [], "dask_warm": [], "cluster_start": [], "flamenco": []}
         same = {"dask_cold": True, "dask_warm": True, "flamenco": True}
         reference = None
         for r in range(REPEATS):
             print(f"bench_farm: round {r + 1} of {REPEATS}", file=sys.stderr, flush=True)
-            seconds, done = cli("validate", *files, "--report", f"{tmp}/jobs2-{r}/",
-                                "--jobs", "2", "--stride", STRIDE, "--quiet")  # fmt: skip
+            seconds, done = cli(
+                "validate",
+                *files,
+                "--report",
+                f"{tmp}/jobs2-{r}/",
+                "--jobs",
+                "2",
+                "--stride",
+                STRIDE,
+                "--quiet",
+            )
             assert done.returncode == 2, done.stderr  # the corrupt file among them
             runs["jobs2"].append(seconds)
             reference = reference or outputs(tmp / f"jobs2-{r}")
@@ -96,15 +112,30 @@ def main() -> None:
                 runs["cluster_start"].append(time.perf_counter() - start)
                 for kind in ("cold", "warm"):
                     folder = tmp / f"dask-{kind}-{r}"
-                    seconds, done = cli("validate", *files, "--report", f"{folder}/", "--stride",
-                                        STRIDE, "--dask", address, "--quiet")  # fmt: skip
+                    seconds, done = cli(
+                        "validate",
+                        *files,
+                        "--report",
+                        f"{folder}/",
+                        "--stride",
+                        STRIDE,
+                        "--dask",
+                        address,
+                        "--quiet",
+                    )
                     assert done.returncode == 2, done.stderr
                     runs[f"dask_{kind}"].append(seconds)
                     same[f"dask_{kind}"] &= outputs(folder) == reference
             folder = tmp / f"flamenco-{r}"
             listed = "\n".join(map(str, files))
-            job = compile_job({"files": listed, "report_dir": str(folder), "command": python_cli(),
-                               "extra_args": f"--stride {STRIDE}"})  # fmt: skip
+            job = compile_job(
+                {
+                    "files": listed,
+                    "report_dir": str(folder),
+                    "command": python_cli(),
+                    "extra_args": f"--stride {STRIDE}",
+                }
+            )
             (tmp / "worker").mkdir(exist_ok=True)
             start = time.perf_counter()
             ran = run_job(job, cwd=tmp / "worker")
@@ -115,9 +146,13 @@ def main() -> None:
     totals = reference[0]["totals"]
     results = {
         "machine": machine(),
-        "files": FILES, "stride": int(STRIDE), "repeats": REPEATS,
-        "rays_per_file": totals["rays"] // totals["checked"], "totals": totals,
-        "wall_s": runs, "median_s": median,
+        "files": FILES,
+        "stride": int(STRIDE),
+        "repeats": REPEATS,
+        "rays_per_file": totals["rays"] // totals["checked"],
+        "totals": totals,
+        "wall_s": runs,
+        "median_s": median,
         "flamenco_tasks": len(job["tasks"]),
         # Each round's own ratio (the runs of a round share the machine's load), their median.
         "dask_over_jobs2": ratio(runs["dask_cold"], runs["jobs2"]),
@@ -125,7 +160,7 @@ def main() -> None:
         "flamenco_over_jobs2": ratio(runs["flamenco"], runs["jobs2"]),
         "goal_ratio": GOAL_RATIO,
         "summaries_equal_jobs2": same,
-    }  # fmt: skip
+    }
     results["goal_met"] = results["dask_over_jobs2"] <= GOAL_RATIO and all(same.values())
     (out / "bench" / "farm.json").write_text(json.dumps(results, indent=1))
     (out / "FARM.md").write_text(markdown(results))
@@ -138,13 +173,25 @@ def markdown(r: dict) -> str:
     yes = {True: "yes", False: "**no**"}
     rows = [
         ("`validate --jobs 2`", s["jobs2"], "—", "the reference"),
-        ("`validate --dask` (fresh workers)", s["dask_cold"], f"{r['dask_over_jobs2']:.2f}×",
-         yes[same["dask_cold"]]),
-        ("`validate --dask` (warm workers)", s["dask_warm"], f"{r['dask_warm_over_jobs2']:.2f}×",
-         yes[same["dask_warm"]]),
-        (f"Flamenco job type's {r['flamenco_tasks']} tasks, run one after another",
-         s["flamenco"], f"{r['flamenco_over_jobs2']:.2f}×", yes[same["flamenco"]]),
-    ]  # fmt: skip
+        (
+            "`validate --dask` (fresh workers)",
+            s["dask_cold"],
+            f"{r['dask_over_jobs2']:.2f}×",
+            yes[same["dask_cold"]],
+        ),
+        (
+            "`validate --dask` (warm workers)",
+            s["dask_warm"],
+            f"{r['dask_warm_over_jobs2']:.2f}×",
+            yes[same["dask_warm"]],
+        ),
+        (
+            f"Flamenco job type's {r['flamenco_tasks']} tasks, run one after another",
+            s["flamenco"],
+            f"{r['flamenco_over_jobs2']:.2f}×",
+            yes[same["flamenco"]],
+        ),
+    ]
     table = "\n".join(f"| {a} | {b:.2f} | {c} | {d} |" for a, b, c, d in rows)
     verdict = "met" if r["goal_met"] else "**not met**"
     return f"""# More files than one machine: measured

@@ -23,8 +23,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from bench_scenes import ALL_KINDS, DEPTH, SEED_KINDS, WINDOW, primitives  # noqa: E402
 
 
-def build(count: int, kinds=ALL_KINDS, offset=(0.0, 0.0, 0.0), ortho=False, linked=False,
-          segments: int = 32, seed: int = 1) -> None:  # fmt: skip
+def build(
+    count: int,
+    kinds=ALL_KINDS,
+    offset=(0.0, 0.0, 0.0),
+    ortho=False,
+    linked=False,
+    segments: int = 32,
+    seed: int = 1,
+) -> None:
     """The current file emptied and filled with ``count`` primitives and a Full-HD camera."""
     import bpy
 
@@ -76,8 +83,13 @@ def main() -> None:
     p.add_argument("--ortho", action="store_true")
     p.add_argument("--linked", action="store_true")
     args = p.parse_args()
-    build(args.count, ALL_KINDS if args.kinds == "all" else SEED_KINDS, args.offset,
-          args.ortho, args.linked)  # fmt: skip
+    build(
+        args.count,
+        ALL_KINDS if args.kinds == "all" else SEED_KINDS,
+        args.offset,
+        args.ortho,
+        args.linked,
+    )
     import bpy
 
     bpy.ops.wm.save_as_mainfile(filepath=str(Path(args.out).resolve()), compress=False)

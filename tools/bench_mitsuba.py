@@ -90,16 +90,23 @@ def main(path: str, out_path: str, variant: str, repeats: int) -> None:
     build = time.perf_counter() - clock
 
     clock = time.perf_counter()
-    ray = mi.Ray3f(mi.Point3f(*(mi.Float(r[:, i]) for i in range(3))),
-                   mi.Vector3f(*(mi.Float(r[:, i]) for i in range(3, 6))))  # fmt: skip
+    ray = mi.Ray3f(
+        mi.Point3f(*(mi.Float(r[:, i]) for i in range(3))),
+        mi.Vector3f(*(mi.Float(r[:, i]) for i in range(3, 6))),
+    )
     dr.eval(ray)
     dr.sync_thread()
     rays_in = time.perf_counter() - clock
 
     def cast():
         si = scene.ray_intersect(ray)
-        out = (si.t, si.p, si.n, dr.reinterpret_array(mi.UInt32, si.shape),
-               dr.reinterpret_array(mi.UInt32, si.instance))  # fmt: skip
+        out = (
+            si.t,
+            si.p,
+            si.n,
+            dr.reinterpret_array(mi.UInt32, si.shape),
+            dr.reinterpret_array(mi.UInt32, si.instance),
+        )
         dr.eval(*out)
         dr.sync_thread()
         return out
@@ -122,24 +129,44 @@ def main(path: str, out_path: str, variant: str, repeats: int) -> None:
     t, p, n, shape, inst = (x.numpy() for x in out)
     results_out = time.perf_counter() - clock
     key = np.where(inst != 0, inst, shape).astype(np.int64)
-    owner = np.where(np.isfinite(t) & (key > 0) & (key < len(table)),
-                     table[np.clip(key, 0, len(table) - 1)], -1)  # fmt: skip
-    np.savez(out_path, owner=owner.astype(np.int32), t=t.astype(np.float32),
-             point=np.asarray(p, np.float32).T, normal=np.asarray(n, np.float32).T)  # fmt: skip
-    print(json.dumps({
-        "variant": variant, "mitsuba": mi.__version__, "drjit": dr.__version__,
-        "llvm": ".".join(map(str, dr.detail.llvm_version())),
-        "libllvm": os.environ.get("DRJIT_LIBLLVM_PATH"), "embree": bool(mi.MI_ENABLE_EMBREE),
-        "threads": dr.thread_count(), "numpy": np.__version__,
-        "scene_build_s": build, "rays_in_s": rays_in, "results_out_s": results_out,
-        "first_s": first, "steady_best_s": min(times),
-        "steady_median_s": statistics.median(times), "steady_all_s": times,
-        "kernels_first": len(kernels),
-        "codegen_s": sum(k["codegen_time"] for k in kernels) * 1e-3,
-        "backend_compile_s": sum(k.get("backend_time", 0.0) for k in kernels) * 1e-3,
-        "kernels_cached": sum(bool(k.get("cache_hit")) for k in kernels),
-        "shapes": len(scene.shapes()), "rays": len(r), "hits": int((owner >= 0).sum()),
-    }))  # fmt: skip
+    owner = np.where(
+        np.isfinite(t) & (key > 0) & (key < len(table)), table[np.clip(key, 0, len(table) - 1)], -1
+    )
+    np.savez(
+        out_path,
+        owner=owner.astype(np.int32),
+        t=t.astype(np.float32),
+        point=np.asarray(p, np.float32).T,
+        normal=np.asarray(n, np.float32).T,
+    )
+    print(
+        json.dumps(
+            {
+                "variant": variant,
+                "mitsuba": mi.__version__,
+                "drjit": dr.__version__,
+                "llvm": ".".join(map(str, dr.detail.llvm_version())),
+                "libllvm": os.environ.get("DRJIT_LIBLLVM_PATH"),
+                "embree": bool(mi.MI_ENABLE_EMBREE),
+                "threads": dr.thread_count(),
+                "numpy": np.__version__,
+                "scene_build_s": build,
+                "rays_in_s": rays_in,
+                "results_out_s": results_out,
+                "first_s": first,
+                "steady_best_s": min(times),
+                "steady_median_s": statistics.median(times),
+                "steady_all_s": times,
+                "kernels_first": len(kernels),
+                "codegen_s": sum(k["codegen_time"] for k in kernels) * 1e-3,
+                "backend_compile_s": sum(k.get("backend_time", 0.0) for k in kernels) * 1e-3,
+                "kernels_cached": sum(bool(k.get("cache_hit")) for k in kernels),
+                "shapes": len(scene.shapes()),
+                "rays": len(r),
+                "hits": int((owner >= 0).sum()),
+            }
+        )
+    )
 
 
 if __name__ == "__main__":
@@ -147,5 +174,9 @@ if __name__ == "__main__":
         start(sys.argv[2] if len(sys.argv) > 2 else "llvm_ad_rgb")
         print(json.dumps({"mitsuba": mi.__version__, "drjit": dr.__version__}))
         sys.exit(0)
-    main(sys.argv[1], sys.argv[2], sys.argv[3] if len(sys.argv) > 3 else "llvm_ad_rgb",
-         int(sys.argv[4]) if len(sys.argv) > 4 else 7)  # fmt: skip
+    main(
+        sys.argv[1],
+        sys.argv[2],
+        sys.argv[3] if len(sys.argv) > 3 else "llvm_ad_rgb",
+        int(sys.argv[4]) if len(sys.argv) > 4 else 7,
+    )

@@ -59,8 +59,10 @@ ROUNDS = 5  # of both, in turn (the published run used these defaults)
 WORST = 12  # agreeing rays of the largest distance difference checked against the reference
 
 # What Mitsuba 3 intersects by formula: every kind of the bench but the cone.
-LEFT_OUT = {"cone": "Mitsuba 3 has no analytic cone (only a mesh would do), so cones are "
-            "left out of the scene rather than set against triangles"}  # fmt: skip
+LEFT_OUT = {
+    "cone": "Mitsuba 3 has no analytic cone (only a mesh would do), so cones are "
+    "left out of the scene rather than set against triangles"
+}
 PEER_KINDS = tuple(k for k in ALL_KINDS if k not in LEFT_OUT)
 SCENES = {
     "peer": ("every kind Mitsuba has analytically", PEER_KINDS),
@@ -103,27 +105,44 @@ def mitsuba_shapes(index: int, s) -> list[dict]:
     if isinstance(s, Sphere):
         add({"type": "sphere", "center": s.center.tolist(), "radius": float(s.radius)})
     elif isinstance(s, Cylinder):
-        add({"type": "cylinder", "p0": s.c1.tolist(), "p1": s.c2.tolist(),
-             "radius": float(s.radius)})  # fmt: skip
+        add(
+            {
+                "type": "cylinder",
+                "p0": s.c1.tolist(),
+                "p1": s.c2.tolist(),
+                "radius": float(s.radius),
+            }
+        )
         if s.capped:  # Mitsuba's cylinder is an open tube: a disk on each end
             k = (s.c2 - s.c1) / np.linalg.norm(s.c2 - s.c1)
             u, v = _across(k)
             for c in (s.c1, s.c2):
-                add({"type": "disk", "to_world": _affine(np.stack([u * s.radius,
-                     v * s.radius, k], axis=1), c)})  # fmt: skip
+                add(
+                    {
+                        "type": "disk",
+                        "to_world": _affine(np.stack([u * s.radius, v * s.radius, k], axis=1), c),
+                    }
+                )
     elif isinstance(s, Box):  # six rectangles ([-1, 1]^2 each) on the faces
         e = np.asarray(s.edges)
         for i in range(3):
             j, k = [a for a in range(3) if a != i]
             for side in (0.0, 1.0):
                 centre = s.apex + side * e[i] + (e[j] + e[k]) / 2
-                add({"type": "rectangle",
-                     "to_world": _affine(np.stack([e[j] / 2, e[k] / 2, e[i]], axis=1),
-                                         centre)})  # fmt: skip
+                add(
+                    {
+                        "type": "rectangle",
+                        "to_world": _affine(np.stack([e[j] / 2, e[k] / 2, e[i]], axis=1), centre),
+                    }
+                )
     elif isinstance(s, Plane):  # the canonical [0, 1]^2 is Mitsuba's [-1, 1]^2 halved
         a = s.axes
-        add({"type": "rectangle", "to_world": _affine(a * [0.5, 0.5, 1.0],
-             s.origin + (a[:, 0] + a[:, 1]) / 2)})  # fmt: skip
+        add(
+            {
+                "type": "rectangle",
+                "to_world": _affine(a * [0.5, 0.5, 1.0], s.origin + (a[:, 0] + a[:, 1]) / 2),
+            }
+        )
     elif isinstance(s, Ellipsoid):
         add({"type": "instance", "group": "unit_sphere", "to_world": _affine(s.axes, s.origin)})
     elif isinstance(s, (EllipticCylinder, Disc)):
@@ -156,9 +175,12 @@ def peer(rays32: np.ndarray, description: dict, repeats: int, home: Path) -> tup
     with tempfile.TemporaryDirectory() as tmp:
         src, dst = Path(tmp) / "scene.npz", Path(tmp) / "hits.npz"
         np.savez(src, rays=rays32, scene=json.dumps(description))
-        done = subprocess.run([str(BENCH_PY), str(PEER), str(src), str(dst), VARIANT,
-                               str(repeats)], capture_output=True, text=True,
-                              env={**os.environ, "HOME": str(home)})  # fmt: skip
+        done = subprocess.run(
+            [str(BENCH_PY), str(PEER), str(src), str(dst), VARIANT, str(repeats)],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "HOME": str(home)},
+        )
         if done.returncode != 0:
             lines = (done.stderr.strip() or done.stdout.strip() or "no output").splitlines()
             raise PeerError(lines[-1])
@@ -172,8 +194,9 @@ def check() -> None:
     """Mitsuba imports and its variant runs, before anything is measured."""
     if not BENCH_PY.exists():
         raise PeerError(f"{BENCH_PY.relative_to(ROOT)} is missing: make .venv-bench/.installed")
-    done = subprocess.run([str(BENCH_PY), str(PEER), "--check", VARIANT], capture_output=True,
-                          text=True)  # fmt: skip
+    done = subprocess.run(
+        [str(BENCH_PY), str(PEER), "--check", VARIANT], capture_output=True, text=True
+    )
     if done.returncode != 0:
         raise PeerError((done.stderr.strip() or "no output").splitlines()[-1])
 
@@ -191,8 +214,12 @@ def timed(fn, repeats: int) -> dict:
         result = fn()
         times.append(time.perf_counter() - start)
         del result
-    return {"first_s": first, "best_s": min(times), "median_s": statistics.median(times),
-            "all_s": times}  # fmt: skip
+    return {
+        "first_s": first,
+        "best_s": min(times),
+        "median_s": statistics.median(times),
+        "all_s": times,
+    }
 
 
 def per_ray(result) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -231,8 +258,9 @@ def judge(shapes, spheres, rays, rays32, i, a, m) -> dict:
     """Who of the two the reference sides with on ray i: a, m are (object, t)."""
     o, d = rays.origins[i], rays.directions[i]
     ref, t, ts = reference_nearest(shapes, spheres, o, d)
-    ref32, _, _ = reference_nearest(shapes, spheres, rays32[i, :3].astype(float),
-                                    rays32[i, 3:].astype(float))  # fmt: skip
+    ref32, _, _ = reference_nearest(
+        shapes, spheres, rays32[i, :3].astype(float), rays32[i, 3:].astype(float)
+    )
     side = "analytic" if ref == a[0] else "mitsuba" if ref == m[0] else "neither"
     gap = None  # how far apart, by the reference, the two answers' surfaces are on this ray
     if a[0] >= 0 and m[0] >= 0 and a[0] in ts and m[0] in ts:
@@ -241,12 +269,15 @@ def judge(shapes, spheres, rays, rays32, i, a, m) -> dict:
     # By the reference: does the ray meet each answer's primitive at all?
     meets = [None if j < 0 else bool(j in ts) for j in (a[0], m[0])]
     return {
-        "ray": int(i), "analytic": {"object": int(a[0]), "kind": kind[0], "t": _f(a[1])},
+        "ray": int(i),
+        "analytic": {"object": int(a[0]), "kind": kind[0], "t": _f(a[1])},
         "mitsuba": {"object": int(m[0]), "kind": kind[1], "t": _f(m[1])},
         "reference": {"object": int(ref), "kind": kind[2], "t": None if t is None else float(t)},
-        "reference_float32_ray": int(ref32), "reference_gap": gap, "sided_with": side,
+        "reference_float32_ray": int(ref32),
+        "reference_gap": gap,
+        "sided_with": side,
         "reference_meets": {"analytic": meets[0], "mitsuba": meets[1]},
-    }  # fmt: skip
+    }
 
 
 def _f(x) -> float | None:
@@ -257,8 +288,13 @@ def quantiles(x: np.ndarray) -> dict:
     if len(x) == 0:
         return {}
     q = np.quantile(x, [0.5, 0.9, 0.99, 0.999])
-    return {"median": float(q[0]), "p90": float(q[1]), "p99": float(q[2]),
-            "p99.9": float(q[3]), "max": float(x.max())}  # fmt: skip
+    return {
+        "median": float(q[0]),
+        "p90": float(q[1]),
+        "p99": float(q[2]),
+        "p99.9": float(q[3]),
+        "max": float(x.max()),
+    }
 
 
 def agreement(shapes, rays, rays32, ours, theirs) -> dict:
@@ -267,18 +303,18 @@ def agreement(shapes, rays, rays32, ours, theirs) -> dict:
     same = (a_obj == m_obj) & (a_obj >= 0)
     differ = a_obj != m_obj
     out = {
-        "rays": len(a_obj), "both_hit_same": int(same.sum()),
+        "rays": len(a_obj),
+        "both_hit_same": int(same.sum()),
         "both_miss": int(((a_obj < 0) & (m_obj < 0)).sum()),
         "disagree": int(differ.sum()),
         "only_analytic_hits": int((differ & (m_obj < 0)).sum()),
         "only_mitsuba_hits": int((differ & (a_obj < 0)).sum()),
         "different_objects": int((differ & (a_obj >= 0) & (m_obj >= 0)).sum()),
-    }  # fmt: skip
+    }
     keys = np.array([s.key for s in shapes])
     dt = np.abs(m_t[same] - a_t[same])
     rel = dt / a_t[same]
-    cos = np.abs(np.einsum("ij,ij->i", a_n[same], m_n[same]) /
-                 np.linalg.norm(m_n[same], axis=1))  # fmt: skip
+    cos = np.abs(np.einsum("ij,ij->i", a_n[same], m_n[same]) / np.linalg.norm(m_n[same], axis=1))
     angle = np.degrees(np.arccos(np.clip(cos, 0, 1)))
     out["distance_abs"] = quantiles(dt)
     out["distance_rel"] = quantiles(rel)
@@ -288,15 +324,19 @@ def agreement(shapes, rays, rays32, ours, theirs) -> dict:
     out["same_object_normal_over_1deg"] = int((angle > 1).sum())
     owner = keys[a_obj[same]]
     out["by_kind"] = {
-        k: {"rays": int((owner == k).sum()), "distance_abs_max": float(dt[owner == k].max()),
+        k: {
+            "rays": int((owner == k).sum()),
+            "distance_abs_max": float(dt[owner == k].max()),
             "distance_rel_max": float(rel[owner == k].max()),
-            "normal_deg_max": float(angle[owner == k].max())}
+            "normal_deg_max": float(angle[owner == k].max()),
+        }
         for k in sorted(set(owner.tolist()))
-    }  # fmt: skip
+    }
     spheres = [(np.asarray(c, float), float(r)) for c, r in (s.bounding_sphere() for s in shapes)]
     idx = np.flatnonzero(differ)
-    out["judged"] = [judge(shapes, spheres, rays, rays32, i, (a_obj[i], a_t[i]),
-                           (m_obj[i], m_t[i])) for i in idx]  # fmt: skip
+    out["judged"] = [
+        judge(shapes, spheres, rays, rays32, i, (a_obj[i], a_t[i]), (m_obj[i], m_t[i])) for i in idx
+    ]
     sides = [j["sided_with"] for j in out["judged"]]
     out["sided_with"] = {s: sides.count(s) for s in ("analytic", "mitsuba", "neither")}
     out["float32_ray_sides_with_mitsuba"] = sum(
@@ -309,10 +349,16 @@ def agreement(shapes, rays, rays32, ours, theirs) -> dict:
     for i in worst:
         h = hit(shapes[a_obj[i]], rays.origins[i], rays.directions[i])
         ref_t = mp.mpf(0) if h is None else h[0]
-        rows.append({"ray": int(i), "kind": shapes[a_obj[i]].key, "t": float(a_t[i]),
-                     "analytic_error": float(abs(mp.mpf(float(a_t[i])) - ref_t)),
-                     "mitsuba_error": float(abs(mp.mpf(float(m_t[i])) - ref_t)),
-                     "reference_hit": h is not None})  # fmt: skip
+        rows.append(
+            {
+                "ray": int(i),
+                "kind": shapes[a_obj[i]].key,
+                "t": float(a_t[i]),
+                "analytic_error": float(abs(mp.mpf(float(a_t[i])) - ref_t)),
+                "mitsuba_error": float(abs(mp.mpf(float(m_t[i])) - ref_t)),
+                "reference_hit": h is not None,
+            }
+        )
     out["worst_distance"] = rows
     return out
 
@@ -345,25 +391,48 @@ def frame(kinds, width, height, ortho, repeats, rounds) -> dict:
     mitsuba["steady_median_s"] = statistics.median(mitsuba["steady_all_s"])
     mitsuba["compile_first_s"] = casts[0]["first_s"]  # an empty kernel cache
     mitsuba["cached_first_s"] = [c["first_s"] for c in casts[1:]]
-    mitsuba["per_round"] = [{k: c[k] for k in ("first_s", "kernels_first", "kernels_cached",
-                             "codegen_s", "backend_compile_s", "steady_best_s",
-                             "scene_build_s")} for c in casts]  # fmt: skip
+    mitsuba["per_round"] = [
+        {
+            k: c[k]
+            for k in (
+                "first_s",
+                "kernels_first",
+                "kernels_cached",
+                "codegen_s",
+                "backend_compile_s",
+                "steady_best_s",
+                "scene_build_s",
+            )
+        }
+        for c in casts
+    ]
     return {
-        "rays": len(rays), "objects": len(shapes), "rounds": rounds, "repeats": repeats,
+        "rays": len(rays),
+        "objects": len(shapes),
+        "rounds": rounds,
+        "repeats": repeats,
         "mitsuba_shapes": len(description["shapes"]),
         "mitsuba_shape_types": dict(Counter(x["type"] for x in description["shapes"])),
-        "analytic": {"pass": merged(passes), "trace_only": merged(traces),
-                     "threads": workers.THREADS, "hits": int((ours[0] >= 0).sum())},
+        "analytic": {
+            "pass": merged(passes),
+            "trace_only": merged(traces),
+            "threads": workers.THREADS,
+            "hits": int((ours[0] >= 0).sum()),
+        },
         "mitsuba": mitsuba,
         "agreement": agreement(shapes, rays, rays32, ours, theirs),
         "load": load_now(),
-    }  # fmt: skip
+    }
 
 
 def merged(runs: list[dict]) -> dict:
     every = [t for r in runs for t in r["all_s"]]
-    return {"first_s": runs[0]["first_s"], "best_s": min(every),
-            "median_s": statistics.median(every), "all_s": every}  # fmt: skip
+    return {
+        "first_s": runs[0]["first_s"],
+        "best_s": min(every),
+        "median_s": statistics.median(every),
+        "all_s": every,
+    }
 
 
 def load_now() -> dict:
@@ -390,8 +459,14 @@ def main() -> None:
     parser.add_argument("--scenes", nargs="+", choices=sorted(SCENES), default=list(SCENES))
     args = parser.parse_args()
     w, h = (480, 270) if args.quick else (1920, 1080)
-    results = {"machine": machine(), "variant": VARIANT, "width": w, "height": h,
-               "left_out": LEFT_OUT, "scenes": {}}  # fmt: skip
+    results = {
+        "machine": machine(),
+        "variant": VARIANT,
+        "width": w,
+        "height": h,
+        "left_out": LEFT_OUT,
+        "scenes": {},
+    }
     try:
         check()
         for name in args.scenes:
@@ -402,13 +477,16 @@ def main() -> None:
                 start = time.perf_counter()
                 print(f"bench-peer: {name} {view} ...", file=sys.stderr, flush=True)
                 scene[view] = frame(kinds, w, h, ortho, args.repeats, args.rounds)
-                print(f"bench-peer: {name} {view} done in {time.perf_counter() - start:.0f} s",
-                      file=sys.stderr)  # fmt: skip
+                print(
+                    f"bench-peer: {name} {view} done in {time.perf_counter() - start:.0f} s",
+                    file=sys.stderr,
+                )
     except PeerError as exc:
         sys.exit(f"bench-peer: Mitsuba 3 could not run, nothing written: {exc}")
     m = results["scenes"][args.scenes[0]]["ortho"]["mitsuba"]
-    results["machine"].update({k: m[k] for k in ("mitsuba", "drjit", "llvm", "libllvm",
-                                                 "embree", "threads")})  # fmt: skip
+    results["machine"].update(
+        {k: m[k] for k in ("mitsuba", "drjit", "llvm", "libllvm", "embree", "threads")}
+    )
     results["machine"]["numpy_bench"] = m["numpy"]
     out = Path(args.out)
     (out / "bench").mkdir(parents=True, exist_ok=True)

@@ -12,14 +12,20 @@ SHAPES = [
     ("sphere", "`sphere` (centre, radius)"),
     ("cylinder", "`cylinder` (p0, p1, radius: an open tube) and a `disk` on each end"),
     ("box", "six `rectangle`s, one on each face"),
-    ("ellipsoid", "an `instance` of a unit `sphere` in a `shapegroup`, under the affine map "
-     "(Mitsuba's sphere keeps a centre and a radius only)"),
-    ("elliptic_cylinder", "`cylinder` and two `disk`s under the affine map (Mitsuba "
-     "intersects both through the whole `to_world`; it warns that its sampling assumes no "
-     "uneven scale)"),
+    (
+        "ellipsoid",
+        "an `instance` of a unit `sphere` in a `shapegroup`, under the affine map "
+        "(Mitsuba's sphere keeps a centre and a radius only)",
+    ),
+    (
+        "elliptic_cylinder",
+        "`cylinder` and two `disk`s under the affine map (Mitsuba "
+        "intersects both through the whole `to_world`; it warns that its sampling assumes no "
+        "uneven scale)",
+    ),
     ("plane", "`rectangle` under the affine map"),
     ("disc", "`disk` under the affine map"),
-]  # fmt: skip
+]
 
 
 def g(x, digits: int = 3) -> str:
@@ -144,27 +150,40 @@ def frame_table(scene: dict) -> list[str]:
         lambda f: g(f["agreement"]["same_object_normal_over_1deg"]),
     )
     n = len(scene["ortho"]["agreement"]["worst_distance"])
-    return [r.replace("{n}", str(n)) for r in rows]  # fmt: skip
+    return [r.replace("{n}", str(n)) for r in rows]
 
 
 def kind_table(scene: dict) -> list[str]:
-    rows = ["| kind | rays (ortho, persp) | largest distance difference | largest relative | "
-            "largest normal angle, ° |", "| --- | --- | --- | --- | --- |"]  # fmt: skip
-    kinds = sorted(set(scene["ortho"]["agreement"]["by_kind"]) |
-                   set(scene["persp"]["agreement"]["by_kind"]))  # fmt: skip
+    rows = [
+        "| kind | rays (ortho, persp) | largest distance difference | largest relative | "
+        "largest normal angle, ° |",
+        "| --- | --- | --- | --- | --- |",
+    ]
+    kinds = sorted(
+        set(scene["ortho"]["agreement"]["by_kind"]) | set(scene["persp"]["agreement"]["by_kind"])
+    )
     for k in kinds:
         cells = [scene[v]["agreement"]["by_kind"].get(k) for v, _ in VIEWS]
         have = [c for c in cells if c]
-        rows.append(f"| {k} | " + ", ".join(g(c["rays"]) if c else "0" for c in cells)
-                    + " | " + " | ".join(g(max(c[key] for c in have)) for key in
-                    ("distance_abs_max", "distance_rel_max", "normal_deg_max")) + " |")  # fmt: skip
+        rows.append(
+            f"| {k} | "
+            + ", ".join(g(c["rays"]) if c else "0" for c in cells)
+            + " | "
+            + " | ".join(
+                g(max(c[key] for c in have))
+                for key in ("distance_abs_max", "distance_rel_max", "normal_deg_max")
+            )
+            + " |"
+        )
     return rows
 
 
 def disagreements(results: dict) -> list[str]:
-    rows = ["| scene | view | pixel (row, column) | analytic pass | Mitsuba | reference | "
-            "reference, float32 ray | reference's gap between the two |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- |"]  # fmt: skip
+    rows = [
+        "| scene | view | pixel (row, column) | analytic pass | Mitsuba | reference | "
+        "reference, float32 ray | reference's gap between the two |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     cols = results["width"]
 
     def who(x):
@@ -182,9 +201,11 @@ def disagreements(results: dict) -> list[str]:
                     if ref32 == j["mitsuba"]["object"]
                     else str(ref32)
                 )
-                rows.append(f"| {name} | {v} | {r}, {c} | {who(j['analytic'])} | "
-                            f"{who(j['mitsuba'])} | {who(j['reference'])} | {same} | "
-                            f"{g(j['reference_gap'])} |")  # fmt: skip
+                rows.append(
+                    f"| {name} | {v} | {r}, {c} | {who(j['analytic'])} | "
+                    f"{who(j['mitsuba'])} | {who(j['reference'])} | {same} | "
+                    f"{g(j['reference_gap'])} |"
+                )
     return rows
 
 
@@ -199,8 +220,7 @@ def how(j: dict) -> str | None:
 
 
 def totals(results: dict) -> dict:
-    out = {"disagree": 0, "analytic": 0, "mitsuba": 0, "neither": 0, "f32": 0, "rays": 0,
-           "how": {}}  # fmt: skip
+    out = {"disagree": 0, "analytic": 0, "mitsuba": 0, "neither": 0, "f32": 0, "rays": 0, "how": {}}
     for scene in results["scenes"].values():
         for v, _ in VIEWS:
             a = scene[v]["agreement"]
@@ -235,9 +255,17 @@ def meaning(results: dict) -> list[str]:
     )
     compiles = _every(results, lambda f: f["mitsuba"]["compile_first_s"])
     llvm = _every(results, lambda f: f["mitsuba"]["per_round"][0]["backend_compile_s"])
-    cached = [x for x in _every(results, lambda f: min((r["first_s"] for r in
-              f["mitsuba"]["per_round"][1:] if r["kernels_cached"]), default=None))
-              if x is not None]  # fmt: skip
+    cached = [
+        x
+        for x in _every(
+            results,
+            lambda f: min(
+                (r["first_s"] for r in f["mitsuba"]["per_round"][1:] if r["kernels_cached"]),
+                default=None,
+            ),
+        )
+        if x is not None
+    ]
     worst = [w for ws in _every(results, lambda f: f["agreement"]["worst_distance"]) for w in ws]
     far = sum(_every(results, lambda f: f["agreement"]["same_object_rel_over_1e-3"]))
     edges = sum(_every(results, lambda f: f["agreement"]["same_object_normal_over_1deg"]))
@@ -249,13 +277,26 @@ def meaning(results: dict) -> list[str]:
     def q(what, at):  # a quantile of the distance differences over every frame
         return _span(_every(results, lambda f: f["agreement"][what][at]))
 
-    tubes = sum(any(k in ("cylinder", "elliptic_cylinder") for k in
-                    (j["analytic"]["kind"], j["mitsuba"]["kind"])) for j in judged)  # fmt: skip
-    faster = ("faster on every frame" if max(ratios) < 1 else "slower on every frame"
-              if min(ratios) > 1 else "faster on some frames, slower on others")  # fmt: skip
+    tubes = sum(
+        any(
+            k in ("cylinder", "elliptic_cylinder")
+            for k in (j["analytic"]["kind"], j["mitsuba"]["kind"])
+        )
+        for j in judged
+    )
+    faster = (
+        "faster on every frame"
+        if max(ratios) < 1
+        else "slower on every frame"
+        if min(ratios) > 1
+        else "faster on some frames, slower on others"
+    )
     loser = {"analytic": "Mitsuba", "mitsuba": "the analytic pass"}
-    ways = "; ".join(f"on {n}, {loser[side]} {what}" for (side, what), n in
-                     sorted(t["how"].items(), key=lambda x: -x[1]) if what)  # fmt: skip
+    ways = "; ".join(
+        f"on {n}, {loser[side]} {what}"
+        for (side, what), n in sorted(t["how"].items(), key=lambda x: -x[1])
+        if what
+    )
     return [
         f"- **Speed.** Mitsuba's steady cast took {_span(ratios)}× the analytic pass's time "
         f"(best of {results['rounds_x_repeats']} runs each): Mitsuba was {faster} here. It "
@@ -265,10 +306,13 @@ def meaning(results: dict) -> list[str]:
         f"rays. Both used the machine's {results['machine']['cores']} cores.",
         f"- **Compile time.** A new process's first call took {_span(compiles)} s with an "
         f"empty kernel cache, of which LLVM's compilation {_span(llvm)} s; "
-        + (f"with the kernel loaded from Dr.Jit's disk cache (~/.drjit, when the kernel's "
-           f"hash matched an earlier run's) it still took {_span(cached)} s, more than a "
-           "steady call: a first call does more than compile. "
-           if cached else "no later run found its kernel in Dr.Jit's disk cache. ")
+        + (
+            f"with the kernel loaded from Dr.Jit's disk cache (~/.drjit, when the kernel's "
+            f"hash matched an earlier run's) it still took {_span(cached)} s, more than a "
+            "steady call: a first call does more than compile. "
+            if cached
+            else "no later run found its kernel in Dr.Jit's disk cache. "
+        )
         + "A process that casts one frame pays all of it; one that casts many, once.",
         f"- **Agreement.** Of {t['rays']:,} rays, {t['disagree']} hit a different primitive "
         f"or one of the two missed. The reference sided with the analytic pass on "
@@ -294,13 +338,21 @@ def meaning(results: dict) -> list[str]:
         f"analytic pass is within {g(max(w['analytic_error'] for w in worst), 2)} of the "
         f"reference and Mitsuba off by up to {g(max(w['mitsuba_error'] for w in worst), 2)}: "
         "the difference is Mitsuba's."
-        + (f" {far} {plural(far, 'ray')} on the same primitive "
-           f"{'differs' if far == 1 else 'differ'} by more than 1e-3 relative: there one "
-           "side took another point of it (entered by another face, or missed the near side "
-           "and hit the far one)." if far else "")
-        + (f" {edges} {plural(edges, 'ray')}' normals differ by more than 1°: a ray at an "
-           "edge, given the "
-           "other face's normal." if edges else ""),
+        + (
+            f" {far} {plural(far, 'ray')} on the same primitive "
+            f"{'differs' if far == 1 else 'differ'} by more than 1e-3 relative: there one "
+            "side took another point of it (entered by another face, or missed the near side "
+            "and hit the far one)."
+            if far
+            else ""
+        )
+        + (
+            f" {edges} {plural(edges, 'ray')}' normals differ by more than 1°: a ray at an "
+            "edge, given the "
+            "other face's normal."
+            if edges
+            else ""
+        ),
         "- **Left out.** Cones: " + results["left_out"]["cone"] + ". Mitsuba computes a "
         "whole surface interaction (uv, partial derivatives, a shading frame) that the pass "
         "does not; its time includes them. A non-differentiable LLVM variant "
@@ -308,11 +360,14 @@ def meaning(results: dict) -> list[str]:
         "sphere and cylinder quadratics in double; it was not measured.",
         f"- **The machine.** Its load average over one minute, as each projection ended: "
         f"{', '.join(loads)}, on {cores} cores. "
-        + ("Other work shared the cores during this run: the absolute times are longer than "
-           "on an idle machine, for both sides; their ratio less so, as the two were timed "
-           "in turn, round after round." if max(map(float, loads)) > cores / 2 else
-           "Little else ran beside it."),
-    ]  # fmt: skip
+        + (
+            "Other work shared the cores during this run: the absolute times are longer than "
+            "on an idle machine, for both sides; their ratio less so, as the two were timed "
+            "in turn, round after round."
+            if max(map(float, loads)) > cores / 2
+            else "Little else ran beside it."
+        ),
+    ]
 
 
 def write_markdown(results: dict, path: Path) -> None:
@@ -350,18 +405,34 @@ def write_markdown(results: dict, path: Path) -> None:
         *[f"| {k} | {text} |" for k, text in SHAPES],
         f"| cone | left out: {results['left_out']['cone']} |",
         "",
-    ]  # fmt: skip
+    ]
     for scene in results["scenes"].values():
-        lines += [f"## {scene['label'][0].upper() + scene['label'][1:]}", "",
-                  f"Kinds: {', '.join(scene['kinds'])}.", "", *frame_table(scene), "",
-                  "Where they agree on the primitive, by kind (both projections):", "",
-                  *kind_table(scene), ""]  # fmt: skip
-    lines += ["## Every disagreement", "",
-              "Each ray where the two differ, judged by the reference on the double-precision "
-              "ray; the float32 column gives the reference's answer on the ray as Mitsuba "
-              "got it. Distances t are along the unit direction.", "",
-              *disagreements(results), "", "## What the numbers mean", "",
-              *meaning(results), ""]  # fmt: skip
+        lines += [
+            f"## {scene['label'][0].upper() + scene['label'][1:]}",
+            "",
+            f"Kinds: {', '.join(scene['kinds'])}.",
+            "",
+            *frame_table(scene),
+            "",
+            "Where they agree on the primitive, by kind (both projections):",
+            "",
+            *kind_table(scene),
+            "",
+        ]
+    lines += [
+        "## Every disagreement",
+        "",
+        "Each ray where the two differ, judged by the reference on the double-precision "
+        "ray; the float32 column gives the reference's answer on the ray as Mitsuba "
+        "got it. Distances t are along the unit direction.",
+        "",
+        *disagreements(results),
+        "",
+        "## What the numbers mean",
+        "",
+        *meaning(results),
+        "",
+    ]
     path.write_text("\n".join(lines))
 
 

@@ -27,16 +27,22 @@ def main(results_path: str, png_path: str) -> None:
         seg = [x["segments"] for x in m]
         b.loglog(seg, [x["worst_surface_distance"] for x in m], marker, label=f"{kind}: worst gap")
         c.loglog(seg, [x["ray_cast_us_per_ray"] for x in m], marker, label=f"{kind}: ray_cast")
-        c.loglog(seg, [x["bvhtree_us_per_ray"] for x in m], marker[0] + "--",
-                 label=f"{kind}: BVHTree")  # fmt: skip
-    b.set(xlabel="mesh segments", ylabel="worst distance to the exact surface (r = 1)",
-          title="Mesh accuracy")  # fmt: skip
+        c.loglog(
+            seg, [x["bvhtree_us_per_ray"] for x in m], marker[0] + "--", label=f"{kind}: BVHTree"
+        )
+    b.set(
+        xlabel="mesh segments",
+        ylabel="worst distance to the exact surface (r = 1)",
+        title="Mesh accuracy",
+    )
     b.legend()
     c.axhline(r["mesh"][0]["analytic_us_per_ray"], color="k", lw=1, label="analytic")
     c.set(xlabel="mesh segments", ylabel="µs per ray", title="Cost of a finer mesh")
     c.legend(fontsize=8)
-    fig.suptitle(f"{r['machine']['cpu']}, {r['machine']['cores']} cores — bpy "
-                 f"{r['machine']['bpy']}, numpy {r['machine']['numpy']}")  # fmt: skip
+    fig.suptitle(
+        f"{r['machine']['cpu']}, {r['machine']['cores']} cores — bpy "
+        f"{r['machine']['bpy']}, numpy {r['machine']['numpy']}"
+    )
     fig.tight_layout()
     fig.savefig(png_path, dpi=90)
 

@@ -59,8 +59,9 @@ def user_section(u: dict) -> list[str]:
 
     def each_size(limits, value, unit=" s") -> str:
         """Each size's goal and whether it is met: "≤ 3 s met, ≤ 5 s **not met**"."""
-        return ", ".join(f"≤ {limits(n):g}{unit} {_met(value(sizes[n]) <= limits(n))}"
-                         for n in counts)  # fmt: skip
+        return ", ".join(
+            f"≤ {limits(n):g}{unit} {_met(value(sizes[n]) <= limits(n))}" for n in counts
+        )
 
     def goal(key, unit=" s"):
         return each_size(lambda n: g[key][int(n)], lambda x: x[key + "_s"], unit)
@@ -86,20 +87,44 @@ def user_section(u: dict) -> list[str]:
     row("the saved file", lambda x: x["cast"]["saved_mb"], unit=" MB")
     row("opening it (overlays evaluated)", lambda x: x["cast"]["open_saved_s"])
     mb = g["report_mb"]
-    row("report of a Full-HD frame", lambda x: x["bvh"]["report_mb"],
-        f"≤ {mb['frame']:g} MB", unit=" MB")  # fmt: skip
-    row("report of a stride-64 run", lambda x: x["stride64"]["report_mb"],
-        f"≤ {mb['stride64']:g} MB", unit=" MB")  # fmt: skip
+    row(
+        "report of a Full-HD frame",
+        lambda x: x["bvh"]["report_mb"],
+        f"≤ {mb['frame']:g} MB",
+        unit=" MB",
+    )
+    row(
+        "report of a stride-64 run",
+        lambda x: x["stride64"]["report_mb"],
+        f"≤ {mb['stride64']:g} MB",
+        unit=" MB",
+    )
     row("the analytic pass, first frame in a process", lambda x: x["cold_frame"]["first_s"])
     row("… the next ones (best of four)", lambda x: x["cold_frame"]["warm_s"])
-    row("… first over next", lambda x: x["cold_frame"]["ratio"],
-        each_size(lambda n: 1.5, lambda x: x["cold_frame"]["ratio"], ""), unit="×")  # fmt: skip
-    row("disagreements on the frame (BVH)", lambda x: x["bvh"]["summary"]["disagreements"],
-        digits=6, unit="")  # fmt: skip
-    row("BVH against Scene.ray_cast, stride 16: largest count gap, % of the rays",
+    row(
+        "… first over next",
+        lambda x: x["cold_frame"]["ratio"],
+        each_size(lambda n: 1.5, lambda x: x["cold_frame"]["ratio"], ""),
+        unit="×",
+    )
+    row(
+        "disagreements on the frame (BVH)",
+        lambda x: x["bvh"]["summary"]["disagreements"],
+        digits=6,
+        unit="",
+    )
+    row(
+        "BVH against Scene.ray_cast, stride 16: largest count gap, % of the rays",
         lambda x: 100 * max(x["engine_gap"].values()),
-        each_size(lambda n: 100 * AGREEMENT, lambda x: 100 * max(x["engine_gap"].values())
-                  if x["engine_same_verdict"] else float("inf"), " %"), unit=" %")  # fmt: skip
+        each_size(
+            lambda n: 100 * AGREEMENT,
+            lambda x: (
+                100 * max(x["engine_gap"].values()) if x["engine_same_verdict"] else float("inf")
+            ),
+            " %",
+        ),
+        unit=" %",
+    )
     lines.append("")
     small, large = sizes.get("100"), sizes.get("1000")
     if small and large:
@@ -174,8 +199,10 @@ def write_markdown(r: dict, path: Path) -> None:
     row("BVHTree.ray_cast (one tree of all meshes), µs per ray", "bvhtree_us_per_ray")
     emb_o, emb_p = o.get("embree"), p.get("embree")
     if emb_o and emb_p:
-        lines.append(f"| Embree (Open3D RaycastingScene), the frame, s | {_f(emb_o['cast_s'])} "
-                     f"| {_f(emb_p['cast_s'])} |")  # fmt: skip
+        lines.append(
+            f"| Embree (Open3D RaycastingScene), the frame, s | {_f(emb_o['cast_s'])} "
+            f"| {_f(emb_p['cast_s'])} |"
+        )
     ratio_o = o["ray_cast_frame_s"] / o["analytic_s"]
     ratio_p = p["ray_cast_frame_s"] / p["analytic_s"]
     lines.append(f"| speed-up over Scene.ray_cast | {ratio_o:.0f}× | {ratio_p:.0f}× |")
@@ -183,8 +210,9 @@ def write_markdown(r: dict, path: Path) -> None:
     mem = r["memory_4k_1000"]
     worst = max(o["analytic_s"], p["analytic_s"])
     share_o, share_p = (x["analytic_s"] / x["one_thread_s"] for x in (o, p))
-    need_o, need_p = (x["ray_cast_frame_s"] / GOAL_RAY_CAST_RATIO / x["one_thread_s"]
-                      for x in (o, p))  # fmt: skip
+    need_o, need_p = (
+        x["ray_cast_frame_s"] / GOAL_RAY_CAST_RATIO / x["one_thread_s"] for x in (o, p)
+    )
     lines += [
         "",
         "### Against the goals",
@@ -265,11 +293,14 @@ def write_markdown(r: dict, path: Path) -> None:
         "| --- | --- | --- |",
     ]
     pr = r["precision"]
-    for label, key in (("double, s", "double_s"), ("single, s", "single_s"),
-                       ("largest relative distance error", "max_rel_distance_error"),
-                       ("largest normal error, degrees", "max_normal_error_deg"),
-                       ("rays hit in one and not the other", "hit_mask_differences"),
-                       ("rays whose nearest object differs", "different_object")):  # fmt: skip
+    for label, key in (
+        ("double, s", "double_s"),
+        ("single, s", "single_s"),
+        ("largest relative distance error", "max_rel_distance_error"),
+        ("largest normal error, degrees", "max_normal_error_deg"),
+        ("rays hit in one and not the other", "hit_mask_differences"),
+        ("rays whose nearest object differs", "different_object"),
+    ):
         lines.append(f"| {label} | {_f(pr['ortho'][key])} | {_f(pr['persp'][key])} |")
     lines += [
         "",

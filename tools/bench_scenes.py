@@ -29,8 +29,7 @@ DEPTH = 40.0
 
 
 SEED_KINDS = ("sphere", "cylinder", "box")
-ALL_KINDS = ("sphere", "cylinder", "box", "ellipsoid", "elliptic_cylinder", "cone", "plane",
-             "disc")  # fmt: skip
+ALL_KINDS = ("sphere", "cylinder", "box", "ellipsoid", "elliptic_cylinder", "cone", "plane", "disc")
 
 
 def primitives(m: int, cover: float, seed: int = 1, kinds: tuple = SEED_KINDS) -> list:
@@ -40,8 +39,13 @@ def primitives(m: int, cover: float, seed: int = 1, kinds: tuple = SEED_KINDS) -
     area = WINDOW[0] * WINDOW[1] * cover / m  # projected area per object
     shapes = []
     for i in range(m):
-        c = np.array([rng.uniform(-0.5, 0.5) * WINDOW[0], rng.uniform(-0.5, 0.5) * WINDOW[1],
-                      rng.uniform(-4, 4)])  # fmt: skip
+        c = np.array(
+            [
+                rng.uniform(-0.5, 0.5) * WINDOW[0],
+                rng.uniform(-0.5, 0.5) * WINDOW[1],
+                rng.uniform(-4, 4),
+            ]
+        )
         size = np.sqrt(area / np.pi) * rng.uniform(0.7, 1.3)
         kind = kinds[i % len(kinds)]
         q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
@@ -72,10 +76,18 @@ def primitives(m: int, cover: float, seed: int = 1, kinds: tuple = SEED_KINDS) -
 
 
 def camera(width: int, height: int, ortho: bool, stride: int = 1) -> Grid:
-    half_w, half_h = (WINDOW[0] / 2, WINDOW[1] / 2) if ortho else (
-        WINDOW[0] / 2 / DEPTH, WINDOW[1] / 2 / DEPTH)  # fmt: skip
-    corners = np.array([[half_w, half_h, -1], [half_w, -half_h, -1], [-half_w, -half_h, -1],
-                        [-half_w, half_h, -1]], float)  # fmt: skip
+    half_w, half_h = (
+        (WINDOW[0] / 2, WINDOW[1] / 2) if ortho else (WINDOW[0] / 2 / DEPTH, WINDOW[1] / 2 / DEPTH)
+    )
+    corners = np.array(
+        [
+            [half_w, half_h, -1],
+            [half_w, -half_h, -1],
+            [-half_w, -half_h, -1],
+            [-half_w, half_h, -1],
+        ],
+        float,
+    )
     m = np.eye(4)
     m[:3, 3] = (0, 0, DEPTH)
     rows, cols = len(range(0, height, stride)), len(range(0, width, stride))

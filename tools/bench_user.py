@@ -66,8 +66,9 @@ def scene_file(folder: Path, count: int, linked: bool = False) -> Path:
     path = folder / f"p{count}{'_linked' if linked else ''}.blend"
     if not path.exists():
         cmd = [PY, str(ROOT / "tools" / "bench_files.py"), str(path), str(count)]
-        subprocess.run(cmd + (["--linked"] if linked else []), check=True, env=env(),
-                       capture_output=True)  # fmt: skip
+        subprocess.run(
+            cmd + (["--linked"] if linked else []), check=True, env=env(), capture_output=True
+        )
     return path
 
 
@@ -154,8 +155,7 @@ def cast_in_blender(path: Path, folder: Path) -> dict:
     runs = []
     for _ in range(REPEATS):
         code = CAST_SCRIPT.format(root=str(ROOT), path=str(path), saved=str(saved))
-        done = subprocess.run([PY, "-c", code], env=env(), capture_output=True, text=True,
-                              cwd=ROOT)  # fmt: skip
+        done = subprocess.run([PY, "-c", code], env=env(), capture_output=True, text=True, cwd=ROOT)
         if done.returncode:
             raise SystemExit(f"bench_user: Cast in Blender failed: {done.stderr.strip()[-400:]}")
         runs.append(json.loads(done.stdout.strip().splitlines()[-1]))
@@ -180,9 +180,7 @@ def run(folder: Path, counts=(100, 1000), big: int = 10_000) -> dict:
             "none": validate(path, r, "--compare", "none"),
             "bvh": validate(path, r, "--compare", "bvh"),
             # Scene.ray_cast on a stride-16 sample (8,160 rays), its frame from its rate.
-            "ray_cast_16": validate(
-                path, r, "--stride", "16", "--compare", "ray_cast", repeats=1
-            ),  # fmt: skip
+            "ray_cast_16": validate(path, r, "--stride", "16", "--compare", "ray_cast", repeats=1),
             # The same rays by the BVH engine: its counts against Scene.ray_cast's.
             "bvh_16": validate(path, r, "--stride", "16", "--compare", "bvh", repeats=1),
             "cast": cast_in_blender(path, folder),
@@ -191,21 +189,26 @@ def run(folder: Path, counts=(100, 1000), big: int = 10_000) -> dict:
         rc = row["ray_cast_16"]
         row["ray_cast_frame_s"] = rc["timings_s"]["ray_cast"] / rc["summary"]["rays"] * 1920 * 1080
         fast = row["bvh_16"]["summary"]
-        row["engine_gap"] = {k: abs(fast[k] - rc["summary"][k]) / rc["summary"]["rays"]
-                             for k in ENGINE_COUNTS}  # fmt: skip
+        row["engine_gap"] = {
+            k: abs(fast[k] - rc["summary"][k]) / rc["summary"]["rays"] for k in ENGINE_COUNTS
+        }
         row["engine_same_verdict"] = fast["status"] == rc["summary"]["status"]
         base = row["stride64"]["median_s"]
         row["none_beyond_s"] = row["none"]["median_s"] - base
         row["bvh_beyond_s"] = row["bvh"]["median_s"] - base
         out["sizes"][str(n)] = row
     linked = scene_file(folder, 1000, linked=True)
-    out["linked_1000_stride64"] = validate(linked, folder / "rl.json", "--stride", "64",
-                                           "--compare", "none")  # fmt: skip
+    out["linked_1000_stride64"] = validate(
+        linked, folder / "rl.json", "--stride", "64", "--compare", "none"
+    )
     if big:
         path = scene_file(folder, big)
-        out["big"] = {"objects": big, "stride64": validate(path, folder / "rb.json", "--stride",
-                                                           "64", "--compare", "none",
-                                                           repeats=1)}  # fmt: skip
+        out["big"] = {
+            "objects": big,
+            "stride64": validate(
+                path, folder / "rb.json", "--stride", "64", "--compare", "none", repeats=1
+            ),
+        }
     return out
 
 

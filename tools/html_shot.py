@@ -29,16 +29,21 @@ SIZE = (160, 100)  # each scene's render resolution
 WINDOW = (1280, 1180)  # the screenshot
 
 
-def _scene(path: Path, camera: str | None, seed: int, flipped: bool = False,
-           suzanne: bool = False) -> Path:  # fmt: skip
+def _scene(
+    path: Path, camera: str | None, seed: int, flipped: bool = False, suzanne: bool = False
+) -> Path:
     rng = np.random.default_rng(seed)
     with quiet():
         bpy.ops.wm.read_factory_settings(use_empty=True)
-    adders = (bpy.ops.mesh.primitive_uv_sphere_add, bpy.ops.mesh.primitive_cube_add,
-              bpy.ops.mesh.primitive_cylinder_add)  # fmt: skip
+    adders = (
+        bpy.ops.mesh.primitive_uv_sphere_add,
+        bpy.ops.mesh.primitive_cube_add,
+        bpy.ops.mesh.primitive_cylinder_add,
+    )
     for i in range(0 if suzanne else 6):
-        adders[i % 3](location=rng.uniform(-3, 3, 3).tolist(),
-                      rotation=rng.uniform(-1, 1, 3).tolist())  # fmt: skip
+        adders[i % 3](
+            location=rng.uniform(-3, 3, 3).tolist(), rotation=rng.uniform(-1, 1, 3).tolist()
+        )
     if suzanne:
         bpy.ops.mesh.primitive_monkey_add(size=4)
     if flipped:  # a sphere whose faces point inward
@@ -82,9 +87,21 @@ def validate(files: list[Path], out: Path, *extra: str) -> subprocess.CompletedP
     """``python -m addon validate FILES --report OUT/reports/ --html OUT/html --junit
     OUT/junit.xml EXTRA``, in a fresh interpreter."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    args = [sys.executable, "-m", "addon", "validate", *map(str, files),
-            "--report", f"{out}/reports/", "--html", str(out / "html"),
-            "--junit", str(out / "junit.xml"), "--quiet", *extra]  # fmt: skip
+    args = [
+        sys.executable,
+        "-m",
+        "addon",
+        "validate",
+        *map(str, files),
+        "--report",
+        f"{out}/reports/",
+        "--html",
+        str(out / "html"),
+        "--junit",
+        str(out / "junit.xml"),
+        "--quiet",
+        *extra,
+    ]
     return subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
 
 

@@ -80,8 +80,17 @@ class Plan:
     culls: bool = False
 
 
-def plan(rays: Rays, shapes: list[Shape], j: int, bounds: Bounds, packed: Packed, views,
-         axes, pin, blocks) -> Plan:  # fmt: skip
+def plan(
+    rays: Rays,
+    shapes: list[Shape],
+    j: int,
+    bounds: Bounds,
+    packed: Packed,
+    views,
+    axes,
+    pin,
+    blocks,
+) -> Plan:
     """Blocks, culling and kernel of object ``j``: the frame's structure where it helps,
     the seed's per-pixel tests and the generic kernel elsewhere."""
     shape = shapes[j]
@@ -153,26 +162,43 @@ def buffers(shape: tuple[int, int]) -> tuple[np.ndarray, ...]:
     """A frame's empty depth buffer (inf), winners (-1), parts and candidate counts; all
     filled, even the zeros, so that their memory pages are touched here (perhaps by the
     helper thread), not in the depth pass."""
-    return (np.full(shape, np.inf), np.full(shape, -1, np.int32), np.full(shape, 0, np.int8),
-            np.full(shape, 0, np.int32))  # fmt: skip
+    return (
+        np.full(shape, np.inf),
+        np.full(shape, -1, np.int32),
+        np.full(shape, 0, np.int8),
+        np.full(shape, 0, np.int32),
+    )
 
 
 class DepthPass:
     """The depth buffer of a frame and the objects' plans; bands of blocks enter it."""
 
-    def __init__(self, rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
-                 cast: Rays, pending: Future | None = None):  # fmt: skip
+    def __init__(
+        self,
+        rays: Rays,
+        shapes: list[Shape],
+        bounds: Bounds,
+        packed: Packed,
+        cast: Rays,
+        pending: Future | None = None,
+    ):
         """``pending``: buffers(rays.shape) being made by another thread meanwhile."""
-        views = (images(rays, rays.o), images(rays, rays.d),
-                 images(cast, cast.o), images(cast, cast.d))  # fmt: skip
+        views = (
+            images(rays, rays.o),
+            images(rays, rays.d),
+            images(cast, cast.o),
+            images(cast, cast.d),
+        )
         self.seen = np.zeros(len(shapes), bool)  # some pixel survived culling, per object
         self.hits = np.zeros(len(shapes), np.int64)  # rays that hit it, nearest or not
         ends = rays.t_max  # where the rays end, as an image (None: unbounded)
         self.ends = None if ends is None else ends.reshape(rays.shape) if len(ends) > 1 else ends
         axes, pin = pixels.axes_of(rays), pixels.pinhole_of(rays)
         blocks = perspective_blocks(rays, shapes) if not rays.parallel else None
-        self.plans = [plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
-                      for j in range(len(shapes))]  # fmt: skip
+        self.plans = [
+            plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
+            for j in range(len(shapes))
+        ]
         made = pending.result() if pending is not None else buffers(rays.shape)
         self.depth, self.winner, self.part, self.candidates = made
 
@@ -188,9 +214,14 @@ class DepthPass:
             sub = overlap(rs, cs, p.inner)
             if sub is not None:
                 t, pt = p.kernel(*sub)
-                kept = None if ok is None else ok[
-                    sub[0].start - rs.start : sub[0].stop - rs.start,
-                    sub[1].start - cs.start : sub[1].stop - cs.start]  # fmt: skip
+                kept = (
+                    None
+                    if ok is None
+                    else ok[
+                        sub[0].start - rs.start : sub[0].stop - rs.start,
+                        sub[1].start - cs.start : sub[1].stop - cs.start,
+                    ]
+                )
         if sub is not None:
             view, winner = self.depth[sub], self.winner[sub]
             # A hit at or beyond its ray's end (the far clip plane) is no hit.
@@ -219,8 +250,7 @@ class DepthPass:
                     seen[j] = self.band(j, rs, cs, seen[j])
 
     def image(self) -> DepthImage:
-        return DepthImage(self.depth, self.winner, self.part, self.candidates, self.seen,
-                          self.hits)  # fmt: skip
+        return DepthImage(self.depth, self.winner, self.part, self.candidates, self.seen, self.hits)
 
 
 @dataclass
@@ -253,8 +283,14 @@ class Collector:
         self.offsets = np.r_[0, np.cumsum(counts)]
         k, n = int(self.offsets[-1]), image.depth.size
         ix = np.int32  # pixels and objects: 4 bytes a hit fewer to write than int64
-        self.out = Hits(np.empty(k, ix), np.empty(k, ix), np.empty(k), np.empty((3, k)),
-                        np.empty((3, k)), np.full(n, -1, ix))  # fmt: skip
+        self.out = Hits(
+            np.empty(k, ix),
+            np.empty(k, ix),
+            np.empty(k),
+            np.empty((3, k)),
+            np.empty((3, k)),
+            np.full(n, -1, ix),
+        )
 
     def winners(self, j: int) -> np.ndarray:
         """Flat frame indices of the pixels object j won, in its block."""
@@ -305,8 +341,15 @@ class Collector:
         return self.out
 
 
-def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed, exact: Packed,
-                cast: Rays, threads: int | None = None):  # fmt: skip
+def trace_frame(
+    rays: Rays,
+    shapes: list[Shape],
+    bounds: Bounds,
+    packed: Packed,
+    exact: Packed,
+    cast: Rays,
+    threads: int | None = None,
+):
     """(DepthImage, Hits, end): the depth pass (``cast``: the rays in the working precision,
     ``packed`` the objects in it), then the hits with their points and normals (in double,
     ``exact``); and when the depth pass ended (perf_counter).
@@ -319,8 +362,9 @@ def trace_frame(rays: Rays, shapes: list[Shape], bounds: Bounds, packed: Packed,
     threads = workers.THREADS if threads is None else threads
     two = threads > 1 and rays.n >= TWO_THREADS
     with ThreadPoolExecutor(1) as pool:
-        run = DepthPass(rays, shapes, bounds, packed, cast,
-                        pool.submit(buffers, rays.shape) if two else None)  # fmt: skip
+        run = DepthPass(
+            rays, shapes, bounds, packed, cast, pool.submit(buffers, rays.shape) if two else None
+        )
     run.run()
     ended = time.perf_counter()
     collect = Collector(rays, exact, run.image(), [p.block for p in run.plans])

@@ -37,8 +37,12 @@ class Deviation:
     altitude: float = np.inf  # the smallest triangle's height: how rounding turns its normal
 
     def as_dict(self) -> dict:
-        return {"surface": self.surface, "outside": self.outside, "normal_deg": self.normal_deg,
-                "altitude": self.altitude}  # fmt: skip
+        return {
+            "surface": self.surface,
+            "outside": self.outside,
+            "normal_deg": self.normal_deg,
+            "altitude": self.altitude,
+        }
 
 
 @dataclass(frozen=True)
@@ -220,8 +224,9 @@ def topology(tris: np.ndarray, vertex_count: int, cache: dict | None = None) -> 
 class Mesh:
     """Triangle mesh arrays (world space) and the topology facts the recognisers share."""
 
-    def __init__(self, verts: np.ndarray, tris: np.ndarray, topo: Topology | None = None,
-                 quick: bool = False):  # fmt: skip
+    def __init__(
+        self, verts: np.ndarray, tris: np.ndarray, topo: Topology | None = None, quick: bool = False
+    ):
         self.quick = quick  # whether the fits may reject it by their quick tests (Unlikely)
         # A linked duplicate's: its own mesh's fits (affine.OwnFits) and the object's map
         # of its deviation (affine.MappedDeviation).
@@ -285,8 +290,9 @@ class Mesh:
 
     def check_basic(self) -> None:
         if len(self.v) < 4 or len(self.t) < 2:
-            raise NotPrimitive(f"has too few vertices or faces ({len(self.v)} vertices, "
-                               f"{len(self.t)} triangles)")  # fmt: skip
+            raise NotPrimitive(
+                f"has too few vertices or faces ({len(self.v)} vertices, {len(self.t)} triangles)"
+            )
         if not np.all(np.isfinite(self.v)):
             raise NotPrimitive("has non-finite vertex coordinates")
         if not self.topology.all_used:
@@ -325,8 +331,9 @@ def perpendicular(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     c0, c1, c2 = (0.0, k2, -k1) if abs(k0) < 0.9 else (-k2, 0.0, k0)
     n = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2) or 1.0
     u0, u1, u2 = c0 / n, c1 / n, c2 / n
-    return np.array([u0, u1, u2]), np.array([k1 * u2 - k2 * u1, k2 * u0 - k0 * u2,
-                                             k0 * u1 - k1 * u0])  # fmt: skip
+    return np.array([u0, u1, u2]), np.array(
+        [k1 * u2 - k2 * u1, k2 * u0 - k0 * u2, k0 * u1 - k1 * u0]
+    )
 
 
 def circle_fit(xy: np.ndarray) -> np.ndarray:
@@ -375,8 +382,11 @@ def same_angles_rows(a: np.ndarray, rows: np.ndarray) -> np.ndarray:
     if not rows.size:
         return ok | (rows.shape[1] == 0)
     # Each row as it is, and rolled by one either way (np.roll's result, by slices).
-    for row in (rows, np.concatenate([rows[:, -1:], rows[:, :-1]], axis=1),
-                np.concatenate([rows[:, 1:], rows[:, :1]], axis=1)):  # fmt: skip
+    for row in (
+        rows,
+        np.concatenate([rows[:, -1:], rows[:, :-1]], axis=1),
+        np.concatenate([rows[:, 1:], rows[:, :1]], axis=1),
+    ):
         d = row - a
         # The difference wrapped to (-pi, pi]: np.angle(np.exp(1j * d)), the same bits.
         ok |= np.abs(np.arctan2(np.sin(d), np.cos(d))).max(axis=1) <= ON_SURFACE

@@ -37,8 +37,9 @@ def cross(a, b) -> np.ndarray:
 
 def cross_cm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Component-major a x b: (3, ...) arrays, either shared (3, 1...)."""
-    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])  # fmt: skip
+    return np.stack(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def length(a) -> float:

@@ -58,8 +58,10 @@ class Packed:
         if key not in self._one:
             g, i = self.group[j], self.local[j]
             ones = (1,) * (ndim - 1)
-            self._one[key] = self.classes[g], {k: v[..., i].reshape(v.shape[:-1] + ones)
-                                               for k, v in self.params[g].items()}  # fmt: skip
+            self._one[key] = (
+                self.classes[g],
+                {k: v[..., i].reshape(v.shape[:-1] + ones) for k, v in self.params[g].items()},
+            )
         return self._one[key]
 
 

@@ -52,8 +52,18 @@ class Axes:
     def within(self, block: tuple) -> Axes:
         """The parts of a block's rows and columns only (kernels index them from 0)."""
         r0, r1, c0, c1 = block
-        return Axes(self.cols[:, c0:c1], self.rows[:, r0:r1], self.x[c0:c1], self.y[r0:r1],
-                    self.u, self.v, self.w, self.z, self.plane, self.uvw)  # fmt: skip
+        return Axes(
+            self.cols[:, c0:c1],
+            self.rows[:, r0:r1],
+            self.x[c0:c1],
+            self.y[r0:r1],
+            self.u,
+            self.v,
+            self.w,
+            self.z,
+            self.plane,
+            self.uvw,
+        )
 
 
 def shifted(f, block: tuple):
@@ -76,8 +86,18 @@ def axes_of(rays: Rays) -> Axes | None:
     corners = cols[:, [0, -1, 0, -1]] + rows[:, [0, 0, -1, -1]]
     on_plane = w @ corners
     room = 1e-12 * (1.0 + float(np.abs(corners).max()))
-    return Axes(cols, rows, x, y, u, v, w, float(on_plane[0]), float(on_plane.max()) + room,
-                np.array((u, v, w)))  # fmt: skip
+    return Axes(
+        cols,
+        rows,
+        x,
+        y,
+        u,
+        v,
+        w,
+        float(on_plane[0]),
+        float(on_plane.max()) + room,
+        np.array((u, v, w)),
+    )
 
 
 @dataclass
@@ -104,8 +124,17 @@ class Pinhole:
         """The parts of a block's rows and columns only (kernels index them from 0)."""
         r0, r1, c0, c1 = block
         n = (self.n[0][c0:c1], self.n[1][r0:r1])
-        return Pinhole(self.x[c0:c1], self.y[r0:r1], self.z, self.axes, self.scale,
-                       self.origin, n, self.near, self.clip_start)  # fmt: skip
+        return Pinhole(
+            self.x[c0:c1],
+            self.y[r0:r1],
+            self.z,
+            self.axes,
+            self.scale,
+            self.origin,
+            n,
+            self.near,
+            self.clip_start,
+        )
 
     def beyond_near(self, centre: np.ndarray, radius: float) -> bool:
         """Whether a ball lies wholly beyond the near plane (and the rays start before it)."""
@@ -255,8 +284,15 @@ def mapped(inv: np.ndarray, origin: np.ndarray, axes: Axes | None, pin: Pinhole 
     return Mapped(inv, origin, cols, rows, d, canon, size)
 
 
-def choose(shape, axes: Axes | None, pin: Pinhole | None, how, block: tuple,
-           reach: tuple | None = None, test: Conic | None = None):  # fmt: skip
+def choose(
+    shape,
+    axes: Axes | None,
+    pin: Pinhole | None,
+    how,
+    block: tuple,
+    reach: tuple | None = None,
+    test: Conic | None = None,
+):
     """The kind's kernel for this object on this frame, or None for the generic one.
 
     Returns (f, culls): f(rs, cs) -> (t, part) over frame slices of ``block`` and, if

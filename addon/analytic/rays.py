@@ -142,10 +142,18 @@ class Grid:
             start[1] -= tl[1]
             down[1] += tl[1]
         m = self.matrix
-        world_cols = np.stack([m[i, 0] * start[0] + m[i, 1] * start[1] + m[i, 2] * start[2]
-                               + (m[i, 3] if self.ortho else 0.0) for i in range(3)])  # fmt: skip
-        world_rows = np.stack([m[i, 0] * down[0] + m[i, 1] * down[1] + m[i, 2] * down[2]
-                               for i in range(3)])  # fmt: skip
+        world_cols = np.stack(
+            [
+                m[i, 0] * start[0]
+                + m[i, 1] * start[1]
+                + m[i, 2] * start[2]
+                + (m[i, 3] if self.ortho else 0.0)
+                for i in range(3)
+            ]
+        )
+        world_rows = np.stack(
+            [m[i, 0] * down[0] + m[i, 1] * down[1] + m[i, 2] * down[2] for i in range(3)]
+        )
         if self.ortho:
             top = np.abs(world_cols).max(initial=0.0) + np.abs(world_rows).max(initial=0.0)
             if top > 0:  # multiples of q below 2^53 q add exactly
@@ -175,8 +183,7 @@ class Rays:
     ray ends on the far clip plane, and a hit at t >= t_max is no hit.
     """
 
-    def __init__(self, o, d, given=None, basis=None, shape=None, stride=1, grid=None,
-                 t_max=None):  # fmt: skip
+    def __init__(self, o, d, given=None, basis=None, shape=None, stride=1, grid=None, t_max=None):
         self.o, self.d = _floats(o), _floats(d)  # float64, or float32 when asked for
         self.given_d = self.d if given is None else _floats(given)
         self.n = max(self.o.shape[1], self.d.shape[1], self.given_d.shape[1])
@@ -235,8 +242,16 @@ class Rays:
 
     def astype(self, dtype) -> Rays:
         """The same rays in another floating-point type (single precision, on request)."""
-        return Rays(self.o.astype(dtype), self.d.astype(dtype), self.given_d, self.basis,
-                    self.shape, self.stride, self.grid, self.t_max)  # fmt: skip
+        return Rays(
+            self.o.astype(dtype),
+            self.d.astype(dtype),
+            self.given_d,
+            self.basis,
+            self.shape,
+            self.stride,
+            self.grid,
+            self.t_max,
+        )
 
     def subset(self, idx: np.ndarray) -> Rays:
         """The rays ``idx`` as a bundle of their own (no grid)."""
@@ -245,8 +260,7 @@ class Rays:
         t_max = self.t_max
         if t_max is not None and len(t_max) > 1:
             t_max = t_max[idx]
-        return Rays(self.o_at(idx), self.d_at(idx), g, self.basis, None, self.stride, None,
-                    t_max)  # fmt: skip
+        return Rays(self.o_at(idx), self.d_at(idx), g, self.basis, None, self.stride, None, t_max)
 
     def grid_pixel(self, index: np.ndarray) -> np.ndarray:
         """(k, 2) frame pixel (row, column) of grid rays, row 0 at the top."""
@@ -261,8 +275,9 @@ class Rays:
     def image_xy(self, o: np.ndarray) -> np.ndarray:
         """(2, ...) image-plane coordinates of component-major points (3, ...)."""
         u, v, _ = self.basis
-        return np.stack([o[0] * u[0] + o[1] * u[1] + o[2] * u[2],
-                         o[0] * v[0] + o[1] * v[1] + o[2] * v[2]])  # fmt: skip
+        return np.stack(
+            [o[0] * u[0] + o[1] * u[1] + o[2] * u[2], o[0] * v[0] + o[1] * v[1] + o[2] * v[2]]
+        )
 
 
 def check_rays(origins: np.ndarray, directions: np.ndarray) -> str | None:
@@ -319,8 +334,9 @@ def window_pixels(start: int, stop: int, stride: int) -> range:
     return range(-(-start // stride) * stride, stop, stride)
 
 
-def stride_that_fits(rows: tuple[int, int], cols: tuple[int, int], stride: int,
-                     bytes_per_ray: float, budget: float) -> int | None:  # fmt: skip
+def stride_that_fits(
+    rows: tuple[int, int], cols: tuple[int, int], stride: int, bytes_per_ray: float, budget: float
+) -> int | None:
     """The smallest stride, from ``stride`` on, at which the rays of the window rows x cols
     surely fit in ``budget`` bytes at ``bytes_per_ray``; None if not even one ray does.
 

@@ -53,8 +53,9 @@ def transform_problem(matrix: np.ndarray) -> tuple[str | None, np.ndarray | None
     return None, singular
 
 
-def recognise_mesh(verts: np.ndarray, tris: np.ndarray, matrix: np.ndarray,
-                   cache: dict | None = None) -> Found:  # fmt: skip
+def recognise_mesh(
+    verts: np.ndarray, tris: np.ndarray, matrix: np.ndarray, cache: dict | None = None
+) -> Found:
     """The primitive these triangles form under ``matrix`` (4x4), or why they form none.
 
     ``cache`` (a dict kept by the caller for one scene) shares the topology of meshes
@@ -118,8 +119,9 @@ def first_fit(mesh: Mesh, matrix: np.ndarray, kinds: tuple[type[Kind], ...]) -> 
     return None
 
 
-def recognise_shared(verts: np.ndarray, tris: np.ndarray, matrices: list[np.ndarray],
-                     cache: dict | None = None) -> list[Found]:  # fmt: skip
+def recognise_shared(
+    verts: np.ndarray, tris: np.ndarray, matrices: list[np.ndarray], cache: dict | None = None
+) -> list[Found]:
     """recognise_mesh of one mesh under each matrix (linked duplicates: objects of one
     mesh, each with its own transform), the mesh recognised once (``recognise_alike``)."""
     return recognise_alike([(verts, tris, matrices)], cache)[0]
@@ -216,8 +218,9 @@ def affine_copies(own: Spread, vs: np.ndarray) -> list[tuple[np.ndarray, float] 
     return out
 
 
-def recognise_alike(meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]],
-                    cache: dict | None = None) -> list[list[Found]]:  # fmt: skip
+def recognise_alike(
+    meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]], cache: dict | None = None
+) -> list[list[Found]]:
     """recognise_mesh of each mesh (vertices, triangles) under each of its matrices, the
     meshes that are one another's affine copies recognised once.
 
@@ -234,15 +237,17 @@ def recognise_alike(meshes: list[tuple[np.ndarray, np.ndarray, list[np.ndarray]]
     # and their signatures (a row each): a mesh is taken for a copy of the first whose
     # signature is its own to within 1e-6 (``affine_copies`` checks that).
     welded = [weld(verts, tris) for verts, tris, _ in meshes]
-    keys = [(len(v), t.shape, hashlib.blake2b(np.ascontiguousarray(t).data).digest())
-            for v, t in welded]  # fmt: skip
+    keys = [
+        (len(v), t.shape, hashlib.blake2b(np.ascontiguousarray(t).data).digest()) for v, t in welded
+    ]
     of_key: dict = {}
     for i, key in enumerate(keys):
         of_key.setdefault(key, []).append(i)
     signs: list = [None] * len(meshes)
     for same in of_key.values():  # the meshes of one key together
-        for i, sign in zip(same, affine_signatures(np.stack([welded[i][0] for i in same])),
-                           strict=True):  # fmt: skip
+        for i, sign in zip(
+            same, affine_signatures(np.stack([welded[i][0] for i in same])), strict=True
+        ):
             signs[i] = sign
     groups: dict = {}
     for i, ((v, t), key, sign) in enumerate(zip(welded, keys, signs, strict=True)):
@@ -289,8 +294,15 @@ class _Own:
     @classmethod
     def of(cls, v: np.ndarray, t: np.ndarray, topo, found: Found, spread: Spread) -> _Own:
         mesh = Mesh(v, t, topo, quick=True)
-        return cls(v, t, topo, OwnFits(mesh, found), FAMILIES[type(found.shape)],
-                   float(mesh.area2.min()) / mesh.size**2, spread)  # fmt: skip
+        return cls(
+            v,
+            t,
+            topo,
+            OwnFits(mesh, found),
+            FAMILIES[type(found.shape)],
+            float(mesh.area2.min()) / mesh.size**2,
+            spread,
+        )
 
 
 def _plan_copies(meshes, alike, own_t, bases: list, jobs: list, cache) -> None:
@@ -392,8 +404,9 @@ def _run_jobs(meshes, bases, jobs, cache) -> list[Found]:
             # pass's idle workers) may deadlock if the child takes a lock one of them
             # holds: the children only run numpy on what they inherit (every module
             # already imported, no Blender call, OpenBLAS re-made at the fork) and return.
-            warnings.filterwarnings("ignore", "This process .* is multi-threaded",
-                                    DeprecationWarning)  # fmt: skip
+            warnings.filterwarnings(
+                "ignore", "This process .* is multi-threaded", DeprecationWarning
+            )
             pool = context.Pool(n - 1)
         with pool:
             theirs = pool.map_async(_run_chunk, range(n - 1))

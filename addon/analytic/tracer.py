@@ -195,8 +195,14 @@ def trace(
     return result
 
 
-def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, dtype,
-              codes: np.ndarray | None = None) -> Trace:  # fmt: skip
+def _complete(
+    rays: Rays,
+    shapes: list[Shape],
+    bounds: Bounds,
+    keep_codes: bool,
+    dtype,
+    codes: np.ndarray | None = None,
+) -> Trace:
     clock = time.perf_counter
     t0 = clock()
     n, m = len(rays), len(shapes)
@@ -223,10 +229,20 @@ def _complete(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool,
     t2 = clock()
     candidates = np.bincount(pair_ray, minlength=n).astype(np.int32)
     result = Trace(
-        rays, list(shapes), bounds, hit_ray, pair_obj[order], t[order],
-        point, normal, nearest_per_ray(n, hit_ray), candidates,
-        np.bincount(pair_obj, minlength=m) > 0, True, cull_codes=codes,
-    )  # fmt: skip
+        rays,
+        list(shapes),
+        bounds,
+        hit_ray,
+        pair_obj[order],
+        t[order],
+        point,
+        normal,
+        nearest_per_ray(n, hit_ray),
+        candidates,
+        np.bincount(pair_obj, minlength=m) > 0,
+        True,
+        cull_codes=codes,
+    )
     result.timings = {"cull": t1 - t0, "intersect": t2 - t1, "total": clock() - t0}
     return result
 
@@ -235,15 +251,28 @@ def _on_frame(rays, shapes, bounds, keep_codes, packed, exact, cast, t0) -> Trac
     """_nearest() on a camera frame: blocks of pixel images (``image_pass``)."""
     f, h, ended = image_pass.trace_frame(rays, shapes, bounds, packed, exact, cast)
     result = Trace(
-        rays, list(shapes), bounds, h.ray, h.obj, h.t, h.point.T, h.normal.T, h.nearest,
-        f.candidates.ravel(), f.candidate_objects, False,
+        rays,
+        list(shapes),
+        bounds,
+        h.ray,
+        h.obj,
+        h.t,
+        h.point.T,
+        h.normal.T,
+        h.nearest,
+        f.candidates.ravel(),
+        f.candidate_objects,
+        False,
         cull_codes=cull.code_matrix(rays, shapes, bounds) if keep_codes else None,
         object_hits=f.object_hits,
-    )  # fmt: skip
+    )
     total = time.perf_counter() - t0
     # Hits are collected while the depth pass goes on: "normals" is only the time after it.
-    result.timings = {"cull_and_intersect": ended - t0, "normals": total - (ended - t0),
-                      "total": total}  # fmt: skip
+    result.timings = {
+        "cull_and_intersect": ended - t0,
+        "normals": total - (ended - t0),
+        "total": total,
+    }
     return result
 
 
@@ -302,12 +331,21 @@ def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, 
     nearest = np.full(n, -1)
     nearest[hit_ray] = np.arange(len(hit_ray))
     result = Trace(
-        rays, list(shapes), bounds, hit_ray, obj, depth[hit_ray],
-        point, normal, nearest, candidates,
-        candidate_objects, False,
+        rays,
+        list(shapes),
+        bounds,
+        hit_ray,
+        obj,
+        depth[hit_ray],
+        point,
+        normal,
+        nearest,
+        candidates,
+        candidate_objects,
+        False,
         cull_codes=cull.code_matrix(rays, shapes, bounds) if keep_codes else None,
         object_hits=object_hits,
-    )  # fmt: skip
+    )
     total = clock() - t0
     result.timings = {"cull_and_intersect": t1 - t0, "normals": total - (t1 - t0), "total": total}
     return result

@@ -48,9 +48,18 @@ def view_grid(
     if not far > near or (not ortho and not near > 0):
         raise ValueError(f"the view clips everything (near {near:g}, far {far:g})")
     rows, cols = range(0, height, stride), range(0, width, stride)
-    return Grid(rows=len(rows), cols=len(cols), stride=stride, width=width, height=height,
-                corners=near_corners, matrix=camera, ortho=ortho, near=near,
-                far=far)  # fmt: skip
+    return Grid(
+        rows=len(rows),
+        cols=len(cols),
+        stride=stride,
+        width=width,
+        height=height,
+        corners=near_corners,
+        matrix=camera,
+        ortho=ortho,
+        near=near,
+        far=far,
+    )
 
 
 def view_rays(

@@ -71,8 +71,9 @@ def analysis_steps(
         # answer, run meanwhile on a thread of their own.
         pool = ThreadPoolExecutor(1)
         try:
-            ahead = pool.submit(_ahead_of_compare, rays, shapes, bounds, precision,
-                                deviations, tolerances or {})  # fmt: skip
+            ahead = pool.submit(
+                _ahead_of_compare, rays, shapes, bounds, precision, deviations, tolerances or {}
+            )
             yield 0.05
             steps = ENGINES[compare_with](scene, view_layer, rays, [s.name for s in shapes])
             try:
@@ -90,12 +91,16 @@ def analysis_steps(
         comparison = compare(result, other, tol, shells)
         after = {compare_with: other.seconds, "compare": clock() - t2}
         notes += coarse_warnings(result, tol)
-    timings = {"recognise": t1 - t0, **{f"analytic_{k}": v for k, v in result.timings.items()},
-               **after}  # fmt: skip
+    timings = {
+        "recognise": t1 - t0,
+        **{f"analytic_{k}": v for k, v in result.timings.items()},
+        **after,
+    }
     timings["total"] = clock() - t0
     warnings = notes + origin_warnings(result) + render_differences(scene, view_layer, compare_with)
-    return Analysis(objects, result, comparison, bpy.app.version_string, timings, warnings,
-                    compare_with)  # fmt: skip
+    return Analysis(
+        objects, result, comparison, bpy.app.version_string, timings, warnings, compare_with
+    )
 
 
 def _ahead_of_compare(

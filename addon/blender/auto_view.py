@@ -74,8 +74,14 @@ def frame_points(points: np.ndarray, rotation: np.ndarray, size: tuple[int, int]
     matrix = np.eye(4)
     matrix[:3, :3] = rotation
     matrix[:3, 3] = rotation @ eye
-    corners = np.array([[half_x, half_y, -1.0], [half_x, -half_y, -1.0],
-                        [-half_x, -half_y, -1.0], [-half_x, half_y, -1.0]])  # fmt: skip
+    corners = np.array(
+        [
+            [half_x, half_y, -1.0],
+            [half_x, -half_y, -1.0],
+            [-half_x, -half_y, -1.0],
+            [-half_x, half_y, -1.0],
+        ]
+    )
     return {
         "matrix": matrix,
         "corners": corners,
@@ -103,9 +109,17 @@ def auto_rays(
     near, far = view["clip"]
     rows, cols = range(0, height, stride), range(0, width, stride)
     grid = Grid(
-        rows=len(rows), cols=len(cols), stride=stride, width=width, height=height,
-        corners=view["corners"], matrix=view["matrix"], ortho=True, near=near, far=far,
-    )  # fmt: skip
+        rows=len(rows),
+        cols=len(cols),
+        stride=stride,
+        width=width,
+        height=height,
+        corners=view["corners"],
+        matrix=view["matrix"],
+        ortho=True,
+        near=near,
+        far=far,
+    )
     m = view["matrix"]
     source = {
         "camera": AUTO,

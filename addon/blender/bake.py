@@ -28,8 +28,11 @@ PROFILE_RESOLUTION = 6
 # normals; as tubes they would be a file of a hundred million vertices that takes
 # minutes to open, and show no more than a sample does at that density.
 BAKE_LIMIT = 40_000
-FLAGGED = {"Normals": ("off", "flipped"), "Disagreements": ("ray",),
-           "Markers": ("analytic hit", "ray_cast hit")}  # baked whole, however many  # fmt: skip
+FLAGGED = {
+    "Normals": ("off", "flipped"),
+    "Disagreements": ("ray",),
+    "Markers": ("analytic hit", "ray_cast hit"),
+}  # baked whole, however many
 
 
 def _collection(scene: bpy.types.Scene) -> bpy.types.Collection:

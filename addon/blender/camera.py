@@ -17,8 +17,13 @@ BYTES_PER_RAY = 160
 USABLE = 0.8  # of the memory free, for one run
 
 
-def check_memory(rows: tuple[int, int], cols: tuple[int, int], stride: int,
-                 size: tuple[int, int], cost: float = BYTES_PER_RAY) -> None:  # fmt: skip
+def check_memory(
+    rows: tuple[int, int],
+    cols: tuple[int, int],
+    stride: int,
+    size: tuple[int, int],
+    cost: float = BYTES_PER_RAY,
+) -> None:
     """InputError, before anything is allocated, when the window's rays at ``stride`` would
     take more memory than is free (``cost`` bytes a ray, as ``tasks.bytes_per_ray`` says
     of the run asked for), naming the stride that fits."""
@@ -144,11 +149,19 @@ def camera_rays(
     if border is not None and not border["crop"]:  # the render keeps the whole frame
         full = (len(range(0, height, stride)), len(range(0, width, stride)))
     grid = Grid(
-        rows=len(rows), cols=len(cols), stride=stride, width=width, height=height,
+        rows=len(rows),
+        cols=len(cols),
+        stride=stride,
+        width=width,
+        height=height,
         corners=view_frame(scene, camera, (width, height)),
-        matrix=m, ortho=camera.data.type == "ORTHO", near=near, far=far,
-        first=(rows.start, cols.start), full=full,
-    )  # fmt: skip
+        matrix=m,
+        ortho=camera.data.type == "ORTHO",
+        near=near,
+        far=far,
+        first=(rows.start, cols.start),
+        full=full,
+    )
     return grid_rays(grid)
 
 

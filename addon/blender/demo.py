@@ -105,10 +105,15 @@ def format_tables(analysis: Analysis) -> str:
                 ).ljust(44)
             )
         lines.append(f"  {s.name:<11}{''.join(cells)}")
-    lines += ["", "Bounding spheres (Q4, the test for rays of many directions, as a perspective",
-              "camera casts): |C - S - mu d|, mu = (C - S).d, against the radius r"]  # fmt: skip
-    lines.append(f"  {'object':<11} {'centre':<22} {'r':<9}" + "".join(
-        f"ray {i + 1}".ljust(30) for i in range(len(rays))))  # fmt: skip
+    lines += [
+        "",
+        "Bounding spheres (Q4, the test for rays of many directions, as a perspective",
+        "camera casts): |C - S - mu d|, mu = (C - S).d, against the radius r",
+    ]
+    lines.append(
+        f"  {'object':<11} {'centre':<22} {'r':<9}"
+        + "".join(f"ray {i + 1}".ljust(30) for i in range(len(rays)))
+    )
     o, d = rays.origins.T, rays.directions.T
     for s in tr.shapes:
         centre, radius = s.bounding_sphere()
@@ -119,8 +124,10 @@ def format_tables(analysis: Analysis) -> str:
             + ("could hit" if codes[i] == cull.CANDIDATE else "culled")
             for i in range(len(rays))
         ]
-        lines.append(f"  {s.name:<11} {_vec(centre):<22} {_num(radius):<9}"
-                     + "".join(c.ljust(30) for c in cells))  # fmt: skip
+        lines.append(
+            f"  {s.name:<11} {_vec(centre):<22} {_num(radius):<9}"
+            + "".join(c.ljust(30) for c in cells)
+        )
     lines += ["", "Hits, nearest first (analytic)                          Blender ray_cast"]
     for i in range(len(rays)):
         hits = tr.hits_of(i)
@@ -157,8 +164,14 @@ def run_demo(out: str | Path = "out", segments: int = SEGMENTS) -> tuple[Analysi
         compare=analysis.compare,
     )
     overlay = build_overlay(analysis.trace, analysis.comparison, normal_length=6.0)
-    shot = snapshot(bpy.context.scene, overlay, out / "snapshot.png", line_width=3.0,
-                    categories=DEMO_OVERLAYS, normal_colors="agreement")  # fmt: skip
+    shot = snapshot(
+        bpy.context.scene,
+        overlay,
+        out / "snapshot.png",
+        line_width=3.0,
+        categories=DEMO_OVERLAYS,
+        normal_colors="agreement",
+    )
     report["snapshot"] = shot
     print(format_tables(analysis))
     if shot["overlays"] != "gpu":

@@ -37,16 +37,22 @@ def make_batches(overlay: Overlay, categories, normal_colors: str = "heat") -> l
             pos = np.empty((2 * len(marks), 3), np.float32)
             pos[0::2], pos[1::2] = marks.start, marks.end
             data = {"pos": pos, "color": np.repeat(color, 2, axis=0)}
-            out.append(Batch(batch_for_shader(lines_shader, "LINES", data), False,
-                             SCREEN_WIDTH[kind]))  # fmt: skip
+            out.append(
+                Batch(batch_for_shader(lines_shader, "LINES", data), False, SCREEN_WIDTH[kind])
+            )
             continue
         names = CATEGORY_NAMES[kind]
         for style in np.unique(marks.category):  # heat first, disagreements on top
             sel = marks.category == style
             data = {"pos": marks.at[sel].astype(np.float32), "color": color[sel]}
-            out.insert(0 if names[style] == "heat" else len(out), Batch(
-                batch_for_shader(points_shader, "POINTS", data), True,
-                SCREEN_POINT[names[style]]))  # fmt: skip
+            out.insert(
+                0 if names[style] == "heat" else len(out),
+                Batch(
+                    batch_for_shader(points_shader, "POINTS", data),
+                    True,
+                    SCREEN_POINT[names[style]],
+                ),
+            )
     return out
 
 
@@ -61,8 +67,9 @@ def point_shader() -> object:
         return gpu.shader.from_builtin("FLAT_COLOR")
 
 
-def draw_batches(batches: list[Batch], viewport: tuple[int, int], line_width: float,
-                 depth: bool) -> None:  # fmt: skip
+def draw_batches(
+    batches: list[Batch], viewport: tuple[int, int], line_width: float, depth: bool
+) -> None:
     """Draw in the current GPU context with its current view and projection matrices."""
     import gpu
 

@@ -45,8 +45,10 @@ def summary_line(analysis: Analysis, seconds: float) -> str:
         f"{s['rays']:,} rays, {s['hits']:,} hits, {s['pairs_culled']:,}/{s['pairs']:,} pairs culled"
     )
     if analysis.comparison is not None:
-        line += (f", {s['disagreements']:,} disagree, {s['flipped']:,} flipped, "
-                 f"{s['silhouette']:,} silhouette, {s['occluded']:,} occluded")  # fmt: skip
+        line += (
+            f", {s['disagreements']:,} disagree, {s['flipped']:,} flipped, "
+            f"{s['silhouette']:,} silhouette, {s['occluded']:,} occluded"
+        )
     return f"{line}, {seconds:.2f} s"
 
 
@@ -95,9 +97,11 @@ def start_analysis(context):
     settings = context.scene.analytic_raycast
     with our_work():  # a Full-HD frame's rays: 0.34 s in huge pages, 0.05 s in small
         rays = rays_for(context)
-    return steps_in_our_work(analysis_steps(
-        context.scene, context.view_layer, rays, settings.bounds, settings.compare_with
-    ))  # fmt: skip
+    return steps_in_our_work(
+        analysis_steps(
+            context.scene, context.view_layer, rays, settings.bounds, settings.compare_with
+        )
+    )
 
 
 class ANALYTIC_RAYCAST_OT_cast(bpy.types.Operator):

@@ -64,10 +64,18 @@ class AnalyticRaycastSettings(bpy.types.PropertyGroup):
         default="bvh",
     )
     # What is drawn and baked, one toggle per overlay category (overlays.CATEGORIES).
-    show_hits: BoolProperty(name="Hits", description="Rays that hit, thin, from a little "
-                            "before their hit", default=True, update=_redraw)  # fmt: skip
-    show_normals: BoolProperty(name="Normals", description="Normals at the hits, sized to "
-                               "each object", default=True, update=_redraw)  # fmt: skip
+    show_hits: BoolProperty(
+        name="Hits",
+        description="Rays that hit, thin, from a little before their hit",
+        default=True,
+        update=_redraw,
+    )
+    show_normals: BoolProperty(
+        name="Normals",
+        description="Normals at the hits, sized to each object",
+        default=True,
+        update=_redraw,
+    )
     show_disagreements: BoolProperty(
         name="Disagreements",
         description="Rays that disagree with ray_cast, with both hits marked (analytic: "
@@ -75,16 +83,27 @@ class AnalyticRaycastSettings(bpy.types.PropertyGroup):
         default=True,
         update=_redraw,
     )
-    show_heat: BoolProperty(name="Heat", description="ray_cast's hits coloured by their "
-                            "distance from the exact surface", default=True,
-                            update=_redraw)  # fmt: skip
-    show_misses: BoolProperty(name="Misses", description="Rays that hit nothing, across the "
-                              "objects", default=False, update=_redraw)  # fmt: skip
-    show_culled: BoolProperty(name="Culled", description="Rays every object's bounds cull",
-                              default=False, update=_redraw)  # fmt: skip
-    show_bounds: BoolProperty(name="Bounds", description="Bounding rectangles (sphere "
-                              "outlines for perspective rays)", default=False,
-                              update=_redraw)  # fmt: skip
+    show_heat: BoolProperty(
+        name="Heat",
+        description="ray_cast's hits coloured by their distance from the exact surface",
+        default=True,
+        update=_redraw,
+    )
+    show_misses: BoolProperty(
+        name="Misses",
+        description="Rays that hit nothing, across the objects",
+        default=False,
+        update=_redraw,
+    )
+    show_culled: BoolProperty(
+        name="Culled", description="Rays every object's bounds cull", default=False, update=_redraw
+    )
+    show_bounds: BoolProperty(
+        name="Bounds",
+        description="Bounding rectangles (sphere outlines for perspective rays)",
+        default=False,
+        update=_redraw,
+    )
     normal_length: FloatProperty(
         name="Normal Length",
         description="Length of drawn normals (0: 30% of each object's size)",

@@ -112,7 +112,7 @@ def _node_group(targets: bpy.types.Collection, count: int) -> bpy.types.NodeTree
         attr = nodes.new("GeometryNodeInputNamedAttribute")
         attr.data_type = kind
         attr.inputs["Name"].default_value = name
-        links.new(attr.outputs["Attribute"], cast.inputs[socket])  # fmt: skip
+        links.new(attr.outputs["Attribute"], cast.inputs[socket])
     # One capture of every output: the rays are cast once for all of them.
     capture = nodes.new("GeometryNodeCaptureAttribute")
     capture.domain = "POINT"
@@ -132,7 +132,7 @@ def _node_group(targets: bpy.types.Collection, count: int) -> bpy.types.NodeTree
         store.inputs["Name"].default_value = name
         links.new(geometry, store.inputs["Geometry"])
         links.new(capture.outputs[name], store.inputs["Value"])
-        geometry = store.outputs["Geometry"]  # fmt: skip
+        geometry = store.outputs["Geometry"]
     links.new(geometry, outputs.inputs[0])
     return group
 
@@ -241,14 +241,19 @@ def nodes_ray_cast(
     # The middle of the scene's extent, in single precision as the object's matrix holds it.
     corners = np.array([list(c) for t in targets for c in t.bound_box]).reshape(-1, 3)
     worlds = [np.array(t.matrix_world) for t in targets]
-    pts = np.concatenate([corners[8 * i : 8 * i + 8] @ m[:3, :3].T + m[:3, 3]
-                          for i, m in enumerate(worlds)])  # fmt: skip
+    pts = np.concatenate(
+        [corners[8 * i : 8 * i + 8] @ m[:3, :3].T + m[:3, 3] for i, m in enumerate(worlds)]
+    )
     centre = ((pts.min(axis=0) + pts.max(axis=0)) / 2).astype(np.float32).astype(np.float64)
     ends = np.broadcast_to(rays.t_max_at(slice(None)), n) if rays.t_max is not None else None
     with _temporary(scene, targets) as ray_obj:
         ray_obj.location = centre.tolist()
-        kinds = np.array([index.get(t.name_full, UNMODELLED) if t.type == "MESH" else UNMODELLED
-                          for t in targets])  # fmt: skip
+        kinds = np.array(
+            [
+                index.get(t.name_full, UNMODELLED) if t.type == "MESH" else UNMODELLED
+                for t in targets
+            ]
+        )
         step = chunk or n
         for lo in range(0, n, step):
             hi = min(lo + step, n)

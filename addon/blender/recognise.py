@@ -105,9 +105,16 @@ def recognise_scene(scene: bpy.types.Scene, depsgraph, view_layer=None) -> list[
         if hidden:
             out.append(SceneObject(obj.name_full, None, hidden))
         elif obj.type == "EMPTY" and obj.instance_type == "COLLECTION" and obj.instance_collection:
-            out.append(SceneObject(obj.name_full, None, (
-                f"instances collection {obj.instance_collection.name!r}: instanced geometry is "
-                "not analysed (ray_cast hits on it count as occluded)")))  # fmt: skip
+            out.append(
+                SceneObject(
+                    obj.name_full,
+                    None,
+                    (
+                        f"instances collection {obj.instance_collection.name!r}: instanced "
+                        "geometry is not analysed (ray_cast hits on it count as occluded)"
+                    ),
+                )
+            )
         elif obj.type == "MESH":
             users.setdefault(obj.data if shares_its_mesh(obj) else obj, []).append((len(out), obj))
             out.append(None)

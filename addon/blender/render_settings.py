@@ -72,18 +72,21 @@ def render_differences(
         shown = obj.visible_get(view_layer=view_layer)
         if shown and not renders(obj, rendered):
             by = "" if obj.hide_render else " by its collection"
-            out.append(f"{PREFIX} {name} is hidden in renders{by} but checked (the viewport "
-                       "shows it)")  # fmt: skip
+            out.append(
+                f"{PREFIX} {name} is hidden in renders{by} but checked (the viewport shows it)"
+            )
             continue
         if not shown:  # hidden by its eye or its collection's viewport toggle: renders all the same
             if renders(obj, rendered) and obj.type in SURFACES and name in in_layer:
-                out.append(f"{PREFIX} {name} renders but is hidden in the viewport: not "
-                           "checked")  # fmt: skip
+                out.append(f"{PREFIX} {name} renders but is hidden in the viewport: not checked")
             continue
         changed = modifier_differences(obj)
         if changed:
-            out.append(f"{PREFIX} {name} is checked as the viewport evaluates it ("
-                       + "; ".join(changed) + ")")  # fmt: skip
+            out.append(
+                f"{PREFIX} {name} is checked as the viewport evaluates it ("
+                + "; ".join(changed)
+                + ")"
+            )
         if obj.instance_type in ("VERTS", "FACES") and obj.children:
             out += instancer_differences(obj, view_layer, compare_with)
     return out + background_differences(scene)
@@ -97,28 +100,37 @@ def background_differences(scene: bpy.types.Scene) -> list[str]:
         seen.add(current.as_pointer())
         count = sum(1 for o in current.objects if o.type in SURFACES)
         if count:
-            out.append(f"{PREFIX} the background set {current.name!r} shows {count} objects "
-                       "with a surface, which Blender's ray casting does not see: not "
-                       "checked")  # fmt: skip
+            out.append(
+                f"{PREFIX} the background set {current.name!r} shows {count} objects "
+                "with a surface, which Blender's ray casting does not see: not "
+                "checked"
+            )
         current = current.background_set
     return out
 
 
-def instancer_differences(obj: bpy.types.Object, view_layer: bpy.types.ViewLayer,
-                          compare_with: str) -> list[str]:  # fmt: skip
+def instancer_differences(
+    obj: bpy.types.Object, view_layer: bpy.types.ViewLayer, compare_with: str
+) -> list[str]:
     """An object instancing its children on its vertices or faces: the instances (which
     the bvh engine does not see), the instancer itself when it is not rendered, and its
     children at their own places, which render only as its instances."""
     out = []
     if compare_with == "bvh":
-        out.append(f"{PREFIX} {obj.name_full} instances its children on its "
-                   f"{obj.instance_type.lower()}, which the bvh engine does not see "
-                   "(--compare ray_cast does)")  # fmt: skip
+        out.append(
+            f"{PREFIX} {obj.name_full} instances its children on its "
+            f"{obj.instance_type.lower()}, which the bvh engine does not see "
+            "(--compare ray_cast does)"
+        )
     if obj.type in SURFACES and not obj.show_instancer_for_render:
-        out.append(f"{PREFIX} {obj.name_full} is not rendered (its Show Instancer for Render is "
-                   "off) but is checked: Blender's ray casting hits it")  # fmt: skip
+        out.append(
+            f"{PREFIX} {obj.name_full} is not rendered (its Show Instancer for Render is "
+            "off) but is checked: Blender's ray casting hits it"
+        )
     for child in sorted(obj.children, key=lambda o: o.name):
         if child.type in SURFACES and child.visible_get(view_layer=view_layer):
-            out.append(f"{PREFIX} {child.name_full} renders only as {obj.name_full}'s "
-                       "instances, not at its own place, where it is checked")  # fmt: skip
+            out.append(
+                f"{PREFIX} {child.name_full} renders only as {obj.name_full}'s "
+                "instances, not at its own place, where it is checked"
+            )
     return out

@@ -22,8 +22,15 @@ from .files import quiet
 from .recognise import matrix_array
 
 # What a snapshot render changes for a moment, and restores.
-RENDER_SETTINGS = ("engine", "resolution_x", "resolution_y", "resolution_percentage", "filepath",
-                   "film_transparent", "use_border")  # fmt: skip
+RENDER_SETTINGS = (
+    "engine",
+    "resolution_x",
+    "resolution_y",
+    "resolution_percentage",
+    "filepath",
+    "film_transparent",
+    "use_border",
+)
 
 
 @contextmanager
@@ -110,9 +117,15 @@ def snapshot(
     return {"size": list(size), "overlays": how, "legend": legend}
 
 
-def render_baked(scene: bpy.types.Scene, overlay: Overlay, camera: bpy.types.Object,
-                 size: tuple[int, int], categories, normal_colors: str,
-                 scale: float = 1.0) -> np.ndarray:  # fmt: skip
+def render_baked(
+    scene: bpy.types.Scene,
+    overlay: Overlay,
+    camera: bpy.types.Object,
+    size: tuple[int, int],
+    categories,
+    normal_colors: str,
+    scale: float = 1.0,
+) -> np.ndarray:
     """The scene rendered with the overlays baked in for the moment (their tubes and dots
     ``scale`` times as thick), then cleared (with any the scene had baked before:
     validate's copy of a file is never saved over it)."""
@@ -126,8 +139,9 @@ def render_baked(scene: bpy.types.Scene, overlay: Overlay, camera: bpy.types.Obj
 
 
 @contextmanager
-def temporary_camera(scene: bpy.types.Scene, matrix: np.ndarray, ortho_scale: float,
-                     clip: tuple[float, float]):  # fmt: skip
+def temporary_camera(
+    scene: bpy.types.Scene, matrix: np.ndarray, ortho_scale: float, clip: tuple[float, float]
+):
     """An orthographic camera of ours in the scene for one render, removed afterwards."""
     from mathutils import Matrix
 

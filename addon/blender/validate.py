@@ -63,30 +63,44 @@ def validate_file(task: Task) -> dict:
         if opts.rays:
             rays = read_rays(opts.rays)
         elif opts.camera == AUTO and not _is_camera(bpy.data.objects.get(AUTO)):
-            rays, view = auto_rays(scene, bpy.context.view_layer, opts.stride, opts.resolution,
-                                   cost)  # fmt: skip
+            rays, view = auto_rays(
+                scene, bpy.context.view_layer, opts.stride, opts.resolution, cost
+            )
         else:
             camera = find_camera(scene, opts.camera)
             rays = camera_rays(scene, camera, opts.stride, opts.resolution, cost)
             if opts.camera == AUTO:
-                notes.append(f"--camera auto: the file's camera named {AUTO!r} is used, "
-                             "not an automatic view")  # fmt: skip
+                notes.append(
+                    f"--camera auto: the file's camera named {AUTO!r} is used, "
+                    "not an automatic view"
+                )
     except InputError as err:
         raise InputError(f"{path}: {err}") from None
     tolerances = {"surface": opts.tolerance_surface, "normal_deg": opts.tolerance_normal_deg}
     analysis = analyse_scene(
         scene, rays, opts.bounds, opts.compare, tolerances=tolerances, precision=opts.precision
     )
-    source = {"file": str(path), "scene": scene.name, "view_layer": bpy.context.view_layer.name,
-              "rays": opts.rays or "camera"}  # fmt: skip
+    source = {
+        "file": str(path),
+        "scene": scene.name,
+        "view_layer": bpy.context.view_layer.name,
+        "rays": opts.rays or "camera",
+    }
     if not opts.rays:
         source["camera"] = view or camera_source(scene, camera, rays)
     targets = {"gap": opts.target_gap, "normal_deg": opts.target_normal_deg}
     report = build_report(
-        analysis.objects, analysis.trace, analysis.comparison, analysis.blender,
-        analysis.timings, source=source, warnings=notes + analysis.warnings, targets=targets,
-        compare=analysis.compare, cull_list=opts.cull_list,
-    )  # fmt: skip
+        analysis.objects,
+        analysis.trace,
+        analysis.comparison,
+        analysis.blender,
+        analysis.timings,
+        source=source,
+        warnings=notes + analysis.warnings,
+        targets=targets,
+        compare=analysis.compare,
+        cull_list=opts.cull_list,
+    )
     report["tolerance"] = {
         "surface": opts.tolerance_surface,
         "normal_deg": opts.tolerance_normal_deg,
@@ -169,8 +183,11 @@ def overlay_snapshot(
     size = snapshot_size(grid.width, grid.height)
     path = str(Path(task.images) / "snapshot.png")
     if opts.snapshot_view == "side":
-        frame = side_view(scene, rays.directions[0] if rays.parallel else
-                          grid.matrix[:3, :3] @ [0.0, 0.0, -1.0], size)  # fmt: skip
+        frame = side_view(
+            scene,
+            rays.directions[0] if rays.parallel else grid.matrix[:3, :3] @ [0.0, 0.0, -1.0],
+            size,
+        )
         place = temporary_camera(scene, frame["matrix"], frame["ortho_scale"], frame["clip"])
     elif camera is None:  # the automatic view: an orthographic camera of its settings
         auto = report["source"]["camera"]["auto"]

@@ -28,11 +28,14 @@ def active_view_rays(context, stride: int) -> Rays:
     """The viewport's rays at ``stride``; InputError when there is no viewport."""
     found = viewport(context)
     if found is None:
-        raise InputError("no 3D viewport to look through: cast from the camera, a file or "
-                         "Empties")  # fmt: skip
+        raise InputError("no 3D viewport to look through: cast from the camera, a file or Empties")
     region, r3d = found
     try:
-        return view_rays(matrix_array(r3d.view_matrix), matrix_array(r3d.window_matrix),
-                         (region.width, region.height), stride)  # fmt: skip
+        return view_rays(
+            matrix_array(r3d.view_matrix),
+            matrix_array(r3d.window_matrix),
+            (region.width, region.height),
+            stride,
+        )
     except ValueError as err:
         raise InputError(f"the 3D viewport: {err}") from None

@@ -19,7 +19,8 @@ def camera(rng, ortho: bool, width=160, height=90, stride=1) -> Grid:
     m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, up, -forward, eye
     half_w, z = (9.0, -1.0) if ortho else (0.45, -1.0)
     half_h = half_w * height / width
-    corners = np.array([[half_w, half_h, z], [half_w, -half_h, z], [-half_w, -half_h, z],
-                        [-half_w, half_h, z]])  # fmt: skip
+    corners = np.array(
+        [[half_w, half_h, z], [half_w, -half_h, z], [-half_w, -half_h, z], [-half_w, half_h, z]]
+    )
     rows, cols = len(range(0, height, stride)), len(range(0, width, stride))
     return Grid(rows, cols, stride, width, height, corners, m, ortho)

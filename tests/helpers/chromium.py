@@ -10,9 +10,17 @@ import subprocess
 import tempfile
 from pathlib import Path
 
-FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--hide-scrollbars", "--force-device-scale-factor=1")  # fmt: skip
+FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--hide-scrollbars",
+    "--force-device-scale-factor=1",
+)
 
 
 def executable() -> str | None:
@@ -26,9 +34,14 @@ def _run(page: Path, fragment: str, *args: str) -> subprocess.CompletedProcess:
     url = Path(page).resolve().as_uri() + (f"#{fragment}" if fragment else "")
     with tempfile.TemporaryDirectory(prefix="chromium-profile-") as profile:
         env = dict(os.environ, HOME=profile)  # nothing of the user's own profile
-        return subprocess.run([exe, *FLAGS, f"--user-data-dir={profile}", *args, url],
-                              capture_output=True, text=True, timeout=120, env=env,
-                              check=True)  # fmt: skip
+        return subprocess.run(
+            [exe, *FLAGS, f"--user-data-dir={profile}", *args, url],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env=env,
+            check=True,
+        )
 
 
 def dump_dom(page: Path, fragment: str = "") -> str:
@@ -36,8 +49,9 @@ def dump_dom(page: Path, fragment: str = "") -> str:
     return _run(page, fragment, "--dump-dom").stdout
 
 
-def screenshot(page: Path, out: Path, size: tuple[int, int] = (1280, 1000),
-               fragment: str = "") -> Path:  # fmt: skip
+def screenshot(
+    page: Path, out: Path, size: tuple[int, int] = (1280, 1000), fragment: str = ""
+) -> Path:
     """A PNG of the page's first ``size`` pixels."""
     out = Path(out).resolve()
     _run(page, fragment, f"--screenshot={out}", f"--window-size={size[0]},{size[1]}")

@@ -14,8 +14,12 @@ if __name__ == "__main__":
     workers, threads = int(sys.argv[1]), int(sys.argv[2])
     preload = sys.argv[3:] or None
     with LocalCluster(
-        n_workers=workers, threads_per_worker=threads, processes=True, host="127.0.0.1",
-        dashboard_address=None, preload=preload,
-    ) as cluster:  # fmt: skip
+        n_workers=workers,
+        threads_per_worker=threads,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        preload=preload,
+    ) as cluster:
         print(cluster.scheduler_address, flush=True)
         sys.stdin.read()

@@ -88,15 +88,22 @@ class CompileError(Exception):
 
 def compile_job(settings: dict, name: str = "validate scenes") -> dict:
     """The job the job type authors for ``settings``, compiled by node."""
-    submitted = {"name": name, "type": JOB_TYPE.stem, "priority": 50,
-                 "submitter_platform": "linux", "settings": settings}  # fmt: skip
+    submitted = {
+        "name": name,
+        "type": JOB_TYPE.stem,
+        "priority": 50,
+        "submitter_platform": "linux",
+        "settings": settings,
+    }
     with tempfile.TemporaryDirectory() as tmp:
         job = Path(tmp) / "job.json"
         job.write_text(json.dumps(submitted))
         done = subprocess.run(
             [node(), str(STANDIN), str(JOB_TYPE), str(job)],
-            capture_output=True, text=True, timeout=60,
-        )  # fmt: skip
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     if done.returncode != 0:
         raise CompileError(done.stderr.strip())
     return json.loads(done.stdout)
@@ -131,9 +138,13 @@ def run_job(job: dict, cwd: Path) -> list[tuple[str, subprocess.CompletedProcess
             assert command["name"] == "exec", command
             p = command["parameters"]
             done = subprocess.run(
-                [p["exe"], *p["args"]], cwd=cwd, env=cli_env(),
-                capture_output=True, text=True, timeout=900,
-            )  # fmt: skip
+                [p["exe"], *p["args"]],
+                cwd=cwd,
+                env=cli_env(),
+                capture_output=True,
+                text=True,
+                timeout=900,
+            )
             ran.append((task["name"], done))
             if done.returncode != 0:
                 return ran
@@ -147,10 +158,12 @@ def local_cluster(workers: int = 2, threads: int = 1, preload: Path | None = Non
     (DASK_* settings)."""
     args = [sys.executable, str(CLUSTER), str(workers), str(threads)]
     cluster = subprocess.Popen(
-        args + ([str(preload)] if preload else []), stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE, text=True,
+        args + ([str(preload)] if preload else []),
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
         env=dict(cli_env(), **(env or {})),
-    )  # fmt: skip
+    )
     try:
         address = cluster.stdout.readline().strip()
         if not address.startswith("tcp://"):
@@ -178,10 +191,21 @@ def not_a_scheduler(kind: str):
     if kind == "http":
         with tempfile.TemporaryDirectory() as empty:
             server = subprocess.Popen(
-                [sys.executable, "-u", "-m", "http.server", "0", "--bind", "127.0.0.1",
-                 "--directory", empty], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                [
+                    sys.executable,
+                    "-u",
+                    "-m",
+                    "http.server",
+                    "0",
+                    "--bind",
+                    "127.0.0.1",
+                    "--directory",
+                    empty,
+                ],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.DEVNULL,
                 text=True,
-            )  # fmt: skip
+            )
             try:  # "Serving HTTP on 127.0.0.1 port 41234 (http://127.0.0.1:41234/) ..."
                 yield f"127.0.0.1:{server.stdout.readline().split(' port ')[1].split()[0]}"
             finally:

@@ -188,8 +188,15 @@ def errors(result, shape, origins, directions) -> dict:
     the largest of the origin, the object's reach and the distance), the normal error is
     the angle in radians; ``mismatch`` counts rays hit by one and not the other.
     """
-    out = {"distance": 0.0, "point": 0.0, "normal": 0.0, "unit": 0.0, "mismatch": 0,
-           "hits": 0, "finite": True}  # fmt: skip
+    out = {
+        "distance": 0.0,
+        "point": 0.0,
+        "normal": 0.0,
+        "unit": 0.0,
+        "mismatch": 0,
+        "hits": 0,
+        "finite": True,
+    }
     centre, radius = shape.bounding_sphere()
     for i, (o, d) in enumerate(zip(origins, directions, strict=True)):
         ref = hit(shape, o, d)
@@ -216,6 +223,10 @@ def errors(result, shape, origins, directions) -> dict:
 
 def errors_at(result, shape, rays, idx) -> dict:
     """errors() on the rays ``idx`` of a trace only (sampled pixels of a frame)."""
-    view = SimpleNamespace(nearest=result.nearest[idx], hit_t=result.hit_t,
-                           hit_point=result.hit_point, hit_normal=result.hit_normal)  # fmt: skip
+    view = SimpleNamespace(
+        nearest=result.nearest[idx],
+        hit_t=result.hit_t,
+        hit_point=result.hit_point,
+        hit_normal=result.hit_normal,
+    )
     return errors(view, shape, rays.origins[idx], rays.given[idx])

@@ -12,25 +12,36 @@ from addon.blender.files import quiet, save_copy
 
 # Blender's Add > Mesh menu: what each makes, and the kind it is under any transform.
 ADD_MESH = {
-    "uv_sphere": (lambda: bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24),
-                  "ellipsoid"),
+    "uv_sphere": (
+        lambda: bpy.ops.mesh.primitive_uv_sphere_add(segments=48, ring_count=24),
+        "ellipsoid",
+    ),
     "ico_sphere": (lambda: bpy.ops.mesh.primitive_ico_sphere_add(subdivisions=3), "ellipsoid"),
     "cylinder": (lambda: bpy.ops.mesh.primitive_cylinder_add(vertices=48), "cylinder"),
-    "open_tube": (lambda: bpy.ops.mesh.primitive_cylinder_add(vertices=32,
-                                                              end_fill_type="NOTHING"), "cylinder"),
+    "open_tube": (
+        lambda: bpy.ops.mesh.primitive_cylinder_add(vertices=32, end_fill_type="NOTHING"),
+        "cylinder",
+    ),
     "cone": (lambda: bpy.ops.mesh.primitive_cone_add(vertices=48), "cone"),
-    "truncated_cone": (lambda: bpy.ops.mesh.primitive_cone_add(
-        vertices=40, radius1=1, radius2=0.5, end_fill_type="TRIFAN"), "cone"),
-    "open_cone": (lambda: bpy.ops.mesh.primitive_cone_add(vertices=32, end_fill_type="NOTHING"),
-                  "cone"),
+    "truncated_cone": (
+        lambda: bpy.ops.mesh.primitive_cone_add(
+            vertices=40, radius1=1, radius2=0.5, end_fill_type="TRIFAN"
+        ),
+        "cone",
+    ),
+    "open_cone": (
+        lambda: bpy.ops.mesh.primitive_cone_add(vertices=32, end_fill_type="NOTHING"),
+        "cone",
+    ),
     "cube": (lambda: bpy.ops.mesh.primitive_cube_add(), "box"),
     "plane": (lambda: bpy.ops.mesh.primitive_plane_add(), "plane"),
-    "grid": (lambda: bpy.ops.mesh.primitive_grid_add(x_subdivisions=4, y_subdivisions=3),
-             "plane"),
+    "grid": (lambda: bpy.ops.mesh.primitive_grid_add(x_subdivisions=4, y_subdivisions=3), "plane"),
     "circle": (lambda: bpy.ops.mesh.primitive_circle_add(vertices=48, fill_type="NGON"), "disc"),
-    "fan_circle": (lambda: bpy.ops.mesh.primitive_circle_add(vertices=32, fill_type="TRIFAN"),
-                   "disc"),
-}  # fmt: skip
+    "fan_circle": (
+        lambda: bpy.ops.mesh.primitive_circle_add(vertices=32, fill_type="TRIFAN"),
+        "disc",
+    ),
+}
 
 
 def add_mesh_scene(rng, spacing: float = 3.2) -> dict[str, str]:

@@ -16,12 +16,11 @@ from addon.analytic.kinds import (
     Disc,
     Ellipsoid,
     EllipticCylinder,
-    Plane,  # fmt: skip
+    Plane,
     Sphere,
 )
 
-ALL_KINDS = ("sphere", "ellipsoid", "cylinder", "elliptic_cylinder", "cone", "box", "plane",
-             "disc")  # fmt: skip
+ALL_KINDS = ("sphere", "ellipsoid", "cylinder", "elliptic_cylinder", "cone", "box", "plane", "disc")
 
 
 def random_rotation(rng) -> np.ndarray:
@@ -76,8 +75,10 @@ def random_shape(rng, kind: str, name: str, c=None):
 
 def random_shapes(rng, n=12, kinds=("sphere", "cylinder", "cylinder", "box")) -> list:
     """n primitives cycling through ``kinds`` (by default the three of the seed)."""
-    return [random_shape(rng, kinds[i % len(kinds)], f"{kinds[i % len(kinds)][:3]}{i}")
-            for i in range(n)]  # fmt: skip
+    return [
+        random_shape(rng, kinds[i % len(kinds)], f"{kinds[i % len(kinds)][:3]}{i}")
+        for i in range(n)
+    ]
 
 
 def canonical(shape, p: np.ndarray) -> np.ndarray:
@@ -130,8 +131,10 @@ def outward_normal(shape, p: np.ndarray) -> np.ndarray:
     if isinstance(shape, Box):
         grad = np.linalg.inv(shape.edges.T)
         s = (p - shape.apex) @ grad.T
-        dist = (np.concatenate([np.abs(s), np.abs(1 - s)], axis=1)
-                / np.linalg.norm(grad, axis=1)[[0, 1, 2, 0, 1, 2]])  # fmt: skip
+        dist = (
+            np.concatenate([np.abs(s), np.abs(1 - s)], axis=1)
+            / np.linalg.norm(grad, axis=1)[[0, 1, 2, 0, 1, 2]]
+        )
         face = np.argmin(dist, axis=1)
         sign = np.where(face < 3, -1.0, 1.0)
         g = grad[face % 3]
@@ -140,8 +143,10 @@ def outward_normal(shape, p: np.ndarray) -> np.ndarray:
         n = np.cross(shape.axes[:, 0], shape.axes[:, 1])
         return np.broadcast_to(n / np.linalg.norm(n), p.shape)
     h = 1e-6 * (1 + np.abs(p).max())
-    grad = np.stack([(implicit(shape, p + h * e) - implicit(shape, p - h * e)) / (2 * h)
-                     for e in np.eye(3)], axis=1)  # fmt: skip
+    grad = np.stack(
+        [(implicit(shape, p + h * e) - implicit(shape, p - h * e)) / (2 * h) for e in np.eye(3)],
+        axis=1,
+    )
     grad /= np.linalg.norm(grad, axis=1)[:, None]
     if isinstance(shape, (Sphere, Ellipsoid)):
         return grad

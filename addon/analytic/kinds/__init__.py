@@ -23,21 +23,40 @@ KINDS: dict[str, type[Kind]] = {
 # What a JSON object's "kind" names, and which class reads it (a cylinder with a section
 # is an elliptic one).
 READERS: dict[str, type[Kind]] = {
-    "sphere": Sphere, "ellipsoid": Ellipsoid, "cylinder": Cylinder, "cone": Cone, "box": Box,
-    "plane": Plane, "disc": Disc,
-}  # fmt: skip
+    "sphere": Sphere,
+    "ellipsoid": Ellipsoid,
+    "cylinder": Cylinder,
+    "cone": Cone,
+    "box": Box,
+    "plane": Plane,
+    "disc": Disc,
+}
 # The recogniser's order: exact kinds before their affine images, a square prism is a box
 # and a square circle a plane.
-FITS: tuple[type[Kind], ...] = (Box, Plane, Cylinder, EllipticCylinder, Cone, Disc, Sphere,
-                                Ellipsoid)  # fmt: skip
+FITS: tuple[type[Kind], ...] = (
+    Box,
+    Plane,
+    Cylinder,
+    EllipticCylinder,
+    Cone,
+    Disc,
+    Sphere,
+    Ellipsoid,
+)
 # The kinds an affine map takes each kind to (one canonical shape), in FITS order: what a
 # linked duplicate of a mesh recognised as one of them can be.
 FAMILIES: dict[type[Kind], tuple[type[Kind], ...]] = {
     cls: family
-    for family in ((Box,), (Plane,), (Cylinder, EllipticCylinder), (Cone,), (Disc,),
-                   (Sphere, Ellipsoid))
+    for family in (
+        (Box,),
+        (Plane,),
+        (Cylinder, EllipticCylinder),
+        (Cone,),
+        (Disc,),
+        (Sphere, Ellipsoid),
+    )
     for cls in family
-}  # fmt: skip
+}
 
 
 def kind_class(key: str) -> type[Kind]:
@@ -48,6 +67,27 @@ def kind_class(key: str) -> type[Kind]:
         raise ValueError(f"unknown primitive kind {key!r} (known: {', '.join(KINDS)})") from None
 
 
-__all__ = ["BOUNDS_MODES", "FAMILIES", "FITS", "KINDS", "LENGTHS", "MAX_COORDINATE", "READERS",
-           "Bounds", "Box", "Cone", "Cylinder", "Disc", "EllipticCylinder", "Ellipsoid", "Fields",
-           "Kind", "MeshArrays", "Plane", "Shape", "Sphere", "kind_class", "rect"]  # fmt: skip
+__all__ = [
+    "BOUNDS_MODES",
+    "FAMILIES",
+    "FITS",
+    "KINDS",
+    "LENGTHS",
+    "MAX_COORDINATE",
+    "READERS",
+    "Bounds",
+    "Box",
+    "Cone",
+    "Cylinder",
+    "Disc",
+    "EllipticCylinder",
+    "Ellipsoid",
+    "Fields",
+    "Kind",
+    "MeshArrays",
+    "Plane",
+    "Shape",
+    "Sphere",
+    "kind_class",
+    "rect",
+]

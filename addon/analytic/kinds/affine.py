@@ -172,8 +172,9 @@ class AffineKind(Kind):
 
     def box_mesh(self) -> MeshArrays:
         """A plain mesh of the box around it (for shapes without a mesh of their own)."""
-        return MeshArrays(parallelepiped(np.zeros(3), np.eye(3)), [],
-                          transform(self.axes, self.origin), {})  # fmt: skip
+        return MeshArrays(
+            parallelepiped(np.zeros(3), np.eye(3)), [], transform(self.axes, self.origin), {}
+        )
 
 
 def semi_axes_in(vectors: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -235,8 +236,11 @@ def affine_deviation(mesh: Mesh, shape: AffineKind, within: float = 1e-9) -> Dev
             # part it has in its own mesh (the bound holds only if they keep their parts).
             # So are they where the map gives no bound (90: a pointed cone's apex).
             part = mesh.linked.parts(type(shape))
-            return Deviation(bound.surface + far, bound.outside + far,
-                             normal_spread(mesh, shape, mesh.v[mesh.t], part))  # fmt: skip
+            return Deviation(
+                bound.surface + far,
+                bound.outside + far,
+                normal_spread(mesh, shape, mesh.v[mesh.t], part),
+            )
     tri = mesh.v[mesh.t]  # (T, 3, 3)
     count = len(tri)
     part = shape.surface_parts(tri.mean(axis=1))[0].argmin(axis=1)
@@ -314,8 +318,9 @@ def part_ambiguity(mesh: Mesh, shape: AffineKind) -> float:
         return np.inf
     near = np.sort(dist, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.where(near[:, 0] > 0, near[:, 1] / near[:, 0],
-                         np.where(near[:, 1] > 0, np.inf, 1.0))  # fmt: skip
+        ratio = np.where(
+            near[:, 0] > 0, near[:, 1] / near[:, 0], np.where(near[:, 1] > 0, np.inf, 1.0)
+        )
     return float(ratio.min())
 
 
@@ -413,8 +418,9 @@ class MappedDeviation:
         normals chose their axes."""
         return self.apart_and_skew(own, kind, origin, inv)[0]
 
-    def apart_and_skew(self, own: AffineKind, kind: type, origin: np.ndarray,
-                       inv: np.ndarray) -> tuple[float, float]:  # fmt: skip
+    def apart_and_skew(
+        self, own: AffineKind, kind: type, origin: np.ndarray, inv: np.ndarray
+    ) -> tuple[float, float]:
         """apart, and how far the map between the two canonical frames is from that
         symmetry (inf, inf if none is near)."""
         lin = self.matrix[:3, :3]
@@ -433,8 +439,11 @@ class MappedDeviation:
         seen = self._fitted.get(id(shape))
         if seen is None or seen[0] is not shape:
             found = mesh.known(type(shape))
-            far = (np.inf, np.inf) if found is None else self.apart_and_skew(
-                found.shape, type(shape), shape.origin, shape.inv)  # fmt: skip
+            far = (
+                (np.inf, np.inf)
+                if found is None
+                else self.apart_and_skew(found.shape, type(shape), shape.origin, shape.inv)
+            )
             seen = self._fitted[id(shape)] = (shape, found, *far)
         return seen[1:]
 
@@ -530,8 +539,9 @@ def axial_symmetry(n: np.ndarray, flip: bool) -> tuple[np.ndarray, np.ndarray] |
     return r, np.array([0.0, 0.0, 1.0])
 
 
-def radial_bounds(tri: np.ndarray, part: np.ndarray, inv: np.ndarray, g: float,
-                  parts: tuple) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+def radial_bounds(
+    tri: np.ndarray, part: np.ndarray, inv: np.ndarray, g: float, parts: tuple
+) -> tuple[np.ndarray, np.ndarray]:
     """``gap_bounds`` for canonical shapes of revolution about z: parts "side" (the segment
     from (rho, z) = (1, 0) to (1 - g, 1): g = 0 a cylinder's, 1 - ratio a cone's) and discs
     (z0, r0, normal) (rho <= r0 at z = z0), per face (tri: (T, 3, 3) canonical vertices)
@@ -556,8 +566,9 @@ def radial_bounds(tri: np.ndarray, part: np.ndarray, inv: np.ndarray, g: float,
             continue
         if what != "side":
             z0, r0, normal = what
-            a_up[mine] = np.hypot(np.abs(z[mine] - z0).max(axis=1),
-                                  np.maximum(rho[mine].max(axis=1) - r0, 0))  # fmt: skip
+            a_up[mine] = np.hypot(
+                np.abs(z[mine] - z0).max(axis=1), np.maximum(rho[mine].max(axis=1) - r0, 0)
+            )
             s_up[mine] = 1 / np.linalg.norm(np.asarray(normal, float) @ inv)
             continue
         t_xy, t_z, t_rho = xy[mine], z[mine], rho[mine]

@@ -45,8 +45,10 @@ def vec(value, name: str) -> np.ndarray:
     if not (math.isfinite(x[0]) and math.isfinite(x[1]) and math.isfinite(x[2])):
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     if max(abs(x[0]), abs(x[1]), abs(x[2])) > MAX_COORDINATE:
-        raise ValueError(f"{name} {arr.tolist()} is outside the supported range "
-                         f"(coordinates within +-{MAX_COORDINATE:g})")  # fmt: skip
+        raise ValueError(
+            f"{name} {arr.tolist()} is outside the supported range "
+            f"(coordinates within +-{MAX_COORDINATE:g})"
+        )
     return arr
 
 
@@ -56,8 +58,9 @@ def positive_length(value: float, name: str) -> float:
     if not (np.isfinite(v) and v > 0):
         raise ValueError(f"{name} must be positive and finite, got {value}")
     if not LENGTHS[0] <= v <= LENGTHS[1]:
-        raise ValueError(f"{name} {v:g} is outside the supported range "
-                         f"({LENGTHS[0]:g} to {LENGTHS[1]:g})")  # fmt: skip
+        raise ValueError(
+            f"{name} {v:g} is outside the supported range ({LENGTHS[0]:g} to {LENGTHS[1]:g})"
+        )
     return v
 
 
@@ -86,8 +89,9 @@ def spanning(vectors: np.ndarray, name: str) -> np.ndarray:
             lengths[i] = vector_length(v[i], f"{name} {i + 1}'s length")
     gram = (v / lengths[:, None]) @ (v / lengths[:, None]).T
     if not np.linalg.det(gram) > 1e-24:
-        raise ValueError(f"{name} must span a {'volume' if len(v) == 3 else 'plane'} "
-                         "(they are degenerate)")  # fmt: skip
+        raise ValueError(
+            f"{name} must span a {'volume' if len(v) == 3 else 'plane'} (they are degenerate)"
+        )
     return v
 
 
@@ -106,8 +110,11 @@ def rounded_section(a: np.ndarray, b: np.ndarray, axis: np.ndarray) -> tuple:
     ra, rb = math.sqrt(float(a @ a)), math.sqrt(float(b @ b))
     h = axis / math.sqrt(float(axis @ axis))
     r = (ra + rb) / 2
-    if not (abs(ra - rb) <= ROUND * r and abs(a @ b) <= ROUND * ra * rb
-            and max(abs(a @ h) / ra, abs(b @ h) / rb) <= ROUND):  # fmt: skip
+    if not (
+        abs(ra - rb) <= ROUND * r
+        and abs(a @ b) <= ROUND * ra * rb
+        and max(abs(a @ h) / ra, abs(b @ h) / rb) <= ROUND
+    ):
         return a, b
     e1 = a - (a @ h) * h
     e1 = e1 / math.sqrt(float(e1 @ e1))
@@ -320,8 +327,9 @@ class Kind:
         coordinates, where a canonical corner or end is chosen."""
         raise NotImplementedError
 
-    def mesh(self, segments: int = 64, rings: int | None = None,
-             fill: str | None = None) -> MeshArrays:  # fmt: skip
+    def mesh(
+        self, segments: int = 64, rings: int | None = None, fill: str | None = None
+    ) -> MeshArrays:
         """A Blender-like mesh of the primitive at this resolution."""
         raise NotImplementedError
 

@@ -40,7 +40,7 @@ from .base import (
     parallelepiped,
     transform,
     vec,
-    vector_length,  # fmt: skip
+    vector_length,
 )
 
 FACES = np.array([-3, -2, -1, 1, 2, 3], np.int8)  # part codes: -+(i + 1), s_i = 0 or 1
@@ -79,8 +79,11 @@ class Box(Kind):
         vertices = parallelepiped(self.apex, e)
         centre = self.apex + e.sum(axis=0) / 2
         radius = float(np.linalg.norm(vertices - centre, axis=1).max())
-        object.__setattr__(self, "_cache", {"grad": np.linalg.inv(e.T), "vertices": vertices,
-                                            "sphere": (centre, radius)})  # fmt: skip
+        object.__setattr__(
+            self,
+            "_cache",
+            {"grad": np.linalg.inv(e.T), "vertices": vertices, "sphere": (centre, radius)},
+        )
 
     @property
     def grad(self) -> np.ndarray:
@@ -127,9 +130,13 @@ class Box(Kind):
         m = len(shapes)
         faces = np.repeat(grad, len(FACES), axis=2)
         normals = box_normal(faces, np.tile(FACES, m)) + 0.0
-        return {"apex": np.array([s.apex for s in shapes]).T.reshape(3, -1), "grad": grad,
-                "face_normals": np.ascontiguousarray(
-                    normals.reshape(3, m, len(FACES)).transpose(0, 2, 1))}  # fmt: skip
+        return {
+            "apex": np.array([s.apex for s in shapes]).T.reshape(3, -1),
+            "grad": grad,
+            "face_normals": np.ascontiguousarray(
+                normals.reshape(3, m, len(FACES)).transpose(0, 2, 1)
+            ),
+        }
 
     @staticmethod
     def hit(p, o, d):
@@ -212,8 +219,7 @@ class Box(Kind):
         """A cube (vertices +-1) mapped by [e1/2 e2/2 e3/2]: its own (-1, -1, -1) corner is
         the apex, so the recogniser gives back apex and edges."""
         verts = UNIT_CORNERS * 2 - 1
-        quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4),
-                 (1, 5, 7, 3)]  # fmt: skip
+        quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
         centre = self.apex + self.edges.sum(axis=0) / 2
         m = self.edges.T / 2
         return MeshArrays(verts, quads, transform(m, centre), {"mesh": "cube"})
@@ -303,8 +309,10 @@ def persp_box(pin: Pinhole, box: Box):
     crossed once ahead and once behind: its entry is never the nearest of a hit.
     """
     s0 = box.grad @ (pin.origin - box.apex)
-    slabs = [(float(s0[i]), part, i + 1)
-             for i, part in enumerate(zip(*pin.linear(box.grad), strict=True))]  # fmt: skip
+    slabs = [
+        (float(s0[i]), part, i + 1)
+        for i, part in enumerate(zip(*pin.linear(box.grad), strict=True))
+    ]
     slabs.sort(key=lambda slab: 0 <= slab[0] <= 1)  # stable: outside slabs first, in order
 
     def kernel(rs: slice, cs: slice):
@@ -352,8 +360,9 @@ def box_from(mesh: Mesh, local: np.ndarray) -> Found:
     tol = mesh.tol
     tri_h = np.take(h, mesh.t, axis=0)  # (T, 3 vertices, 3 axes)
     # (T, 6): the triangle lies in that face (its three vertices do), at lo then at hi.
-    on = np.concatenate([(np.abs(tri_h - lo) <= tol).all(axis=1),
-                         (np.abs(tri_h - hi) <= tol).all(axis=1)], axis=1)  # fmt: skip
+    on = np.concatenate(
+        [(np.abs(tri_h - lo) <= tol).all(axis=1), (np.abs(tri_h - hi) <= tol).all(axis=1)], axis=1
+    )
     if not np.all(on.sum(axis=1) == 1):
         raise NotPrimitive("has faces across the inside of a parallelepiped")
     # The corners: where three face planes meet; each face's triangles must tile it.

@@ -73,8 +73,9 @@ class Cone(AffineKind):
     capped: bool = True
     key = "cone"
     kind = "cone"
-    CANONICAL_CORNERS = box_around(np.array([[0.0, 0, 0], [0, 0, 1]]), np.array([1.0, 0, 0]),
-                                   np.array([0.0, 1, 0]))  # fmt: skip
+    CANONICAL_CORNERS = box_around(
+        np.array([[0.0, 0, 0], [0, 0, 1]]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
+    )
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -143,8 +144,10 @@ class Cone(AffineKind):
 
     def describe(self) -> list[str]:
         lines = super().describe()[:-1]
-        return lines + [("pointed" if self.ratio == 0 else "truncated")
-                        + (", capped" if self.capped else ", open")]  # fmt: skip
+        return lines + [
+            ("pointed" if self.ratio == 0 else "truncated")
+            + (", capped" if self.capped else ", open")
+        ]
 
     def extra(self) -> dict:
         return {"ratio": self.ratio, "capped": self.capped}
@@ -160,8 +163,9 @@ class Cone(AffineKind):
     def corners(self) -> np.ndarray:
         """A box-like hull around the frustum: the base's ellipse's box and the top's."""
         s = self.ratio
-        canon = np.array([[x * r, y * r, z] for z, r in ((0.0, 1.0), (1.0, s))
-                          for x in (-1, 1) for y in (-1, 1)])  # fmt: skip
+        canon = np.array(
+            [[x * r, y * r, z] for z, r in ((0.0, 1.0), (1.0, s)) for x in (-1, 1) for y in (-1, 1)]
+        )
         return self.origin + canon @ self.axes.T
 
     def bounding_sphere(self):
@@ -302,8 +306,13 @@ class Cone(AffineKind):
         low = inner * np.linalg.svd(self.axes, compute_uv=False)[-1]
         factor = max(1 + distance / low, 1e-6)
         centre = self.origin + self.axes[:, 2] * z0
-        return Cone(self.name, centre + (self.origin - centre) * factor, self.axes * factor,
-                    self.ratio, self.capped)  # fmt: skip
+        return Cone(
+            self.name,
+            centre + (self.origin - centre) * factor,
+            self.axes * factor,
+            self.ratio,
+            self.capped,
+        )
 
     def curvature_radius(self) -> float:
         low = np.linalg.svd(self.axes[:, :2], compute_uv=False)
@@ -316,8 +325,12 @@ class Cone(AffineKind):
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
         fill = fill or ("NGON" if self.capped else "NOTHING")
         verts, faces = cone_mesh(segments, self.ratio, fill)
-        return MeshArrays(verts, faces, transform(self.axes, self.origin),
-                          {"mesh": "cone", "segments": segments, "fill": fill})  # fmt: skip
+        return MeshArrays(
+            verts,
+            faces,
+            transform(self.axes, self.origin),
+            {"mesh": "cone", "segments": segments, "fill": fill},
+        )
 
     # -- mesh resolution
     def resolution_levels(self, detail):
@@ -338,8 +351,9 @@ class Cone(AffineKind):
         vertex_n = unit(np.stack([side(phi[:-1]), side(phi[1:]), side(mid)], axis=1))
         gap = np.full(level, (1 - c) / np.hypot(1.0, g))
         worst, spread = face_deviation(self.inv, gap, face_n, vertex_n)
-        return Resolution("cone", {"segments": level}, cone_triangles(level, self.ratio, detail),
-                          worst, spread)  # fmt: skip
+        return Resolution(
+            "cone", {"segments": level}, cone_triangles(level, self.ratio, detail), worst, spread
+        )
 
     def resolution_now(self, detail):
         return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
@@ -389,8 +403,9 @@ def cone_mesh(segments: int, ratio: float, fill: str) -> tuple[np.ndarray, list]
 def _main_positive(n: np.ndarray) -> np.ndarray:
     """Rows n each turned so that its largest component (the first of equals) is positive."""
     a = np.abs(n)
-    main = np.where(a[:, 0] >= a[:, 1], np.where(a[:, 0] >= a[:, 2], 0, 2),
-                    np.where(a[:, 1] >= a[:, 2], 1, 2))  # fmt: skip
+    main = np.where(
+        a[:, 0] >= a[:, 1], np.where(a[:, 0] >= a[:, 2], 0, 2), np.where(a[:, 1] >= a[:, 2], 1, 2)
+    )
     return n * np.where(n[np.arange(len(n)), main] < 0, -1, 1)[:, None]
 
 
@@ -493,8 +508,9 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
     side_v = vertices_of(mesh, ~cap)
     u, w = perpendicular(n_end)
     ends = [side_v[level[side_v] == lv] for lv in (0, len(values) - 1)]
-    sizes = [np.ptp(mesh.v[r] @ np.stack([u, w], 1), axis=0).max() if len(r) > 1 else 0.0
-             for r in ends]  # fmt: skip
+    sizes = [
+        np.ptp(mesh.v[r] @ np.stack([u, w], 1), axis=0).max() if len(r) > 1 else 0.0 for r in ends
+    ]
     base_i = int(np.argmax(sizes))
     base, top = ends[base_i], ends[1 - base_i]
     if len(base) < 3:
@@ -535,8 +551,13 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
         _check_canonical(mesh, s, ratio, cap, level, side_v)
         fans = int(np.sum(np.hypot(s[:, 0], s[:, 1]) < ON_SURFACE))
         fill = "NOTHING" if not capped else ("TRIFAN" if fans > (ratio == 0) else "NGON")
-        detail = {"mesh": "cone", "segments": len(base), "fill": fill,
-                  "pointed": ratio == 0, "vertices": len(mesh.v)}  # fmt: skip
+        detail = {
+            "mesh": "cone",
+            "segments": len(base),
+            "fill": fill,
+            "pointed": ratio == 0,
+            "vertices": len(mesh.v),
+        }
     return Found(shape, deviation=affine_deviation(mesh, shape), detail=detail)
 
 

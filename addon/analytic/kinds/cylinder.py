@@ -45,7 +45,7 @@ from ..mesh import (
     ring_angles,
     rnorm,
     same_angles_rows,
-    unit,  # fmt: skip
+    unit,
 )
 from ..numerics import cross, diff_of_squares, dot, first_positive, length, norm, roots
 from ..pixels import Axes, Pinhole, summed
@@ -105,11 +105,17 @@ class Cylinder(Kind):
         for b in basis:
             b.flags.writeable = False  # shared by every caller
         ends, e1r = np.array((self.c1, self.c2)), e1 * r
-        object.__setattr__(self, "_cache", {
-            "height": height, "axis": axis, "across": basis,
-            "corners": box_around(ends, e1r, cross(axis, e1r)),
-            "sphere": ((self.c1 + self.c2) / 2, float(np.hypot(height / 2, r))),
-        })  # fmt: skip
+        object.__setattr__(
+            self,
+            "_cache",
+            {
+                "height": height,
+                "axis": axis,
+                "across": basis,
+                "corners": box_around(ends, e1r, cross(axis, e1r)),
+                "sphere": ((self.c1 + self.c2) / 2, float(np.hypot(height / 2, r))),
+            },
+        )
 
     @property
     def height(self) -> float:
@@ -130,8 +136,12 @@ class Cylinder(Kind):
 
     # -- parameters
     def params(self) -> dict:
-        return {"c1": self.c1.tolist(), "c2": self.c2.tolist(), "radius": self.radius,
-                "capped": self.capped}  # fmt: skip
+        return {
+            "c1": self.c1.tolist(),
+            "c2": self.c2.tolist(),
+            "radius": self.radius,
+            "capped": self.capped,
+        }
 
     @classmethod
     def read(cls, name, fields) -> Kind:
@@ -243,9 +253,12 @@ class Cylinder(Kind):
 
     def as_affine(self) -> EllipticCylinder:
         e1, e2 = self.basis()
-        return EllipticCylinder(self.name, self.c1,
-                                np.stack([e1 * self.radius, e2 * self.radius,
-                                          self.c2 - self.c1], axis=1), self.capped)  # fmt: skip
+        return EllipticCylinder(
+            self.name,
+            self.c1,
+            np.stack([e1 * self.radius, e2 * self.radius, self.c2 - self.c1], axis=1),
+            self.capped,
+        )
 
     # -- meshes
     @classmethod
@@ -286,8 +299,12 @@ class Cylinder(Kind):
             m = np.stack([e1, e2, self.axis], axis=1)
         scale = np.diag([self.radius, self.radius, self.height / 2])
         mid = (self.c1 + self.c2) / 2
-        return MeshArrays(verts, faces, transform(m @ scale, mid),
-                          {"mesh": "cylinder", "segments": segments, "fill": fill})  # fmt: skip
+        return MeshArrays(
+            verts,
+            faces,
+            transform(m @ scale, mid),
+            {"mesh": "cylinder", "segments": segments, "fill": fill},
+        )
 
     # -- mesh resolution
     def resolution_levels(self, detail):
@@ -296,8 +313,13 @@ class Cylinder(Kind):
     def resolution_at(self, level, detail):
         """The sagitta r (1 - cos(pi / n)) of the rims' polygon, the side's face normals
         pi / n off the exact ones at the rims (the caps are flat: exact)."""
-        return Resolution("cylinder", {"segments": level}, tube_triangles(level, detail),
-                          sagitta(self.radius, level), 180.0 / level)  # fmt: skip
+        return Resolution(
+            "cylinder",
+            {"segments": level},
+            tube_triangles(level, detail),
+            sagitta(self.radius, level),
+            180.0 / level,
+        )
 
     def resolution_now(self, detail):
         return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
@@ -314,8 +336,9 @@ class EllipticCylinder(AffineKind):
     capped: bool = True
     key = "elliptic_cylinder"
     kind = "cylinder"
-    CANONICAL_CORNERS = box_around(np.array([[0.0, 0, 0], [0, 0, 1]]), np.array([1.0, 0, 0]),
-                                   np.array([0.0, 1, 0]))  # fmt: skip
+    CANONICAL_CORNERS = box_around(
+        np.array([[0.0, 0, 0], [0, 0, 1]]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
+    )
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -340,12 +363,18 @@ class EllipticCylinder(AffineKind):
         return self.origin + self.axes[:, 2]
 
     def params(self) -> dict:
-        return {"c1": self.c1.tolist(), "c2": self.c2.tolist(),
-                "section": self.axes[:, :2].T.tolist(), "capped": self.capped}  # fmt: skip
+        return {
+            "c1": self.c1.tolist(),
+            "c2": self.c2.tolist(),
+            "section": self.axes[:, :2].T.tolist(),
+            "capped": self.capped,
+        }
 
     def describe(self) -> list[str]:
-        return super().describe()[:-1] + ["capped" if self.capped else "open tube",
-                                          "elliptic or oblique section"]  # fmt: skip
+        return super().describe()[:-1] + [
+            "capped" if self.capped else "open tube",
+            "elliptic or oblique section",
+        ]
 
     def extra(self) -> dict:
         return {"capped": self.capped}
@@ -405,8 +434,11 @@ class EllipticCylinder(AffineKind):
 
     def normal_forms(self):
         zero = np.zeros((3, 3))
-        return [(np.diag([1.0, 1.0, 0.0]), np.zeros(3)), (zero, np.array([0.0, 0, -1])),
-                (zero, np.array([0.0, 0, 1]))]  # fmt: skip
+        return [
+            (np.diag([1.0, 1.0, 0.0]), np.zeros(3)),
+            (zero, np.array([0.0, 0, -1])),
+            (zero, np.array([0.0, 0, 1])),
+        ]
 
     def canonical_parts(self, s):
         return _unit_cylinder(self.capped).surface_parts(s)
@@ -451,8 +483,12 @@ class EllipticCylinder(AffineKind):
         fill = fill or ("NGON" if self.capped else "NOTHING")
         verts, faces = cylinder_mesh(segments, fill, 1.0)
         verts = verts * [1, 1, 0.5] + [0, 0, 0.5]  # z from 0 to 1, as the canonical shape
-        return MeshArrays(verts, faces, transform(self.axes, self.origin),
-                          {"mesh": "cylinder", "segments": segments, "fill": fill})  # fmt: skip
+        return MeshArrays(
+            verts,
+            faces,
+            transform(self.axes, self.origin),
+            {"mesh": "cylinder", "segments": segments, "fill": fill},
+        )
 
     # -- mesh resolution
     def resolution_levels(self, detail):
@@ -466,8 +502,9 @@ class EllipticCylinder(AffineKind):
         face_n = unit((rim[:-1] + rim[1:]) / 2)
         gap = np.full(level, 1 - np.cos(np.pi / level))
         worst, spread = face_deviation(self.inv, gap, face_n, np.stack([rim[:-1], rim[1:]], 1))
-        return Resolution("cylinder", {"segments": level}, tube_triangles(level, detail),
-                          worst, spread)  # fmt: skip
+        return Resolution(
+            "cylinder", {"segments": level}, tube_triangles(level, detail), worst, spread
+        )
 
     def resolution_now(self, detail):
         return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
@@ -666,8 +703,10 @@ def cylinder_mesh(segments: int, fill: str, radius: float) -> tuple[np.ndarray, 
     phi = np.arange(segments) * 2 * np.pi / segments
     ring = np.stack([radius * np.cos(phi), radius * np.sin(phi)], axis=1)
     verts = [np.c_[ring, np.full(segments, -1.0)], np.c_[ring, np.ones(segments)]]
-    faces = [(j, (j + 1) % segments, segments + (j + 1) % segments, segments + j)
-             for j in range(segments)]  # fmt: skip
+    faces = [
+        (j, (j + 1) % segments, segments + (j + 1) % segments, segments + j)
+        for j in range(segments)
+    ]
     if fill == "NGON":
         faces += [tuple(range(segments))[::-1], tuple(range(segments, 2 * segments))]
     elif fill == "TRIFAN":
@@ -692,8 +731,9 @@ def axis_candidates(mesh: Mesh) -> list[np.ndarray]:
     return cands
 
 
-def fit_cylinder(mesh: Mesh, k: np.ndarray, deviation: bool = True,
-                 known: Found | None = None) -> Found:  # fmt: skip
+def fit_cylinder(
+    mesh: Mesh, k: np.ndarray, deviation: bool = True, known: Found | None = None
+) -> Found:
     """The cylinder with axis k the mesh is, or NotPrimitive; with its deviation unless
     not asked (of a canonical mesh: only whether it is too coarse matters). ``known``: the
     same fit of the same mesh under another affine map (a linked duplicate's own mesh in
@@ -717,8 +757,9 @@ def fit_cylinder(mesh: Mesh, k: np.ndarray, deviation: bool = True,
         axis_point = centre[0] * u + centre[1] * w
         if k[np.argmax(np.abs(k))] < 0:  # c1 -> c2 along the axis's main direction
             k, lo, hi = -k, -hi, -lo
-        return Found(Cylinder("", axis_point + lo * k, axis_point + hi * k, r, capped),
-                     detail=known.detail)  # fmt: skip
+        return Found(
+            Cylinder("", axis_point + lo * k, axis_point + hi * k, r, capped), detail=known.detail
+        )
     at_end = (np.abs(z - lo) <= tol) | (np.abs(z - hi) <= tol)
     if not np.all(rim | at_end):
         raise NotPrimitive("has vertices off its side and off its ends")

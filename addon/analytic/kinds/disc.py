@@ -70,8 +70,9 @@ class Disc(FlatKind):
     def read(cls, name, fields) -> Disc:
         centre = vec(fields.vector("center"), "center")
         if fields.has("section"):
-            return cls.spanned(name, centre, *spanning(np.array(fields.vectors("section", 2)),
-                                                      "section"))  # fmt: skip
+            return cls.spanned(
+                name, centre, *spanning(np.array(fields.vectors("section", 2)), "section")
+            )
         n = np.asarray(fields.vector("normal"))
         if not np.any(n):
             raise ValueError("normal must not be zero")
@@ -144,8 +145,11 @@ class Disc(FlatKind):
         poke = float(np.maximum(rho[rim] - 1, 0).max() * widest)
         deviation = Deviation(widest * (1 - np.cos(np.pi / segments)), poke, 0.0)
         fill = "TRIFAN" if len(inner) else "NGON"
-        return Found(shape, deviation=deviation,
-                     detail={"mesh": "circle", "vertices": segments, "fill": fill})  # fmt: skip
+        return Found(
+            shape,
+            deviation=deviation,
+            detail={"mesh": "circle", "vertices": segments, "fill": fill},
+        )
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
         phi = np.arange(segments) * 2 * np.pi / segments
@@ -155,8 +159,12 @@ class Disc(FlatKind):
             faces = [(j, (j + 1) % segments, segments) for j in range(segments)]
         else:
             fill, faces = "NGON", [tuple(range(segments))]
-        return MeshArrays(verts, faces, transform(self.axes, self.origin),
-                          {"mesh": "circle", "vertices": segments, "fill": fill})  # fmt: skip
+        return MeshArrays(
+            verts,
+            faces,
+            transform(self.axes, self.origin),
+            {"mesh": "circle", "vertices": segments, "fill": fill},
+        )
 
     # -- mesh resolution
     def resolution_levels(self, detail):
@@ -167,8 +175,13 @@ class Disc(FlatKind):
         measures it); its faces lie in its plane, so its normals are exact at any."""
         widest = float(np.linalg.svd(self.section(), compute_uv=False)[0])
         fill = detail.get("fill", "NGON")
-        return Resolution("circle", {"vertices": level}, polygon_triangles(level, fill),
-                          sagitta(widest, level), 0.0)  # fmt: skip
+        return Resolution(
+            "circle",
+            {"vertices": level},
+            polygon_triangles(level, fill),
+            sagitta(widest, level),
+            0.0,
+        )
 
     def resolution_now(self, detail):
         return self.resolution_at(detail["vertices"], detail) if "vertices" in detail else None

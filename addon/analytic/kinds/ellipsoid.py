@@ -209,8 +209,12 @@ class Ellipsoid(AffineKind):
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
         verts, faces = uv_sphere(segments, rings or max(3, segments // 2))
-        return MeshArrays(verts, faces, transform(self.axes, self.center),
-                          {"mesh": "uv_sphere", "segments": segments})  # fmt: skip
+        return MeshArrays(
+            verts,
+            faces,
+            transform(self.axes, self.center),
+            {"mesh": "uv_sphere", "segments": segments},
+        )
 
 
 @lru_cache(maxsize=64)

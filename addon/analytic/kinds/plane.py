@@ -80,8 +80,13 @@ class Plane(FlatKind):
         # corner 2 i + j at (lo or hi along the first pair's normal, lo or hi along the other).
         m = np.stack([across[0], across[1], n])
         # One solve each (the corners' rounding decides ties of the apex below).
-        corners = np.array([np.linalg.solve(m, [h0, h1, centre @ n]) for h0 in (lo[0], hi[0])
-                            for h1 in (lo[1], hi[1])])  # fmt: skip
+        corners = np.array(
+            [
+                np.linalg.solve(m, [h0, h1, centre @ n])
+                for h0 in (lo[0], hi[0])
+                for h1 in (lo[1], hi[1])
+            ]
+        )
         area = float(rnorm(rcross(corners[2] - corners[0], corners[1] - corners[0])))
         if abs(mesh.area2.sum() / 2 - area) > 1e-4 * area:
             raise NotPrimitive("its faces do not cover a parallelogram")
@@ -99,5 +104,6 @@ class Plane(FlatKind):
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
         verts = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])
-        return MeshArrays(verts, [(0, 1, 2, 3)], transform(self.axes, self.origin),
-                          {"mesh": "plane"})  # fmt: skip
+        return MeshArrays(
+            verts, [(0, 1, 2, 3)], transform(self.axes, self.origin), {"mesh": "plane"}
+        )

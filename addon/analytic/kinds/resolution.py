@@ -29,8 +29,13 @@ class Resolution:
     normal_deg: float  # largest angle between a face normal and the exact normals on it
 
     def as_dict(self) -> dict:
-        return {"mesh": self.mesh, **self.params, "triangles": self.triangles, "gap": self.gap,
-                "normal_deg": self.normal_deg}  # fmt: skip
+        return {
+            "mesh": self.mesh,
+            **self.params,
+            "triangles": self.triangles,
+            "gap": self.gap,
+            "normal_deg": self.normal_deg,
+        }
 
 
 def meets(res: Resolution, gap: float | None, normal_deg: float | None) -> bool:

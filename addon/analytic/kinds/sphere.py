@@ -25,7 +25,7 @@ from ..mesh import (
     Mesh,
     NotPrimitive,
     angle_deg,
-    levels,  # fmt: skip
+    levels,
     perpendicular,
     ring_angles,
     rmax,
@@ -49,10 +49,15 @@ ICO_MAX = 10  # Blender's most subdivisions
 # Blender's own (bmesh create_icosphere, float32 vertices); each subdivision halves the
 # edges, so beyond 8 the gap falls by 4 and the angle by 2 a level.
 ICO_DEVIATION = (
-    (0.2053563, 37.37809), (0.06582878, 20.90535), (0.01775338, 10.81243),
-    (0.004528500, 5.454801), (0.001137941, 2.733669), (2.848766e-4, 1.367751),
-    (7.126841e-5, 0.6842260), (1.788507e-5, 0.3430435),
-)  # fmt: skip
+    (0.2053563, 37.37809),
+    (0.06582878, 20.90535),
+    (0.01775338, 10.81243),
+    (0.004528500, 5.454801),
+    (0.001137941, 2.733669),
+    (2.848766e-4, 1.367751),
+    (7.126841e-5, 0.6842260),
+    (1.788507e-5, 0.3430435),
+)
 
 
 @dataclass(frozen=True)
@@ -98,8 +103,10 @@ class Sphere(Kind):
     # -- intersection
     @staticmethod
     def pack(shapes) -> dict:
-        return {"center": np.array([s.center for s in shapes]).T.reshape(3, -1),
-                "radius": np.array([s.radius for s in shapes])}  # fmt: skip
+        return {
+            "center": np.array([s.center for s in shapes]).T.reshape(3, -1),
+            "radius": np.array([s.radius for s in shapes]),
+        }
 
     @staticmethod
     def hit(p, o, d):
@@ -164,8 +171,12 @@ class Sphere(Kind):
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
         verts, faces = uv_sphere(segments, rings or max(3, segments // 2))
-        return MeshArrays(verts, faces, transform(np.eye(3) * self.radius, self.center),
-                          {"mesh": "uv_sphere", "segments": segments})  # fmt: skip
+        return MeshArrays(
+            verts,
+            faces,
+            transform(np.eye(3) * self.radius, self.center),
+            {"mesh": "uv_sphere", "segments": segments},
+        )
 
     # -- mesh resolution
     def resolution_levels(self, detail):
@@ -366,8 +377,12 @@ def sphere_structure(mesh: Mesh, c: np.ndarray) -> dict:
     if bulge.max() > ON_SURFACE * mesh.size:
         raise NotPrimitive("is not convex")
     if uv is not None:  # the axis through its poles, in the mesh's coordinates
-        detail = {"mesh": "uv_sphere", "segments": uv[1], "rings": uv[2],
-                  "axis": [float(x) for x in uv[0]]}  # fmt: skip
+        detail = {
+            "mesh": "uv_sphere",
+            "segments": uv[1],
+            "rings": uv[2],
+            "axis": [float(x) for x in uv[0]],
+        }
     else:
         detail = {"mesh": "ico_sphere", "subdivisions": ico + 1}
     return detail | {"vertices": len(mesh.v), "faces": len(mesh.t)}
@@ -419,8 +434,13 @@ def uv_resolution(segments: int, rings: int, radius: float) -> Resolution:
     nearest face plane's distance, ``uv_nearest_plane``), 2 n (rings - 1) triangles."""
     d = uv_nearest_plane(segments, rings)
     angle = 2 * np.degrees(np.arcsin(np.sqrt(max(1 - d, 0.0) / 2)))  # arccos d, exact near 1
-    return Resolution("uv_sphere", {"segments": segments, "rings": rings},
-                      2 * segments * (rings - 1), radius * (1 - d), float(angle))  # fmt: skip
+    return Resolution(
+        "uv_sphere",
+        {"segments": segments, "rings": rings},
+        2 * segments * (rings - 1),
+        radius * (1 - d),
+        float(angle),
+    )
 
 
 def ico_deviation(subdivisions: int) -> tuple[float, float]:
@@ -435,16 +455,27 @@ def ico_resolution(subdivisions: int, gap_scale: float, angle_scale: float) -> R
     """An ico sphere at ``subdivisions``: the unit one's gap times ``gap_scale`` (the
     radius), its angle times ``angle_scale`` (1 on a sphere), 20 * 4^(k - 1) triangles."""
     gap, angle = ico_deviation(subdivisions)
-    return Resolution("ico_sphere", {"subdivisions": subdivisions}, 20 * 4 ** (subdivisions - 1),
-                      gap * gap_scale, min(angle * angle_scale, 180.0))  # fmt: skip
+    return Resolution(
+        "ico_sphere",
+        {"subdivisions": subdivisions},
+        20 * 4 ** (subdivisions - 1),
+        gap * gap_scale,
+        min(angle * angle_scale, 180.0),
+    )
 
 
 def uv_sphere(segments: int, rings: int) -> tuple[np.ndarray, list]:
     """A unit UV sphere as Blender builds it: poles on z, ``rings`` bands of ``segments``."""
     phi = np.arange(segments) * 2 * np.pi / segments
     theta = np.arange(1, rings) * np.pi / rings
-    ring = np.stack([np.outer(np.sin(theta), np.cos(phi)), np.outer(np.sin(theta), np.sin(phi)),
-                     np.repeat(np.cos(theta)[:, None], segments, 1)], axis=-1)  # fmt: skip
+    ring = np.stack(
+        [
+            np.outer(np.sin(theta), np.cos(phi)),
+            np.outer(np.sin(theta), np.sin(phi)),
+            np.repeat(np.cos(theta)[:, None], segments, 1),
+        ],
+        axis=-1,
+    )
     verts = np.vstack([[0, 0, 1], ring.reshape(-1, 3), [0, 0, -1]])
     south = len(verts) - 1
     at = lambda i, j: 1 + i * segments + j % segments  # noqa: E731
