@@ -22,12 +22,12 @@ __version__ = _version()
 
 
 def register() -> None:
-    from .blender import registration
+    from .blender.ui import registration
 
     registration.register()
 
 
 def unregister() -> None:
-    from .blender import registration
+    from .blender.ui import registration
 
     registration.unregister()

@@ -14,11 +14,11 @@ import os
 import sys
 from pathlib import Path
 
+from .analytic.inputs import InputError
 from .analytic.kinds import BOUNDS_MODES
-from .atomic import Claim, check_writable, stream_kind
-from .inputs import InputError
-from .overlays import CATEGORIES, DEFAULT_CATEGORIES, parse_categories
-from .tasks import COMPARE
+from .outputs.atomic import Claim, check_writable, stream_kind
+from .outputs.overlays import CATEGORIES, DEFAULT_CATEGORIES, parse_categories
+from .outputs.request import COMPARE
 
 PROG = "analytic-raycast"
 OK, DISAGREE, BAD_INPUT = 0, 1, 2
@@ -44,7 +44,7 @@ def build_parser() -> Parser:
     cast.set_defaults(run=run_cast)
 
     cast.add_argument("--rays", required=True, help="RAYS.json")
-    cast.add_argument("--bounds", choices=BOUNDS_MODES, default="tight")
+    _bounds(cast)
     cast.add_argument("--precision", choices=("double", "single"), default="double")
     cast.add_argument("--report", required=True, help="OUT.json")
 
@@ -65,7 +65,7 @@ def build_parser() -> Parser:
     )
     v.add_argument("--stride", type=_stride, default=1, help="every k-th pixel")
     v.add_argument("--rays", help="RAYS.json instead of camera rays")
-    v.add_argument("--bounds", choices=BOUNDS_MODES, default="tight")
+    _bounds(v)
     v.add_argument(
         "--compare",
         choices=COMPARE,
@@ -172,6 +172,17 @@ def build_parser() -> Parser:
     return parser
 
 
+def _bounds(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--bounds",
+        choices=BOUNDS_MODES,
+        default="tight",
+        type=lambda text: "exercise" if text == "seed" else text,  # its former name
+        help="each object's bounds: its exact extent (tight), or the exercise's rectangles "
+        "(a box's vertices' min/max, a cylinder's end points +- r, a sphere's C +- r)",
+    )
+
+
 def _view_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--junit", metavar="FILE.xml", help="JUnit XML: a testcase per file")
     parser.add_argument(
@@ -189,11 +200,11 @@ def _check_views(args, inputs: list) -> None:
 
 def _write_views(args, cases: list[dict]) -> None:
     if args.junit:
-        from .junit import write_junit
+        from .outputs.ci.junit import write_junit
 
         write_junit(args.junit, cases)
     if args.html:
-        from .html_report import write_html
+        from .outputs.ci.html import write_html
 
         _, missing = write_html(args.html, cases)
         for line in missing:  # what a report named and the page does not show
@@ -285,10 +296,11 @@ def run_demo(args) -> int:
 
 
 def run_cast(args) -> int:
+    from .analytic.inputs import read_primitives, read_rays
+    from .analytic.model import SceneObject
     from .analytic.tracer import trace
-    from .inputs import read_primitives, read_rays
-    from .model import SceneObject
-    from .report import build_report, write_json
+    from .judge.verdict import judge
+    from .outputs.report import build_report, write_json
 
     out = _output(args.report, [args.primitives, args.rays])
     shapes = read_primitives(args.primitives)
@@ -296,7 +308,7 @@ def run_cast(args) -> int:
     result = trace(rays, shapes, args.bounds, precision=args.precision)
     objects = [SceneObject(s.name, s) for s in shapes]
     source = {"primitives": args.primitives, "rays": args.rays}
-    report = build_report(objects, result, source=source)
+    report = build_report(judge(objects, result), source=source)
     if not shapes:
         report["warnings"].append("nothing to check: the primitives file lists no objects")
     write_json(out, report)
@@ -306,8 +318,8 @@ def run_cast(args) -> int:
 
 
 def run_validate(args) -> int:
-    from .batch import plan
-    from .tasks import Options
+    from .farm.plan import plan
+    from .outputs.request import Options
 
     if args.jobs > 1 and args.inside_blender:
         raise InputError("--jobs needs the bpy module: run `python -m addon validate` for that")
@@ -316,7 +328,7 @@ def run_validate(args) -> int:
     if args.dask is not None and args.jobs > 1:
         raise InputError("--dask runs the files on the cluster's workers: leave out --jobs")
     if args.rays:
-        from .inputs import read_rays
+        from .analytic.inputs import read_rays
 
         read_rays(args.rays)  # bad rays are bad input for every file: refuse them up front
         if args.images:
@@ -352,9 +364,9 @@ def run_validate(args) -> int:
 
 
 def _validate_planned(args, tasks: list, summary_path: str | None) -> int:
-    from .batch import run, stderr_progress
-    from .findings import file_case
-    from .schema import entry_from_report, summarise
+    from .farm.local import run, stderr_progress
+    from .outputs.ci.cases import file_case
+    from .outputs.schema import entry_from_report, summarise
 
     progress = None if args.quiet else stderr_progress
 
@@ -368,14 +380,14 @@ def _validate_planned(args, tasks: list, summary_path: str | None) -> int:
         if progress:
             _say(_summary_line(report, Path(tasks[0].report)), tasks[0].report)
         return _verdict(args, OK if report["summary"]["passed"] else DISAGREE)
-    from .report import write_json
+    from .outputs.report import write_json
 
     if args.dask is not None:
-        from .dask_run import run_on_dask
+        from .farm.on_dask import run_on_dask
 
         reports = run_on_dask(tasks, args.dask, progress)
     else:
-        reports = run(tasks, args.jobs, progress)
+        reports = run(tasks, args.jobs, progress, _share(args))
     base = Path(summary_path).parent
     entries, cases = [], []
     for task, report in zip(tasks, reports, strict=True):
@@ -406,13 +418,23 @@ def _validate_one(args, task) -> dict:
     if args.dask is None:
         from .blender.validate import validate_file
 
-        return validate_file(task)
-    from .dask_run import run_on_dask
+        return validate_file(task, _share(args))
+    from .farm.on_dask import run_on_dask
 
     report = run_on_dask([task], args.dask)[0]
     if report.get("error"):
         raise InputError(report["error"])
     return report
+
+
+def _share(args):
+    """How this process shares recognition out: over every core, in forked processes (none
+    inside Blender, whose process they would copy)."""
+    if args.inside_blender:
+        return None
+    from .farm.pool import forked
+
+    return forked(os.cpu_count() or 1)
 
 
 def _verdict(args, status: int) -> int:
@@ -422,14 +444,14 @@ def _verdict(args, status: int) -> int:
 
 
 # Warnings said on stderr too (with --quiet as well): what a pipeline must not miss.
-SAID = ("nothing to check", "--camera auto", "snapshot:", "viewport and render differ:")
+ALWAYS_SAID = ("nothing to check", "--camera auto", "snapshot:", "viewport and render differ:")
 
 
 def _warn(report: dict) -> None:
     """One line on stderr for each such warning: nothing to check, "auto" a camera's name."""
     name = report["source"].get("file") or report["source"].get("primitives")
     for warning in report.get("warnings", []):
-        if warning.startswith(SAID):
+        if warning.startswith(ALWAYS_SAID):
             print(f"{PROG}: {name}: {warning}", file=sys.stderr)
 
 
@@ -441,9 +463,9 @@ def run_merge(args) -> int:
 
 
 def _merge_claimed(args, out: Path) -> int:
-    from .batch import merge
-    from .findings import file_case
-    from .report import write_json
+    from .farm.merge import merge
+    from .outputs.ci.cases import file_case
+    from .outputs.report import write_json
 
     cases: list[dict] = []
     images = tuple(args.images or ())
@@ -496,17 +518,14 @@ def main(argv: list[str] | None = None, inside_blender: bool = False) -> int:
     try:
         args = parser.parse_args(argv)
         args.inside_blender = inside_blender
-        from .memory import our_work, own_process
+        from .analytic.memory import our_work, own_process
 
         if inside_blender:  # Blender's process: our conditions only while the command runs
             with our_work():
                 return args.run(args)
-        # Our own process: small pages and freed arrays' pages kept for reuse, for good,
-        # and recognition may fork onto every core.
-        from .analytic import recognise
-
+        # Our own process: small pages and freed arrays' pages kept for reuse, for good
+        # (recognition may fork onto every core: ``_share``).
         own_process()
-        recognise.PROCESSES = os.cpu_count() or 1
         return args.run(args)
     except InputError as err:
         print(f"{PROG}: {err}" if not str(err).startswith(PROG) else str(err), file=sys.stderr)

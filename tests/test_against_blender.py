@@ -9,7 +9,8 @@ from helpers.scenes import add_mesh_scene, look_at
 
 from addon.analytic.rays import make_rays
 from addon.blender.analyse import analyse_scene
-from addon.compare import AGREE, DISAGREE, OCCLUDED, SILHOUETTE, OtherHits, compare
+from addon.judge.answer import OtherHits
+from addon.judge.compare import AGREE, DISAGREE, OCCLUDED, SILHOUETTE, compare
 
 
 def random_scene(rng, count=16):

@@ -155,7 +155,7 @@ def test_a_file_with_a_camera_is_unaffected_and_a_camera_named_auto_wins(tmp_pat
 
 def test_the_panel_casts_from_the_auto_view(empty_scene):
     import addon
-    from addon.blender import state
+    from addon.blender.ui import state
 
     addon.register()
     try:

@@ -123,8 +123,8 @@ def test_instanced_collections_and_linked_objects(empty_scene, tmp_path):
 
 
 def test_huge_frames_are_refused_before_they_start(empty_scene):
+    from addon.analytic.inputs import InputError
     from addon.blender.camera import camera_rays
-    from addon.inputs import InputError
 
     bpy.ops.object.camera_add()
     empty_scene.camera = bpy.context.object

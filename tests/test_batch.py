@@ -178,7 +178,7 @@ def test_save_compare_none_stride_and_tolerance(scenes, tmp_path):
 
 def test_blender_c_command_shares_the_parser(scenes, tmp_path):
     import addon
-    from addon.blender import registration
+    from addon.blender.ui import registration
 
     addon.register()
     try:

@@ -8,8 +8,8 @@ import pytest
 from bpy_extras.object_utils import world_to_camera_view
 from mathutils import Vector
 
+from addon.analytic.inputs import InputError
 from addon.blender.camera import camera_rays, empty_rays
-from addon.inputs import InputError
 
 
 def add_camera(scene, kind, location=(1, -9, 2), rotation=(1.4, 0.1, 0.2)):

@@ -54,11 +54,11 @@ def test_cast_reports_the_seed_in_full_precision(tmp_path):
     prims = write_json(tmp_path / "p.json", SEED_PRIMITIVES)
     rays = write_json(tmp_path / "r.json", SEED_RAYS)
     out = tmp_path / "report.json"
-    done = run_cli("cast", prims, "--rays", rays, "--bounds", "seed", "--report", out)
+    done = run_cli("cast", prims, "--rays", rays, "--bounds", "exercise", "--report", out)
     assert done.returncode == 0, done.stderr
     report = json.loads(out.read_text())
     assert report["format"] == "analytic-raycast-report/4" and report["blender"] is None
-    assert report["bounds"] == "seed"
+    assert report["bounds"] == "exercise"
     rects = {o["name"]: o["rect"] for o in report["objects"]}
     assert rects["Cylinder 1"] == [10, 60, 40, 60]
     ray1, ray2 = report["rays"]
@@ -74,9 +74,9 @@ def test_cast_reports_the_seed_in_full_precision(tmp_path):
 def test_validate_a_saved_scene_leaves_it_untouched(tmp_path):
     import bpy
 
+    from addon.analytic.seed import seed_shapes
     from addon.blender.build import add_object
     from addon.blender.files import quiet, save_copy
-    from addon.seed import seed_shapes
 
     with quiet():
         bpy.ops.wm.read_factory_settings(use_empty=True)

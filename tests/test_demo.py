@@ -10,13 +10,13 @@ import numpy as np
 import pytest
 from helpers.cli import run_cli
 
+from addon.analytic.seed import seed_rays
 from addon.blender.analyse import analyse_scene
 from addon.blender.demo import build_seed_scene
 from addon.blender.files import open_blend
 from addon.blender.snapshot import read_png
 from addon.blender.tags import OVERLAY_COLLECTION
-from addon.compare import AGREE
-from addon.seed import seed_rays
+from addon.judge.compare import AGREE
 
 
 def test_demo_prints_the_seed_tables_and_writes_report_and_scene(tmp_path):
@@ -94,9 +94,9 @@ def test_capped_cylinder_2_is_hit_at_z_40_in_blender_too():
 def test_the_cull_table_names_the_rays_where_they_are():
     import re
 
+    from addon.analytic.seed import RAY_ORIGINS, seed_rays
     from addon.blender.analyse import analyse_scene
     from addon.blender.demo import build_seed_scene, format_tables
-    from addon.seed import RAY_ORIGINS, seed_rays
 
     build_seed_scene(segments=16)
     import bpy

@@ -18,11 +18,12 @@ from addon.analytic.rays import make_rays
 from addon.blender.analyse import analyse_scene, analysis_steps
 from addon.blender.bake import bake
 from addon.blender.camera import camera_rays
+from addon.blender.engines.bvh import NAME
 from addon.blender.files import save_copy
-from addon.blender.raycast_nodes import NAME
-from addon.compare import DISAGREE, SILHOUETTE, UNMODELLED, compare, tolerance
-from addon.overlays import CATEGORIES, build_overlay
-from addon.report import build_report
+from addon.judge.answer import UNMODELLED
+from addon.judge.compare import DISAGREE, SILHOUETTE, compare, tolerance
+from addon.judge.statistics import summary_counts
+from addon.outputs.overlays import CATEGORIES, build_overlay
 
 COUNTS = ("ray_cast_hits", "disagreements", "silhouette", "occluded", "flipped")
 
@@ -114,9 +115,7 @@ def both(scene, rays):
 
 
 def summary_of(analysis):
-    return build_report(
-        analysis.objects, analysis.trace, analysis.comparison, compare=analysis.compare
-    )["summary"]
+    return summary_counts(analysis.trace, analysis.comparison)
 
 
 def assert_same(a, b, n, same_object=0.999):

@@ -30,7 +30,7 @@ out["summary"] = scene.analytic_raycast.summary
 out["bake"] = list(bpy.ops.analytic_raycast.bake())
 out["baked"] = sorted(o.name for o in bpy.data.collections["Analytic Raycast Overlays"].objects)
 import importlib  # the HTML report's page template ships in the package
-page = importlib.import_module(out["enabled"][0] + ".addon.html_report")
+page = importlib.import_module(out["enabled"][0] + ".addon.outputs.ci.html")
 out["page"] = "application/json" in page.render_page({"totals": {"files": 0, "passed": 0,
                                                                   "failed": 0}})
 before = len(bpy.app.handlers.load_pre)

@@ -380,12 +380,12 @@ def test_what_dask_is_sent_unpickles_without_the_add_on(tmp_path):
     cloudpickle = pytest.importorskip("cloudpickle")
     import pickle
 
-    from addon.batch import Options, Task
-    from addon.dask_run import _sent_by_value
+    from addon.farm.on_dask import _sent_by_value
+    from addon.outputs.request import Options, Task
 
     sent = cloudpickle.dumps(
         (
-            _sent_by_value("addon.dask_run"),
+            _sent_by_value("addon.farm.on_dask"),
             pickle.dumps(Task("/x.blend", "/r/x.json", None, None, Options())),
         )
     )

@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 from helpers.farm import CompileError, cli_env, compile_job, not_a_scheduler
 
-from addon.inputs import InputError
+from addon.analytic.inputs import InputError
 
 BOUND_S = 40  # the refusals wait CONNECT_TIMEOUT_S (10 s) at most, and start Python
 
@@ -91,7 +91,7 @@ def test_blank_and_unusable_dask_addresses_are_input_errors():
     """What the command line relies on: every bad address, blank ones included, is an
     InputError from _check_address (no network asked)."""
     pytest.importorskip("distributed")
-    from addon.dask_run import _check_address
+    from addon.farm.on_dask import _check_address
 
     for address in (
         "",

@@ -60,11 +60,11 @@ def assert_same_nearest(fast, simple, exact=()) -> int:
 
 
 @pytest.mark.parametrize("ortho", [True, False])
-@pytest.mark.parametrize("bounds", ["seed", "tight"])
+@pytest.mark.parametrize("bounds", ["exercise", "tight"])
 @pytest.mark.parametrize("stride", [1, 3])
 @pytest.mark.parametrize("kinds", ["seed's", "all"])
 def test_fast_path_equals_the_simple_path(rng, ortho, bounds, stride, kinds):
-    # Spread beyond the frame: many are partly outside. Every kind under random maps too.
+    # VertexSpread beyond the frame: many are partly outside. Every kind under random maps too.
     shapes = random_shapes(rng, 24) if kinds == "seed's" else random_shapes(rng, 32, ALL_KINDS)
     rays = grid_rays(camera(rng, ortho, stride=stride))
     fast = trace(rays, shapes, bounds, complete=False)
@@ -125,7 +125,7 @@ def test_a_camera_inside_a_sphere_and_objects_behind_it(rng):
     assert not np.any(fast.hit_obj == 1)  # nothing behind the camera is hit
 
 
-@pytest.mark.parametrize("bounds", ["seed", "tight"])
+@pytest.mark.parametrize("bounds", ["exercise", "tight"])
 def test_objects_across_and_behind_an_orthographic_cameras_plane(rng, bounds):
     """Rays start on the camera's plane: objects it cuts take the generic kernels with the
     seed's per-pixel tests (some origins are in front of their far side: BEHIND)."""

@@ -11,9 +11,9 @@ import pytest
 from helpers.cli import run_cli
 from helpers.scenes import make_scene
 
+from addon.analytic.inputs import available_memory
 from addon.analytic.rays import stride_that_fits, window_pixels
-from addon.inputs import available_memory
-from addon.tasks import bytes_per_ray
+from addon.outputs.request import bytes_per_ray
 
 
 def rays_at(rows, cols, k):

@@ -30,8 +30,8 @@ import pytest
 from hypothesis import HealthCheck, currently_in_test_context, event, given, settings
 from hypothesis import strategies as st
 
+from addon.analytic.inputs import InputError, read_rays
 from addon.cli import main
-from addon.inputs import InputError, read_rays
 
 BIG = int(os.environ.get("FUZZ_EXAMPLES", "750"))
 QUICK = 40

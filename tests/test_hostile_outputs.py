@@ -384,7 +384,7 @@ def test_a_replaced_report_keeps_its_mode(cast_inputs, tmp_path):
 
 
 def test_two_live_runs_never_write_one_summary(batch, tmp_path):
-    from addon.atomic import Claim
+    from addon.outputs.atomic import Claim
 
     out, scenes = batch
     reports = tmp_path / "reports"
@@ -403,7 +403,7 @@ def test_two_live_runs_never_write_one_summary(batch, tmp_path):
         [
             sys.executable,
             "-c",
-            "import sys, time; from addon.atomic "
+            "import sys, time; from addon.outputs.atomic "
             "import Claim; c = Claim(sys.argv[1], 'summary').__enter__(); "
             "print('held', flush=True); time.sleep(60)",
             reports / "summary.json",

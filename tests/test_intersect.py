@@ -7,8 +7,9 @@ import pytest
 from helpers.shapes import random_rotation
 
 from addon.analytic.kinds import Box, Cylinder, Sphere
-from addon.analytic.rays import make_rays, unit_rows
+from addon.analytic.rays import make_rays
 from addon.analytic.tracer import trace
+from addon.analytic.vec import unit_rows
 
 
 def inside(shape, p: np.ndarray) -> np.ndarray:

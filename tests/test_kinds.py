@@ -12,7 +12,7 @@ from helpers.shapes import ALL_KINDS, inside, outward_normal, random_shape
 
 from addon.analytic.kinds import KINDS, READERS, Cone, Disc, Fields, Plane, kind_class
 from addon.analytic.rays import make_rays
-from addon.analytic.recognise import recognise_mesh
+from addon.analytic.recognise.meshes import recognise_mesh
 from addon.analytic.tracer import trace
 
 
@@ -116,7 +116,7 @@ def test_shells_hold_the_solid_and_extents_hold_its_surface(rng, kind):
     result = trace(make_rays(o, d), [shape])
     p = result.hit_point
     for axis in np.eye(3):
-        for bounds in ("tight", "seed"):
+        for bounds in ("tight", "exercise"):
             lo, hi = shape.extent(axis, bounds)
             assert np.all((p @ axis >= lo - 1e-9 * r) & (p @ axis <= hi + 1e-9 * r))
     assert np.all(np.linalg.norm(p - c, axis=1) <= r * (1 + 1e-12))

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from addon import memory
+from addon.analytic import memory
 
 
 def huge_pages_on() -> bool:
@@ -42,15 +42,15 @@ def test_a_modal_analysis_has_small_pages_in_its_steps_only():
         finally:
             closed.append(True)
 
-    wrapped = memory.steps_in_our_work(steps())
+    wrapped = memory.each_step_as_our_work(steps())
     assert next(wrapped) == 0 and huge_pages_on()  # Blender's own work between steps
     assert next(wrapped) == 1 and huge_pages_on()
     wrapped.close()  # Esc: the analysis is dropped, its generator closed with it
     assert closed == [True] and seen == [False, False]
-    wrapped = memory.steps_in_our_work(steps())
+    wrapped = memory.each_step_as_our_work(steps())
     assert list(wrapped) == [0, 1, 2]
     try:
-        next(memory.steps_in_our_work(iter_return("value")))
+        next(memory.each_step_as_our_work(iter_return("value")))
     except StopIteration as stop:
         assert stop.value == "value"  # run_steps reads the analysis from it
 

@@ -154,7 +154,7 @@ def coloured(picture: np.ndarray, info: dict) -> int:
 
 
 def test_a_runs_default_overlays_are_the_panels():
-    from addon.overlays import DEFAULT_CATEGORIES
-    from addon.tasks import Options
+    from addon.outputs.overlays import DEFAULT_CATEGORIES
+    from addon.outputs.request import Options
 
     assert Options().overlays == DEFAULT_CATEGORIES

@@ -16,7 +16,7 @@ from helpers.scenes import mixed_scene
 
 from addon.blender.files import open_blend, quiet
 from addon.blender.snapshot import read_png
-from addon.overlays import ramp
+from addon.outputs.legend import ramp
 
 SIZE = (320, 180)
 

@@ -61,7 +61,7 @@ def exact_hits(shape, rays) -> np.ndarray:
 
 
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(shapes(), ray_sets(), st.sampled_from(["seed", "tight"]))
+@given(shapes(), ray_sets(), st.sampled_from(["exercise", "tight"]))
 def test_culling_never_rejects_a_pair_that_hits(shape, rays, bounds):
     t = exact_hits(shape, rays)
     # Aim some rays at the shape too, so that hits are common.

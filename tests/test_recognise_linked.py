@@ -13,12 +13,13 @@ import numpy as np
 import pytest
 from helpers.scenes import ADD_MESH
 
-import addon.analytic.recognise as analytic
+import addon.analytic.recognise.meshes as analytic
 from addon.analytic.kinds import Cone, Ellipsoid, EllipticCylinder
 from addon.analytic.kinds.affine import affine_deviation
-from addon.analytic.mesh import Mesh, affine, weld
+from addon.analytic.recognise.mesh import Mesh, affine, weld
 from addon.blender import recognise as blender_recognise
-from addon.blender.recognise import evaluated_arrays, recognise_scene
+from addon.blender.convert import evaluated_arrays
+from addon.blender.recognise import recognise_scene
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
@@ -268,24 +269,24 @@ def test_recognition_costs_little_more_an_object_in_a_large_scene(linked):
 
 
 def test_recognition_forked_onto_two_cores_gives_what_one_process_gives(monkeypatch):
-    """The command line recognises a large scene in forked processes (PROCESSES): each
+    """The command line recognises a large scene in forked processes (``farm.pool``): each
     object gets from them what it gets in one process."""
     from bench_files import build
 
+    from addon.farm import pool
+
     build(300)
     scene, depsgraph = bpy.context.scene, bpy.context.evaluated_depsgraph_get()
-    monkeypatch.setattr(analytic, "PROCESSES", 1)
     alone = recognise_scene(scene, depsgraph)
     starts = []
-    real = analytic.multiprocessing.get_context
+    real = pool.multiprocessing.get_context
     monkeypatch.setattr(
-        analytic.multiprocessing,
+        pool.multiprocessing,
         "get_context",
         lambda method: starts.append(method) or real(method),
     )
-    monkeypatch.setattr(analytic, "PROCESSES", 2)
-    monkeypatch.setattr(analytic, "PARALLEL_MIN", 4)
-    forked = recognise_scene(scene, depsgraph)
+    monkeypatch.setattr(pool, "PARALLEL_MIN", 4)
+    forked = recognise_scene(scene, depsgraph, share=pool.forked(2))
     assert starts == ["fork"]
     assert [o.name for o in forked] == [o.name for o in alone]
     assert sum(o.shape is not None for o in forked) == 300

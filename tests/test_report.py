@@ -7,10 +7,11 @@ import json
 import numpy as np
 from helpers.shapes import ALL_KINDS, random_shapes
 
+from addon.analytic.model import SceneObject
 from addon.analytic.rays import make_rays
 from addon.analytic.tracer import trace
-from addon.model import SceneObject
-from addon.report import build_report, write_json
+from addon.judge.verdict import judge
+from addon.outputs.report import build_report, write_json
 
 
 def test_every_float_reads_back_bit_for_bit(rng, tmp_path):
@@ -20,7 +21,7 @@ def test_every_float_reads_back_bit_for_bit(rng, tmp_path):
     d = aim - o + rng.normal(size=(300, 3))
     result = trace(make_rays(o, d), shapes, complete=True)
     path = tmp_path / "r.json"
-    write_json(path, build_report([SceneObject(s.name, s) for s in shapes], result))
+    write_json(path, build_report(judge([SceneObject(s.name, s) for s in shapes], result)))
     report = json.loads(path.read_text())
     assert len(report["rays"]) == 300
     hits = [h for r in report["rays"] for h in r["hits"]]
@@ -35,7 +36,7 @@ def test_every_float_reads_back_bit_for_bit(rng, tmp_path):
 
 
 def test_object_colours_are_told_apart_and_the_palette_is_the_key():
-    from addon.images import APART, palette, palettes
+    from addon.outputs.images import APART, palette, palettes
 
     # Names whose stable colours collide (found by search), and many more besides.
     names = [f"Object.{i:03d}" for i in range(60)]
@@ -53,7 +54,7 @@ def test_object_colours_are_told_apart_and_the_palette_is_the_key():
 
 
 def test_merge_reads_reports_of_format_1_2_and_3(tmp_path):
-    from addon.batch import merge
+    from addon.farm.merge import merge
 
     summary = {
         "rays": 10,
@@ -117,13 +118,13 @@ def test_a_reports_size_grows_with_listed_rays_plus_objects_not_their_product():
     from bench_scenes import camera, primitives
 
     from addon.analytic.rays import grid_rays
-    from addon.report import CULL_LIST_OBJECTS
+    from addon.outputs.report import CULL_LIST_OBJECTS
 
     def size(m, rays=None, **kw):
         shapes = primitives(m, 1.5, kinds=BENCH_KINDS)
         grid = grid_rays(camera(480, 270, False, stride=rays or 8))  # 2,040 rays: sampled
         result = trace(grid, shapes, complete=False)
-        report = build_report([SceneObject(s.name, s) for s in shapes], result, **kw)
+        report = build_report(judge([SceneObject(s.name, s) for s in shapes], result), **kw)
         return len(json.dumps(report)), report
 
     small, r_small = size(100)

@@ -8,8 +8,8 @@ import pytest
 from addon.analytic import cull
 from addon.analytic.kinds import Box, Cylinder, Sphere, rect
 from addon.analytic.rays import make_rays
+from addon.analytic.seed import seed_rays, seed_shapes
 from addon.analytic.tracer import trace
-from addon.seed import seed_rays, seed_shapes
 
 X, Y = np.eye(3)[0], np.eye(3)[1]
 
@@ -28,7 +28,7 @@ def by_name(shapes):
     return {s.name: s for s in shapes}
 
 
-@pytest.mark.parametrize("bounds, expected", [("seed", SEED_RECTS), ("tight", TIGHT_RECTS)])
+@pytest.mark.parametrize("bounds, expected", [("exercise", SEED_RECTS), ("tight", TIGHT_RECTS)])
 def test_rectangles(bounds, expected):
     for name, shape in by_name(seed_shapes()).items():
         assert rect(shape, X, Y, bounds) == tuple(expected[name]), name
@@ -42,7 +42,7 @@ def test_seed_rays_are_parallel_along_z_in_the_xy_plane():
     assert rays.pixels().T.tolist() == [[32, 52], [32, 58]]
 
 
-@pytest.mark.parametrize("bounds", ["seed", "tight"])
+@pytest.mark.parametrize("bounds", ["exercise", "tight"])
 def test_cull_decisions(bounds):
     rays = seed_rays()
     codes = {s.name: cull.cull_codes(rays, s, bounds).tolist() for s in seed_shapes()}
@@ -109,7 +109,7 @@ def test_a_pixel_on_the_rectangle_edge_is_culled():
     box = by_name(seed_shapes())["Box 2"]  # [30, 35, 50, 55]
     pixels = [(30, 52), (35, 52), (32, 50), (32, 55), (30.000000001, 52)]
     rays = make_rays([(x, y, 0) for x, y in pixels], (0, 0, 1))
-    assert cull.cull_codes(rays, box, "seed").tolist() == [cull.RECT] * 4 + [0]
+    assert cull.cull_codes(rays, box, "exercise").tolist() == [cull.RECT] * 4 + [0]
 
 
 def test_seed_box_rule_equals_min_max_over_vertices_for_any_box(rng):
@@ -126,8 +126,8 @@ def test_seed_box_rule_equals_min_max_over_vertices_for_any_box(rng):
     aligned = Box("Box 2", (30, 55, 40), [(5, 0, 0), (0, -5, 0), (0, 0, 20)])
     assert aligned.is_axis_aligned()
     ax, ay = 30 + min(5, 0, 0), 55 + min(0, -5, 0)
-    assert aligned.extent(X, "seed") == (ax, 30 + max(5, 0, 0))
-    assert aligned.extent(Y, "seed") == (ay, 55 + max(0, -5, 0))
+    assert aligned.extent(X, "exercise") == (ax, 30 + max(5, 0, 0))
+    assert aligned.extent(Y, "exercise") == (ay, 55 + max(0, -5, 0))
 
 
 def test_tight_cylinder_extent_is_the_rims_exact_reach(rng):
@@ -148,7 +148,7 @@ def test_tight_cylinder_extent_is_the_rims_exact_reach(rng):
         assert lo == pytest.approx(pts.min(), abs=1e-6) and hi == pytest.approx(pts.max(), abs=1e-6)
         assert lo <= pts.min() + 1e-12 and hi >= pts.max() - 1e-12
         # The seed's end points +- r is looser, never tighter.
-        slo, shi = cyl.extent(axis, "seed")
+        slo, shi = cyl.extent(axis, "exercise")
         assert slo <= lo and shi >= hi
 
 

@@ -12,11 +12,12 @@ from helpers.scenes import add_mesh_scene
 
 from addon.analytic.kinds import Cone, Cylinder, Disc, Ellipsoid, EllipticCylinder, Sphere
 from addon.analytic.kinds.resolution import NoResolution, meets
-from addon.analytic.recognise import recognise_mesh
+from addon.analytic.recognise.meshes import recognise_mesh
 from addon.blender.analyse import analyse_scene
 from addon.blender.recognise import recognise_scene
-from addon.report import build_report
-from addon.trade import panel_lines
+from addon.judge.trade import panel_lines
+from addon.judge.verdict import judge
+from addon.outputs.report import build_report
 
 SHEAR = np.array([[1.1, 0.3, 0.0], [0.0, 0.7, 0.2], [0.2, 0.0, 1.6]])
 # A primitive of each kind with a resolution, built by its own mesh builder (Blender's
@@ -166,7 +167,7 @@ def test_the_reports_trade_rebuilt_in_blender_meets_its_targets(empty_scene, nam
     def analysed():
         bpy.context.view_layer.update()
         a = analyse_scene(empty_scene, _one_ray(), compare_with="none")
-        report = build_report(a.objects, a.trace, targets={"gap": gap, "normal_deg": angle})
+        report = build_report(judge(a.objects, a.trace, targets={"gap": gap, "normal_deg": angle}))
         return a.objects[0], report["objects"][0]["trade"]
 
     obj, trade = analysed()
@@ -205,7 +206,7 @@ def test_kinds_without_a_resolution_say_so_in_the_report_and_the_panel(empty_sce
     bpy.ops.mesh.primitive_plane_add(location=(3, 0, 0))
     bpy.context.view_layer.update()
     a = analyse_scene(empty_scene, _one_ray(), compare_with="none")
-    report = build_report(a.objects, a.trace, targets={"gap": 0.01, "normal_deg": None})
+    report = build_report(judge(a.objects, a.trace, targets={"gap": 0.01, "normal_deg": None}))
     for entry, obj in zip(report["objects"], a.objects, strict=True):
         trade = entry["trade"]
         assert trade["needed"] is None and "exact surface at any resolution" in trade["reason"]
@@ -215,7 +216,7 @@ def test_kinds_without_a_resolution_say_so_in_the_report_and_the_panel(empty_sce
     # Without targets the trade says what the mesh is, and that none was given.
     bpy.ops.mesh.primitive_uv_sphere_add(location=(-3, 0, 0))
     a = analyse_scene(empty_scene, _one_ray(), compare_with="none")
-    entries = {e["name"]: e for e in build_report(a.objects, a.trace)["objects"]}
+    entries = {e["name"]: e for e in build_report(judge(a.objects, a.trace))["objects"]}
     trade = entries["Sphere"]["trade"]
     assert trade["reason"] == "no target given" and trade["needed"] is None
     assert trade["triangles"] == 960

@@ -13,7 +13,7 @@ from mathutils import Matrix
 import addon
 from addon.analytic.view_grid import view_grid, view_rays
 from addon.blender.camera import camera_rays
-from addon.blender.recognise import matrix_array
+from addon.blender.convert import matrix_array
 
 
 def camera(scene, kind: str, size=(64, 48)):
@@ -100,7 +100,7 @@ def test_cast_from_view_casts_through_the_3d_viewport(empty_scene):
     """Headless Blender keeps its default layout's 3D viewport (a region and its region_3d,
     not drawn): Cast from View casts through that region's matrices at the stride. With no
     3D viewport on the screen, Cast says why it cannot."""
-    from addon.blender import state
+    from addon.blender.ui import state
 
     addon.register()
     try:

@@ -8,10 +8,10 @@ import pytest
 
 import addon
 from addon.analytic.cull import code_matrix
-from addon.blender import registration, state
+from addon.blender.ui import registration, state
 from addon.blender.snapshot import camera_matrices, read_png, snapshot
 from addon.blender.tags import OVERLAY_COLLECTION, TAG
-from addon.overlays import COLORS, LAYERS
+from addon.outputs.overlays import COLORS, LAYERS
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -154,7 +154,7 @@ def test_undo_after_bake_restores_the_scene(empty_scene):
 
 
 def test_a_stopped_cast_leaves_nothing(empty_scene):
-    from addon.blender.operators import start_analysis
+    from addon.blender.ui.operators import start_analysis
 
     build(empty_scene, "PERSP")
     steps = start_analysis(bpy.context)
@@ -217,7 +217,7 @@ def test_baked_tubes_have_the_radius_asked_for(empty_scene):
     from addon.analytic.rays import make_rays
     from addon.analytic.tracer import trace
     from addon.blender.bake import bake
-    from addon.overlays import build_overlay
+    from addon.outputs.overlays import build_overlay
 
     result = trace(make_rays([(0, 0, -5)], (0, 0, 1)), [Sphere("s", (0, 0, 2.5), 1.5)])
     overlay = build_overlay(result)
@@ -309,7 +309,7 @@ def test_a_big_bake_keeps_every_flagged_normal_and_a_sample_of_the_rest(empty_sc
     from addon.analytic.rays import make_rays
     from addon.blender.analyse import analyse_scene
     from addon.blender.bake import bake
-    from addon.overlays import CATEGORIES, CATEGORY_NAMES, build_overlay
+    from addon.outputs.overlays import CATEGORIES, CATEGORY_NAMES, build_overlay
 
     bpy.ops.mesh.primitive_uv_sphere_add(radius=2, location=(-2.5, 0, 0))
     bpy.ops.mesh.primitive_uv_sphere_add(radius=2, location=(2.5, 0, 0))
@@ -367,7 +367,7 @@ class Layout:
 def test_the_panels_show_toggles_legend_and_the_mesh_trade(empty_scene):
     from types import SimpleNamespace
 
-    from addon.blender.panel import OBJECT_PT_analytic_raycast, VIEW3D_PT_analytic_raycast
+    from addon.blender.ui.panel import OBJECT_PT_analytic_raycast, VIEW3D_PT_analytic_raycast
 
     build(empty_scene, "PERSP")
     settings = empty_scene.analytic_raycast
@@ -393,7 +393,8 @@ def test_the_panels_show_toggles_legend_and_the_mesh_trade(empty_scene):
 
 
 def test_bake_colours_the_heat_in_steps_of_the_legend(empty_scene):
-    from addon.overlays import HEAT, HEAT_STEPS
+    from addon.outputs.legend import HEAT_STEPS
+    from addon.outputs.overlays import HEAT
 
     build(empty_scene, "ORTHO")
     assert bpy.ops.analytic_raycast.bake() == {"FINISHED"}

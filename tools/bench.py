@@ -40,9 +40,9 @@ from addon.analytic.rays import grid_rays, make_rays  # noqa: E402
 from addon.analytic.tracer import trace  # noqa: E402
 from addon.blender.analyse import analyse_scene  # noqa: E402
 from addon.blender.build import add_object  # noqa: E402
+from addon.blender.convert import mesh_arrays  # noqa: E402
 from addon.blender.files import quiet  # noqa: E402
-from addon.blender.recognise import mesh_arrays  # noqa: E402
-from addon.compare import SILHOUETTE  # noqa: E402
+from addon.judge.compare import SILHOUETTE  # noqa: E402
 
 BENCH_PY = ROOT / ".venv-bench" / "bin" / "python"
 REPEATS = 7  # warm runs of the frame pass; the machine's timing moves by 5-20 %
@@ -279,7 +279,7 @@ def culling_modes(width: int, height: int, count: int) -> list:
 
     first, best, _, _ = best_of(no_culling, 1)
     rows.append({"mode": "none", "pairs_tested": len(flat) * len(shapes), "seconds": best})
-    for bounds in ("seed", "tight"):
+    for bounds in ("exercise", "tight"):
         first, best, r, _ = best_of(lambda b=bounds: trace(flat, shapes, b, complete=False), 1)
         rows.append(
             {"mode": bounds, "pairs_tested": int(r.candidates_per_ray.sum()), "seconds": best}
@@ -424,7 +424,7 @@ def main() -> None:
     parser.add_argument("--out", default=str(ROOT / "docs"))
     parser.add_argument("--quick", action="store_true", help="small sizes, for a smoke test")
     args = parser.parse_args()
-    from addon.memory import own_process
+    from addon.analytic.memory import own_process
 
     own_process()  # the kernels' memory as the command line has it (no huge-page faults)
     out = Path(args.out)

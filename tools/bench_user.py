@@ -119,7 +119,7 @@ print(time.perf_counter() - t0)
 COLD_SCRIPT = """
 import json, sys, time
 sys.path.insert(0, {root!r}); sys.path.insert(0, {tools!r})
-from addon.memory import own_process
+from addon.analytic.memory import own_process
 own_process()  # as the command line does
 from bench_scenes import ALL_KINDS, camera, primitives
 from addon.analytic.rays import grid_rays

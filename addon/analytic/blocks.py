@@ -15,7 +15,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from .kinds import Bounds, Shape, rect
+from .kinds import Bounds, Kind, rect
 from .rays import CHUNK, Grid, Rays
 
 MARGIN = 1  # pixels
@@ -31,7 +31,7 @@ def blocks_around(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> np.ndar
     return np.stack([r0, np.maximum(r1, r0), c0, np.maximum(c1, c0)], axis=1).astype(int)
 
 
-def perspective_blocks(rays: Rays, shapes: list[Shape]) -> tuple[np.ndarray, np.ndarray]:
+def perspective_blocks(rays: Rays, shapes: list[Kind]) -> tuple[np.ndarray, np.ndarray]:
     """(m, 4) blocks of a perspective frame for every object at once: where its bounding
     sphere projects (the seed's test may pass there), and within that where a box around
     it projects (a ray may hit it there).
@@ -81,7 +81,7 @@ def perspective_blocks(rays: Rays, shapes: list[Shape]) -> tuple[np.ndarray, np.
     return outer, inner
 
 
-def block(rays: Rays, shape: Shape, bounds: Bounds) -> tuple[int, int, int, int]:
+def block(rays: Rays, shape: Kind, bounds: Bounds) -> tuple[int, int, int, int]:
     """The pixel block [r0, r1) x [c0, c1) of a camera grid that may reach ``shape``."""
     grid = rays.grid
     full = (0, grid.rows, 0, grid.cols)
@@ -101,7 +101,7 @@ def block(rays: Rays, shape: Shape, bounds: Bounds) -> tuple[int, int, int, int]
     return tuple(int(x) for x in perspective_blocks(rays, [shape])[0][0])
 
 
-def block_pieces(rays: Rays, shape: Shape, bounds: Bounds) -> Iterator[np.ndarray]:
+def block_pieces(rays: Rays, shape: Kind, bounds: Bounds) -> Iterator[np.ndarray]:
     """Ray indices of the pixels in the shape's block, a few rows (about CHUNK rays) at a time."""
     r0, r1, c0, c1 = block(rays, shape, bounds)
     if r1 <= r0 or c1 <= c0:

@@ -27,9 +27,9 @@ from collections.abc import Iterator
 import numpy as np
 
 from .blocks import block_pieces
-from .kinds import Bounds, Shape, rect
-from .numerics import dot
+from .kinds import Bounds, Kind, rect
 from .rays import Rays, chunks
+from .vec import dot
 
 CANDIDATE, RECT, DISC, BOUNDING_SPHERE, BEHIND, ELLIPSE = 0, 1, 2, 3, 4, 5
 REASONS = {
@@ -79,7 +79,7 @@ def outside_ellipse(px: np.ndarray, py: np.ndarray, ellipse) -> np.ndarray:
 
 
 def cull_codes(
-    rays: Rays, shape: Shape, bounds: Bounds = "tight", idx: np.ndarray | None = None
+    rays: Rays, shape: Kind, bounds: Bounds = "tight", idx: np.ndarray | None = None
 ) -> np.ndarray:
     """Why each ray (of ``idx``, or all) cannot hit ``shape`` (a REASONS code); 0 = candidate."""
     o = rays.o if idx is None else rays.o_at(idx)
@@ -87,7 +87,7 @@ def cull_codes(
     return codes_at(rays, shape, bounds, o, d, (len(rays) if idx is None else len(idx),))
 
 
-def codes_at(rays: Rays, shape: Shape, bounds: Bounds, o, d, size: tuple) -> np.ndarray:
+def codes_at(rays: Rays, shape: Kind, bounds: Bounds, o, d, size: tuple) -> np.ndarray:
     """cull_codes() for rays given as component-major arrays (3, *size), or shared (3, 1...)
     (a camera frame's block of pixels is (3, rows, cols))."""
     col = (3,) + (1,) * len(size)  # a vector broadcast over the rays
@@ -131,7 +131,7 @@ def sphere_test(m: np.ndarray, d: np.ndarray, r2, size: tuple) -> np.ndarray:
 
 
 def pieces(
-    rays: Rays, shapes: list[Shape], bounds: Bounds = "tight"
+    rays: Rays, shapes: list[Kind], bounds: Bounds = "tight"
 ) -> Iterator[tuple[int, np.ndarray]]:
     """(object, ray indices) to test, at most about CHUNK rays at a time: on a camera grid
     the pixels of the object's block, else every ray."""
@@ -142,13 +142,13 @@ def pieces(
             yield from ((j, np.arange(s.start, s.stop)) for s in chunks(len(rays)))
 
 
-def survivors(rays: Rays, shape: Shape, bounds: Bounds, idx: np.ndarray) -> np.ndarray:
+def survivors(rays: Rays, shape: Kind, bounds: Bounds, idx: np.ndarray) -> np.ndarray:
     """The rays of ``idx`` that the seed's tests do not rule out for ``shape``."""
     return idx[cull_codes(rays, shape, bounds, idx) == CANDIDATE]
 
 
 def candidate_rays(
-    rays: Rays, shapes: list[Shape], bounds: Bounds = "tight"
+    rays: Rays, shapes: list[Kind], bounds: Bounds = "tight"
 ) -> Iterator[tuple[int, np.ndarray]]:
     """For each object in turn, the indices of the rays that survive culling, in pieces
     (an object may yield several, in increasing ray order)."""
@@ -158,7 +158,7 @@ def candidate_rays(
             yield j, keep
 
 
-def code_matrix(rays: Rays, shapes: list[Shape], bounds: Bounds = "tight") -> np.ndarray:
+def code_matrix(rays: Rays, shapes: list[Kind], bounds: Bounds = "tight") -> np.ndarray:
     """(n_rays, n_objects) cull codes of every pair (for reports on few rays)."""
     codes = np.zeros((len(rays), len(shapes)), np.int8)
     if not rays.parallel:  # one test, the bounding sphere's: all objects at once

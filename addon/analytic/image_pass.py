@@ -21,7 +21,7 @@ import numpy as np
 
 from . import cull, pixels, workers
 from .blocks import block, perspective_blocks
-from .kinds import Bounds, Shape, rect
+from .kinds import Bounds, Kind, rect
 from .packed import Packed, intersect_one
 from .rays import Rays
 from .workers import each
@@ -82,7 +82,7 @@ class Plan:
 
 def plan(
     rays: Rays,
-    shapes: list[Shape],
+    shapes: list[Kind],
     j: int,
     bounds: Bounds,
     packed: Packed,
@@ -176,7 +176,7 @@ class DepthPass:
     def __init__(
         self,
         rays: Rays,
-        shapes: list[Shape],
+        shapes: list[Kind],
         bounds: Bounds,
         packed: Packed,
         cast: Rays,
@@ -343,7 +343,7 @@ class Collector:
 
 def trace_frame(
     rays: Rays,
-    shapes: list[Shape],
+    shapes: list[Kind],
     bounds: Bounds,
     packed: Packed,
     exact: Packed,
@@ -371,7 +371,7 @@ def trace_frame(
     return run.image(), collect.run(2 if two else 1), ended
 
 
-def nearest_depth(rays: Rays, shapes: list[Shape], bounds: Bounds) -> np.ndarray:
+def nearest_depth(rays: Rays, shapes: list[Kind], bounds: Bounds) -> np.ndarray:
     """(n,) each ray's nearest distance to ``shapes`` (inf: none), by the depth pass alone:
     no points or normals (the comparison's shells, say)."""
     packed = Packed(shapes)

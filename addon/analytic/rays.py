@@ -20,6 +20,7 @@ from functools import cached_property
 import numpy as np
 
 from . import workers
+from .vec import unit_rows
 from .workers import each, row_ranges
 
 X, Y, Z = np.eye(3)
@@ -33,16 +34,6 @@ def chunks(n: int, size: int = CHUNK):
     """Slices covering range(n) in pieces of ``size``."""
     for start in range(0, n, size):
         yield slice(start, min(start + size, n))
-
-
-def unit_rows(v: np.ndarray) -> np.ndarray:
-    """Normalise each row without overflow or underflow (components 1e-300 or 1e300)."""
-    v = np.asarray(v, dtype=np.float64)
-    m = np.max(np.abs(v), axis=-1, keepdims=True)
-    s = v / m
-    # Term by term, not einsum or a BLAS dot: the same bits for a vector and for rows.
-    length = np.sqrt(s[..., 0] * s[..., 0] + s[..., 1] * s[..., 1] + s[..., 2] * s[..., 2])
-    return s / length[..., None]
 
 
 def image_basis(w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import cull, image_pass
-from .kinds import Bounds, Shape
+from .kinds import Bounds, Kind
 from .packed import Packed, intersect, intersect_one, surface
 from .rays import CHUNK, Rays, chunks
 from .workers import in_order
@@ -34,7 +34,7 @@ class Trace:
     """
 
     rays: Rays
-    shapes: list[Shape]
+    shapes: list[Kind]
     bounds: str
     hit_ray: np.ndarray
     hit_obj: np.ndarray
@@ -153,7 +153,7 @@ PRECISIONS = {"double": np.float64, "single": np.float32}
 
 def trace(
     rays: Rays,
-    shapes: list[Shape],
+    shapes: list[Kind],
     bounds: Bounds = "tight",
     complete: bool | None = None,
     precision: str = "double",
@@ -168,8 +168,8 @@ def trace(
     ``codes``: the pairs' cull codes (``cull.code_matrix``) when the caller has them
     (every hit is then kept, and the codes).
     """
-    if bounds not in ("seed", "tight"):
-        raise ValueError(f"bounds must be 'seed' or 'tight', not {bounds!r}")
+    if bounds not in ("exercise", "tight"):
+        raise ValueError(f"bounds must be 'exercise' or 'tight', not {bounds!r}")
     if precision not in PRECISIONS:
         raise ValueError(f"precision must be 'double' or 'single', not {precision!r}")
     small = keeps_codes(rays, len(shapes))
@@ -197,7 +197,7 @@ def trace(
 
 def _complete(
     rays: Rays,
-    shapes: list[Shape],
+    shapes: list[Kind],
     bounds: Bounds,
     keep_codes: bool,
     dtype,
@@ -276,7 +276,7 @@ def _on_frame(rays, shapes, bounds, keep_codes, packed, exact, cast, t0) -> Trac
     return result
 
 
-def _nearest(rays: Rays, shapes: list[Shape], bounds: Bounds, keep_codes: bool, dtype) -> Trace:
+def _nearest(rays: Rays, shapes: list[Kind], bounds: Bounds, keep_codes: bool, dtype) -> Trace:
     clock = time.perf_counter
     t0 = clock()
     n, m = len(rays), len(shapes)

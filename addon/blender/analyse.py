@@ -11,13 +11,13 @@ import bpy
 import numpy as np
 
 from ..analytic.kinds import Bounds
+from ..analytic.model import SceneObject, supported
 from ..analytic.rays import Rays
-from ..analytic.recognise import NAMES
+from ..analytic.recognise.meshes import NAMES, Share
 from ..analytic.tracer import Trace, trace
-from ..compare import Comparison, Tolerance, compare, loose_objects, shell_depth, tolerance
-from ..model import SceneObject, supported
-from .raycast import iter_scene_ray_cast
-from .raycast_nodes import nodes_ray_cast
+from ..judge.compare import Comparison, Tolerance, compare, loose_objects, shell_depth, tolerance
+from .engines.bvh import nodes_ray_cast
+from .engines.ray_cast import iter_scene_ray_cast
 from .recognise import recognise_scene
 from .render_settings import render_differences
 
@@ -45,6 +45,7 @@ def analysis_steps(
     compare_with: str = "bvh",
     tolerances: dict | None = None,
     precision: str = "double",
+    share: Share | None = None,
 ) -> Generator[float, None, Analysis]:
     """The analysis in steps: yields the fraction done, returns the Analysis.
 
@@ -54,7 +55,7 @@ def analysis_steps(
     clock = time.perf_counter
     t0 = clock()
     view_layer.update()  # evaluate edits made since the last update
-    objects = recognise_scene(scene, view_layer.depsgraph, view_layer)
+    objects = recognise_scene(scene, view_layer.depsgraph, view_layer, share)
     notes = [] if supported(objects) else [nothing_to_check(scene, objects)]
     if notes:  # nothing to compare: no ray casting either
         compare_with = "none"
@@ -170,9 +171,13 @@ def analyse_scene(
     progress: Callable[[float], None] | None = None,
     tolerances: dict | None = None,
     precision: str = "double",
+    share: Share | None = None,
 ) -> Analysis:
     """Recognise, trace and (unless ``compare_with`` is "none") compare with Blender's ray
-    casting by that engine, on the same rays."""
+    casting by that engine, on the same rays; ``share`` shares recognition out (the
+    command line's processes)."""
     view_layer = view_layer or bpy.context.view_layer
-    steps = analysis_steps(scene, view_layer, rays, bounds, compare_with, tolerances, precision)
+    steps = analysis_steps(
+        scene, view_layer, rays, bounds, compare_with, tolerances, precision, share
+    )
     return run_steps(steps, progress)

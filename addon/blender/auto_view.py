@@ -13,10 +13,11 @@ import bpy
 import numpy as np
 from mathutils import Quaternion
 
+from ..analytic.inputs import InputError
 from ..analytic.rays import Grid, Rays, grid_rays
-from ..inputs import InputError
 from .camera import BYTES_PER_RAY, check_memory
-from .recognise import NOT_GEOMETRY, matrix_array
+from .convert import matrix_array
+from .recognise import NOT_GEOMETRY
 from .tags import ours
 
 AUTO = "auto"

@@ -17,7 +17,7 @@ from dataclasses import replace
 import bpy
 import numpy as np
 
-from ..overlays import CATEGORY_NAMES, DEFAULT_CATEGORIES, Overlay, marker_mesh
+from ..outputs.overlays import CATEGORY_NAMES, DEFAULT_CATEGORIES, Overlay, marker_mesh
 from .tags import OVERLAY_COLLECTION, TAG, overlay_collection, overlay_objects
 from .tags import ours as _ours
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
+from ..analytic.inputs import InputError, available_memory
 from ..analytic.rays import Grid, Rays, grid_rays, make_rays, stride_that_fits, window_pixels
-from ..inputs import InputError, available_memory
-from .recognise import matrix_array
+from .convert import matrix_array
 
 # The object property (an add-on PropertyGroup, stored with the file) marking ray sources.
 SOURCE_GROUP, SOURCE_FLAG = "analytic_raycast", "ray_source"

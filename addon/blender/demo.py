@@ -10,10 +10,12 @@ from mathutils import Vector
 
 from ..analytic import cull
 from ..analytic.kinds import BOUNDS_MODES, rect
-from ..compare import NO_HIT, STATUS
-from ..overlays import build_overlay
-from ..report import build_report, write_json
-from ..seed import seed_rays, seed_shapes
+from ..analytic.seed import seed_rays, seed_shapes
+from ..judge.answer import NO_HIT
+from ..judge.compare import STATUS
+from ..judge.verdict import judge
+from ..outputs.overlays import build_overlay
+from ..outputs.report import build_report, write_json
 from .analyse import Analysis, analyse_scene
 from .bake import bake
 from .build import add_object
@@ -155,9 +157,7 @@ def run_demo(out: str | Path = "out", segments: int = SEGMENTS) -> tuple[Analysi
     build_seed_scene(segments)
     analysis = analyse_scene(bpy.context.scene, seed_rays(), "tight")
     report = build_report(
-        analysis.objects,
-        analysis.trace,
-        analysis.comparison,
+        judge(analysis.objects, analysis.trace, analysis.comparison),
         analysis.blender,
         analysis.timings,
         source={"scene": "seed exercise (built by demo)", "rays": "seed rays along +z"},

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import bpy
 
-from ..atomic import stream_kind, umask
-from ..inputs import InputError
+from ..analytic.inputs import InputError
+from ..outputs.atomic import stream_kind, umask
 
 # A .blend starts with "BLENDER", or is gzip- or zstd-compressed.
 MAGIC = (b"BLENDER", b"\x1f\x8b", b"\x28\xb5\x2f\xfd")

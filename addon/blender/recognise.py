@@ -3,50 +3,18 @@
 from __future__ import annotations
 
 import bpy
-import numpy as np
 
-from ..analytic.mesh import Found
-from ..analytic.recognise import recognise_alike, recognise_mesh
-from ..model import SceneObject
+from ..analytic.model import SceneObject
+from ..analytic.recognise.mesh import Recognition
+from ..analytic.recognise.meshes import Share, recognise_alike, recognise_mesh
+from .convert import evaluated_arrays, matrix_array, shares_its_mesh
 from .tags import ours
 
 # Object types that carry no surface Blender's ray_cast could hit: not listed at all.
 NOT_GEOMETRY = {"CAMERA", "LIGHT", "LIGHT_PROBE", "SPEAKER"}
 
 
-def mesh_arrays(mesh: bpy.types.Mesh) -> tuple[np.ndarray, np.ndarray]:
-    """Vertex coordinates (V, 3) and the triangles Blender ray casts against (T, 3)."""
-    verts = np.empty(len(mesh.vertices) * 3, dtype=np.float32)
-    mesh.vertices.foreach_get("co", verts)
-    mesh.calc_loop_triangles()
-    tris = np.empty(len(mesh.loop_triangles) * 3, dtype=np.int32)
-    mesh.loop_triangles.foreach_get("vertices", tris)
-    return verts.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3)
-
-
-def matrix_array(matrix) -> np.ndarray:
-    return np.array(matrix, dtype=np.float64)
-
-
-def evaluated_arrays(obj: bpy.types.Object, depsgraph) -> tuple[np.ndarray, np.ndarray]:
-    """mesh_arrays of the object's evaluated mesh (its own mesh when nothing changes it)."""
-    evaluated = obj.evaluated_get(depsgraph)
-    if shares_its_mesh(obj):
-        return mesh_arrays(evaluated.data)
-    mesh = evaluated.to_mesh()
-    try:
-        return mesh_arrays(mesh)
-    finally:
-        evaluated.to_mesh_clear()
-
-
-def shares_its_mesh(obj: bpy.types.Object) -> bool:
-    """Whether the object's evaluated mesh is its mesh datablock as it is, the same for
-    every object using it (linked duplicates): no modifiers, no shape keys."""
-    return not obj.modifiers and obj.data.shape_keys is None
-
-
-def scene_object(obj: bpy.types.Object, found: Found) -> SceneObject:
+def scene_object(obj: bpy.types.Object, found: Recognition) -> SceneObject:
     """The analysis's view of an object from what its mesh was recognised as."""
     reason = found.reason
     modifiers = [m.name for m in obj.modifiers if m.show_viewport]
@@ -86,7 +54,9 @@ def not_seen(obj: bpy.types.Object, view_layer, in_layer: set[str] | None = None
     return None
 
 
-def recognise_scene(scene: bpy.types.Scene, depsgraph, view_layer=None) -> list[SceneObject]:
+def recognise_scene(
+    scene: bpy.types.Scene, depsgraph, view_layer=None, share: Share | None = None
+) -> list[SceneObject]:
     """Every object of the scene but cameras, lights and our overlays, in name order:
     recognised, or with the reason it is not analysed.
 
@@ -126,7 +96,7 @@ def recognise_scene(scene: bpy.types.Scene, depsgraph, view_layer=None) -> list[
         verts, tris = evaluated_arrays(shared[0][1], depsgraph)
         matrices = [matrix_array(obj.evaluated_get(depsgraph).matrix_world) for _, obj in shared]
         meshes.append((verts, tris, matrices))
-    for shared, found in zip(groups, recognise_alike(meshes, {}), strict=True):
+    for shared, found in zip(groups, recognise_alike(meshes, {}, share), strict=True):
         for (at, obj), each in zip(shared, found, strict=True):
             out[at] = scene_object(obj, each)
     return out

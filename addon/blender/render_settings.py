@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import bpy
 
-from .raycast_nodes import SURFACES
+from .engines.bvh import SURFACES
 from .recognise import layer_names
 from .tags import ours
 

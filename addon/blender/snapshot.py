@@ -12,14 +12,14 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..legend import draw_legend
-from ..overlays import DEFAULT_CATEGORIES, Overlay, screen_scale
-from ..png import write_png
+from ..outputs.legend import draw_legend
+from ..outputs.overlays import DEFAULT_CATEGORIES, Overlay, screen_scale
+from ..outputs.png import write_png
 from .auto_view import frame_points, visible_corners
 from .camera import render_size
-from .draw import draw_offscreen, make_batches
+from .convert import matrix_array
 from .files import quiet
-from .recognise import matrix_array
+from .ui.draw import draw_offscreen, make_batches
 
 # What a snapshot render changes for a moment, and restores.
 RENDER_SETTINGS = (

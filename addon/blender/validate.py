@@ -8,13 +8,15 @@ from pathlib import Path
 
 import bpy
 
+from ..analytic.inputs import InputError, read_rays
 from ..analytic.rays import Rays
-from ..atomic import stream_kind
-from ..images import clear_maps, write_maps
-from ..inputs import InputError, read_rays
-from ..overlays import Overlay, build_overlay, snapshot_every
-from ..report import build_report, write_json
-from ..tasks import Task, bytes_per_ray
+from ..analytic.recognise.meshes import Share
+from ..judge.verdict import judge
+from ..outputs.atomic import stream_kind
+from ..outputs.images import clear_maps, write_maps
+from ..outputs.overlays import Overlay, build_overlay, snapshot_every
+from ..outputs.report import build_report, write_json
+from ..outputs.request import Task, bytes_per_ray
 from .analyse import analyse_scene
 from .auto_view import AUTO, auto_rays
 from .bake import bake
@@ -52,8 +54,9 @@ def find_scene(name: str | None) -> bpy.types.Scene:
     return bpy.context.scene
 
 
-def validate_file(task: Task) -> dict:
-    """The file's report (also written to ``task.report``); InputError for a bad file."""
+def validate_file(task: Task, share: Share | None = None) -> dict:
+    """The file's report (also written to ``task.report``); InputError for a bad file.
+    ``share`` shares recognition out (the command line's processes, ``farm.pool``)."""
     opts = task.options
     path = open_blend(task.file)
     notes, view = [], None
@@ -78,7 +81,13 @@ def validate_file(task: Task) -> dict:
         raise InputError(f"{path}: {err}") from None
     tolerances = {"surface": opts.tolerance_surface, "normal_deg": opts.tolerance_normal_deg}
     analysis = analyse_scene(
-        scene, rays, opts.bounds, opts.compare, tolerances=tolerances, precision=opts.precision
+        scene,
+        rays,
+        opts.bounds,
+        opts.compare,
+        tolerances=tolerances,
+        precision=opts.precision,
+        share=share,
     )
     source = {
         "file": str(path),
@@ -89,15 +98,13 @@ def validate_file(task: Task) -> dict:
     if not opts.rays:
         source["camera"] = view or camera_source(scene, camera, rays)
     targets = {"gap": opts.target_gap, "normal_deg": opts.target_normal_deg}
+    verdict = judge(analysis.objects, analysis.trace, analysis.comparison, targets)
     report = build_report(
-        analysis.objects,
-        analysis.trace,
-        analysis.comparison,
+        verdict,
         analysis.blender,
         analysis.timings,
         source=source,
         warnings=notes + analysis.warnings,
-        targets=targets,
         compare=analysis.compare,
         cull_list=opts.cull_list,
     )

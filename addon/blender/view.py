@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
+from ..analytic.inputs import InputError
 from ..analytic.rays import Rays
 from ..analytic.view_grid import view_rays
-from ..inputs import InputError
-from .recognise import matrix_array
+from .convert import matrix_array
 
 
 def viewport(context):

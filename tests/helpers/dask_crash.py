@@ -8,7 +8,7 @@ import os
 import signal
 from pathlib import Path
 
-import addon.dask_run as dask_run
+import addon.farm.on_dask as dask_run
 
 
 def crashing(validate):

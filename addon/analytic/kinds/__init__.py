@@ -16,7 +16,6 @@ from .ellipsoid import Ellipsoid
 from .plane import Plane
 from .sphere import Sphere
 
-Shape = Kind
 KINDS: dict[str, type[Kind]] = {
     cls.key: cls for cls in (Sphere, Ellipsoid, Cylinder, EllipticCylinder, Cone, Box, Plane, Disc)
 }
@@ -86,7 +85,6 @@ __all__ = [
     "Kind",
     "MeshArrays",
     "Plane",
-    "Shape",
     "Sphere",
     "kind_class",
     "rect",

@@ -18,9 +18,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..mesh import COARSEST, Deviation, Found, Mesh, NotPrimitive, angle_deg, rcross, rdot, rnorm
-from ..numerics import apply, to_canonical, unit
-from ..rays import unit_rows
+from ..recognise.mesh import COARSEST, Deviation, Mesh, NotPrimitive, Recognition
+from ..vec import angle_deg, apply, cross_rows, dot_rows, norm_rows, to_canonical, unit, unit_rows
 from .base import Kind, MeshArrays, parallelepiped, transform, vec
 
 
@@ -98,7 +97,7 @@ class AffineKind(Kind):
         return self.origin + self.CANONICAL_CORNERS @ self.axes.T
 
     def extent(self, axis, bounds="tight") -> tuple[float, float]:
-        if bounds == "seed":  # the seed has no formula: min/max over a box around it
+        if bounds == "exercise":  # the exercise has no formula: min/max over a box around it
             return super().extent(axis, bounds)
         return self.tight_extent(axis)
 
@@ -163,7 +162,7 @@ class AffineKind(Kind):
     def surface_parts(self, points):
         dist, normals = self.canonical_parts(self.canonical(points))
         world = normals @ self.inv  # the inverse transpose: (n, k, 3) rows
-        g = rnorm(world)  # np.linalg.norm's bits, a third of its time
+        g = norm_rows(world)  # np.linalg.norm's bits, a third of its time
         with np.errstate(divide="ignore", invalid="ignore"):
             return dist / g, unit_rows(world.reshape(-1, 3)).reshape(world.shape)
 
@@ -289,7 +288,7 @@ def normal_spread(mesh: Mesh, shape: AffineKind, tri: np.ndarray, part: np.ndarr
     face_n = mesh.normal[:, None, :]
     # The angle to the face's normal or its opposite, whichever is nearer (atan2: exact
     # near 0, and 90 where they are perpendicular).
-    worst = np.arctan2(rnorm(rcross(face_n, ideal)), np.abs(rdot(face_n, ideal))).max()
+    worst = np.arctan2(norm_rows(cross_rows(face_n, ideal)), np.abs(dot_rows(face_n, ideal))).max()
     return float(np.degrees(worst))
 
 
@@ -330,10 +329,10 @@ class OwnFits:
     in its canonical frame (the same for every affine image) the duplicates need not
     check again, and their deviations are its own mapped (``MappedDeviation``)."""
 
-    def __init__(self, mesh: Mesh, own: Found):
+    def __init__(self, mesh: Mesh, own: Recognition):
         self.mesh = mesh
         self.own = own  # its verdict in its own space
-        self._found: dict = {type(own.shape): own}  # kind -> Found (or None): those known
+        self._found: dict = {type(own.shape): own}  # kind -> Recognition (or None): those known
         self._loose: dict = {}
         self._singular: dict = {}
         self._ambiguity: dict = {}
@@ -344,7 +343,7 @@ class OwnFits:
         """Its own verdict's axes as the affine kind of its family (``Kind.as_affine``)."""
         return self.own.shape.as_affine().axes
 
-    def found(self, kind: type) -> Found | None:
+    def found(self, kind: type) -> Recognition | None:
         """The mesh fitted as ``kind`` in its own space, or None if it is none."""
         if kind not in self._found:
             got = None
@@ -430,10 +429,10 @@ class MappedDeviation:
         if symmetry is None:
             return np.inf, np.inf
         r, r0 = symmetry
-        apart = float(rnorm(kind.CANONICAL_CORNERS @ (n - r).T + (n0 - r0)).max())
+        apart = float(norm_rows(kind.CANONICAL_CORNERS @ (n - r).T + (n0 - r0)).max())
         return apart, float(np.abs(n - r).max())
 
-    def fitted(self, mesh: Mesh, shape: AffineKind) -> tuple[Found | None, float, float]:
+    def fitted(self, mesh: Mesh, shape: AffineKind) -> tuple[Recognition | None, float, float]:
         """The own fit of the world fit's kind, and apart_and_skew of the two (the own fit
         None, if its mesh is none of that kind; worked once a world fit)."""
         seen = self._fitted.get(id(shape))
@@ -447,7 +446,7 @@ class MappedDeviation:
             seen = self._fitted[id(shape)] = (shape, found, *far)
         return seen[1:]
 
-    def same_fit(self, mesh: Mesh, shape: AffineKind) -> Found | None:
+    def same_fit(self, mesh: Mesh, shape: AffineKind) -> Recognition | None:
         """The own fit of the world fit's kind when the two are the same fit mapped
         (``apart``, to 1e-5): its checks in the canonical frame hold for the world fit."""
         found, apart, _ = self.fitted(mesh, shape)

@@ -28,8 +28,8 @@ import numpy as np
 
 from .resolution import NoResolution, Resolution, coarsest
 
-Bounds = Literal["seed", "tight"]
-BOUNDS_MODES: tuple[str, ...] = ("seed", "tight")
+Bounds = Literal["exercise", "tight"]
+BOUNDS_MODES: tuple[str, ...] = ("exercise", "tight")
 
 # The range the arithmetic supports: intersections square coordinates and lengths (a
 # sphere's r^2, a ray's |o - c|^2), which must neither overflow nor underflow a double.
@@ -212,6 +212,9 @@ class Kind:
 
     key: ClassVar[str]  # its row in kinds.KINDS
     kind: ClassVar[str]  # its name in reports and JSON ("cylinder" for elliptic ones too)
+    # The forms of its JSON object (primitive files, the report's params): per form, each
+    # field with what it holds. docs/REPORT.md is generated from these.
+    JSON: ClassVar[tuple[dict[str, str], ...]] = ()
     two_sided: ClassVar[bool] = False  # flat: normals face the ray, compared up to sign
     own_frame: ClassVar[bool] = False  # its fit chooses a corner in the mesh's own frame
     name: str
@@ -245,8 +248,9 @@ class Kind:
         raise NotImplementedError
 
     def extent(self, axis: np.ndarray, bounds: Bounds = "tight") -> tuple[float, float]:
-        """[lo, hi] of the solid along a unit axis: exact ("tight"), or the seed's formula;
-        for kinds the seed has none, min/max over the corners of a box around the solid."""
+        """[lo, hi] of the solid along a unit axis: exact ("tight"), or the exercise's
+        formula ("exercise"); for kinds the exercise has none, min/max over the corners of a
+        box around the solid."""
         p = self.corners() @ axis
         return float(p.min()), float(p.max())
 
@@ -322,7 +326,7 @@ class Kind:
 
     @classmethod
     def fit(cls, mesh, local: np.ndarray):
-        """The primitive of this kind a world-space mesh is (a ``Found``), or raise
+        """The primitive of this kind a world-space mesh is (a ``Recognition``), or raise
         ``NotPrimitive`` with the reason. ``local`` maps world points to the mesh's own
         coordinates, where a canonical corner or end is chosen."""
         raise NotImplementedError

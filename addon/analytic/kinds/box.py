@@ -18,20 +18,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..mesh import (
+from ..pixels import Axes, Pinhole, summed
+from ..recognise.mesh import (
     ON_SURFACE,
     PARALLEL,
     Deviation,
-    Found,
     Mesh,
     NotPrimitive,
+    Recognition,
     affine,
-    angle_deg,
-    rcross,
-    rnorm,
 )
-from ..numerics import dot, length, unit
-from ..pixels import Axes, Pinhole, summed
+from ..vec import angle_deg, cross_rows, dot, length, norm_rows, unit
 from .base import (
     LENGTHS,
     UNIT_CORNERS,
@@ -56,6 +53,13 @@ class Box(Kind):
     edges: np.ndarray  # rows e1, e2, e3
     key = "box"
     kind = "box"
+    JSON = (
+        {
+            "apex": "[x, y, z]: a corner",
+            "edges": "[e1, e2, e3]: the three edges from it (a parallelepiped: any three "
+            "that span a volume)",
+        },
+    )
     NO_RESOLUTION = "a box's faces are flat: its mesh is its exact surface at any resolution"
     own_frame = True
     _cache: dict = field(init=False, repr=False, compare=False)
@@ -110,7 +114,7 @@ class Box(Kind):
         return self.vertices()
 
     def extent(self, axis, bounds="tight") -> tuple[float, float]:
-        if bounds == "seed":
+        if bounds == "exercise":
             # The seed's definition: min/max over the vertices.
             p = self.vertices() @ axis
             return float(p.min()), float(p.max())
@@ -212,7 +216,7 @@ class Box(Kind):
 
     # -- meshes
     @classmethod
-    def fit(cls, mesh: Mesh, local) -> Found:
+    def fit(cls, mesh: Mesh, local) -> Recognition:
         return box_from(mesh, local)
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
@@ -338,7 +342,7 @@ def persp_box(pin: Pinhole, box: Box):
 # -- meshes -------------------------------------------------------------------------
 
 
-def box_from(mesh: Mesh, local: np.ndarray) -> Found:
+def box_from(mesh: Mesh, local: np.ndarray) -> Recognition:
     """A parallelepiped whose six faces the triangles tile. ``local`` maps world points to
     the mesh's own coordinates, where the apex and the order of the edges are chosen (so a
     cube's apex is its own (-1, -1, -1) corner, as it was built)."""
@@ -369,12 +373,12 @@ def box_from(mesh: Mesh, local: np.ndarray) -> Found:
     inv = np.linalg.inv(n)
     corners = (np.where(UNIT_CORNERS.astype(bool), hi, lo)) @ inv.T  # (8, 3)
     edges_w = corners[[4, 2, 1]] - corners[0]
-    face = rnorm(rcross(edges_w[[1, 0, 0]], edges_w[[2, 2, 1]]))  # face a: the other two
+    face = norm_rows(cross_rows(edges_w[[1, 0, 0]], edges_w[[2, 2, 1]]))  # face a: the other two
     face = np.r_[face, face]
     area = mesh.area2 @ on / 2
     if np.any(np.abs(area - face) > ON_SURFACE * face):
         raise NotPrimitive("its faces do not cover a parallelepiped")
-    if rnorm(mesh.v[None] - corners[:, None]).min(axis=1).max() > tol:
+    if norm_rows(mesh.v[None] - corners[:, None]).min(axis=1).max() > tol:
         raise NotPrimitive("a parallelepiped's corner is not a vertex")
     # Apex and edges as the mesh was built: its own lowest corner, edges along its axes.
     own = affine(local, corners)
@@ -387,7 +391,7 @@ def box_from(mesh: Mesh, local: np.ndarray) -> Found:
     except ValueError as err:
         raise NotPrimitive(f"is a box under a degenerate transform ({err})") from None
     detail = {"mesh": "cube"} if len(mesh.v) == 8 else {"mesh": "box", "vertices": len(mesh.v)}
-    return Found(shape, deviation=box_deviation(mesh, n, lo, hi, tri_h, on), detail=detail)
+    return Recognition(shape, deviation=box_deviation(mesh, n, lo, hi, tri_h, on), detail=detail)
 
 
 def box_deviation(mesh: Mesh, n: np.ndarray, lo, hi, tri_h: np.ndarray, on) -> Deviation:

@@ -21,11 +21,12 @@ from functools import cached_property
 import numpy as np
 
 from .. import pixels
-from ..mesh import (
+from ..pixels import summed
+from ..recognise.mesh import (
     ON_SURFACE,
-    Found,
     Mesh,
     NotPrimitive,
+    Recognition,
     Unlikely,
     conic_fit,
     levels,
@@ -33,13 +34,9 @@ from ..mesh import (
     principal_axes,
     regular_polygon,
     ring_angles,
-    rmax,
-    rmin,
     same_angles_rows,
-    unit,
 )
-from ..numerics import first_positive
-from ..pixels import summed
+from ..vec import first_positive, max_rows, min_rows, unit_rows
 from .affine import (
     AffineKind,
     affine_deviation,
@@ -73,6 +70,22 @@ class Cone(AffineKind):
     capped: bool = True
     key = "cone"
     kind = "cone"
+    JSON = (
+        {
+            "c1": "[x, y, z]: the centre of the base",
+            "c2": "[x, y, z]: the centre of the top (the apex of a pointed cone)",
+            "radius1": "r1 > 0, the base's radius",
+            "radius2": "0 <= r2 < r1, the top's (0: pointed)",
+            "capped": "true (default) or false: open ends",
+        },
+        {
+            "c1": "[x, y, z]: the centre of the wider end",
+            "c2": "[x, y, z]: the centre of the narrower end (the apex)",
+            "section": "[a, b]: the semi-axis vectors of the wider end's ellipse",
+            "ratio": "radius2 / radius1 in [0, 1)",
+            "capped": "true (default) or false: open ends",
+        },
+    )
     CANONICAL_CORNERS = box_around(
         np.array([[0.0, 0, 0], [0, 0, 1]]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
     )
@@ -319,7 +332,7 @@ class Cone(AffineKind):
         return float(low[-1] ** 2 / low[0] * (1 + self.ratio) / 2)  # at mid height
 
     @classmethod
-    def fit(cls, mesh: Mesh, local) -> Found:
+    def fit(cls, mesh: Mesh, local) -> Recognition:
         return fit_cone(mesh)
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
@@ -346,9 +359,9 @@ class Cone(AffineKind):
         g, c = 1 - self.ratio, np.cos(np.pi / level)
         phi = 2 * np.pi * np.arange(level + 1) / level
         mid = phi[:-1] + np.pi / level
-        face_n = unit(np.c_[np.cos(mid), np.sin(mid), np.full(level, g * c)])
+        face_n = unit_rows(np.c_[np.cos(mid), np.sin(mid), np.full(level, g * c)])
         side = lambda a: np.c_[np.cos(a), np.sin(a), np.full(len(a), g)]  # noqa: E731
-        vertex_n = unit(np.stack([side(phi[:-1]), side(phi[1:]), side(mid)], axis=1))
+        vertex_n = unit_rows(np.stack([side(phi[:-1]), side(phi[1:]), side(mid)], axis=1))
         gap = np.full(level, (1 - c) / np.hypot(1.0, g))
         worst, spread = face_deviation(self.inv, gap, face_n, vertex_n)
         return Resolution(
@@ -424,7 +437,7 @@ def copied_end(mesh: Mesh) -> np.ndarray | None:
     if not isinstance(mesh.linked.own.shape, Cone):
         return None
     axes = mesh.mapped.matrix[:3, :3] @ mesh.linked.own.shape.axes
-    return _main_positive(unit(np.linalg.inv(axes)[2])[None])[0]
+    return _main_positive(unit_rows(np.linalg.inv(axes)[2])[None])[0]
 
 
 def _end_normals(mesh: Mesh) -> list[np.ndarray]:
@@ -473,7 +486,7 @@ def _most_common(n: np.ndarray, decimals: int) -> np.ndarray:
     return n[order[starts[np.argmax(counts)]]]
 
 
-def fit_cone(mesh: Mesh) -> Found:
+def fit_cone(mesh: Mesh) -> Recognition:
     """The cone the mesh is: rings in parallel end planes (the wider one the base), the
     side's faces between neighbouring rings, all on one affine image of a frustum."""
     top = mesh.topology
@@ -488,13 +501,13 @@ def fit_cone(mesh: Mesh) -> Found:
             pass  # its own end planes are not the mapped ones: its faces tell
     for n_end in _end_normals(mesh):
         try:
-            return _fit_along(mesh, unit(n_end))
+            return _fit_along(mesh, unit_rows(n_end))
         except NotPrimitive as err:
             last = err  # the reason is the last end plane's (Unlikely: a quick test's)
     raise last
 
 
-def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
+def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Recognition:
     tol = mesh.tol
     h = mesh.v @ n_end
     values, level = levels(h, tol)
@@ -558,7 +571,7 @@ def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Found:
             "pointed": ratio == 0,
             "vertices": len(mesh.v),
         }
-    return Found(shape, deviation=affine_deviation(mesh, shape), detail=detail)
+    return Recognition(shape, deviation=affine_deviation(mesh, shape), detail=detail)
 
 
 def vertices_of(mesh: Mesh, faces: np.ndarray) -> np.ndarray:
@@ -584,7 +597,7 @@ def _check_canonical(mesh: Mesh, s: np.ndarray, ratio: float, cap, level, side_v
     if not flat.all():
         raise NotPrimitive("has faces off its side and off its ends")
     tri = level[mesh.t[~cap]]
-    if (rmax(tri) - rmin(tri)).max(initial=0) > 1:
+    if (max_rows(tri) - min_rows(tri)).max(initial=0) > 1:
         raise NotPrimitive("has side faces across its rings")
     ring_v = side_v[~apex[side_v]]  # the rings, level by level (the apex is none)
     _, ring = np.unique(level[ring_v], return_inverse=True)

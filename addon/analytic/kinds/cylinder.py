@@ -23,15 +23,15 @@ from functools import cached_property
 import numpy as np
 
 from .. import pixels
-from ..mesh import (
+from ..pixels import Axes, Pinhole, summed
+from ..recognise.mesh import (
     COARSEST,
     ON_SURFACE,
     Deviation,
-    Found,
     Mesh,
     NotPrimitive,
+    Recognition,
     Unlikely,
-    angle_deg,
     circle_fit,
     conic_fit,
     level_counts,
@@ -39,17 +39,24 @@ from ..mesh import (
     levels,
     perpendicular,
     principal_axes,
-    rcross,
-    rdot,
     regular_polygon,
     ring_angles,
-    rnorm,
     same_angles_rows,
-    unit,
 )
-from ..numerics import cross, diff_of_squares, dot, first_positive, length, norm, roots
-from ..pixels import Axes, Pinhole, summed
-from ..rays import unit_rows
+from ..vec import (
+    angle_deg,
+    cross,
+    cross_rows,
+    diff_of_squares,
+    dot,
+    dot_rows,
+    first_positive,
+    length,
+    norm,
+    norm_rows,
+    roots,
+    unit_rows,
+)
 from .affine import (
     AffineKind,
     affine_deviation,
@@ -87,6 +94,21 @@ class Cylinder(Kind):
     capped: bool = True
     key = "cylinder"
     kind = "cylinder"
+    JSON = (
+        {
+            "c1": "[x, y, z]: the centre of one end",
+            "c2": "[x, y, z]: the centre of the other",
+            "radius": "r > 0",
+            "capped": "true (default) or false: an open tube",
+        },
+        {
+            "c1": "[x, y, z]: the centre of one end",
+            "c2": "[x, y, z]: the centre of the other (an oblique cylinder: not square to "
+            "the section)",
+            "section": "[a, b]: the semi-axis vectors of its ends' ellipse",
+            "capped": "true (default) or false: an open tube",
+        },
+    )
     _cache: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -160,7 +182,7 @@ class Cylinder(Kind):
 
     def extent(self, axis, bounds="tight") -> tuple[float, float]:
         a, b = float(self.c1 @ axis), float(self.c2 @ axis)
-        if bounds == "seed":
+        if bounds == "exercise":
             reach = self.radius
         else:
             # An end disc of unit normal k reaches r*sin(angle(k, axis)) = r*|k x axis|.
@@ -262,7 +284,7 @@ class Cylinder(Kind):
 
     # -- meshes
     @classmethod
-    def fit(cls, mesh: Mesh, local) -> Found:
+    def fit(cls, mesh: Mesh, local) -> Recognition:
         quick_topology(mesh)
         linked = linked_prism(mesh)
         if linked is not None and linked[1] > 1e-2:
@@ -476,7 +498,7 @@ class EllipticCylinder(AffineKind):
         return float(s[-1] ** 2 / s[0])  # an ellipse's tightest: b^2 / a
 
     @classmethod
-    def fit(cls, mesh: Mesh, local) -> Found:
+    def fit(cls, mesh: Mesh, local) -> Recognition:
         return fit_affine_cylinder(mesh)
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
@@ -499,7 +521,7 @@ class EllipticCylinder(AffineKind):
         stretched, its normal against the exact ones at its rims (``face_deviation``)."""
         phi = 2 * np.pi * np.arange(level + 1) / level
         rim = np.c_[np.cos(phi), np.sin(phi), np.zeros(level + 1)]
-        face_n = unit((rim[:-1] + rim[1:]) / 2)
+        face_n = unit_rows((rim[:-1] + rim[1:]) / 2)
         gap = np.full(level, 1 - np.cos(np.pi / level))
         worst, spread = face_deviation(self.inv, gap, face_n, np.stack([rim[:-1], rim[1:]], 1))
         return Resolution(
@@ -727,13 +749,13 @@ def axis_candidates(mesh: Mesh) -> list[np.ndarray]:
         cands.append(mesh.normal[j])
         c = cross(n0, mesh.normal[j])  # np.cross's bits
         if math.sqrt(float(c @ c)) > 1e-6:  # np.linalg.norm's
-            cands.append(unit(c))
+            cands.append(unit_rows(c))
     return cands
 
 
 def fit_cylinder(
-    mesh: Mesh, k: np.ndarray, deviation: bool = True, known: Found | None = None
-) -> Found:
+    mesh: Mesh, k: np.ndarray, deviation: bool = True, known: Recognition | None = None
+) -> Recognition:
     """The cylinder with axis k the mesh is, or NotPrimitive; with its deviation unless
     not asked (of a canonical mesh: only whether it is too coarse matters). ``known``: the
     same fit of the same mesh under another affine map (a linked duplicate's own mesh in
@@ -757,7 +779,7 @@ def fit_cylinder(
         axis_point = centre[0] * u + centre[1] * w
         if k[np.argmax(np.abs(k))] < 0:  # c1 -> c2 along the axis's main direction
             k, lo, hi = -k, -hi, -lo
-        return Found(
+        return Recognition(
             Cylinder("", axis_point + lo * k, axis_point + hi * k, r, capped), detail=known.detail
         )
     at_end = (np.abs(z - lo) <= tol) | (np.abs(z - hi) <= tol)
@@ -808,8 +830,8 @@ def fit_cylinder(
         raise NotPrimitive("too coarse to stand for a cylinder")
     dev = None
     if deviation:
-        radial = unit(corners - (corners @ k)[..., None] * k)
-        outward = np.where(rdot(side_n, radial[:, 0]) < 0, -1.0, 1.0)[:, None] * side_n
+        radial = unit_rows(corners - (corners @ k)[..., None] * k)
+        outward = np.where(dot_rows(side_n, radial[:, 0]) < 0, -1.0, 1.0)[:, None] * side_n
         spread = float(angle_deg(outward[:, None, :], radial).max())
         poke = float(np.maximum(rho[rim] - r, 0).max())
         dev = Deviation(sagitta, poke, spread)
@@ -824,7 +846,7 @@ def fit_cylinder(
     detail = {"mesh": "cylinder", "segments": segments, "fill": fill}
     if rings > 2 or (all(caps) and fill == "NGON" and len(v) > 2 * segments):
         detail["vertices"] = len(v)  # rings along the side or inside the caps
-    return Found(Cylinder("", c1, c2, r, all(caps)), deviation=dev, detail=detail)
+    return Recognition(Cylinder("", c1, c2, r, all(caps)), deviation=dev, detail=detail)
 
 
 def generator_candidates(mesh: Mesh) -> tuple[list[np.ndarray], np.ndarray]:
@@ -835,8 +857,8 @@ def generator_candidates(mesh: Mesh) -> tuple[list[np.ndarray], np.ndarray]:
     picks = n[np.unique(np.linspace(0, len(n) - 1, min(len(n), 12)).astype(int))]
     # Pairs a < b only: (b, a) gives -(a x b), a near duplicate that comes later.
     a, b = np.triu_indices(len(picks), 1)
-    pairs = rcross(picks[a], picks[b])
-    size = rnorm(pairs)
+    pairs = cross_rows(picks[a], picks[b])
+    size = norm_rows(pairs)
     big = size > 1e-3
     cands = np.concatenate([pairs[big] / size[big, None], axis_candidates(mesh)])
     # Of directions within 1e-9 (in |cos|) of one kept before, only the first is kept.
@@ -899,7 +921,7 @@ def few_levels(v: np.ndarray, tol: float, axes: list[np.ndarray]) -> np.ndarray:
     return (count <= len(v) // 3 + 4) & (smallest >= 3)
 
 
-def fit_affine_cylinder(mesh: Mesh) -> Found:
+def fit_affine_cylinder(mesh: Mesh) -> Recognition:
     """An elliptic or oblique cylinder: the mesh mapped to a right circular one by the
     affine map its rims give (an ellipse in each end plane, joined along the side)."""
     reason = "its vertices are on no affine image of a cylinder"
@@ -920,7 +942,7 @@ def fit_affine_cylinder(mesh: Mesh) -> Found:
     raise NotPrimitive(reason)
 
 
-def _fit_along_generator(mesh: Mesh, k: np.ndarray, side: np.ndarray) -> Found | None:
+def _fit_along_generator(mesh: Mesh, k: np.ndarray, side: np.ndarray) -> Recognition | None:
     """fit_affine_cylinder with the side's generator k (unit), held by the faces ``side``;
     None if the mesh is no such cylinder.
 
@@ -979,7 +1001,7 @@ def _fit_along_generator(mesh: Mesh, k: np.ndarray, side: np.ndarray) -> Found |
     canon = found.shape  # close to the unit cylinder: fold its own ends and radius in
     fold = axes * [canon.radius, canon.radius, canon.height]
     shape = EllipticCylinder("", c1 + axes @ canon.c1, fold, canon.capped)
-    return Found(shape, deviation=affine_deviation(mesh, shape), detail=found.detail)
+    return Recognition(shape, deviation=affine_deviation(mesh, shape), detail=found.detail)
 
 
 def plane_normal(points: np.ndarray) -> np.ndarray:

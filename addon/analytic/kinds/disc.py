@@ -12,12 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..mesh import (
+from ..recognise.mesh import (
     ON_SURFACE,
     Deviation,
-    Found,
     Mesh,
     NotPrimitive,
+    Recognition,
     conic_fit,
     perpendicular,
     principal_axes,
@@ -42,6 +42,10 @@ from .resolution import Resolution, polygon_triangles, sagitta
 class Disc(FlatKind):
     key = "disc"
     kind = "disc"
+    JSON = (
+        {"center": "[x, y, z]", "normal": "[nx, ny, nz]: its side's direction", "radius": "r > 0"},
+        {"center": "[x, y, z]", "section": "[a, b]: the semi-axis vectors of its ellipse"},
+    )
     CANONICAL_CORNERS = (UNIT_CORNERS * 2 - 1) * [1.0, 1.0, 0.0]
 
     @property
@@ -114,7 +118,7 @@ class Disc(FlatKind):
         return Disc.spanned(self.name, self.center, *(self.section() * factor))
 
     @classmethod
-    def fit(cls, mesh: Mesh, local) -> Found:
+    def fit(cls, mesh: Mesh, local) -> Recognition:
         centre, n, basis = flat_mesh(mesh)
         rim = mesh.boundary_loops()[0]
         inner = np.setdiff1d(np.arange(len(mesh.v)), rim)
@@ -145,7 +149,7 @@ class Disc(FlatKind):
         poke = float(np.maximum(rho[rim] - 1, 0).max() * widest)
         deviation = Deviation(widest * (1 - np.cos(np.pi / segments)), poke, 0.0)
         fill = "TRIFAN" if len(inner) else "NGON"
-        return Found(
+        return Recognition(
             shape,
             deviation=deviation,
             detail={"mesh": "circle", "vertices": segments, "fill": fill},

@@ -15,10 +15,9 @@ from functools import lru_cache
 import numpy as np
 
 from .. import pixels
-from ..mesh import ON_SURFACE, Found, Mesh, NotPrimitive, perpendicular, rnorm, unit
-from ..numerics import diff_of_squares, dot, first_positive, norm, roots
 from ..pixels import summed
-from ..rays import unit_rows
+from ..recognise.mesh import ON_SURFACE, Mesh, NotPrimitive, Recognition, perpendicular
+from ..vec import diff_of_squares, dot, first_positive, norm, norm_rows, roots, unit_rows
 from .affine import (
     AffineKind,
     affine_deviation,
@@ -49,6 +48,13 @@ UNIT = Sphere("unit", (0, 0, 0), 1.0)
 class Ellipsoid(AffineKind):
     key = "ellipsoid"
     kind = "ellipsoid"
+    JSON = (
+        {
+            "center": "[x, y, z]",
+            "axes": "[a1, a2, a3]: the points center + s1 a1 + s2 a2 + s3 a3 with |s| <= 1 "
+            "(semi-axis vectors, or any conjugate semi-diameters)",
+        },
+    )
     CANONICAL_CORNERS = UNIT_CORNERS * 2 - 1
 
     def __post_init__(self) -> None:
@@ -153,7 +159,7 @@ class Ellipsoid(AffineKind):
         return float(s[-1] ** 2 / s[0])
 
     @classmethod
-    def fit(cls, mesh: Mesh, local) -> Found:
+    def fit(cls, mesh: Mesh, local) -> Recognition:
         c, axes = ellipsoid_fit(mesh.v)
         shape = Ellipsoid("", c, axes)
         # A linked duplicate's canonical mesh is its own's, when the fits agree.
@@ -162,12 +168,12 @@ class Ellipsoid(AffineKind):
             detail, to_world = dict(known.detail), mesh.mapped.matrix[:3, :3]
         else:
             canon = mesh.moved((mesh.v - c) @ np.linalg.inv(axes).T)
-            if np.abs(rnorm(canon.v) - 1).max() > ON_SURFACE:
+            if np.abs(norm_rows(canon.v) - 1).max() > ON_SURFACE:
                 raise NotPrimitive("its vertices are not on one ellipsoid")
             detail, to_world = sphere_structure(canon, np.zeros(3)), axes
         if "axis" in detail:  # the poles' axis in the world
-            detail["axis"] = [float(x) for x in unit(to_world @ np.asarray(detail["axis"]))]
-        return Found(shape, deviation=affine_deviation(mesh, shape), detail=detail)
+            detail["axis"] = [float(x) for x in unit_rows(to_world @ np.asarray(detail["axis"]))]
+        return Recognition(shape, deviation=affine_deviation(mesh, shape), detail=detail)
 
     # -- mesh resolution
     def resolution_levels(self, detail):
@@ -197,7 +203,7 @@ class Ellipsoid(AffineKind):
         """A UV sphere under the ellipsoid's map, its poles where the mesh read had them:
         each face's canonical gap and normals mapped to the world (``face_deviation``)."""
         pole = np.asarray(detail.get("axis", self.axes[:, 2]), dtype=np.float64)
-        axis = unit(self.inv @ pole)  # the poles' axis on the unit sphere
+        axis = unit_rows(self.inv @ pole)  # the poles' axis on the unit sphere
         scale = 1.0
         if segments > EXACT_SEGMENTS:
             scale = segments / EXACT_SEGMENTS
@@ -233,7 +239,7 @@ def uv_faces(segments: int, rings: int, axis: np.ndarray):
     verts = verts @ np.stack([u, w, axis])
     quads = np.array([f if len(f) == 4 else (*f, f[-1]) for f in faces])
     corner = verts[quads]  # (F, 4, 3)
-    normal = unit(np.cross(corner[:, 1] - corner[:, 0], corner[:, 2] - corner[:, 0]))
+    normal = unit_rows(np.cross(corner[:, 1] - corner[:, 0], corner[:, 2] - corner[:, 0]))
     d = np.einsum("ij,ij->i", normal, corner[:, 0])
     normal *= np.where(d < 0, -1.0, 1.0)[:, None]  # outward
     return 1 - np.abs(d), normal, corner

@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import pixels
-from ..mesh import Mesh, NotPrimitive
-from ..numerics import cross, length
 from ..pixels import summed
+from ..recognise.mesh import Mesh, NotPrimitive
+from ..vec import cross, length
 from .affine import AffineKind
 from .base import spanning
 

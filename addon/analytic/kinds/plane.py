@@ -13,7 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..mesh import PARALLEL, Deviation, Found, Mesh, NotPrimitive, affine, rcross, rnorm
+from ..recognise.mesh import PARALLEL, Deviation, Mesh, NotPrimitive, Recognition, affine
+from ..vec import cross_rows, norm_rows
 from .base import UNIT_CORNERS, MeshArrays, spanning, transform, vec
 from .flat import FlatKind, flat_mesh
 
@@ -22,6 +23,12 @@ from .flat import FlatKind, flat_mesh
 class Plane(FlatKind):
     key = "plane"
     kind = "plane"
+    JSON = (
+        {
+            "apex": "[x, y, z]: a corner",
+            "edges": "[e1, e2]: the two edges from it (a parallelogram)",
+        },
+    )
     NO_RESOLUTION = "a plane is flat: its mesh is its exact surface at any resolution"
     own_frame = True
     CANONICAL_CORNERS = UNIT_CORNERS * [1.0, 1.0, 0.0]
@@ -62,18 +69,18 @@ class Plane(FlatKind):
         return Plane.spanned(self.name, self.apex - frac @ e, *(e * (1 + 2 * frac)[:, None]))
 
     @classmethod
-    def fit(cls, mesh: Mesh, local) -> Found:
+    def fit(cls, mesh: Mesh, local) -> Recognition:
         centre, n, basis = flat_mesh(mesh)
         boundary = mesh.edge_key[mesh.edge_faces == 1]
         nv = len(mesh.v)
         d = np.take(mesh.v, boundary % nv, axis=0) - np.take(mesh.v, boundary // nv, axis=0)
-        d = d / rnorm(d)[:, None]
+        d = d / norm_rows(d)[:, None]
         first = d[0]
         other = np.abs(d @ first) < 1 - PARALLEL
         if not other.any() or np.any(np.abs(d[other] @ d[other][0]) < 1 - PARALLEL):
             raise NotPrimitive("its outline is not a parallelogram")
         dirs = np.array([first, d[other][0]])
-        across = rcross(n[None], dirs)  # in-plane normals of the two pairs of edges
+        across = cross_rows(n[None], dirs)  # in-plane normals of the two pairs of edges
         h = mesh.v @ across.T
         lo, hi = h.min(axis=0), h.max(axis=0)
         # Corners: where the extreme lines of the two pairs cross, in the sheet's plane;
@@ -87,10 +94,10 @@ class Plane(FlatKind):
                 for h1 in (lo[1], hi[1])
             ]
         )
-        area = float(rnorm(rcross(corners[2] - corners[0], corners[1] - corners[0])))
+        area = float(norm_rows(cross_rows(corners[2] - corners[0], corners[1] - corners[0])))
         if abs(mesh.area2.sum() / 2 - area) > 1e-4 * area:
             raise NotPrimitive("its faces do not cover a parallelogram")
-        if rnorm(mesh.v[None] - corners[:, None]).min(axis=1).max() > mesh.tol:
+        if norm_rows(mesh.v[None] - corners[:, None]).min(axis=1).max() > mesh.tol:
             raise NotPrimitive("a parallelogram's corner is not a vertex")
         own = affine(local, corners)  # the apex and edges as the mesh was built
         apex_i = int(np.lexsort((own[:, 2], own[:, 1], own[:, 0], own.sum(axis=1)))[0])
@@ -100,7 +107,7 @@ class Plane(FlatKind):
         edges = edges[order]
         shape = Plane.spanned("", corners[apex_i], edges[0], edges[1])
         detail = {"mesh": "plane" if len(mesh.v) == 4 else "grid", "vertices": len(mesh.v)}
-        return Found(shape, deviation=Deviation(0.0, 0.0, 0.0), detail=detail)
+        return Recognition(shape, deviation=Deviation(0.0, 0.0, 0.0), detail=detail)
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
         verts = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])

@@ -17,26 +17,32 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..mesh import (
+from ..pixels import Axes, Conic, Pinhole
+from ..recognise.mesh import (
     COARSEST,
     ON_SURFACE,
     Deviation,
-    Found,
     Mesh,
     NotPrimitive,
-    angle_deg,
+    Recognition,
     levels,
     perpendicular,
     ring_angles,
-    rmax,
-    rmin,
-    rnorm,
     same_angles_rows,
-    unit,
 )
-from ..numerics import diff_of_squares, dot, first_positive, length, norm, roots
-from ..pixels import Axes, Conic, Pinhole
-from ..rays import unit_rows
+from ..vec import (
+    angle_deg,
+    diff_of_squares,
+    dot,
+    first_positive,
+    length,
+    max_rows,
+    min_rows,
+    norm,
+    norm_rows,
+    roots,
+    unit_rows,
+)
 from .base import Kind, MeshArrays, box_around, positive_length, transform, vec
 from .resolution import Resolution
 
@@ -67,6 +73,7 @@ class Sphere(Kind):
     radius: float
     key = "sphere"
     kind = "sphere"
+    JSON = ({"center": "[x, y, z]", "radius": "r > 0"},)
     _corners: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -148,7 +155,7 @@ class Sphere(Kind):
 
     # -- meshes
     @classmethod
-    def fit(cls, mesh: Mesh, local) -> Found:
+    def fit(cls, mesh: Mesh, local) -> Recognition:
         if mesh.mapped is not None and len(mesh.v) >= 50:
             # A copy of a mesh on an ellipsoid whose image is not round: vertices in every
             # direction on it are 5e-4 of its size from any sphere, five times the fit's
@@ -158,7 +165,7 @@ class Sphere(Kind):
             if spread[0] > spread[-1] * (1 + 1e-3):
                 raise NotPrimitive("its vertices are not on one sphere")
         c, radius = sphere_fit(mesh.v)
-        rho = rnorm(mesh.v - c)
+        rho = norm_rows(mesh.v - c)
         if np.abs(rho - radius).max() > ON_SURFACE * radius:
             raise NotPrimitive("its vertices are not on one sphere")
         known = mesh.known(cls)  # a linked duplicate's: its structure is its own mesh's
@@ -167,7 +174,7 @@ class Sphere(Kind):
             to_world = mesh.mapped.matrix[:3, :3] @ np.asarray(detail["axis"])
             detail["axis"] = [float(x) for x in to_world / np.linalg.norm(to_world)]
         deviation = sphere_deviation(mesh, c, radius)
-        return Found(Sphere("", c, radius), deviation=deviation, detail=detail)
+        return Recognition(Sphere("", c, radius), deviation=deviation, detail=detail)
 
     def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
         verts, faces = uv_sphere(segments, rings or max(3, segments // 2))
@@ -296,19 +303,19 @@ def uv_structure(mesh: Mesh, c: np.ndarray) -> tuple[np.ndarray, int, int] | Non
     poles = most[:32].tolist()
     poles += [p for p in most[::-1][:32].tolist() if fans[p] < 6 and p not in set(poles)]
     for p in poles:
-        far = rnorm(v - (2 * c - v[p]))
+        far = norm_rows(v - (2 * c - v[p]))
         q = int(np.argmin(far))
         if q == p or far[q] > tol:
             continue
-        k = unit(v[p] - v[q])
+        k = unit_rows(v[p] - v[q])
         segments = int(fans[p])
         if fans[q] != segments or segments < 3:
             continue
         # Rings by latitude as arc length: heights crowd at the poles (the first ring of
         # 256 lies 7.5e-5 of the radius below its pole), arcs are evenly spaced.
         height = rel @ k
-        across = rnorm(rel - height[:, None] * k)
-        values, level = levels(np.arctan2(across, height) * rnorm(rel).mean(), tol)
+        across = norm_rows(rel - height[:, None] * k)
+        values, level = levels(np.arctan2(across, height) * norm_rows(rel).mean(), tol)
         counts = np.bincount(level)
         if counts[0] != 1 or counts[-1] != 1 or np.any(counts[1:-1] != segments):
             continue
@@ -328,7 +335,7 @@ def uv_structure(mesh: Mesh, c: np.ndarray) -> tuple[np.ndarray, int, int] | Non
         if not regular or not same_angles_rows(ang[0], ang[1:]).all():
             continue
         tri = level[mesh.t]
-        if (rmax(tri) - rmin(tri)).max() > 1:  # triangles join neighbouring rings only
+        if (max_rows(tri) - min_rows(tri)).max() > 1:  # triangles join neighbouring rings only
             continue
         rings = len(values) - 1
         if len(mesh.t) != 2 * segments * (rings - 1):
@@ -350,7 +357,7 @@ def ico_structure(mesh: Mesh, c: np.ndarray) -> int | None:
     if len(five) != 12 or np.sum(valence == 6) != nv - 12:
         return None
     # The twelve are an icosahedron's vertices: any two are opposite or at cos = +-1/sqrt(5).
-    d = unit(mesh.v[five] - c)
+    d = unit_rows(mesh.v[five] - c)
     cos = np.abs(d @ d.T)
     off = np.minimum(np.abs(cos - 1 / np.sqrt(5)), np.abs(cos - 1))
     return k if off.max() <= 1e-3 else None
@@ -400,9 +407,9 @@ def sphere_deviation(mesh: Mesh, c: np.ndarray, radius: float) -> Deviation:
     sagitta = float(np.maximum(radius - depth, 0).max())
     if sagitta > COARSEST * radius:
         raise NotPrimitive("too coarse to stand for a sphere")
-    ideal = unit(mesh.v[mesh.t] - c)
+    ideal = unit_rows(mesh.v[mesh.t] - c)
     spread = float(angle_deg(outward[:, None, :], ideal).max())
-    poke = float(np.maximum(rnorm(mesh.v - c) - radius, 0).max())
+    poke = float(np.maximum(norm_rows(mesh.v - c) - radius, 0).max())
     return Deviation(sagitta, poke, spread)
 
 

@@ -1,7 +1,7 @@
 """For the tests only (on PYTHONPATH of the command they run): in a worker process, a file
 named crash*.blend kills it with SIGSEGV, as Blender crashing on a file does (a real one
 -- Workbench rendering an empty point cloud -- does not crash every time). The add-on has
-no such hook: this wraps ``addon.batch.run_task`` as the module is first imported."""
+no such hook: this wraps ``addon.farm.local.run_task`` as the module is first imported."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from pathlib import Path
 
 class _CrashOnFile(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path, target=None):
-        if name != "addon.batch":
+        if name != "addon.farm.local":
             return None
         sys.meta_path.remove(self)
         try:
@@ -29,11 +29,11 @@ class _CrashOnFile(importlib.abc.MetaPathFinder):
             run_module(module)
             run = module.run_task
 
-            def run_task(task):
+            def run_task(task, *rest):
                 in_worker = multiprocessing.parent_process() is not None
                 if in_worker and Path(task.file).name.startswith("crash"):
                     os.kill(os.getpid(), signal.SIGSEGV)
-                return run(task)
+                return run(task, *rest)
 
             run_task.__module__, run_task.__qualname__ = module.__name__, "run_task"
             module.run_task = run_task

@@ -1,0 +1,28 @@
+"""What a scene's objects are to the analysis: a primitive, or the reason there is none."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .kinds import Kind
+from .recognise.mesh import Deviation
+
+
+@dataclass(frozen=True)
+class SceneObject:
+    """One object of the scene as the analysis sees it."""
+
+    name: str
+    shape: Kind | None  # world space, named after the object; None if unsupported
+    reason: str | None = None  # why it is not a primitive
+    deviation: Deviation | None = None  # None for primitives given exactly (no mesh)
+    detail: dict | None = None  # what the mesh was (segments, cap fill...)
+
+    @property
+    def kind(self) -> str:
+        return self.shape.kind if self.shape is not None else "unsupported"
+
+
+def supported(objects: list[SceneObject]) -> list[Kind]:
+    """The primitives among the objects, in order."""
+    return [o.shape for o in objects if o.shape is not None]

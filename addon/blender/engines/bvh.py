@@ -1,0 +1,325 @@
+"""``--compare bvh``: Blender's own BVH ray casting over the scene's evaluated meshes, every
+ray at once, by the Geometry Nodes Raycast node.
+
+Scene.ray_cast casts one ray a call and, per ray, visits each object's tree. Here the
+rays are the points of a temporary mesh (their directions and lengths as attributes); a
+temporary node group realizes the objects Scene.ray_cast sees (visible, not ours,
+modifiers and instanced collections evaluated), tags each object's geometry with its
+index, and casts every point in one evaluation, Blender's own BVH over the realized
+triangles, in C++ and on every core. Everything temporary is removed afterwards: the
+user's data is as it was.
+
+The node works in single precision, in the space of the ray object: that object is put
+at the middle of the scene's extent, so that coordinates stay small (a scene 1e5 from the
+origin keeps the precision it has near it). Its normals are the realized faces', in the
+world: right under any object transform.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Generator, Sequence
+from contextlib import contextmanager
+
+import bpy
+import numpy as np
+from mathutils import Vector
+
+from ...analytic.rays import Rays
+from ...judge.answer import NO_HIT, UNMODELLED, OtherHits
+from ..tags import ours
+
+# Object types whose evaluated geometry ray_cast hits, and empties that instance geometry.
+SURFACES = {"MESH", "CURVE", "SURFACE", "FONT", "META", "CURVES", "POINTCLOUD", "VOLUME"}
+NAME = "Analytic Raycast (temporary)"
+
+
+def targets_of(scene: bpy.types.Scene, view_layer: bpy.types.ViewLayer) -> list:
+    """The objects Scene.ray_cast sees: visible in the view layer, with geometry or an
+    instanced collection, not the add-on's overlays, and with a transform it can invert
+    (it casts in each object's own space: one with a NaN or a zero scale is never hit)."""
+    out = []
+    for obj in scene.objects:
+        if ours(obj) or not obj.visible_get(view_layer=view_layer):
+            continue
+        if obj.type in SURFACES or (obj.type == "EMPTY" and obj.instance_type == "COLLECTION"):
+            m = np.array(obj.matrix_world)
+            if np.all(np.isfinite(m)) and abs(np.linalg.det(m[:3, :3])) > 0:
+                out.append(obj)
+    return out
+
+
+def _node_group(targets: bpy.types.Collection, count: int) -> bpy.types.NodeTree:
+    """Points with "dir" and "len" -> the same points with "hit", "pos", "nrm" and "oid"
+    (the index of the object hit among the collection's ``count``; plus ``count`` for a hit
+    on the instances an object's own evaluation makes, a Geometry Nodes modifier's, say:
+    that is not its mesh, and Scene.ray_cast returns it with the instance's matrix)."""
+    group = bpy.data.node_groups.new(NAME, "GeometryNodeTree")
+    face = group.interface
+    face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    nodes, links = group.nodes, group.links
+    inputs, outputs = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    info = nodes.new("GeometryNodeCollectionInfo")
+    info.inputs["Collection"].default_value = targets
+    info.inputs["Separate Children"].default_value = True
+    info.transform_space = "RELATIVE"  # into the ray object's space: small coordinates
+    tag = nodes.new("GeometryNodeStoreNamedAttribute")
+    tag.data_type, tag.domain = "INT", "INSTANCE"
+    tag.inputs["Name"].default_value = "oid"
+    links.new(info.outputs[0], tag.inputs["Geometry"])
+    links.new(nodes.new("GeometryNodeInputIndex").outputs[0], tag.inputs["Value"])
+    # Each object's own geometry realized first: the child collection and the object are
+    # two levels; what its own evaluation instances (a Geometry Nodes modifier's instances)
+    # stays instances, whose "oid" becomes its object's plus ``count``. Separate
+    # Components keeps that to the top level (Store Named Attribute would reach into the
+    # instances' geometry too), then everything is realized.
+    top = nodes.new("GeometryNodeRealizeInstances")
+    top.inputs["Realize All"].default_value = False
+    top.inputs["Depth"].default_value = 2
+    links.new(tag.outputs[0], top.inputs[0])
+    parts = nodes.new("GeometryNodeSeparateComponents")
+    links.new(top.outputs[0], parts.inputs[0])
+    oid = nodes.new("GeometryNodeInputNamedAttribute")
+    oid.data_type = "INT"
+    oid.inputs["Name"].default_value = "oid"
+    nested = nodes.new("ShaderNodeMath")
+    nested.operation = "ADD"
+    links.new(oid.outputs["Attribute"], nested.inputs[0])
+    nested.inputs[1].default_value = float(count)  # exact: counts stay far below 2^24
+    mark = nodes.new("GeometryNodeStoreNamedAttribute")
+    mark.data_type, mark.domain = "INT", "INSTANCE"
+    mark.inputs["Name"].default_value = "oid"
+    links.new(parts.outputs["Instances"], mark.inputs["Geometry"])
+    links.new(nested.outputs[0], mark.inputs["Value"])
+    join = nodes.new("GeometryNodeJoinGeometry")
+    links.new(mark.outputs[0], join.inputs[0])
+    links.new(parts.outputs["Mesh"], join.inputs[0])
+    realize = nodes.new("GeometryNodeRealizeInstances")
+    links.new(join.outputs[0], realize.inputs[0])
+    cast = nodes.new("GeometryNodeRaycast")
+    cast.data_type = "INT"
+    if hasattr(cast, "mapping"):  # Blender 4.2 and 4.5: a property; later, an input
+        cast.mapping = "NEAREST"
+    else:
+        cast.inputs["Interpolation"].default_value = "Nearest"
+    links.new(realize.outputs[0], cast.inputs["Target Geometry"])
+    for socket, name, kind in (
+        ("Ray Direction", "dir", "FLOAT_VECTOR"),
+        ("Ray Length", "len", "FLOAT"),
+        ("Attribute", "oid", "INT"),
+    ):
+        attr = nodes.new("GeometryNodeInputNamedAttribute")
+        attr.data_type = kind
+        attr.inputs["Name"].default_value = name
+        links.new(attr.outputs["Attribute"], cast.inputs[socket])
+    # One capture of every output: the rays are cast once for all of them.
+    capture = nodes.new("GeometryNodeCaptureAttribute")
+    capture.domain = "POINT"
+    links.new(inputs.outputs[0], capture.inputs["Geometry"])
+    geometry = capture.outputs["Geometry"]
+    for name, kind, socket in (
+        ("hit", "BOOLEAN", "Is Hit"),
+        ("pos", "VECTOR", "Hit Position"),
+        ("nrm", "VECTOR", "Hit Normal"),
+        ("oid", "INT", "Attribute"),
+    ):
+        capture.capture_items.new(kind, name)
+        links.new(cast.outputs[socket], capture.inputs[name])
+        store = nodes.new("GeometryNodeStoreNamedAttribute")
+        store.data_type = {"BOOLEAN": "BOOLEAN", "VECTOR": "FLOAT_VECTOR", "INT": "INT"}[kind]
+        store.domain = "POINT"
+        store.inputs["Name"].default_value = name
+        links.new(geometry, store.inputs["Geometry"])
+        links.new(capture.outputs[name], store.inputs["Value"])
+        geometry = store.outputs["Geometry"]
+    links.new(geometry, outputs.inputs[0])
+    return group
+
+
+@contextmanager
+def _temporary(scene: bpy.types.Scene, targets: list):
+    """A collection holding each target in a child collection of its own, and an empty ray
+    object linked to the scene; removed with everything made for them on the way out,
+    whatever happens (in one batch: removing a thousand collections one by one rebuilds
+    the scene's relations each time).
+
+    Collection Info's separate children come sorted by name, and Blender's name order is
+    its own (natural, case-folded): children named by zero-padded index keep the targets'
+    order under any such rule, so instance i is target i."""
+    made: list = []
+    try:
+        top = bpy.data.collections.new(NAME)
+        made.append(top)
+        width = len(str(len(targets)))
+        for i, obj in enumerate(targets):
+            child = bpy.data.collections.new(f"{NAME} {i:0{width}d}")
+            made.append(child)
+            top.children.link(child)
+            child.objects.link(obj)
+        ray_obj = bpy.data.objects.new(NAME, bpy.data.meshes.new(NAME))
+        made.append(ray_obj)  # its mesh is replaced by each chunk's: removed with it below
+        group = _node_group(top, len(targets))
+        made.append(group)
+        ray_obj.modifiers.new(NAME, "NODES").node_group = group
+        scene.collection.objects.link(ray_obj)
+        yield ray_obj
+    finally:
+        # A cast abandoned part-way (its generator collected later, after a file was loaded,
+        # say) finds its data-blocks already gone: remove those still there.
+        made = [m for m in made if _alive(m)]
+        ray_obj = next((m for m in made if isinstance(m, bpy.types.Object)), None)
+        if ray_obj is not None:
+            made.append(ray_obj.data)  # the mesh it holds now (_ray_mesh removed the others)
+        bpy.data.batch_remove(list({id(m): m for m in made}.values()))
+
+
+def _alive(block) -> bool:
+    """Whether a data-block is still in bpy.data (a removed one raises on any access)."""
+    try:
+        return block.name is not None
+    except ReferenceError:
+        return False
+
+
+def _ray_mesh(ray_obj, rays: Rays, lo: int, hi: int, centre: np.ndarray, ends) -> bpy.types.Mesh:
+    """The ray object's mesh made the points of rays lo..hi: positions from the centre,
+    "dir" and "len" (where each ends) as attributes, in single precision."""
+    k = hi - lo
+    mesh = ray_obj.data
+    if len(mesh.vertices) != k:  # a fresh mesh of k points (the last chunk is smaller)
+        old, mesh = mesh, bpy.data.meshes.new(NAME)
+        mesh.vertices.add(k)
+        mesh.attributes.new("dir", "FLOAT_VECTOR", "POINT")
+        mesh.attributes.new("len", "FLOAT", "POINT")
+        ray_obj.data = mesh
+        bpy.data.meshes.remove(old)
+    buf = np.empty((k, 3), np.float32)
+    o = rays.o if rays.o.shape[1] == 1 else rays.o[:, lo:hi]
+    np.subtract(o.T, centre, out=buf, casting="same_kind")
+    mesh.attributes["position"].data.foreach_set("vector", buf.ravel())  # not .co: 15x slower
+    d = rays.d if rays.d.shape[1] == 1 else rays.d[:, lo:hi]
+    buf[:] = d.T
+    mesh.attributes["dir"].data.foreach_set("vector", buf.ravel())
+    length = np.full(k, 3.0e38, np.float32)
+    if ends is not None:
+        np.minimum(ends[lo:hi], 3.0e38, out=length, casting="same_kind")
+    mesh.attributes["len"].data.foreach_set("value", length)
+    mesh.update()
+    return mesh
+
+
+def _read(mesh: bpy.types.Mesh, name: str, kind, width: int) -> np.ndarray:
+    attr = mesh.attributes[name]
+    out = np.empty(len(mesh.vertices) * width, kind)
+    attr.data.foreach_get("vector" if width == 3 else "value", out)
+    return out.reshape(-1, 3) if width == 3 else out
+
+
+def nodes_ray_cast(
+    scene: bpy.types.Scene,
+    view_layer: bpy.types.ViewLayer,
+    rays: Rays,
+    modelled: list[str],
+    chunk: int | None = None,
+) -> Generator[int, None, OtherHits]:
+    """Every ray's nearest hit by Blender's BVH ray casting, ``chunk`` rays an evaluation
+    (all at once by default); yields the rays done, returns the hits as
+    ``raycast.iter_scene_ray_cast`` does (a hit on an object not modelled, or on an
+    instanced collection, is UNMODELLED)."""
+    start = time.perf_counter()
+    n = len(rays)
+    targets = targets_of(scene, view_layer)
+    index = {name: j for j, name in enumerate(modelled)}
+    obj = np.full(n, NO_HIT)
+    member = np.full(n, -1)  # the index of the object hit among the targets
+    point = np.full((n, 3), np.nan)
+    normal = np.full((n, 3), np.nan)
+    if not targets:
+        yield n
+        return OtherHits(obj, [None] * n, point, normal, time.perf_counter() - start)
+    # The middle of the scene's extent, in single precision as the object's matrix holds it.
+    corners = np.array([list(c) for t in targets for c in t.bound_box]).reshape(-1, 3)
+    worlds = [np.array(t.matrix_world) for t in targets]
+    pts = np.concatenate(
+        [corners[8 * i : 8 * i + 8] @ m[:3, :3].T + m[:3, 3] for i, m in enumerate(worlds)]
+    )
+    centre = ((pts.min(axis=0) + pts.max(axis=0)) / 2).astype(np.float32).astype(np.float64)
+    ends = np.broadcast_to(rays.t_max_at(slice(None)), n) if rays.t_max is not None else None
+    with _temporary(scene, targets) as ray_obj:
+        ray_obj.location = centre.tolist()
+        kinds = np.array(
+            [
+                index.get(t.name_full, UNMODELLED) if t.type == "MESH" else UNMODELLED
+                for t in targets
+            ]
+        )
+        step = chunk or n
+        for lo in range(0, n, step):
+            hi = min(lo + step, n)
+            mesh = _ray_mesh(ray_obj, rays, lo, hi, centre, ends)
+            depsgraph = view_layer.depsgraph
+            depsgraph.update()
+            out = ray_obj.evaluated_get(depsgraph).data
+            hit = _read(out, "hit", bool, 1)
+            where = np.flatnonzero(hit) + lo
+            oid = _read(out, "oid", np.int32, 1)[hit]
+            inside = oid < len(targets)  # else an instance the object's evaluation made
+            obj[where] = np.where(inside, kinds[np.where(inside, oid, 0)], UNMODELLED)
+            member[where] = np.where(inside, oid, oid - len(targets))
+            point[where] = _read(out, "pos", np.float32, 3)[hit] + centre
+            nrm = _read(out, "nrm", np.float32, 3)[hit].astype(np.float64)
+            normal[where] = nrm / np.linalg.norm(nrm, axis=1)[:, None]
+            del mesh
+            yield hi
+        flip = np.zeros(n, bool)
+        mirrored = np.array([np.linalg.det(m[:3, :3]) < 0 for m in worlds])
+        flip[member >= 0] = mirrored[member[member >= 0]]
+        if flip.any() and keeps_winding(view_layer.depsgraph, targets, rays, member, flip, normal):
+            normal[flip] *= -1
+        names = Names([t.name_full for t in targets], member)
+    return OtherHits(obj, names, point, normal, time.perf_counter() - start)
+
+
+# Whether this Blender's Realize Instances keeps a mirrored instance's face winding, so that
+# its face normals point the other way than the object's own (found once, on a hit).
+KEEPS_WINDING: dict[str, bool] = {}
+
+
+def keeps_winding(depsgraph, targets: list, rays: Rays, member, flip, normal) -> bool:
+    """Whether the normals of hits on mirrored targets (``flip``) point against Blender's
+    own face normals: Object.ray_cast in the object's space gives a hit's local normal n,
+    and the object's face normal in the world is M^-T n."""
+    version = bpy.app.version_string
+    if version in KEEPS_WINDING:
+        return KEEPS_WINDING[version]
+    rows = np.flatnonzero(flip)
+    for i in rows[np.linspace(0, len(rows) - 1, min(len(rows), 16)).astype(int)]:
+        obj = targets[member[i]]
+        m = np.array(obj.matrix_world, dtype=np.float64)
+        inv = np.linalg.inv(m)
+        o = inv[:3, :3] @ rays.origins[i] + inv[:3, 3]
+        hit, _loc, local, _face = obj.evaluated_get(depsgraph).ray_cast(
+            Vector(o), Vector(inv[:3, :3] @ rays.directions[i])
+        )
+        if hit:
+            KEEPS_WINDING[version] = bool(normal[i] @ (inv[:3, :3].T @ np.array(local)) < 0)
+            return KEEPS_WINDING[version]
+    return False
+
+
+class Names(Sequence):
+    """Each ray's hit object's name (None: no hit), looked up when asked: naming two
+    million hits up front would cost more than casting them."""
+
+    def __init__(self, table: list[str], index: np.ndarray):
+        self.table, self.index = table, index
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        j = int(self.index[i])
+        return self.table[j] if j >= 0 else None
