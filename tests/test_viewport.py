@@ -8,9 +8,9 @@ import pytest
 
 import addon
 from addon.analytic.cull import code_matrix
-from addon.blender.ui import registration, state
 from addon.blender.snapshot import camera_matrices, read_png, snapshot
 from addon.blender.tags import OVERLAY_COLLECTION, TAG
+from addon.blender.ui import registration, state
 from addon.outputs.overlays import COLORS, LAYERS
 
 
