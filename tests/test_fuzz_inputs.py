@@ -583,7 +583,7 @@ def test_a_ray_file_larger_than_a_block_reads_as_json_does(tmp_path):
     path.write_text('{"rays": [' + text + "]}")
     rays = read_rays(path)
     assert same_bits(rays.o, o.T) and same_bits(rays.given_d, d.T)
-    bad = text.replace(f"{d[150_001, 0]!r}, ", "1e400, ", 1)
+    bad = text.replace(f"{float(d[150_001, 0])!r}, ", "1e400, ", 1)
     path.write_text('{"rays": [' + bad + "]}")
     with pytest.raises(InputError, match=r"ray 150001 direction is not finite: \[inf, "):
         read_rays(path)
