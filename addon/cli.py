@@ -16,11 +16,14 @@ from pathlib import Path
 
 from .analytic.inputs import InputError
 from .analytic.kinds import BOUNDS_MODES
+from .judge.coverage import COARSE_SHARE, coverage_words
 from .outputs.atomic import Claim, check_writable, stream_kind
 from .outputs.overlays import CATEGORIES, DEFAULT_CATEGORIES, parse_categories
 from .outputs.request import COMPARE
 
 PROG = "analytic-raycast"
+# The engines of Blender's answer, as the last line names them.
+ENGINE_NAMES = {"bvh": "Blender's BVH", "ray_cast": "Scene.ray_cast"}
 OK, DISAGREE, BAD_INPUT = 0, 1, 2
 
 
@@ -109,6 +112,26 @@ def build_parser() -> Parser:
         type=_target,
         metavar="Y",
         help="the mesh trade: each object's resolution for face normals within Y degrees",
+    )
+    v.add_argument(
+        "--min-coverage",
+        type=_share_of,
+        metavar="SHARE",
+        help="fail a file that checks less than SHARE (0.9 or 90%%) of the rays Blender's "
+        "ray casting stops on (default: no such failure; below half, a warning)",
+    )
+    v.add_argument(
+        "--coarse-share",
+        type=_share_of,
+        metavar="SHARE",
+        default=COARSE_SHARE,
+        help="a mesh whose deepest gap is more than SHARE of its size is coarse: said, and "
+        f"marked (default {COARSE_SHARE:g})",
+    )
+    v.add_argument(
+        "--coarse-uncovered",
+        action="store_true",
+        help="count the rays on coarse meshes as not covered (for --min-coverage)",
     )
     v.add_argument("--report", required=True, help="OUT.json, or a folder for several scenes")
     v.add_argument(
@@ -250,6 +273,17 @@ def _stride(text: str) -> int:
     return value
 
 
+def _share_of(text: str) -> float:
+    """A share in [0, 1], written 0.9 or 90%."""
+    try:
+        value = float(text[:-1]) / 100 if text.endswith("%") else float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a share: {text!r} (0.9 or 90%)") from None
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1 (0% and 100%), not {text}")
+    return value
+
+
 def _tolerance(text: str) -> float:
     try:
         value = float(text)
@@ -351,6 +385,9 @@ def run_validate(args) -> int:
         snapshot_view=args.snapshot_view,
         target_gap=args.target_gap,
         target_normal_deg=args.target_normal_deg,
+        min_coverage=args.min_coverage,
+        coarse_share=args.coarse_share,
+        coarse_uncovered=args.coarse_uncovered,
     )
     if args.target_normal_deg is not None and args.target_normal_deg >= 180:
         raise InputError(f"--target-normal-deg must be below 180, not {args.target_normal_deg:g}")
@@ -405,8 +442,8 @@ def _validate_planned(args, tasks: list, summary_path: str | None) -> int:
     if progress:
         print(
             f"{t['files']} files: {t['passed']} passed, {t['failed']} failed, "
-            f"{t['skipped']} with nothing to check, {t['errors']} unreadable; "
-            f"summary: {summary_path}"
+            f"{t['skipped']} with nothing to check, {t['errors']} unreadable"
+            f"{_totals_coverage(t)}; summary: {summary_path}"
         )
     if t["errors"]:
         return _verdict(args, BAD_INPUT)
@@ -444,7 +481,14 @@ def _verdict(args, status: int) -> int:
 
 
 # Warnings said on stderr too (with --quiet as well): what a pipeline must not miss.
-ALWAYS_SAID = ("nothing to check", "--camera auto", "snapshot:", "viewport and render differ:")
+ALWAYS_SAID = (
+    "nothing to check",
+    "--camera auto",
+    "snapshot:",
+    "viewport and render differ:",
+    "coverage:",
+    "coarse meshes:",
+)
 
 
 def _warn(report: dict) -> None:
@@ -487,10 +531,18 @@ def _merge_claimed(args, out: Path) -> int:
     t = summary["totals"]
     print(
         f"{t['files']} reports merged: {t['passed']} passed, {t['failed']} failed, "
-        f"{t['skipped']} with nothing to check, {t['errors']} unreadable; summary: {out}",
+        f"{t['skipped']} with nothing to check, {t['errors']} unreadable"
+        f"{_totals_coverage(t)}; summary: {out}",
         file=_line_stream(out),
     )
     return _verdict(args, OK if summary["passed"] else (BAD_INPUT if t["errors"] else DISAGREE))
+
+
+def _totals_coverage(totals: dict) -> str:
+    """ ", 97.1% of Blender's hits checked" across the files compared, or nothing."""
+    if totals.get("coverage") is None:
+        return ""
+    return f", {totals['coverage']:.1%} of Blender's {totals['ray_cast_hits']:,} hits checked"
 
 
 def _line_stream(output: str | Path):
@@ -504,12 +556,23 @@ def _say(line: str, output: str | Path) -> None:
 
 
 def _summary_line(report: dict, out: Path) -> str:
+    """The run's last line: what was cast and hit, the verdict against the engine that
+    gave Blender's answer, what share of Blender's hits it checked, and any failure."""
     s = report["summary"]
     line = (
         f"{s['rays']:,} rays, {s['hits']:,} hit, {s['pairs_culled']:,}/{s['pairs']:,} pairs culled"
     )
     if s.get("disagreements") is not None:
-        line += f", {s['disagreements']:,} disagree with ray_cast"
+        engine = ENGINE_NAMES.get(report.get("compare"), report.get("compare"))
+        line += f", {s['disagreements']:,} disagree with {engine}"
+    words = coverage_words(s.get("coverage"))
+    if words:
+        line += f"; {words}"
+    failures = s.get("failures") or []
+    if failures:
+        line += f"; FAILED: {failures[0]}" + (
+            f" (and {len(failures) - 1} more)" if failures[1:] else ""
+        )
     return f"{line}; report: {out}"
 
 

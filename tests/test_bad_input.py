@@ -116,10 +116,11 @@ def test_instanced_collections_and_linked_objects(empty_scene, tmp_path):
     found = by_name(result)
     linked = found["Sphere [library.blend]"]  # its full name: a local one may be "Sphere"
     assert linked.kind == "sphere" and "library" in linked.detail
-    instancer = next(o for o in result.objects if o.name.startswith("Group"))
-    assert "instances collection 'Group'" in instancer.reason
-    # Blender's ray_cast hits the instance: not the modelled cube (which is not in the scene).
-    assert result.comparison.status.tolist() == [0, 2]  # agree, occluded
+    # The instance of the collection is modelled under its own matrix, and named for its
+    # instancer; Blender's ray_cast hits it there.
+    instance = next(o for o in result.objects if o.name.startswith("Group"))
+    assert instance.name == "Group / Cube #0" and instance.kind == "box"
+    assert result.comparison.status.tolist() == [0, 0]  # both agree
 
 
 def test_huge_frames_are_refused_before_they_start(empty_scene):

@@ -80,7 +80,15 @@ def test_several_files_with_a_corrupt_and_a_missing_one(scenes, tmp_path):
 def check_images(report: dict, folder: Path) -> None:
     """The PNGs open, have the grid's size, and their pixels say what the report says."""
     maps = report["images"]["maps"]
-    assert set(maps) == {"normal", "depth", "object_id", "hit_mask", "surface_diff", "normal_diff"}
+    assert set(maps) == {
+        "normal",
+        "depth",
+        "object_id",
+        "hit_mask",
+        "coverage",
+        "surface_diff",
+        "normal_diff",
+    }
     pictures = {k: read_png(folder / f"{k}.png")[::-1] for k in maps}  # row 0 at the top
     for pic in pictures.values():
         assert pic.shape == (48, 72, 4)

@@ -21,7 +21,7 @@ import html_shot  # noqa: E402  (the README picture's batch: the same page is te
 from helpers import chromium  # noqa: E402
 
 RANK = {"failed": 0, "error": 1, "passed": 2, "skipped": 3}
-MAPS = {"normal", "depth", "object_id", "hit_mask", "surface_diff", "normal_diff"}
+MAPS = {"normal", "depth", "object_id", "hit_mask", "coverage", "surface_diff", "normal_diff"}
 
 
 def load(path: Path) -> dict:
@@ -80,9 +80,18 @@ def test_junit_counts_and_cases_match_the_summary(batch):
         else:
             assert [type(r) for r in results] == [Failure]
             message = results[0].message
-            assert message.startswith(
-                f"{entry['disagreements']:,} of {entry['rays']:,} rays disagree with Blender's "
-                f"ray_cast ({entry['flipped']:,} flipped, {entry['silhouette']:,} silhouette)"
+            # First the mesh's own defect (every face of the sphere turned inward), then the
+            # rays' counts.
+            assert message.startswith("Sphere.002: all of its 960 faces point inward"), message
+            assert (
+                f"; {entry['disagreements']:,} of {entry['rays']:,} rays disagree with "
+                f"Blender's BVH ({entry['flipped']:,} flipped, {entry['silhouette']:,} "
+                "silhouette)"
+            ) in message, message
+            # And what the verdict covered: the share of Blender's hits checked.
+            assert message.endswith(
+                f"checked {entry['coverage']:.1%} of the {entry['ray_cast_hits']:,} rays "
+                "Blender stops on"
             ), message
             # The worst ray: its pixel and both answers' objects, as the report lists it.
             worst = worst_first(report)[0]

@@ -138,13 +138,11 @@ def assert_same(a, b, n, same_object=0.999):
     for key in COUNTS:
         assert abs(sa[key] - sb[key]) <= max(1, 0.001 * n), (key, sa[key], sb[key])
     assert sa["status"] == sb["status"]
-    # The same names, but for instanced geometry: ray_cast names the object instanced, bvh
-    # the object instancing it (the one a user can select).
+    # The same names, instances too: both engines name an instance as the analysis does
+    # ("instance0 / src_sphere #0").
     for i in range(0, n, 7):
-        if ca.other.obj[i] == cb.other.obj[i] and ca.other.obj[i] != UNMODELLED:
-            assert ca.other.name[i] == cb.other.name[i]
-        elif ca.other.obj[i] == cb.other.obj[i] and cb.other.name[i].startswith("instance"):
-            assert ca.other.name[i].startswith("src_")
+        if ca.other.obj[i] == cb.other.obj[i] and ca.other.obj[i] != -1:
+            assert ca.other.name[i] == cb.other.name[i], i
 
 
 @pytest.mark.parametrize("offset", [0.0, 1e4, 1e5])
@@ -155,12 +153,17 @@ def test_bvh_agrees_with_scene_ray_cast(empty_scene, rng, offset):
     a, b = both(empty_scene, rays)
     assert a.compare == "ray_cast" and b.compare == "bvh"
     ca = a.comparison
-    # The scene has what it should: hits on primitives, occlusion by the rest, instances.
-    assert np.sum(ca.other.obj >= 0) > 300 and np.sum(ca.other.obj == -2) > 100
+    # The scene has what it should: hits on primitives, occlusion by the rest, instances
+    # (the instanced spheres modelled, the instanced tetrahedra not).
+    assert np.sum(ca.other.obj >= 0) > 300 and np.sum(ca.other.obj == UNMODELLED) > 30
     names = {ca.other.name[i] for i in range(len(rays))}
-    assert {"Suzanne", "Text", "src_sphere"} <= names, names
+    assert {"Suzanne", "Text", "instance0 / src_sphere #0"} <= names, names
+    spheres = [o for o in a.objects if "/ src_sphere #" in o.name]
+    assert [o.kind for o in spheres] == ["sphere", "sphere"]
     assert not names & {"hidden_eye", "hidden_viewport"}
-    assert_same(a, b, len(rays), 0.999 if offset < 1e5 else 0.995)
+    # 1e5 from the origin Scene.ray_cast maps each instance's rays into its space in single
+    # precision: a few more of its normals come from a neighbouring face.
+    assert_same(a, b, len(rays), 0.999 if offset < 1e5 else 0.99)
     # Nothing of the engine's is left behind.
     for store in (bpy.data.objects, bpy.data.meshes, bpy.data.collections, bpy.data.node_groups):
         assert not [x.name for x in store if x.name.startswith(NAME)]
@@ -314,11 +317,11 @@ def test_primitives_far_from_the_origin_are_judged_by_their_faces(
         assert not c.flipped.any() and not np.any(c.status == DISAGREE)
 
 
-def test_instances_an_objects_own_nodes_make_are_not_its_mesh(empty_scene):
+def test_instances_an_objects_own_nodes_make_are_modelled_apart_from_its_mesh(empty_scene):
     """A cube whose Geometry Nodes modifier keeps it and adds spheres on its vertices: the
-    cube is modelled (its evaluated mesh is the cube), and Blender's hits on the spheres
-    come with the instances' matrices (Scene.ray_cast's answer): occluded, on both engines,
-    where the BVH engine called them hits on the cube the exact surface misses."""
+    cube is modelled (its evaluated mesh is the cube), and so is each sphere, an instance
+    of the geometry the node tree makes ("Cube / geometry #k"); Blender's hits on them
+    come with the instances' matrices, named alike by both engines."""
     bpy.ops.mesh.primitive_cube_add(size=3.0)
     cube = bpy.context.object
     tree = bpy.data.node_groups.new("OnVertices", "GeometryNodeTree")
@@ -341,10 +344,12 @@ def test_instances_an_objects_own_nodes_make_are_not_its_mesh(empty_scene):
     look_at(empty_scene, (0, -12, 3), size=(96, 72))
     rays = camera_rays(empty_scene, empty_scene.camera, 1)
     a, b = both(empty_scene, rays)
-    assert [o.kind for o in a.objects] == ["box"]
+    assert [o.kind for o in a.objects] == ["box"] + ["sphere"] * 8
+    assert [o.name for o in a.objects][1:3] == ["Cube / geometry #0", "Cube / geometry #1"]
     for got in (a, b):
         c = got.comparison
-        assert np.sum(c.other.obj == UNMODELLED) > 200 and np.sum(c.other.obj == 0) > 500
+        assert np.sum(c.other.obj >= 1) > 200 and np.sum(c.other.obj == 0) > 500
+        assert not np.any(c.other.obj == UNMODELLED)
         assert not np.any(c.status == DISAGREE), [r for r in c.reason if r][:3]
     assert np.array_equal(a.comparison.other.obj, b.comparison.other.obj)
 

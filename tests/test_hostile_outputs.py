@@ -132,10 +132,11 @@ def test_merge_takes_a_picture_only_from_inside_the_reports_folder(batch, tmp_pa
         "hit_mask": (None, "not a PNG file"),
         "surface_diff": (None, "not a regular file"),
         "normal_diff": (None, "outside the report's folder"),
+        "coverage": (None, "outside the report's folder"),  # beside, as validate wrote it
     }
     said = [line for line in done.stderr.splitlines() if "not shown" in line]
-    assert len(said) == 21 and all(line.startswith("analytic-raycast: ") for line in said)
-    assert len([line for line in said if name.name in line]) == 7  # the others' maps: beside
+    assert len(said) == 24 and all(line.startswith("analytic-raycast: ") for line in said)
+    assert len([line for line in said if name.name in line]) == 8  # the others' maps: beside
     # The other reports' pictures, beside the reports as validate wrote them, are shown
     # once their folder is named.
     done = run_cli(
@@ -161,7 +162,7 @@ def test_picture_links_are_encoded_and_relative(batch):
     out, _ = batch
     data = page_data(out / "html/index.html")
     links = [p["src"] for r in data["files"] for p in r["pictures"]]
-    assert len(links) == 3 * 7
+    assert len(links) == 3 * 8
     for link in links:
         assert link.startswith("./") and not re.search(r"[#?:<>]", link), link
         assert (out / "html" / unquote(link)).is_file(), link
@@ -191,7 +192,7 @@ def test_clicking_every_link_opens_no_dialog_and_no_request_leaves_the_folder(ba
             url = f"{devtools.file_url(page)}#file={k}"
             tab = chrome.open(url)
             links = chrome.evaluate(tab, "document.querySelectorAll('a').length")
-            assert links == 7
+            assert links == 8
             assert chrome.evaluate(
                 tab, "[...document.images].every(i => i.complete && i.naturalWidth > 0)"
             )
@@ -202,7 +203,7 @@ def test_clicking_every_link_opens_no_dialog_and_no_request_leaves_the_folder(ba
             for row in range(3):  # and the table's rows, which choose a file
                 chrome.go(tab, url)
                 assert chrome.click(tab, "#files tbody tr", row)
-    assert clicked == 21
+    assert clicked == 24
     assert chrome.dialogs == []
     strays = [u for u in chrome.requests if not u.startswith(folder) and u != "about:blank"]
     assert strays == []

@@ -268,24 +268,28 @@ def test_what_the_render_sees_otherwise_is_said(tmp_path, capsys):
         for w in json.loads((tmp_path / "r.json").read_text())["warnings"]
         if w.startswith("viewport and render differ:")
     ]
-    assert len(said) == 5, said
+    assert len(said) == 3, said
     assert any(cube in w and "levels 0 in the viewport, 3 in renders" in w for w in said)
     assert any(sphere in w and "hidden in renders" in w for w in said)
-    assert any(ring in w and "bvh engine does not see" in w for w in said)
     assert any(tube in w and "renders but is hidden in the viewport" in w for w in said)
-    assert any(w.endswith("not at its own place, where it is checked") for w in said)
-    assert len([x for x in capsys.readouterr().err.splitlines() if "render differ" in x]) == 5
+    assert len([x for x in capsys.readouterr().err.splitlines() if "render differ" in x]) == 3
+    # The ring's instances are checked by both engines; its child at its own place, which
+    # renders only as the instances, is not checked at all.
+    report = json.loads((tmp_path / "r.json").read_text())
+    child = next(o for o in report["objects"] if o["name"].startswith("Icosphere"))
+    assert child["params"] is None and "not rendered at its own place" in child["reason"]
+    assert [g["count"] for g in report["instances"]] == [3]
     ours = read_png(tmp_path / "maps" / "scene" / "hit_mask.png")[::-1, :, 0] > 0.5
     open_blend(path)
     _, off_silhouette = mismatch(ours, render_mask(bpy.context.scene))
     assert off_silhouette > 0  # the render does see it otherwise
 
 
-def test_an_instancer_hidden_in_renders_is_said(tmp_path):
+def test_an_instancer_hidden_in_renders_is_not_checked_nor_its_child_at_its_place(tmp_path):
     """A plane instancing its child sphere on its vertices, itself hidden in renders (Show
-    Instancer off): the viewport's ray casting hits the plane, and the child at its own
-    place, which the render shows neither of; each is said, and the render does differ
-    there."""
+    Instancer off): the render shows neither the plane nor the child at its own place,
+    and neither is checked (each says why); its instances are, and the hit mask is the
+    render's there."""
     with quiet():
         bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
@@ -300,28 +304,23 @@ def test_an_instancer_hidden_in_renders_is_said(tmp_path):
     names = plane.name, child.name
     path = tmp_path / "scene.blend"
     save_copy(path)
-    report = tmp_path / "r.json"
-    main(
-        [
-            "validate",
-            str(path),
-            "--compare",
-            "ray_cast",
-            "--images",
-            str(tmp_path / "maps"),
-            "--report",
-            str(report),
-            "--quiet",
-        ]
-    )
-    said = [w for w in json.loads(report.read_text())["warnings"] if "render differ" in w]
-    assert any(names[0] in w and "not rendered" in w for w in said), said
-    assert any(names[1] in w and "not at its own place" in w for w in said), said
-    ours = read_png(tmp_path / "maps" / "scene" / "hit_mask.png")[::-1, :, 0] > 0.5
-    open_blend(path)
-    truth = render_mask(bpy.context.scene)
-    centre = (27, 48)  # the plane and the child's own place: seen here, not rendered
-    assert ours[centre] and not truth[centre]
+    for engine in ("ray_cast", "bvh"):
+        report = tmp_path / f"{engine}.json"
+        maps = tmp_path / engine
+        args = ["validate", str(path), "--compare", engine, "--images", str(maps)]
+        assert main([*args, "--report", str(report), "--quiet"]) == 0
+        data = json.loads(report.read_text())
+        reasons = {o["name"]: o["reason"] for o in data["objects"]}
+        assert "not rendered" in reasons[names[0]], reasons
+        assert "not rendered at its own place" in reasons[names[1]], reasons
+        assert data["instances"][0]["count"] == 4 and data["summary"]["coverage"]["share"] == 1
+        ours = read_png(maps / "scene" / "hit_mask.png")[::-1, :, 0] > 0.5
+        open_blend(path)
+        truth = render_mask(bpy.context.scene)
+        centre = (27, 48)  # the plane and the child's own place: not rendered, not hit
+        assert not ours[centre] and not truth[centre]
+        _, off_silhouette = mismatch(ours, truth)
+        assert off_silhouette <= 0.005 * truth.sum(), off_silhouette
 
 
 def test_a_collection_hidden_in_renders_and_a_background_set_are_said(tmp_path):

@@ -89,7 +89,7 @@ def test_merge_reads_reports_of_format_1_2_and_3(tmp_path):
     write_json(tmp_path / "new.json", new)
     write_json(tmp_path / "newest.json", newest)
     merged, read = merge([str(tmp_path)], tmp_path / "summary.json")
-    assert merged["format"] == "analytic-raycast-summary/2" and len(read) == 3
+    assert merged["format"] == "analytic-raycast-summary/3" and len(read) == 3
     assert [(f["file"], f["scene"], f["status"], f["report"]) for f in merged["files"]] == [
         ("/x/new.blend", "Scene", "failed", "new.json"),
         ("/x/newest.blend", "Scene", "passed", "newest.json"),

@@ -17,6 +17,9 @@ class SceneObject:
     reason: str | None = None  # why it is not a primitive
     deviation: Deviation | None = None  # None for primitives given exactly (no mesh)
     detail: dict | None = None  # what the mesh was (segments, cap fill...)
+    # Defects of its mesh found without a ray (a hole, faces turned inward): each fails
+    # the file in its own right.
+    defects: tuple[str, ...] = ()
 
     @property
     def kind(self) -> str:

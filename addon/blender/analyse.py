@@ -16,8 +16,10 @@ from ..analytic.rays import Rays
 from ..analytic.recognise.meshes import NAMES, Share
 from ..analytic.tracer import Trace, trace
 from ..judge.compare import Comparison, Tolerance, compare, loose_objects, shell_depth, tolerance
+from ..judge.parts import to_parts
 from .engines.bvh import nodes_ray_cast
 from .engines.ray_cast import iter_scene_ray_cast
+from .instances import scene_instances
 from .recognise import recognise_scene
 from .render_settings import render_differences
 
@@ -55,7 +57,8 @@ def analysis_steps(
     clock = time.perf_counter
     t0 = clock()
     view_layer.update()  # evaluate edits made since the last update
-    objects = recognise_scene(scene, view_layer.depsgraph, view_layer, share)
+    inventory = scene_instances(scene, view_layer.depsgraph)
+    objects = recognise_scene(scene, view_layer.depsgraph, view_layer, share, inventory)
     notes = [] if supported(objects) else [nothing_to_check(scene, objects)]
     if notes:  # nothing to compare: no ray casting either
         compare_with = "none"
@@ -76,7 +79,15 @@ def analysis_steps(
                 _ahead_of_compare, rays, shapes, bounds, precision, deviations, tolerances or {}
             )
             yield 0.05
-            steps = ENGINES[compare_with](scene, view_layer, rays, [s.name for s in shapes])
+            # Objects recognised part by part: Blender names the object, then the part
+            # hit is the nearest (``judge.parts``).
+            parted: dict[str, list[int]] = {}
+            for j, obj in enumerate(o for o in objects if o.shape is not None):
+                whole = (obj.detail or {}).get("part_of")
+                if whole is not None:
+                    parted.setdefault(whole, []).append(j)
+            names = [s.name for s in shapes] + list(parted)
+            steps = ENGINES[compare_with](scene, view_layer, rays, names, inventory)
             try:
                 while True:
                     done = next(steps)
@@ -86,6 +97,7 @@ def analysis_steps(
             finally:  # its temporary objects go now, also if this analysis is closed
                 steps.close()
             result, tol, shells = ahead.result()
+            to_parts(other, list(parted.values()), shapes)
         finally:  # a cancelled analysis does not wait for the thread: it changes nothing
             pool.shutdown(wait=False, cancel_futures=True)
         t2 = clock()

@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
 import bpy
+import numpy as np
 
 from ..analytic.model import SceneObject
+from ..analytic.recognise.defects import describe, fill, holes, inward_faces, reoriented
 from ..analytic.recognise.mesh import Recognition
 from ..analytic.recognise.meshes import Share, recognise_alike, recognise_mesh
+from ..analytic.recognise.parts import split
 from .convert import evaluated_arrays, matrix_array, shares_its_mesh
+from .instances import Instance, Inventory, scene_instances
 from .tags import ours
 
 # Object types that carry no surface Blender's ray_cast could hit: not listed at all.
@@ -54,49 +60,173 @@ def not_seen(obj: bpy.types.Object, view_layer, in_layer: set[str] | None = None
     return None
 
 
+@dataclass
+class Piece:
+    """One mesh recognised under several matrices: an object's (or one part of it), the
+    objects sharing it, or a prototype's instances; ``owners`` per matrix, each the
+    object or the instance it belongs to."""
+
+    verts: np.ndarray  # (V, 3) in the mesh's own space
+    tris: np.ndarray  # (T, 3)
+    matrices: list
+    owners: list
+    part: int = 0  # its number among the mesh's separate parts (1, 2 ...), 0 for the whole
+    parts: int = 1
+    loose: int = 0  # vertices of the mesh no face uses (left out)
+
+
+def pieces_of(verts, tris, matrices: list, owners: list) -> list[Piece]:
+    """The mesh as the pieces it is recognised as: itself, or each of its separate parts."""
+    split_up, loose = split(verts, tris)
+    if len(split_up) <= 1:
+        v, t = split_up[0] if split_up else (verts[:0], tris[:0])
+        return [Piece(v, t, matrices, owners, 0, 1, loose)]
+    n = len(split_up)
+    return [
+        Piece(v, t, matrices, owners, k + 1, n, loose if k == 0 else 0)
+        for k, (v, t) in enumerate(split_up)
+    ]
+
+
 def recognise_scene(
-    scene: bpy.types.Scene, depsgraph, view_layer=None, share: Share | None = None
+    scene: bpy.types.Scene,
+    depsgraph,
+    view_layer=None,
+    share: Share | None = None,
+    inventory: Inventory | None = None,
 ) -> list[SceneObject]:
-    """Every object of the scene but cameras, lights and our overlays, in name order:
-    recognised, or with the reason it is not analysed.
+    """Every object of the scene but cameras, lights and our overlays, in name order, then
+    every instance (``inventory``: the scene's, read from the depsgraph when not given),
+    by prototype: recognised, or with the reason it is not analysed. A mesh of several
+    separate parts is recognised part by part ("Cubes [part 2]"); vertices no face uses
+    are left out (and counted); a mesh with a hole or faces turned inward has those as
+    its defects.
 
     Each mesh is read once, and the meshes are recognised together (``recognise_alike``):
-    the objects sharing one unchanged (linked duplicates), and meshes that are affine
-    copies of another (the same primitive added again, its transform applied), are
-    recognised once and mapped."""
+    the objects sharing one unchanged (linked duplicates), a prototype's instances, and
+    meshes that are affine copies of another (the same primitive added again, its
+    transform applied), are recognised once and mapped."""
     view_layer = view_layer or scene.view_layers[0]
+    inventory = inventory if inventory is not None else scene_instances(scene, depsgraph)
     in_layer = layer_names(view_layer)
-    out: list[SceneObject | None] = []
+    out: list = []
     users: dict = {}  # mesh datablock, or an object with its own evaluated mesh -> [(at, obj)]
     for obj in sorted(scene.objects, key=lambda o: o.name_full):
         if obj.type in NOT_GEOMETRY or ours(obj):  # our overlays are not the scene
             continue
-        hidden = not_seen(obj, view_layer, in_layer)
+        hidden = not_seen(obj, view_layer, in_layer) or inventory.not_rendered.get(obj.name_full)
         if hidden:
             out.append(SceneObject(obj.name_full, None, hidden))
         elif obj.type == "EMPTY" and obj.instance_type == "COLLECTION" and obj.instance_collection:
-            out.append(
-                SceneObject(
-                    obj.name_full,
-                    None,
-                    (
-                        f"instances collection {obj.instance_collection.name!r}: instanced "
-                        "geometry is not analysed (ray_cast hits on it count as occluded)"
-                    ),
-                )
-            )
+            continue  # no surface of its own: its instances are listed as such
         elif obj.type == "MESH":
             users.setdefault(obj.data if shares_its_mesh(obj) else obj, []).append((len(out), obj))
             out.append(None)
         else:
             out.append(recognise_object(obj, depsgraph))
-    groups = list(users.values())
-    meshes = []
-    for shared in groups:
+    instancers = {inst.instancer for inst in inventory.instances}
+    pieces: list[Piece] = []
+    for shared in users.values():
         verts, tris = evaluated_arrays(shared[0][1], depsgraph)
+        if not len(tris) and all(obj.name_full in instancers for _, obj in shared):
+            continue  # only instances of its own: they stand for it
         matrices = [matrix_array(obj.evaluated_get(depsgraph).matrix_world) for _, obj in shared]
-        meshes.append((verts, tris, matrices))
-    for shared, found in zip(groups, recognise_alike(meshes, {}, share), strict=True):
-        for (at, obj), each in zip(shared, found, strict=True):
-            out[at] = scene_object(obj, each)
+        pieces += pieces_of(verts, tris, matrices, [obj for _, obj in shared])
+    # Then the instances, a prototype's at once: its mesh under each instance's matrix.
+    prototypes: dict[int, list] = {}
+    for inst in inventory.instances:
+        prototypes.setdefault(inst.key, []).append(inst)
+    for key, members in prototypes.items():
+        if key in inventory.meshes:
+            pieces += pieces_of(*inventory.meshes[key], [i.matrix for i in members], members)
+        else:
+            out += [SceneObject(i.name, None, inventory.unreadable[key]) for i in members]
+    found = recognise_alike([(p.verts, p.tris, p.matrices) for p in pieces], {}, share)
+    found = [with_defects(piece, each, share) for piece, each in zip(pieces, found, strict=True)]
+    slots = {id(obj): at for shared in users.values() for at, obj in shared}
+    parted: dict[int, list] = {}
+    for piece, each in zip(pieces, found, strict=True):
+        for owner, (one, defects) in zip(piece.owners, each, strict=True):
+            made = owned_object(owner, one, defects, piece)
+            if isinstance(owner, Instance):
+                out.append(made)
+            elif piece.parts == 1:
+                out[slots[id(owner)]] = made
+            else:
+                parted.setdefault(slots[id(owner)], []).append(made)
+    flat = []
+    for at, obj in enumerate(out):
+        if at in parted:
+            flat += parted[at]
+        elif obj is not None:
+            flat.append(obj)
+    return flat
+
+
+def with_defects(piece: Piece, found: list, share: Share | None) -> list[tuple]:
+    """The piece's recognitions, each with its mesh's defects: a hole (a primitive fits once
+    its small boundary loops are closed) or faces turned inward (once per handedness of
+    the matrices: a mirroring one turns every winding)."""
+    missing = 0
+    if all(f.shape is None for f in found):  # a flat sheet with faces turned over
+        turned = reoriented(piece.verts, piece.tris)
+        if turned is not None:
+            again = recognise_alike([(*turned[:2], piece.matrices)], {}, share)[0]
+            if all(f.shape is not None for f in again):
+                found = again
+    for keep_rim in (False, True):  # a closed solid's holes, then an open sheet's
+        if any(f.shape is not None for f in found):
+            break
+        filled = fill(piece.verts, piece.tris, keep_rim)
+        if filled is not None:
+            v, t, closing = filled
+            again = recognise_alike([(v, t, piece.matrices)], {}, share)[0]
+            if all(f.shape is not None for f in again):
+                found, missing = again, closing
+    if not missing and any(f.shape is not None for f in found):
+        missing = holes(
+            next(f.shape for f in found if f.shape is not None), piece.verts, piece.tris
+        )
+    inward_by_hand: dict[bool, int] = {}
+    out = []
+    for matrix, one in zip(piece.matrices, found, strict=True):
+        if one.shape is None:
+            out.append((one, ()))
+            continue
+        mirrored = bool(np.linalg.det(matrix[:3, :3]) < 0)
+        if mirrored not in inward_by_hand:
+            world = piece.verts @ matrix[:3, :3].T + matrix[:3, 3]
+            inward_by_hand[mirrored] = inward_faces(one.shape, world, piece.tris, mirrored)
+        out.append((one, tuple(describe(inward_by_hand[mirrored], len(piece.tris), missing))))
     return out
+
+
+def owned_object(owner, found: Recognition, defects: tuple, piece: Piece) -> SceneObject:
+    """The analysis's view of an object, an instance, or a part of either."""
+    made = (
+        instance_object(owner, found) if isinstance(owner, Instance) else scene_object(owner, found)
+    )
+    detail = dict(made.detail or {})
+    if piece.loose:
+        detail["loose_vertices"] = piece.loose  # no face uses them: never rendered
+    if piece.parts == 1:
+        return replace(made, detail=detail or made.detail, defects=defects)
+    name = f"{made.name} [part {piece.part}]"
+    detail |= {"part_of": made.name, "part": piece.part, "parts": piece.parts}
+    reason = made.reason
+    if reason is not None:
+        reason = f"part {piece.part} of {piece.parts} separate parts: {reason}"
+    shape = made.shape.renamed(name) if made.shape is not None else None
+    return replace(made, name=name, shape=shape, reason=reason, detail=detail, defects=defects)
+
+
+def instance_object(inst: Instance, found: Recognition) -> SceneObject:
+    """The analysis's view of one instance, under its own name."""
+    shape = found.shape.renamed(inst.name) if found.shape is not None else None
+    detail = {
+        **(found.detail or {}),
+        "prototype": inst.prototype,
+        "instance_of": inst.source,
+        "instancer": inst.instancer,
+    }
+    return SceneObject(inst.name, shape, found.reason, found.deviation, detail)

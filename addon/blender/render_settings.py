@@ -4,7 +4,9 @@ The check casts against the scene as the viewport evaluates it: that is what Sce
 and the BVH engine see, and Python cannot evaluate a scene for the render. An object whose
 modifiers differ between the two, or that only one of them shows, is checked as the
 viewport shows it; the report says so (one warning an object), so that hit_mask.png and
-a render of the same camera are not expected to agree there.
+a render of the same camera are not expected to agree there. (What the render leaves out
+of an instancer, its emitter or its children at their own places, is not checked at all:
+``instances.not_rendered``.)
 """
 
 from __future__ import annotations
@@ -87,8 +89,6 @@ def render_differences(
                 + "; ".join(changed)
                 + ")"
             )
-        if obj.instance_type in ("VERTS", "FACES") and obj.children:
-            out += instancer_differences(obj, view_layer, compare_with)
     return out + background_differences(scene)
 
 
@@ -106,31 +106,4 @@ def background_differences(scene: bpy.types.Scene) -> list[str]:
                 "checked"
             )
         current = current.background_set
-    return out
-
-
-def instancer_differences(
-    obj: bpy.types.Object, view_layer: bpy.types.ViewLayer, compare_with: str
-) -> list[str]:
-    """An object instancing its children on its vertices or faces: the instances (which
-    the bvh engine does not see), the instancer itself when it is not rendered, and its
-    children at their own places, which render only as its instances."""
-    out = []
-    if compare_with == "bvh":
-        out.append(
-            f"{PREFIX} {obj.name_full} instances its children on its "
-            f"{obj.instance_type.lower()}, which the bvh engine does not see "
-            "(--compare ray_cast does)"
-        )
-    if obj.type in SURFACES and not obj.show_instancer_for_render:
-        out.append(
-            f"{PREFIX} {obj.name_full} is not rendered (its Show Instancer for Render is "
-            "off) but is checked: Blender's ray casting hits it"
-        )
-    for child in sorted(obj.children, key=lambda o: o.name):
-        if child.type in SURFACES and child.visible_get(view_layer=view_layer):
-            out.append(
-                f"{PREFIX} {child.name_full} renders only as {obj.name_full}'s "
-                "instances, not at its own place, where it is checked"
-            )
     return out

@@ -98,7 +98,15 @@ def validate_file(task: Task, share: Share | None = None) -> dict:
     if not opts.rays:
         source["camera"] = view or camera_source(scene, camera, rays)
     targets = {"gap": opts.target_gap, "normal_deg": opts.target_normal_deg}
-    verdict = judge(analysis.objects, analysis.trace, analysis.comparison, targets)
+    verdict = judge(
+        analysis.objects,
+        analysis.trace,
+        analysis.comparison,
+        targets,
+        opts.min_coverage,
+        opts.coarse_share,
+        opts.coarse_uncovered,
+    )
     report = build_report(
         verdict,
         analysis.blender,
@@ -124,7 +132,9 @@ def validate_file(task: Task, share: Share | None = None) -> dict:
     try:
         if task.images:
             clear_maps(task.images)
-            report["images"] = write_maps(task.images, analysis.trace, analysis.comparison)
+            report["images"] = write_maps(
+                task.images, analysis.trace, analysis.comparison, verdict.summary["coarse"]
+            )
             written += [Path(m["file"]) for m in report["images"]["maps"].values()]
             shot = overlay_snapshot(scene, overlay, rays, None if view else camera, task, report)
             written += [Path(shot["snapshot"])] if shot["snapshot"] else []

@@ -59,6 +59,8 @@ class Progress:
             what += ": nothing to check"
         else:
             what += f", {entry['rays']:,} rays, {entry['disagreements'] or 0} disagree"
+            if entry.get("coverage") is not None:
+                what += f", {entry['coverage']:.1%} of Blender's hits checked"
         self.say(
             f"[{done}/{count}] {self.tasks[i].file}: {what} ({seconds:.1f} s"
             + (f", about {left:.0f} s left)" if done < count else ")")

@@ -20,3 +20,4 @@ class OtherHits:
     point: np.ndarray  # (n, 3)
     normal: np.ndarray  # (n, 3)
     seconds: float = 0.0
+    instance: np.ndarray | None = None  # (n,) bool: the hit is on an instance (not modelled)

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analytic.tracer import Trace
+from ..judge.answer import UNMODELLED
 from ..judge.compare import Comparison
 from .png import write_png
 
@@ -60,8 +61,19 @@ def palettes(names: list[str]) -> np.ndarray:
     return out
 
 
-def maps(trace: Trace, comparison: Comparison | None = None) -> tuple[dict, dict]:
-    """The maps as arrays, and the scales written into the report."""
+# The coverage map's colours: checked, not checked, on a coarse mesh (linear RGB).
+COVERAGE = {
+    "checked": (0.1, 0.75, 0.2),
+    "not checked": (0.9, 0.15, 0.1),
+    "coarse": (0.95, 0.8, 0.1),
+}
+
+
+def maps(
+    trace: Trace, comparison: Comparison | None = None, coarse: list[str] | None = None
+) -> tuple[dict, dict]:
+    """The maps as arrays, and the scales written into the report; ``coarse`` names the
+    coarse meshes the coverage map marks."""
     rows, cols = trace.rays.shape
     n = len(trace.rays)
     hit = trace.nearest >= 0
@@ -112,6 +124,21 @@ def maps(trace: Trace, comparison: Comparison | None = None) -> tuple[dict, dict
         "hit_mask": {"encoding": "white: the analytic ray hits, black: it misses"},
     }
     if comparison is not None:
+        # What the verdict covers: where Blender's ray casting stops, checked (on a
+        # modelled primitive), on a coarse mesh, or not checked.
+        obj = comparison.other.obj
+        cover = np.zeros((n, 3))
+        cover[obj >= 0] = COVERAGE["checked"]
+        cover[obj == UNMODELLED] = COVERAGE["not checked"]
+        names = [s.name for s in trace.shapes]
+        marked = [j for j, name in enumerate(names) if name in set(coarse or ())]
+        cover[np.isin(obj, marked)] = COVERAGE["coarse"]
+        arrays["coverage"] = image(cover)
+        scales["coverage"] = {
+            "encoding": "where Blender's ray casting stops: green checked against a modelled "
+            "primitive, yellow on a coarse mesh, red not checked; black: it stops nowhere",
+            "colours": {k: list(v) for k, v in COVERAGE.items()},
+        }
         for key, values, unit in (
             ("surface_diff", comparison.surface_error, "scene units"),
             ("normal_diff", comparison.normal_error_deg, "degrees"),
@@ -130,8 +157,8 @@ def maps(trace: Trace, comparison: Comparison | None = None) -> tuple[dict, dict
 
 
 # Every picture a file's images folder may hold (its maps and the overlay snapshot).
-PICTURE_FILES = ("normal", "depth", "object_id", "hit_mask", "surface_diff", "normal_diff")
-PICTURE_FILES += ("snapshot",)
+PICTURE_FILES = ("normal", "depth", "object_id", "hit_mask", "coverage", "surface_diff")
+PICTURE_FILES += ("normal_diff", "snapshot")
 
 
 def clear_maps(folder: str | Path) -> None:
@@ -141,10 +168,15 @@ def clear_maps(folder: str | Path) -> None:
         (Path(folder) / f"{key}.png").unlink(missing_ok=True)
 
 
-def write_maps(folder: str | Path, trace: Trace, comparison: Comparison | None) -> dict:
+def write_maps(
+    folder: str | Path,
+    trace: Trace,
+    comparison: Comparison | None,
+    coarse: list[str] | None = None,
+) -> dict:
     """Write every map as FOLDER/<map>.png; returns the report's "images" entry."""
     folder = Path(folder)
-    arrays, scales = maps(trace, comparison)
+    arrays, scales = maps(trace, comparison, coarse)
     for key, arr in arrays.items():
         write_png(folder / f"{key}.png", arr)
         scales[key]["file"] = str(folder / f"{key}.png")

@@ -59,44 +59,103 @@ def _hit(trace: Trace, k: int) -> dict:
     }
 
 
-def object_entries(verdict: Verdict) -> list:
-    """The report's ``objects``: each object's parameters and figures (``statistics``)."""
+def _entry(verdict: Verdict, obj, trade, index: dict) -> dict:
+    """One object's full entry: its parameters and figures (``statistics``)."""
     fig, cmp = verdict.figures, verdict.comparison
-    index = {s.name: j for j, s in enumerate(verdict.trace.shapes)}
-    entries = []
-    for obj, trade in zip(verdict.objects, verdict.trades, strict=True):
-        entry = {"name": obj.name, "kind": obj.kind}
-        shape = obj.shape
-        if shape is None:
-            entry.update(params=None, rect=None, reason=obj.reason)
-            entries.append(entry)
-            continue
-        j = index[obj.name]
-        centre, radius = fig.spheres[j]
+    entry = {"name": obj.name, "kind": obj.kind}
+    shape = obj.shape
+    if shape is None:
+        entry.update(params=None, rect=None, reason=obj.reason)
+        return entry
+    j = index[obj.name]
+    centre, radius = fig.spheres[j]
+    entry.update(
+        params=shape.params(),
+        rect=list(fig.rects[j]) if fig.rects[j] is not None else None,
+        reason=None,
+        bounding_sphere={"center": centre.tolist(), "radius": radius},
+        deviation=obj.deviation.as_dict() if obj.deviation else None,
+        mesh=obj.detail,
+        rays_hit=int(fig.rays_hit[j]),
+        nearest_hits=int(fig.nearest[j]),
+    )
+    if cmp is not None:
         entry.update(
-            params=shape.params(),
-            rect=list(fig.rects[j]) if fig.rects[j] is not None else None,
-            reason=None,
-            bounding_sphere={"center": centre.tolist(), "radius": radius},
-            deviation=obj.deviation.as_dict() if obj.deviation else None,
-            mesh=obj.detail,
-            rays_hit=int(fig.rays_hit[j]),
-            nearest_hits=int(fig.nearest[j]),
+            ray_cast_hits=int(fig.theirs[j]),
+            max_surface_error=fig.surface[0][j],
+            surface_error_p99=fig.surface[1][j],
+            max_normal_error_deg=fig.normal[0][j],
+            normal_error_deg_p99=fig.normal[1][j],
+            flipped=int(fig.flipped[j]),
+            disagreements=int(fig.disagreements[j]),
         )
-        if cmp is not None:
-            entry.update(
-                ray_cast_hits=int(fig.theirs[j]),
-                max_surface_error=fig.surface[0][j],
-                surface_error_p99=fig.surface[1][j],
-                max_normal_error_deg=fig.normal[0][j],
-                normal_error_deg_p99=fig.normal[1][j],
-                flipped=int(fig.flipped[j]),
-                disagreements=int(fig.disagreements[j]),
-            )
-        if trade is not None:
-            entry["trade"] = trade
-        entries.append(entry)
-    return entries
+    if obj.defects:
+        entry["defects"] = list(obj.defects)
+    if trade is not None:
+        entry["trade"] = trade
+    return entry
+
+
+def object_entries(verdict: Verdict) -> tuple[list, list]:
+    """The report's ``objects`` (each scene object in full) and ``instances`` (per
+    prototype: how many, their figures summed or at their worst, and in full only those
+    that disagree, are flipped, have a defect or are not modelled, up to NAMED)."""
+    index = {s.name: j for j, s in enumerate(verdict.trace.shapes)}
+    objects, groups = [], {}
+    for obj, trade in zip(verdict.objects, verdict.trades, strict=True):
+        prototype = (obj.detail or {}).get("prototype")
+        if prototype is None:
+            objects.append(_entry(verdict, obj, trade, index))
+        else:
+            groups.setdefault(prototype, []).append((obj, trade))
+    return objects, [_group(verdict, name, members, index) for name, members in groups.items()]
+
+
+NAMED = 100  # instances of a prototype named in full at most (the worst first)
+
+
+def _group(verdict: Verdict, prototype: str, members: list, index: dict) -> dict:
+    fig, cmp = verdict.figures, verdict.comparison
+    first = members[0][0]
+    rows = np.array([index[o.name] for o, _ in members if o.shape is not None], dtype=np.int64)
+    kinds: dict = {}
+    for obj, _ in members:
+        kinds[obj.kind] = kinds.get(obj.kind, 0) + 1
+    group = {
+        "prototype": prototype,
+        "instancer": first.detail.get("instancer"),
+        "instance_of": first.detail.get("instance_of"),
+        "count": len(members),
+        "kinds": kinds,
+        "reason": first.reason if first.shape is None else None,
+        "rays_hit": int(fig.rays_hit[rows].sum()) if len(rows) else 0,
+        "nearest_hits": int(fig.nearest[rows].sum()) if len(rows) else 0,
+    }
+
+    def worst(values: list) -> float | None:
+        known = [values[j] for j in rows.tolist() if values[j] is not None]
+        return max(known) if known else None
+
+    bad = []
+    if cmp is not None:
+        group.update(
+            ray_cast_hits=int(fig.theirs[rows].sum()) if len(rows) else 0,
+            disagreements=int(fig.disagreements[rows].sum()) if len(rows) else 0,
+            flipped=int(fig.flipped[rows].sum()) if len(rows) else 0,
+            max_surface_error=worst(fig.surface[0]),
+            max_normal_error_deg=worst(fig.normal[0]),
+        )
+        bad = [
+            (int(fig.disagreements[index[o.name]]), o, t)
+            for o, t in members
+            if o.shape is not None
+            and (fig.disagreements[index[o.name]] or fig.flipped[index[o.name]] or o.defects)
+        ]
+    else:
+        bad = [(0, o, t) for o, t in members if o.shape is not None and o.defects]
+    bad.sort(key=lambda b: -b[0])
+    group["named"] = [_entry(verdict, o, t, index) for _, o, t in bad[:NAMED]]
+    return group
 
 
 def ray_entry(verdict: Verdict, q: int, names: list[str], cull_list: bool) -> dict:
@@ -167,6 +226,7 @@ def build_report(
     names = [s.name for s in trace.shapes]
     if cull_list is None:
         cull_list = len(names) <= CULL_LIST_OBJECTS
+    objects, instances = object_entries(verdict)
     report = {
         "format": REPORT_FORMAT,
         "version": __version__,
@@ -176,8 +236,9 @@ def build_report(
         "parallel": trace.rays.parallel,
         "precision": trace.precision,
         "compare": compare if verdict.comparison is not None else "none",
-        "warnings": list(warnings or []),
-        "objects": object_entries(verdict),
+        "warnings": list(warnings or []) + verdict.warnings,
+        "objects": objects,
+        "instances": instances,
         "rays_listed": verdict.listing.info,
         "rays": [ray_entry(verdict, q, names, cull_list) for q in range(len(verdict.listing.rays))],
         "summary": dict(verdict.summary),

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..judge.coverage import COARSE_SHARE
+
 # Blender's answer to compare with (``--compare``): its BVH ray casting over every ray at
 # once (fast), Scene.ray_cast ray by ray (exactly the API), or no comparison.
 COMPARE = ("bvh", "ray_cast", "none")
@@ -45,6 +47,9 @@ class Options:
     snapshot_view: str = "camera"  # or "side": a framing side view
     target_gap: float | None = None  # the mesh trade's targets
     target_normal_deg: float | None = None
+    min_coverage: float | None = None  # fail below this share checked (judge.coverage)
+    coarse_share: float = COARSE_SHARE  # a mesh's gap over its size: beyond it, coarse
+    coarse_uncovered: bool = False  # count the rays on coarse meshes as not covered
 
 
 @dataclass(frozen=True)

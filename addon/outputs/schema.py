@@ -14,7 +14,7 @@ import math
 from pathlib import Path
 
 REPORT_FORMAT = "analytic-raycast-report/4"
-SUMMARY_FORMAT = "analytic-raycast-summary/2"
+SUMMARY_FORMAT = "analytic-raycast-summary/3"
 # What merge reads: /4 names its pictures relative to the report's own folder.
 READS = tuple(f"analytic-raycast-report/{n}" for n in (1, 2, 3, 4))
 SUMMARY_PREFIX = "analytic-raycast-summary/"
@@ -36,7 +36,9 @@ def _is_int(value: object) -> bool:
 
 
 def _is_number(value: object) -> bool:
-    return type(value) in (int, float) and math.isfinite(value)
+    if type(value) is int:
+        return abs(value) <= MAX_COUNT  # a longer integer is no double (nor any figure)
+    return type(value) is float and math.isfinite(value)
 
 
 def _count(value: object, what: str, optional: bool = True) -> None:
@@ -116,6 +118,11 @@ def check_report(report: object) -> dict:
         _count(summary.get(key), f"summary.{key}")
     _real(summary.get("max_surface_error"), "summary.max_surface_error")
     _real(summary.get("max_normal_error_deg"), "summary.max_normal_error_deg", high=180 + 1e-6)
+    for i, failure in enumerate(_list(summary.get("failures"), "summary.failures")):
+        _text(failure, f"summary.failures[{i}]", optional=False)
+    for i, name in enumerate(_list(summary.get("coarse"), "summary.coarse")):
+        _text(name, f"summary.coarse[{i}]", optional=False)
+    _check_coverage(_dict(summary.get("coverage"), "summary.coverage"))
     _check_verdict(summary, passed, status or ("passed" if passed else "failed"))
     timings = _dict(report.get("timings_s"), "timings_s")
     _real(timings.get("total"), "timings_s.total")
@@ -123,6 +130,13 @@ def check_report(report: object) -> dict:
         _text(warning, f"warnings[{i}]", optional=False)
     for i, obj in enumerate(_list(report.get("objects"), "objects")):
         _dict(obj, f"objects[{i}]", optional=False)
+    for i, group in enumerate(_list(report.get("instances"), "instances")):
+        group = _dict(group, f"instances[{i}]", optional=False)
+        _count(group.get("count"), f"instances[{i}].count", optional=False)
+        for kind, n in _dict(group.get("kinds"), f"instances[{i}].kinds").items():
+            _count(n, f"instances[{i}].kinds[{kind!r}]", optional=False)
+        for k, entry in enumerate(_list(group.get("named"), f"instances[{i}].named")):
+            _dict(entry, f"instances[{i}].named[{k}]", optional=False)
     for i, ray in enumerate(_list(report.get("rays"), "rays")):
         _check_ray(_dict(ray, f"rays[{i}]", optional=False), f"rays[{i}]")
     _check_camera(_dict(source.get("camera"), "source.camera"))
@@ -138,12 +152,35 @@ def _check_verdict(summary: dict, passed: bool, status: str) -> None:
         raise ReportError(f"its summary says status {status} and passed {str(passed).lower()}")
     if status in ("passed", "skipped") and bad:
         raise ReportError(f"its summary says {status} with {bad:,} disagreements")
-    if status == "failed" and not bad:
-        raise ReportError("its summary says failed with no disagreement")
+    failures = summary.get("failures") or []
+    if status == "failed" and not bad and not failures:
+        raise ReportError("its summary says failed with no disagreement and no failure")
+    if status in ("passed", "skipped") and failures:
+        raise ReportError(f"its summary says {status} with {len(failures)} failures")
     if rays is not None:
         for key in COUNT_KEYS[1:]:
             if (summary.get(key) or 0) > rays:
                 raise ReportError(f"its summary counts {summary[key]:,} {key} of {rays:,} rays")
+
+
+def _check_coverage(cov: dict) -> None:
+    """The share of what Blender stops on that was checked, consistent with its counts."""
+    if not cov:
+        return
+    for key in ("ray_cast_hits", "checked", "not_checked"):
+        _count(cov.get(key), f"summary.coverage.{key}", optional=False)
+    hits, checked = cov["ray_cast_hits"], cov["checked"]
+    if checked > hits or checked + cov["not_checked"] != hits:
+        raise ReportError(f"its coverage counts {checked:,} checked of {hits:,} rays")
+    share = cov.get("share")
+    _real(share, "summary.coverage.share", high=1.0)
+    if (share is None) != (hits == 0) or (hits and abs(share - checked / hits) > 1e-9):
+        raise ReportError(f"its coverage share {_show(share)} is not {checked:,} of {hits:,}")
+    for i, cause in enumerate(_list(cov.get("causes"), "summary.coverage.causes")):
+        cause = _dict(cause, f"summary.coverage.causes[{i}]", optional=False)
+        _text(cause.get("object"), f"summary.coverage.causes[{i}].object")
+        _text(cause.get("reason"), f"summary.coverage.causes[{i}].reason")
+        _count(cause.get("rays"), f"summary.coverage.causes[{i}].rays", optional=False)
 
 
 def _check_ray(ray: dict, where: str) -> None:
@@ -211,6 +248,13 @@ def entry_from_report(report: dict, report_name: str | None) -> dict:
     s = report["summary"]
     entry["status"] = status_of(report)
     entry.update({k: s.get(k) for k in SUMMARY_KEYS})
+    cov = s.get("coverage") or {}
+    entry.update(
+        checked_rays=cov.get("checked"),
+        coverage=cov.get("share"),
+        failures=list(s.get("failures") or []),
+        coarse=len(s.get("coarse") or []),
+    )
     return entry
 
 
@@ -244,6 +288,11 @@ def summarise(entries: list[dict]) -> dict:
     }
     totals |= {k: total(k) for k in COUNT_KEYS}
     totals |= {k: worst(k) for k in ERROR_KEYS}
+    # Coverage over the files compared: their checked rays of all Blender stopped on.
+    compared = [e for e in done if e.get("checked_rays") is not None]
+    hits = sum(e["ray_cast_hits"] or 0 for e in compared)
+    totals["checked_rays"] = sum(e["checked_rays"] for e in compared) if compared else None
+    totals["coverage"] = totals["checked_rays"] / hits if compared and hits else None
     return {
         "format": SUMMARY_FORMAT,
         "files": entries,

@@ -24,7 +24,10 @@ class Browser:
         exe = executable()
         if exe is None:
             raise FileNotFoundError("chromium is not installed (apt-get install chromium)")
-        self.profile = tempfile.TemporaryDirectory(prefix="chromium-profile-")
+        # Chromium may still be writing its profile as it is killed: cleaned up regardless.
+        self.profile = tempfile.TemporaryDirectory(
+            prefix="chromium-profile-", ignore_cleanup_errors=True
+        )
         to_r, self._to = os.pipe()
         self._from, from_w = os.pipe()
 

@@ -26,6 +26,26 @@ def render_mask(scene: bpy.types.Scene, camera=None, percentage: int = 100) -> n
     With a render border the picture is the whole frame (the border's inside rendered)
     unless it is cropped to the border, as Blender writes it. The scene's settings are
     restored afterwards."""
+    return render_pixels(scene, camera, percentage)[..., 3] > 0.5
+
+
+def render_colours(scene: bpy.types.Scene, camera=None) -> np.ndarray:
+    """(rows, cols, 4) RGBA, row 0 at the top: Blender's render with each surface in its
+    material's viewport colour (an instance's, its mesh's), flat, unlit, without
+    anti-aliasing, and no view transform."""
+    view = scene.view_settings
+    saved = view.view_transform, view.look
+    try:
+        view.view_transform = "Standard"
+        return render_pixels(scene, camera, 100, "MATERIAL")
+    finally:
+        view.view_transform, view.look = saved
+
+
+def render_pixels(
+    scene: bpy.types.Scene, camera=None, percentage: int = 100, colour: str = "SINGLE"
+) -> np.ndarray:
+    """(rows, cols, 4) RGBA of a flat Workbench render, row 0 at the top."""
     r, display = scene.render, scene.display
     shading = display.shading
     saved = {k: getattr(r, k) for k in SETTINGS} | {"camera": scene.camera}
@@ -35,7 +55,7 @@ def render_mask(scene: bpy.types.Scene, camera=None, percentage: int = 100) -> n
         for key, value in (SETTINGS | {"resolution_percentage": percentage}).items():
             setattr(r, key, value)
         display.render_aa = "OFF"
-        shading.light, shading.color_type, shading.single_color = "FLAT", "SINGLE", (1, 1, 1)
+        shading.light, shading.color_type, shading.single_color = "FLAT", colour, (1, 1, 1)
         if camera is not None:
             scene.camera = camera
         with tempfile.TemporaryDirectory() as tmp:
@@ -51,7 +71,7 @@ def render_mask(scene: bpy.types.Scene, camera=None, percentage: int = 100) -> n
                 img.pixels.foreach_get(px)
             finally:
                 bpy.data.images.remove(img)
-        return px.reshape(h, w, 4)[::-1, :, 3] > 0.5
+        return px.reshape(h, w, 4)[::-1]
     finally:
         for key in SETTINGS:
             setattr(r, key, saved[key])

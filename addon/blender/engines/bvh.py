@@ -3,11 +3,13 @@ ray at once, by the Geometry Nodes Raycast node.
 
 Scene.ray_cast casts one ray a call and, per ray, visits each object's tree. Here the
 rays are the points of a temporary mesh (their directions and lengths as attributes); a
-temporary node group realizes the objects Scene.ray_cast sees (visible, not ours,
-modifiers and instanced collections evaluated), tags each object's geometry with its
-index, and casts every point in one evaluation, Blender's own BVH over the realized
-triangles, in C++ and on every core. Everything temporary is removed afterwards: the
-user's data is as it was.
+temporary node group realizes the objects Scene.ray_cast sees (visible, not ours, their
+modifiers evaluated) and every instance the depsgraph yields (``instances``: instanced
+collections, Geometry Nodes instances, particles, vertex and face instancing), each
+prototype once, placed at each of its instances by a matrix attribute, tags each piece of
+geometry with its place, and casts every point in one evaluation, Blender's own BVH over
+the realized triangles, in C++ and on every core. Everything temporary is removed
+afterwards: the user's data is as it was.
 
 The node works in single precision, in the space of the ray object: that object is put
 at the middle of the scene's extent, so that coordinates stay small (a scene 1e5 from the
@@ -27,6 +29,7 @@ from mathutils import Vector
 
 from ...analytic.rays import Rays
 from ...judge.answer import NO_HIT, UNMODELLED, OtherHits
+from ..instances import Inventory
 from ..tags import ours
 
 # Object types whose evaluated geometry ray_cast hits, and empties that instance geometry.
@@ -34,67 +37,79 @@ SURFACES = {"MESH", "CURVE", "SURFACE", "FONT", "META", "CURVES", "POINTCLOUD", 
 NAME = "Analytic Raycast (temporary)"
 
 
-def targets_of(scene: bpy.types.Scene, view_layer: bpy.types.ViewLayer) -> list:
-    """The objects Scene.ray_cast sees: visible in the view layer, with geometry or an
-    instanced collection, not the add-on's overlays, and with a transform it can invert
-    (it casts in each object's own space: one with a NaN or a zero scale is never hit)."""
+def targets_of(
+    scene: bpy.types.Scene, view_layer: bpy.types.ViewLayer, skip: set | frozenset = frozenset()
+) -> list:
+    """The objects Scene.ray_cast sees with geometry of their own: visible in the view
+    layer, not the add-on's overlays, not among ``skip`` (what the render does not show),
+    and with a transform it can invert (it casts in each object's own space: one with a
+    NaN or a zero scale is never hit). Their instances come from the depsgraph."""
     out = []
     for obj in scene.objects:
-        if ours(obj) or not obj.visible_get(view_layer=view_layer):
+        if ours(obj) or not obj.visible_get(view_layer=view_layer) or obj.name_full in skip:
             continue
-        if obj.type in SURFACES or (obj.type == "EMPTY" and obj.instance_type == "COLLECTION"):
+        if obj.type in SURFACES:
             m = np.array(obj.matrix_world)
             if np.all(np.isfinite(m)) and abs(np.linalg.det(m[:3, :3])) > 0:
                 out.append(obj)
     return out
 
 
-def _node_group(targets: bpy.types.Collection, count: int) -> bpy.types.NodeTree:
-    """Points with "dir" and "len" -> the same points with "hit", "pos", "nrm" and "oid"
-    (the index of the object hit among the collection's ``count``; plus ``count`` for a hit
-    on the instances an object's own evaluation makes, a Geometry Nodes modifier's, say:
-    that is not its mesh, and Scene.ray_cast returns it with the instance's matrix)."""
+def _node_group(targets: bpy.types.Collection, prototypes: list[tuple]) -> bpy.types.NodeTree:
+    """Points with "dir" and "len" -> the same points with "hit", "pos", "nrm" and "oid":
+    the place of what was hit, a target (0..T-1, the collection's children) or one of the
+    instances (T + its place in the inventory). ``prototypes`` are (prototype object,
+    points object) pairs: a prototype's mesh placed at each point's "xf" matrix, tagged
+    with its "iid"."""
     group = bpy.data.node_groups.new(NAME, "GeometryNodeTree")
     face = group.interface
     face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
     face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
     nodes, links = group.nodes, group.links
+
+    def attribute(name: str, kind: str):
+        node = nodes.new("GeometryNodeInputNamedAttribute")
+        node.data_type = kind
+        node.inputs["Name"].default_value = name
+        return node.outputs["Attribute"]
+
+    def store_oid(geometry, value):
+        store = nodes.new("GeometryNodeStoreNamedAttribute")
+        store.data_type, store.domain = "INT", "INSTANCE"
+        store.inputs["Name"].default_value = "oid"
+        links.new(geometry, store.inputs["Geometry"])
+        links.new(value, store.inputs["Value"])
+        return store.outputs[0]
+
     inputs, outputs = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
     info = nodes.new("GeometryNodeCollectionInfo")
     info.inputs["Collection"].default_value = targets
     info.inputs["Separate Children"].default_value = True
     info.transform_space = "RELATIVE"  # into the ray object's space: small coordinates
-    tag = nodes.new("GeometryNodeStoreNamedAttribute")
-    tag.data_type, tag.domain = "INT", "INSTANCE"
-    tag.inputs["Name"].default_value = "oid"
-    links.new(info.outputs[0], tag.inputs["Geometry"])
-    links.new(nodes.new("GeometryNodeInputIndex").outputs[0], tag.inputs["Value"])
-    # Each object's own geometry realized first: the child collection and the object are
-    # two levels; what its own evaluation instances (a Geometry Nodes modifier's instances)
-    # stays instances, whose "oid" becomes its object's plus ``count``. Separate
-    # Components keeps that to the top level (Store Named Attribute would reach into the
-    # instances' geometry too), then everything is realized.
+    tagged = store_oid(info.outputs[0], nodes.new("GeometryNodeInputIndex").outputs[0])
+    # Each object's own geometry realized (the child collection and the object are two
+    # levels); what its own evaluation instances (a Geometry Nodes modifier's instances)
+    # stays instances and is left out here: the depsgraph's instances come below, with
+    # the rest.
     top = nodes.new("GeometryNodeRealizeInstances")
     top.inputs["Realize All"].default_value = False
     top.inputs["Depth"].default_value = 2
-    links.new(tag.outputs[0], top.inputs[0])
+    links.new(tagged, top.inputs[0])
     parts = nodes.new("GeometryNodeSeparateComponents")
     links.new(top.outputs[0], parts.inputs[0])
-    oid = nodes.new("GeometryNodeInputNamedAttribute")
-    oid.data_type = "INT"
-    oid.inputs["Name"].default_value = "oid"
-    nested = nodes.new("ShaderNodeMath")
-    nested.operation = "ADD"
-    links.new(oid.outputs["Attribute"], nested.inputs[0])
-    nested.inputs[1].default_value = float(count)  # exact: counts stay far below 2^24
-    mark = nodes.new("GeometryNodeStoreNamedAttribute")
-    mark.data_type, mark.domain = "INT", "INSTANCE"
-    mark.inputs["Name"].default_value = "oid"
-    links.new(parts.outputs["Instances"], mark.inputs["Geometry"])
-    links.new(nested.outputs[0], mark.inputs["Value"])
     join = nodes.new("GeometryNodeJoinGeometry")
-    links.new(mark.outputs[0], join.inputs[0])
     links.new(parts.outputs["Mesh"], join.inputs[0])
+    for proto, points in prototypes:
+        at, shape = nodes.new("GeometryNodeObjectInfo"), nodes.new("GeometryNodeObjectInfo")
+        at.inputs["Object"].default_value, at.transform_space = points, "ORIGINAL"
+        shape.inputs["Object"].default_value, shape.transform_space = proto, "ORIGINAL"
+        place = nodes.new("GeometryNodeInstanceOnPoints")
+        links.new(at.outputs["Geometry"], place.inputs["Points"])
+        links.new(shape.outputs["Geometry"], place.inputs["Instance"])
+        move = nodes.new("GeometryNodeSetInstanceTransform")
+        links.new(place.outputs[0], move.inputs["Instances"])
+        links.new(attribute("xf", "FLOAT4X4"), move.inputs["Transform"])
+        links.new(store_oid(move.outputs[0], attribute("iid", "INT")), join.inputs[0])
     realize = nodes.new("GeometryNodeRealizeInstances")
     links.new(join.outputs[0], realize.inputs[0])
     cast = nodes.new("GeometryNodeRaycast")
@@ -109,10 +124,7 @@ def _node_group(targets: bpy.types.Collection, count: int) -> bpy.types.NodeTree
         ("Ray Length", "len", "FLOAT"),
         ("Attribute", "oid", "INT"),
     ):
-        attr = nodes.new("GeometryNodeInputNamedAttribute")
-        attr.data_type = kind
-        attr.inputs["Name"].default_value = name
-        links.new(attr.outputs["Attribute"], cast.inputs[socket])
+        links.new(attribute(name, kind), cast.inputs[socket])
     # One capture of every output: the rays are cast once for all of them.
     capture = nodes.new("GeometryNodeCaptureAttribute")
     capture.domain = "POINT"
@@ -138,16 +150,18 @@ def _node_group(targets: bpy.types.Collection, count: int) -> bpy.types.NodeTree
 
 
 @contextmanager
-def _temporary(scene: bpy.types.Scene, targets: list):
-    """A collection holding each target in a child collection of its own, and an empty ray
-    object linked to the scene; removed with everything made for them on the way out,
-    whatever happens (in one batch: removing a thousand collections one by one rebuilds
-    the scene's relations each time).
+def _temporary(scene: bpy.types.Scene, targets: list, inventory: Inventory, centre: np.ndarray):
+    """A collection holding each target in a child collection of its own, an object per
+    prototype (its mesh, not linked to the scene) and per prototype a points object of its
+    instances' matrices, and an empty ray object linked to the scene; removed with
+    everything made for them on the way out, whatever happens (in one batch: removing a
+    thousand collections one by one rebuilds the scene's relations each time).
 
     Collection Info's separate children come sorted by name, and Blender's name order is
     its own (natural, case-folded): children named by zero-padded index keep the targets'
     order under any such rule, so instance i is target i."""
     made: list = []
+    ray_obj = None
     try:
         top = bpy.data.collections.new(NAME)
         made.append(top)
@@ -159,7 +173,13 @@ def _temporary(scene: bpy.types.Scene, targets: list):
             child.objects.link(obj)
         ray_obj = bpy.data.objects.new(NAME, bpy.data.meshes.new(NAME))
         made.append(ray_obj)  # its mesh is replaced by each chunk's: removed with it below
-        group = _node_group(top, len(targets))
+        prototypes = []
+        for key, members in _by_prototype(inventory).items():
+            proto = bpy.data.objects.new(NAME, _mesh_of(*inventory.meshes[key]))
+            points = bpy.data.objects.new(NAME, _instance_points(members, len(targets), centre))
+            made += [proto, proto.data, points, points.data]
+            prototypes.append((proto, points))
+        group = _node_group(top, prototypes)
         made.append(group)
         ray_obj.modifiers.new(NAME, "NODES").node_group = group
         scene.collection.objects.link(ray_obj)
@@ -168,10 +188,49 @@ def _temporary(scene: bpy.types.Scene, targets: list):
         # A cast abandoned part-way (its generator collected later, after a file was loaded,
         # say) finds its data-blocks already gone: remove those still there.
         made = [m for m in made if _alive(m)]
-        ray_obj = next((m for m in made if isinstance(m, bpy.types.Object)), None)
-        if ray_obj is not None:
+        if ray_obj is not None and _alive(ray_obj):
             made.append(ray_obj.data)  # the mesh it holds now (_ray_mesh removed the others)
         bpy.data.batch_remove(list({id(m): m for m in made}.values()))
+
+
+def _by_prototype(inventory: Inventory) -> dict[int, list[tuple[int, np.ndarray]]]:
+    """The readable instances by prototype: (their place in the inventory, their matrix)."""
+    out: dict[int, list] = {}
+    for k, inst in enumerate(inventory.instances):
+        if inst.key in inventory.meshes:
+            out.setdefault(inst.key, []).append((k, inst.matrix))
+    return out
+
+
+def _mesh_of(verts: np.ndarray, tris: np.ndarray) -> bpy.types.Mesh:
+    """A mesh of (V, 3) vertices and (T, 3) triangles, made in bulk."""
+    mesh = bpy.data.meshes.new(NAME)
+    mesh.vertices.add(len(verts))
+    mesh.vertices.foreach_set("co", verts.astype(np.float32).ravel())
+    mesh.loops.add(3 * len(tris))
+    mesh.loops.foreach_set("vertex_index", tris.astype(np.int32).ravel())
+    mesh.polygons.add(len(tris))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * len(tris), 3, dtype=np.int32))
+    mesh.update()
+    return mesh
+
+
+def _instance_points(members: list, offset: int, centre: np.ndarray) -> bpy.types.Mesh:
+    """A point per instance: its matrix in the ray object's space ("xf", which Blender
+    stores by columns) and its "iid", ``offset`` + its place in the inventory."""
+    mesh = bpy.data.meshes.new(NAME)
+    mesh.vertices.add(len(members))
+    mesh.attributes.new("xf", "FLOAT4X4", "POINT")
+    mesh.attributes.new("iid", "INT", "POINT")
+    matrices = np.stack([m for _, m in members])
+    matrices[:, :3, 3] -= centre  # the ray object stands at the centre
+    # Looked up again by name: adding an attribute may move the others' arrays, and a
+    # reference taken before then writes where they were.
+    values = matrices.transpose(0, 2, 1).astype(np.float32).ravel()
+    mesh.attributes["xf"].data.foreach_set("value", values)
+    ids = np.array([offset + k for k, _ in members], np.int32)
+    mesh.attributes["iid"].data.foreach_set("value", ids)
+    return mesh
 
 
 def _alive(block) -> bool:
@@ -221,21 +280,24 @@ def nodes_ray_cast(
     view_layer: bpy.types.ViewLayer,
     rays: Rays,
     modelled: list[str],
+    inventory: Inventory | None = None,
     chunk: int | None = None,
 ) -> Generator[int, None, OtherHits]:
     """Every ray's nearest hit by Blender's BVH ray casting, ``chunk`` rays an evaluation
     (all at once by default); yields the rays done, returns the hits as
-    ``raycast.iter_scene_ray_cast`` does (a hit on an object not modelled, or on an
-    instanced collection, is UNMODELLED)."""
+    ``ray_cast.iter_scene_ray_cast`` does: an instance is named as the inventory names
+    it, and a hit on what is not modelled is UNMODELLED."""
     start = time.perf_counter()
     n = len(rays)
-    targets = targets_of(scene, view_layer)
+    inventory = inventory or Inventory()
+    targets = targets_of(scene, view_layer, frozenset(inventory.not_rendered))
+    instances = [inst for inst in inventory.instances if inst.key in inventory.meshes]
     index = {name: j for j, name in enumerate(modelled)}
     obj = np.full(n, NO_HIT)
-    member = np.full(n, -1)  # the index of the object hit among the targets
+    member = np.full(n, -1)  # what was hit: a target's place, or T + an instance's
     point = np.full((n, 3), np.nan)
     normal = np.full((n, 3), np.nan)
-    if not targets:
+    if not targets and not instances:
         yield n
         return OtherHits(obj, [None] * n, point, normal, time.perf_counter() - start)
     # The middle of the scene's extent, in single precision as the object's matrix holds it.
@@ -243,16 +305,20 @@ def nodes_ray_cast(
     worlds = [np.array(t.matrix_world) for t in targets]
     pts = np.concatenate(
         [corners[8 * i : 8 * i + 8] @ m[:3, :3].T + m[:3, 3] for i, m in enumerate(worlds)]
+        + [np.array([inst.matrix[:3, 3] for inst in instances]).reshape(-1, 3)]
     )
     centre = ((pts.min(axis=0) + pts.max(axis=0)) / 2).astype(np.float32).astype(np.float64)
     ends = np.broadcast_to(rays.t_max_at(slice(None)), n) if rays.t_max is not None else None
-    with _temporary(scene, targets) as ray_obj:
+    count = len(targets)
+    with _temporary(scene, targets, inventory, centre) as ray_obj:
         ray_obj.location = centre.tolist()
         kinds = np.array(
             [
                 index.get(t.name_full, UNMODELLED) if t.type == "MESH" else UNMODELLED
                 for t in targets
             ]
+            + [index.get(inst.name, UNMODELLED) for inst in inventory.instances],
+            dtype=np.int64,
         )
         step = chunk or n
         for lo in range(0, n, step):
@@ -264,21 +330,31 @@ def nodes_ray_cast(
             hit = _read(out, "hit", bool, 1)
             where = np.flatnonzero(hit) + lo
             oid = _read(out, "oid", np.int32, 1)[hit]
-            inside = oid < len(targets)  # else an instance the object's evaluation made
-            obj[where] = np.where(inside, kinds[np.where(inside, oid, 0)], UNMODELLED)
-            member[where] = np.where(inside, oid, oid - len(targets))
+            obj[where] = kinds[oid]
+            member[where] = oid
             point[where] = _read(out, "pos", np.float32, 3)[hit] + centre
             nrm = _read(out, "nrm", np.float32, 3)[hit].astype(np.float64)
             normal[where] = nrm / np.linalg.norm(nrm, axis=1)[:, None]
             del mesh
             yield hi
+        matrices = worlds + [inst.matrix for inst in inventory.instances]
+        mirrored = np.array([np.linalg.det(m[:3, :3]) < 0 for m in matrices])
         flip = np.zeros(n, bool)
-        mirrored = np.array([np.linalg.det(m[:3, :3]) < 0 for m in worlds])
         flip[member >= 0] = mirrored[member[member >= 0]]
-        if flip.any() and keeps_winding(view_layer.depsgraph, targets, rays, member, flip, normal):
+        probes = [(t, np.array(t.matrix_world, dtype=np.float64)) for t in targets] + [
+            (
+                bpy.data.objects.get(inst.source) if inst.source != inst.instancer else None,
+                inst.matrix,
+            )
+            for inst in inventory.instances
+        ]
+        if flip.any() and keeps_winding(view_layer.depsgraph, probes, rays, member, flip, normal):
             normal[flip] *= -1
-        names = Names([t.name_full for t in targets], member)
-    return OtherHits(obj, names, point, normal, time.perf_counter() - start)
+        names = Names(
+            [t.name_full for t in targets] + [inst.name for inst in inventory.instances], member
+        )
+    on_instance = (member >= count) & (obj == UNMODELLED)
+    return OtherHits(obj, names, point, normal, time.perf_counter() - start, on_instance)
 
 
 # Whether this Blender's Realize Instances keeps a mirrored instance's face winding, so that
@@ -286,17 +362,19 @@ def nodes_ray_cast(
 KEEPS_WINDING: dict[str, bool] = {}
 
 
-def keeps_winding(depsgraph, targets: list, rays: Rays, member, flip, normal) -> bool:
-    """Whether the normals of hits on mirrored targets (``flip``) point against Blender's
-    own face normals: Object.ray_cast in the object's space gives a hit's local normal n,
-    and the object's face normal in the world is M^-T n."""
+def keeps_winding(depsgraph, probes: list, rays: Rays, member, flip, normal) -> bool:
+    """Whether the normals of hits on mirrored geometry (``flip``) point against Blender's
+    own face normals: Object.ray_cast in the space of the object hit (``probes``: per
+    member, the object whose mesh it is and the matrix it is placed by) gives a hit's
+    local normal n, and its face normal in the world is M^-T n."""
     version = bpy.app.version_string
     if version in KEEPS_WINDING:
         return KEEPS_WINDING[version]
     rows = np.flatnonzero(flip)
     for i in rows[np.linspace(0, len(rows) - 1, min(len(rows), 16)).astype(int)]:
-        obj = targets[member[i]]
-        m = np.array(obj.matrix_world, dtype=np.float64)
+        obj, m = probes[member[i]]
+        if obj is None:
+            continue
         inv = np.linalg.inv(m)
         o = inv[:3, :3] @ rays.origins[i] + inv[:3, 3]
         hit, _loc, local, _face = obj.evaluated_get(depsgraph).ray_cast(

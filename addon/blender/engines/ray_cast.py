@@ -12,6 +12,7 @@ from mathutils import Vector
 
 from ...analytic.rays import Rays
 from ...judge.answer import NO_HIT, UNMODELLED, OtherHits
+from ..instances import Inventory, flat_matrix
 from ..tags import overlay_objects
 
 CHUNK = 2048  # rays between progress reports
@@ -35,19 +36,34 @@ def overlays_hidden(scene: bpy.types.Scene, view_layer: bpy.types.ViewLayer):
             view_layer.update()
 
 
+# How many surfaces of objects that do not render a ray is taken past (an emitter whose
+# Show Emitter is off for renders), and how far beyond each it starts again, of the
+# coordinates' magnitude: Scene.ray_cast works in single precision (2^-24 relative). The
+# start is a few ulps beyond the face, and twice as far each time that face is found
+# again: a face of another object just behind it is not stepped over.
+PASSES, BEYOND = 24, 2.0**-22
+
+
 def iter_scene_ray_cast(
-    scene: bpy.types.Scene, view_layer: bpy.types.ViewLayer, rays: Rays, modelled: list[str]
+    scene: bpy.types.Scene,
+    view_layer: bpy.types.ViewLayer,
+    rays: Rays,
+    modelled: list[str],
+    inventory: Inventory | None = None,
 ) -> Generator[int, None, OtherHits]:
     """Nearest hit of every ray by ``Scene.ray_cast``, which has no batch form: one call per ray.
 
     Yields the number of rays done every CHUNK rays; returns the hits. ``modelled`` names
-    the analytic objects in order; a hit on any other object is UNMODELLED.
+    the analytic objects in order (instances by their inventory names); a hit on any other
+    object is UNMODELLED. A hit on an object the render does not show
+    (``inventory.not_rendered``) is taken past: the ray goes on beyond it.
     """
     start = time.perf_counter()
     n = len(rays)
     index = {name: j for j, name in enumerate(modelled)}
     obj = np.full(n, NO_HIT)
     names: list = [None] * n
+    on_instance = np.zeros(n, bool)
     point = np.full((n, 3), np.nan)
     normal = np.full((n, 3), np.nan)
     cast = scene.ray_cast
@@ -56,25 +72,48 @@ def iter_scene_ray_cast(
     # unbounded ray keeps ray_cast's own default: a distance of ~1.7e38 given explicitly
     # returned hits at 1e38 here.
     ends = None if rays.t_max is None else np.broadcast_to(rays.t_max_at(slice(None)), n).tolist()
-    # A hit on an instance (of an instanced collection) names the instanced object but
-    # comes with the instance's matrix: that geometry is not the modelled object.
-    by_name = {o.name_full: o for o in scene.objects}
-    own = {name: by_name[name].matrix_world.copy() for name in modelled}
+    # A hit on an instance names the object instanced but comes with the instance's
+    # matrix: that is the instance (the inventory's, by its matrix), not the object.
+    own = {o.name_full: o.matrix_world.copy() for o in scene.objects}
+    inventory = inventory or Inventory()
+    instances = inventory.by_matrix()
+    skip = set(inventory.not_rendered)
     frames: dict[tuple, int] = {}  # the matrices hits came with, by (object, matrix)
     frame_of = np.full(n, -1)
     with overlays_hidden(scene, view_layer) as depsgraph:
         for lo in range(0, n, CHUNK):
             for i in range(lo, min(lo + CHUNK, n)):
                 o, d = Vector(origins[i]), Vector(directions[i])
-                if ends is None:
-                    hit, loc, nrm, _face, ob, matrix = cast(depsgraph, o, d)
-                else:
-                    hit, loc, nrm, _face, ob, matrix = cast(depsgraph, o, d, distance=ends[i])
+                far = None if ends is None else ends[i]
+                nudge, last = BEYOND, None
+                for _ in range(PASSES):
+                    if far is None:
+                        hit, loc, nrm, _face, ob, matrix = cast(depsgraph, o, d)
+                    else:
+                        hit, loc, nrm, _face, ob, matrix = cast(depsgraph, o, d, distance=far)
+                    # Past an object the render does not show at its own place (its
+                    # instances are another matter: they come with their own matrices).
+                    if not hit or ob.name_full not in skip or matrix != own.get(ob.name_full):
+                        break
+                    gap = (loc - o).length
+                    again = last == (ob.name_full, _face) and gap < 4 * nudge * (1 + loc.length)
+                    nudge = 2 * nudge if again else BEYOND
+                    last = (ob.name_full, _face)
+                    step = gap + nudge * (1.0 + max(loc.length, o.length))
+                    o = o + d * step
+                    far = None if far is None else far - step
+                    hit = False
                 if hit:
-                    names[i] = ob.name_full
-                    j = index.get(ob.name_full, UNMODELLED)
-                    if j >= 0 and matrix != own[ob.name_full]:
-                        j = UNMODELLED
+                    name = ob.name_full
+                    if matrix == own.get(name):
+                        j = index.get(name, UNMODELLED)
+                    else:  # an instance: by its matrix
+                        on_instance[i] = True
+                        k = instances.get((name, flat_matrix(matrix)))
+                        if k is not None:
+                            name = inventory.instances[k].name
+                        j = index.get(name, UNMODELLED) if k is not None else UNMODELLED
+                    names[i] = name
                     obj[i] = j
                     point[i] = loc
                     normal[i] = nrm
@@ -82,7 +121,8 @@ def iter_scene_ray_cast(
                     frame_of[i] = frames.setdefault(key, len(frames))
             yield min(lo + CHUNK, n)
         face_normals(scene, depsgraph, rays, frames, frame_of, normal)
-    return OtherHits(obj, names, point, normal, time.perf_counter() - start)
+    unmodelled_instance = on_instance & (obj == UNMODELLED)
+    return OtherHits(obj, names, point, normal, time.perf_counter() - start, unmodelled_instance)
 
 
 # How this Blender's Scene.ray_cast maps a hit's local normal to the world: "matrix" (M n,
@@ -106,23 +146,25 @@ def face_normals(scene, depsgraph, rays: Rays, frames: dict, frame_of, normal) -
         gram = m @ m.T
         if np.allclose(gram, np.eye(3) * np.trace(gram) / 3, rtol=1e-6, atol=0):
             continue  # a similarity maps normals like vectors: nothing to do
-        if convention(scene, depsgraph, name, rays, rows, normal) == "matrix":
+        if convention(scene, depsgraph, name, matrix, rays, rows, normal) == "matrix":
             normal[rows] = normal[rows] @ np.linalg.inv(gram).T
     hit = frame_of >= 0
     normal[hit] /= np.linalg.norm(normal[hit], axis=1)[:, None]
 
 
-def convention(scene, depsgraph, name: str, rays: Rays, rows, normal) -> str | None:
-    """This Blender's convention, probed on hits ``rows`` of the object ``name`` if not known
-    yet; None while no hit tells the two apart (a normal along one of the object's scaled
-    axes is mapped alike by both: then it needs no mapping back either)."""
+def convention(scene, depsgraph, name: str, matrix, rays: Rays, rows, normal) -> str | None:
+    """This Blender's convention, probed on hits ``rows`` of the object ``name`` (under
+    ``matrix``: its own, or an instance's) if not known yet; None while no hit tells the
+    two apart (a normal along one of the object's scaled axes is mapped alike by both:
+    then it needs no mapping back either)."""
     version = bpy.app.version_string
     if version in CONVENTION:
         return CONVENTION[version]
-    obj = next((o for o in scene.objects if o.name_full == name), None)
+    # Not only the scene's objects: an instanced collection's need not be linked to it.
+    obj = next((o for o in bpy.data.objects if o.name_full == name), None)
     if obj is None:
         return None
-    m = np.array(obj.matrix_world, dtype=np.float64)
+    m = np.array(matrix, dtype=np.float64)
     inv = np.linalg.inv(m)
     evaluated = obj.evaluated_get(depsgraph)
     for i in rows[np.linspace(0, len(rows) - 1, min(len(rows), 16)).astype(int)]:

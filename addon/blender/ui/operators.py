@@ -8,7 +8,7 @@ import bpy
 
 from ...analytic.inputs import InputError, read_rays
 from ...analytic.memory import each_step_as_our_work, our_work
-from ...judge.statistics import summary_counts
+from ...judge.verdict import judge
 from .. import bake as baking
 from ..analyse import Analysis, analysis_steps, run_steps
 from ..auto_view import auto_rays
@@ -39,12 +39,12 @@ def rays_for(context) -> object:
     return camera_rays(scene, scene.camera, settings.stride)
 
 
-def summary_line(analysis: Analysis, seconds: float) -> str:
-    s = summary_counts(analysis.trace, analysis.comparison)
+def summary_line(summary: dict, seconds: float) -> str:
+    s = summary
     line = (
         f"{s['rays']:,} rays, {s['hits']:,} hits, {s['pairs_culled']:,}/{s['pairs']:,} pairs culled"
     )
-    if analysis.comparison is not None:
+    if s.get("disagreements") is not None:
         line += (
             f", {s['disagreements']:,} disagree, {s['flipped']:,} flipped, "
             f"{s['silhouette']:,} silhouette, {s['occluded']:,} occluded"
@@ -55,8 +55,9 @@ def summary_line(analysis: Analysis, seconds: float) -> str:
 def store(context, analysis: Analysis, seconds: float) -> str:
     """Keep a finished analysis and make the scene show it."""
     settings = context.scene.analytic_raycast
-    line = summary_line(analysis, seconds)
-    run_id = state.add(state.Run(analysis, summary_counts(analysis.trace, analysis.comparison)))
+    summary = judge(analysis.objects, analysis.trace, analysis.comparison).summary
+    line = summary_line(summary, seconds)
+    run_id = state.add(state.Run(analysis, summary))
     settings.run_id = run_id
     settings.summary = line
     redraw_viewports(context)

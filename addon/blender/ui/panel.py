@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import bpy
 
+from ...judge.coverage import coverage_words
 from ...judge.trade import panel_lines
 from ...outputs.legend import legend_text
 from ...outputs.overlays import CATEGORIES, CATEGORY_NAMES
@@ -56,6 +57,13 @@ class VIEW3D_PT_analytic_raycast(bpy.types.Panel):
             return
         box.label(text=settings.summary)
         s = run.summary
+        words = coverage_words(s.get("coverage"))
+        if words:
+            box.label(text=words[0].upper() + words[1:], icon="CHECKMARK")
+            for cause in (s["coverage"] or {}).get("causes", [])[:3]:
+                box.label(text=f"not checked: {cause['object']}: {cause['rays']:,} rays")
+        for failure in s.get("failures", []):
+            box.label(text=failure, icon="ERROR")
         if s.get("max_surface_error") is not None:
             box.label(text=f"worst surface gap {s['max_surface_error']:.3g}")
             box.label(text=f"worst normal angle {s['max_normal_error_deg']:.3g} deg")

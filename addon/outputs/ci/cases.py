@@ -14,6 +14,8 @@ from pathlib import Path, PurePath
 from ...analytic.inputs import InputError
 from ..schema import ReportError, check_report, entry_from_report
 
+# What a case says its comparison was with (the report's "compare").
+ENGINE_WORDS = {"bvh": "Blender's BVH", "ray_cast": "Scene.ray_cast"}
 RAYS_SHOWN = 100  # disagreeing rays kept per file (the report lists up to 1,000)
 STATUS_ORDER = {"failed": 0, "error": 1, "passed": 2, "skipped": 3}  # failures first
 
@@ -83,6 +85,7 @@ def file_case(
     rays = disagreeing(report) if case["status"] == "failed" else []
     source = report.get("source") or {}
     objects = report.get("objects") or []
+    instances = report.get("instances") or []
     case.update(
         seconds=(report.get("timings_s") or {}).get("total"),
         worst=rays[0] if rays else None,
@@ -90,9 +93,14 @@ def file_case(
         disagreements_listed=len(rays),
         warnings=list(report.get("warnings") or []),
         camera=_view(source.get("camera")),
+        compare=report.get("compare"),
         images=report.get("images"),
-        objects=len(objects),
-        modelled=sum(o.get("params") is not None for o in objects),
+        objects=len(objects) + sum(g.get("count") or 0 for g in instances),
+        modelled=sum(o.get("params") is not None for o in objects)
+        + sum(
+            sum(n for k, n in (g.get("kinds") or {}).items() if k != "unsupported")
+            for g in instances
+        ),
         report_dir=str(Path(report_path).resolve().parent) if report_path else None,
         trees=[str(Path(t).resolve()) for t in trees],
     )
@@ -125,19 +133,35 @@ def folder_and_name(file: str | None) -> tuple[str, str]:
 
 
 def failure_message(case: dict) -> str:
-    """Counts and the worst ray, in one line."""
+    """Why the file failed, in one line: its failures (coverage below the minimum, a mesh
+    defect), the counts, the largest errors, the worst ray and the coverage."""
     n, bad = case.get("rays") or 0, case.get("disagreements") or 0
-    parts = [f"{bad:,} of {n:,} rays disagree with Blender's ray_cast"]
-    extra = [f"{case[k]:,} {k}" for k in ("flipped", "silhouette", "occluded") if case.get(k)]
-    if extra:
-        parts[0] += f" ({', '.join(extra)})"
+    parts = list(case.get("failures") or [])
+    if bad or not parts:
+        engine = ENGINE_WORDS.get(case.get("compare"), "Blender's ray casting")
+        parts.append(f"{bad:,} of {n:,} rays disagree with {engine}")
+        extra = [f"{case[k]:,} {k}" for k in ("flipped", "silhouette", "occluded") if case.get(k)]
+        if extra:
+            parts[-1] += f" ({', '.join(extra)})"
     if case.get("max_surface_error") is not None:
         parts.append(f"max surface error {case['max_surface_error']:.3g}")
     if case.get("max_normal_error_deg") is not None:
         parts.append(f"max normal error {case['max_normal_error_deg']:.3g} deg")
     if case.get("worst"):
         parts.append(f"worst: {describe(case['worst'])}")
+    if case.get("coverage") is not None:
+        parts.append(coverage_line(case))
     return "; ".join(parts)
+
+
+def coverage_line(case: dict) -> str:
+    """ "checked 98.2% of the 14,274 rays Blender stops on" for a case compared."""
+    if case.get("coverage") is None:
+        return "not compared: no coverage"
+    return (
+        f"checked {case['coverage']:.1%} of the {case.get('ray_cast_hits') or 0:,} rays "
+        "Blender stops on"
+    )
 
 
 def skipped_message(case: dict) -> str:

@@ -35,6 +35,7 @@ PICTURES = {
     "depth": "Depth",
     "object_id": "Object id",
     "hit_mask": "Hit mask",
+    "coverage": "Coverage",
     "surface_diff": "Surface difference",
     "normal_diff": "Normal difference",
 }
@@ -54,6 +55,10 @@ ENTRY_KEYS = (
     "flipped",
     "max_surface_error",
     "max_normal_error_deg",
+    "checked_rays",
+    "coverage",
+    "failures",
+    "coarse",
 )
 ROW_KEYS = ENTRY_KEYS + (
     "seconds",

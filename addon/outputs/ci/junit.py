@@ -13,7 +13,14 @@ import re
 import xml.etree.ElementTree as ET
 
 from ..atomic import write_bytes
-from .cases import case_order, describe, failure_message, folder_and_name, skipped_message
+from .cases import (
+    case_order,
+    coverage_line,
+    describe,
+    failure_message,
+    folder_and_name,
+    skipped_message,
+)
 
 SUITE = "analytic-raycast"
 RAYS_LISTED = 20  # disagreeing rays in a failure's text, worst first
@@ -53,7 +60,7 @@ def testcase(case: dict) -> ET.Element:
         out = ET.SubElement(el, "system-out")
         line = f"{case.get('rays') or 0:,} rays, {case.get('hits') or 0:,} hit"
         if case.get("disagreements") is not None:
-            line += f", {case['disagreements']:,} disagree"
+            line += f", {case['disagreements']:,} disagree; {coverage_line(case)}"
         out.text = _text(f"{line}; report: {case.get('report')}")
     return el
 
@@ -73,7 +80,7 @@ def junit_xml(cases: list[dict]) -> bytes:
     }
     root = ET.Element("testsuites", {k: v for k, v in attrs.items() if k != "skipped"})
     suite = ET.SubElement(root, "testsuite", attrs)
-    suite.extend(testcase(c) for c in cases)
+    suite.extend([testcase(c) for c in cases])
     ET.indent(root)
     return ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n"
 

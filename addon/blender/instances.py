@@ -1,0 +1,136 @@
+"""The scene's instances, as Blender's depsgraph yields them, and what the render leaves out.
+
+``Depsgraph.object_instances`` yields every instance whatever made it: an instanced
+collection, Geometry Nodes (Instance on Points of an object, or of geometry the node tree
+makes), a particle system rendering objects or collections, vertex and face instancing.
+Each is read here once: its instancer, the object instanced (for geometry a node tree
+makes, the instancer itself), its matrix, and its prototype, the evaluated mesh the
+instances share (one pointer for all 500 instances of one sphere), read as arrays once.
+Scene.ray_cast hits these instances with their own matrices; both engines and the
+recogniser take them from here, so that all three name an instance alike:
+"Scatter / Sphere #17", numbered in the order of their persistent ids (stable from run to
+run for an unchanged file).
+
+What renders decides what is analysed: an emitter whose Show Emitter is off for renders,
+and the children of a vertex or face instancer at their own places, are not in a render;
+they are not modelled, and Blender's answer is taken past them (``not_rendered``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import bpy
+import numpy as np
+
+from .convert import mesh_arrays
+from .tags import ours
+
+# Object types whose instances carry a mesh the recogniser can read.
+READABLE = {"MESH"}
+# Object types whose own evaluated surface the depsgraph yields as an instance of
+# themselves (at their own matrix): that is the object, not an instance of it.
+OWN_AS_INSTANCE = {"CURVE", "SURFACE", "FONT", "META"}
+
+
+@dataclass
+class Instance:
+    """One instance of the scene."""
+
+    name: str  # "Scatter / Sphere #17": its instancer, what it instances, its number
+    prototype: str  # "Scatter / Sphere": what the instances of one kind share
+    instancer: str  # the full name of the object that instances it
+    source: str  # the full name of the object instanced (the instancer's, for its own geometry)
+    key: int  # its prototype: the pointer of the evaluated mesh it shares with its kind
+    matrix: np.ndarray  # (4, 4) its world matrix
+    flat: tuple  # the same as Blender's float32 matrix holds it, as ray_cast returns it
+
+
+@dataclass
+class Inventory:
+    """What the render holds beyond the scene's objects: their instances by prototype,
+    the prototypes' meshes (read once), and the objects it does not show."""
+
+    instances: list[Instance] = field(default_factory=list)
+    meshes: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    unreadable: dict[int, str] = field(default_factory=dict)  # key -> why it is not read
+    not_rendered: dict[str, str] = field(default_factory=dict)  # object name -> why
+
+    def by_matrix(self) -> dict[tuple, int]:
+        """Each instance's place in ``instances`` by (source, matrix) as ray_cast returns
+        them with a hit."""
+        return {(inst.source, inst.flat): k for k, inst in enumerate(self.instances)}
+
+
+def flat_matrix(matrix) -> tuple:
+    """A mathutils Matrix as a hashable tuple of its 16 float32 values."""
+    return tuple(float(x) for row in matrix for x in row)
+
+
+def not_rendered(scene: bpy.types.Scene) -> dict[str, str]:
+    """The objects the viewport (and so Scene.ray_cast) shows where a render does not:
+    emitters and instancers whose Show Instancer is off for renders, and a vertex or
+    face instancer's children at their own places."""
+    out = {}
+    for obj in scene.objects:
+        instancing = obj.particle_systems or obj.instance_type in ("VERTS", "FACES")
+        if instancing and not obj.show_instancer_for_render:
+            out[obj.name_full] = (
+                "not rendered: its Show Instancer (Show Emitter) is off for renders"
+            )
+        if obj.instance_type in ("VERTS", "FACES"):
+            for child in obj.children:
+                out.setdefault(
+                    child.name_full,
+                    f"not rendered at its own place: it renders as {obj.name_full}'s instances",
+                )
+    return out
+
+
+def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
+    """Every instance the depsgraph yields (not our overlays'), with its prototype's mesh
+    read once; instances of other object types are listed as unreadable prototypes."""
+    inventory = Inventory(not_rendered=not_rendered(scene))
+    groups: dict[tuple, list] = {}  # (instancer, source, key) -> [(persistent id, matrix)]
+    made: dict[str, list[int]] = {}  # an instancer's own geometry's prototypes, in order
+    for inst in depsgraph.object_instances:
+        if not inst.is_instance or inst.parent is None or not inst.show_self:
+            continue
+        instancer = inst.parent.original
+        if ours(instancer):
+            continue
+        obj = inst.object
+        data = obj.data
+        key = data.as_pointer() if data is not None else id(obj)
+        source = obj.original.name_full if obj.original is not None else obj.name_full
+        own = source == instancer.name_full and inst.matrix_world == instancer.matrix_world
+        if own and instancer.type in OWN_AS_INSTANCE:
+            continue  # a curve's or a text's own surface, which the depsgraph yields so
+        if key not in inventory.meshes and key not in inventory.unreadable:
+            if obj.type in READABLE:
+                inventory.meshes[key] = mesh_arrays(data)
+            else:
+                inventory.unreadable[key] = f"an instance of a {obj.type.lower()} object"
+        if source == instancer.name_full and key not in made.setdefault(source, []):
+            made[source].append(key)
+        group = groups.setdefault((instancer.name_full, source, key), [])
+        group.append((tuple(inst.persistent_id), inst.matrix_world.copy()))
+    for (instancer, source, key), members in sorted(groups.items(), key=lambda kv: kv[0][:2]):
+        what = source
+        if source == instancer:  # geometry its node tree makes: numbered by first sight
+            shapes = made[source]
+            what = "geometry" if len(shapes) == 1 else f"geometry {shapes.index(key) + 1}"
+        prototype = f"{instancer} / {what}"
+        for k, (_pid, matrix) in enumerate(sorted(members, key=lambda m: m[0])):
+            inventory.instances.append(
+                Instance(
+                    f"{prototype} #{k}",
+                    prototype,
+                    instancer,
+                    source,
+                    key,
+                    np.array(matrix, dtype=np.float64),
+                    flat_matrix(matrix),
+                )
+            )
+    return inventory

@@ -1,0 +1,302 @@
+"""Instances, by every route Blender makes them (Geometry Nodes Instance on Points, an
+instanced collection, hair particles rendering an object, vertex instancing, geometry a
+node tree makes), modelled under their own matrices: checked against Blender's own
+Workbench render of the same camera, with both engines, and the coverage each verdict
+states against the share of rendered pixels that lie on primitives."""
+
+from __future__ import annotations
+
+import json
+
+import bpy
+import numpy as np
+import pytest
+from helpers.cli import run_cli
+from helpers.scenes import look_at
+from helpers.workbench import mismatch, render_colours, render_mask
+
+from addon.blender.files import open_blend, quiet, save_copy
+from addon.blender.snapshot import read_png
+
+SIZE = (120, 90)
+GREEN, RED = (0.0, 1.0, 0.0, 1.0), (1.0, 0.0, 0.0, 1.0)  # primitives, the rest
+
+
+def paint(obj: bpy.types.Object, colour: tuple) -> None:
+    """A material of this viewport colour on the object's mesh (its instances show it)."""
+    material = bpy.data.materials.new(f"{obj.name} colour")
+    material.diffuse_color = colour
+    obj.data.materials.append(material)
+
+
+def fresh() -> bpy.types.Scene:
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    return bpy.context.scene
+
+
+def node_group(name: str) -> bpy.types.NodeTree:
+    group = bpy.data.node_groups.new(name, "GeometryNodeTree")
+    group.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    group.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    return group
+
+
+def away(obj: bpy.types.Object) -> bpy.types.Object:
+    """A prototype out of the render and of the viewport: only its instances show."""
+    obj.hide_render = True
+    obj.hide_set(True)
+    return obj
+
+
+def scatter_scene(flipped_at: int | None) -> None:
+    """A Geometry Nodes scatter: the 81 points of a grid each instance a UV sphere of a
+    collection of prototypes, Ball, or BallFlipped (every face turned inward) at point
+    ``flipped_at``."""
+    scene = fresh()
+    protos = bpy.data.collections.new("Protos")
+    for name in ("Ball", "BallFlipped"):
+        bpy.ops.mesh.primitive_uv_sphere_add(radius=0.25, segments=32, ring_count=16)
+        ball = away(bpy.context.object)
+        ball.name = name
+        if name == "BallFlipped":
+            ball.data.flip_normals()
+        scene.collection.objects.unlink(ball)
+        protos.objects.link(ball)
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=8, y_subdivisions=8, size=5)
+    grid = bpy.context.object
+    grid.name = "Scatter"
+    group = node_group("scatter")
+    nodes, links = group.nodes, group.links
+    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    info = nodes.new("GeometryNodeCollectionInfo")
+    info.inputs["Collection"].default_value = protos
+    info.inputs["Separate Children"].default_value = True
+    info.inputs["Reset Children"].default_value = True
+    place = nodes.new("GeometryNodeInstanceOnPoints")
+    place.inputs["Pick Instance"].default_value = True
+    pick = nodes.new("FunctionNodeCompare")
+    pick.data_type, pick.operation = "INT", "EQUAL"
+    pick.inputs["B"].default_value = -1 if flipped_at is None else flipped_at
+    links.new(nodes.new("GeometryNodeInputIndex").outputs[0], pick.inputs["A"])
+    links.new(given.outputs[0], place.inputs["Points"])
+    links.new(info.outputs[0], place.inputs["Instance"])
+    links.new(pick.outputs[0], place.inputs["Instance Index"])
+    links.new(place.outputs[0], out.inputs[0])
+    grid.modifiers.new("Scatter", "NODES").node_group = group
+    look_at(scene, (0, -1.5, 9), (0, 0, 0), size=SIZE)
+
+
+def collection_scene() -> None:
+    """A collection of a UV sphere (a primitive) and Suzanne (none), instanced twice, once
+    scaled unevenly; a cube beside them."""
+    scene = fresh()
+    group = bpy.data.collections.new("Group")
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.7, location=(-0.8, 0, 0))
+    sphere = bpy.context.object
+    bpy.ops.mesh.primitive_monkey_add(size=1.2, location=(0.9, 0, 0))
+    monkey = bpy.context.object
+    for obj, colour in ((sphere, GREEN), (monkey, RED)):
+        paint(obj, colour)
+        scene.collection.objects.unlink(obj)
+        group.objects.link(obj)
+    for i, (loc, scale) in enumerate((((0, 0, 1.2), (1, 1, 1)), ((0, 0, -1.2), (1.3, 0.8, 1)))):
+        empty = bpy.data.objects.new(f"Set{i}", None)
+        empty.instance_type, empty.instance_collection = "COLLECTION", group
+        empty.location, empty.scale, empty.rotation_euler = loc, scale, (0.2, 0.1 * i, 0.3)
+        scene.collection.objects.link(empty)
+    bpy.ops.mesh.primitive_cube_add(size=1, location=(2.6, 0.5, 0))
+    paint(bpy.context.object, GREEN)
+    look_at(scene, (1, -8, 2), (0.3, 0, 0), size=SIZE)
+
+
+def particles_scene() -> None:
+    """Hair particles rendering an ico sphere over an emitter whose Show Emitter is off
+    for renders, and a box behind it that the render shows through it."""
+    scene = fresh()
+    bpy.ops.mesh.primitive_ico_sphere_add(radius=0.2, subdivisions=3, location=(0, 0, -30))
+    pebble = away(bpy.context.object)
+    pebble.name = "Pebble"
+    bpy.ops.mesh.primitive_plane_add(size=3)
+    emitter = bpy.context.object
+    emitter.name = "Lawn"
+    system = emitter.modifiers.new("Hair", "PARTICLE_SYSTEM").particle_system
+    settings = system.settings
+    settings.type, settings.count, settings.hair_length = "HAIR", 40, 0.5
+    settings.render_type, settings.instance_object = "OBJECT", pebble
+    settings.particle_size = 1.0
+    emitter.show_instancer_for_render = False
+    bpy.ops.mesh.primitive_cube_add(size=4, location=(0, 0, -3))
+    look_at(scene, (1, -3, 6), (0, 0, 0), size=SIZE)
+
+
+def vertices_scene() -> None:
+    """A cube instanced on the vertices of a cage that is not rendered itself."""
+    scene = fresh()
+    bpy.ops.mesh.primitive_ico_sphere_add(radius=1.5, subdivisions=1)
+    cage = bpy.context.object
+    cage.name = "Cage"
+    cage.instance_type, cage.show_instancer_for_render = "VERTS", False
+    cage.show_instancer_for_viewport = False
+    bpy.ops.mesh.primitive_cube_add(size=0.4)
+    cube = bpy.context.object
+    cube.name = "Knob"
+    cube.parent = cage
+    look_at(scene, (2, -6, 3), (0, 0, 0), size=SIZE)
+
+
+def node_made_scene() -> None:
+    """A node tree making cones and ico spheres of its own (no object instanced)."""
+    scene = fresh()
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=3, y_subdivisions=3, size=3)
+    maker = bpy.context.object
+    maker.name = "Maker"
+    group = node_group("maker")
+    nodes, links = group.nodes, group.links
+    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    join = nodes.new("GeometryNodeJoinGeometry")
+    for k, kind in enumerate(("GeometryNodeMeshCone", "GeometryNodeMeshIcoSphere")):
+        shape = nodes.new(kind)
+        if kind.endswith("Cone"):
+            shape.inputs["Vertices"].default_value = 32
+            shape.inputs["Radius Bottom"].default_value = 0.4
+            shape.inputs["Depth"].default_value = 0.8
+        else:
+            shape.inputs["Radius"].default_value = 0.3
+            shape.inputs["Subdivisions"].default_value = 3
+        move = nodes.new("GeometryNodeTranslateInstances")
+        place = nodes.new("GeometryNodeInstanceOnPoints")
+        links.new(given.outputs[0], place.inputs["Points"])
+        links.new(shape.outputs["Mesh"], place.inputs["Instance"])
+        links.new(place.outputs[0], move.inputs["Instances"])
+        move.inputs["Translation"].default_value = (0, 0, 0.6 * k)
+        links.new(move.outputs[0], join.inputs[0])
+    links.new(join.outputs[0], out.inputs[0])
+    maker.modifiers.new("Make", "NODES").node_group = group
+    look_at(scene, (2, -6, 5), (0, 0, 0.3), size=SIZE)
+
+
+SCENES = {
+    "scatter": lambda: scatter_scene(None),
+    "collection": collection_scene,
+    "particles": particles_scene,
+    "vertices": vertices_scene,
+    "node-made": node_made_scene,
+}
+
+
+@pytest.fixture(scope="module")
+def validated(tmp_path_factory):
+    """Each scene built, saved, rendered by Workbench, and validated by both engines:
+    name -> (render mask, colour render, {engine: report})."""
+    tmp = tmp_path_factory.mktemp("instances")
+    out = {}
+    for name, build in SCENES.items():
+        build()
+        path = tmp / f"{name}.blend"
+        save_copy(path)
+        scene = bpy.context.scene
+        mask, colours = render_mask(scene), render_colours(scene)
+        reports = {}
+        for engine in ("bvh", "ray_cast"):
+            report = tmp / f"{name}-{engine}.json"
+            done = run_cli("validate", path, "--report", report, "--compare", engine,
+                           "--images", tmp / f"{name}-{engine}", "--quiet")  # fmt: skip
+            assert done.returncode == 0, (name, engine, done.stderr)
+            reports[engine] = json.loads(report.read_text())
+            reports[engine]["_dir"] = str(tmp)
+        out[name] = (mask, colours, reports)
+    return out
+
+
+@pytest.mark.parametrize("name", list(SCENES))
+def test_instances_are_checked_as_the_render_shows_them_by_both_engines(validated, name):
+    mask, colours, reports = validated[name]
+    a, b = reports["bvh"]["summary"], reports["ray_cast"]["summary"]
+    n = a["rays"]
+    for key in ("ray_cast_hits", "disagreements", "silhouette", "occluded", "flipped"):
+        assert abs(a[key] - b[key]) <= 0.001 * n, (key, a[key], b[key])
+    assert a["passed"] and b["passed"], (a["failures"], b["failures"])
+    rendered = int(mask.sum())
+    assert rendered > 300, rendered  # the instances are in the picture
+    # The render's primitives (green) and the rest (red): the objects' own colours.
+    green = (colours[..., 1] > 0.5) & (colours[..., 0] < 0.5) & (colours[..., 3] > 0.5)
+    red = (colours[..., 0] > 0.5) & (colours[..., 1] < 0.5) & (colours[..., 3] > 0.5)
+    if not red.any():  # everything white: every surface is a primitive
+        green = mask
+    for report in reports.values():
+        folder = f"{report['_dir']}/{name}-{report['compare']}"
+        ours = read_png(f"{folder}/{name}/hit_mask.png")[::-1, :, 0] > 0.5
+        # Where the render shows a primitive the analytic rays hit it, and nowhere else
+        # but behind what is not one.
+        differ, away_from_edges = mismatch(ours & ~red, green)
+        assert away_from_edges <= 0.005 * rendered, (name, differ, away_from_edges)
+        # The coverage: the share of the rays Blender stops on that lie on primitives.
+        cov = report["summary"]["coverage"]
+        truth = green.sum() / max(int((green | red).sum()), 1)
+        assert abs(cov["share"] - truth) <= 0.01, (name, cov, truth)
+
+
+def test_a_scatter_names_its_instances_and_groups_them_by_prototype(validated):
+    report = validated["scatter"][2]["bvh"]
+    groups = {g["prototype"]: g for g in report["instances"]}
+    assert set(groups) == {"Scatter / Ball"} and groups["Scatter / Ball"]["count"] == 81
+    assert groups["Scatter / Ball"]["kinds"] == {"sphere": 81}  # a 9 x 9 grid's points
+    assert report["summary"]["coverage"]["share"] >= 0.99
+    assert not [o for o in report["objects"] if o["name"].startswith("Scatter")]  # no own mesh
+    named = {r["ray_cast"]["object"] for r in report["rays"] if r["ray_cast"]}
+    assert all(name.startswith("Scatter / Ball #") for name in named), named
+
+
+def test_a_collection_instances_non_primitives_count_against_its_coverage(validated):
+    report = validated["collection"][2]["bvh"]
+    cov = report["summary"]["coverage"]
+    assert 0.3 < cov["share"] < 0.9
+    causes = {c["object"]: c for c in cov["causes"]}
+    assert set(causes) == {"Set0 / Suzanne #0", "Set1 / Suzanne #0"}, causes
+    assert all("not a sphere" in c["reason"] for c in causes.values())
+    kinds = {g["prototype"]: g["kinds"] for g in report["instances"]}
+    assert kinds["Set1 / Sphere"] == {"ellipsoid": 1}  # scaled unevenly by its instance
+
+
+def test_the_emitter_the_render_hides_is_not_checked_and_rays_pass_it(validated):
+    report = validated["particles"][2]["ray_cast"]
+    lawn = next(o for o in report["objects"] if o["name"] == "Lawn")
+    assert lawn["params"] is None and "Show Emitter" in lawn["reason"]
+    cube = next(o for o in report["objects"] if o["name"] == "Cube")
+    assert cube["ray_cast_hits"] > 100  # seen through the emitter, as the render sees it
+    assert report["instances"][0]["count"] == 40
+
+
+@pytest.mark.parametrize("flipped_at", [17])
+def test_one_flipped_instance_of_a_scatter_fails_naming_it(tmp_path, flipped_at):
+    scatter_scene(flipped_at)
+    path = tmp_path / "scatter.blend"
+    save_copy(path)
+    for engine in ("bvh", "ray_cast"):
+        done = run_cli("validate", path, "--report", tmp_path / f"{engine}.json",
+                       "--compare", engine)  # fmt: skip
+        assert done.returncode == 1, done.stderr
+        report = json.loads((tmp_path / f"{engine}.json").read_text())
+        groups = {g["prototype"]: g for g in report["instances"]}
+        bad = groups["Scatter / BallFlipped"]
+        assert bad["count"] == 1 and bad["flipped"] > 0
+        assert [e["name"] for e in bad["named"]] == ["Scatter / BallFlipped #0"]
+        assert groups["Scatter / Ball"]["disagreements"] == 0
+        flipped = {r["ray_cast"]["object"] for r in report["rays"] if r["status"] == "disagree"}
+        assert flipped == {"Scatter / BallFlipped #0"}
+
+
+def test_instances_leave_the_file_as_it_was(validated, tmp_path):
+    """The temporary prototypes and instance points the bvh engine makes are gone."""
+    collection_scene()
+    path = tmp_path / "c.blend"
+    save_copy(path)
+    done = run_cli(
+        "validate", path, "--report", tmp_path / "r.json", "--save", tmp_path / "s.blend"
+    )
+    assert done.returncode == 0, done.stderr
+    open_blend(tmp_path / "s.blend")
+    assert not [o for o in bpy.data.objects if "Analytic Raycast (temporary)" in o.name]
+    assert not [m for m in bpy.data.meshes if "Analytic Raycast (temporary)" in m.name]
+    assert np.isfinite(len(bpy.data.objects))
