@@ -4,33 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers.cameras import camera
 from helpers.shapes import ALL_KINDS, random_rotation, random_shapes
 
 from addon.analytic.cull import code_matrix, inside_run, outside
 from addon.analytic.image_pass import TWO_THREADS, trace_frame
-from addon.analytic.kinds import Box, Cylinder, Sphere
+from addon.analytic.kinds import Box, Cylinder, Sphere, table_name
 from addon.analytic.packed import Packed
 from addon.analytic.rays import Grid, grid_rays
 from addon.analytic.tracer import FEW_RAYS, KEEP_CODES, MAX_CANDIDATES, keeps_codes, trace
-
-
-def camera(rng, ortho: bool, width=160, height=90, stride=1) -> Grid:
-    """A camera 20 units out, looking at the origin, turned at random about its view axis."""
-    eye = rng.normal(size=3)
-    eye *= 20 / np.linalg.norm(eye)
-    forward = -eye / 20
-    up = np.cross(forward, rng.normal(size=3))
-    up /= np.linalg.norm(up)
-    right = np.cross(forward, up)
-    m = np.eye(4)
-    m[:3, 0], m[:3, 1], m[:3, 2], m[:3, 3] = right, up, -forward, eye
-    half_w, z = (9.0, -1.0) if ortho else (0.45, -1.0)
-    half_h = half_w * height / width
-    corners = np.array(
-        [[half_w, half_h, z], [half_w, -half_h, z], [-half_w, -half_h, z], [-half_w, half_h, z]]
-    )
-    rows, cols = len(range(0, height, stride)), len(range(0, width, stride))
-    return Grid(rows, cols, stride, width, height, corners, m, ortho)
 
 
 def explicit(rays):
@@ -73,7 +55,7 @@ def test_fast_path_equals_the_simple_path(rng, ortho, bounds, stride, kinds):
     assert (fast.nearest >= 0).sum() > 500
     assert_same_nearest(fast, simple)
     if kinds == "all":  # every kind's frame kernels were there to agree
-        hit = {shapes[j].key for j in np.unique(fast.hit_obj)}
+        hit = {table_name(type(shapes[j])) for j in np.unique(fast.hit_obj)}
         assert hit == set(ALL_KINDS), hit
     # The blocks skip only pairs the seed's tests cull: the same count of candidates.
     assert np.array_equal(fast.candidates_per_ray, simple.candidates_per_ray)

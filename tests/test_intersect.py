@@ -1,49 +1,16 @@
-"""Exact intersection: properties checked independently of the formulas, and the edge cases."""
+"""Exact intersection: properties every kind of the seed's keeps, checked independently of
+the formulas (``helpers.shapes``' definitions); a kind's own edge cases are in
+``kinds/test_<kind>.py``."""
 
 from __future__ import annotations
 
 import numpy as np
-import pytest
-from helpers.shapes import random_rotation
+from helpers.shapes import inside, outward_normal, random_rotation
 
 from addon.analytic.kinds import Box, Cylinder, Sphere
 from addon.analytic.rays import make_rays
 from addon.analytic.tracer import trace
 from addon.analytic.vec import unit_rows
-
-
-def inside(shape, p: np.ndarray) -> np.ndarray:
-    """Strictly inside the solid, by the definition of each shape (not the hit formulas)."""
-    if isinstance(shape, Sphere):
-        return np.linalg.norm(p - shape.center, axis=1) < shape.radius
-    if isinstance(shape, Cylinder):
-        z = (p - shape.c1) @ shape.axis
-        radial = (p - shape.c1) - z[:, None] * shape.axis
-        return (z > 0) & (z < shape.height) & (np.linalg.norm(radial, axis=1) < shape.radius)
-    s = np.linalg.solve(shape.edges.T, (p - shape.apex).T).T
-    return np.all((s > 0) & (s < 1), axis=1)
-
-
-def outward_normal(shape, p: np.ndarray) -> np.ndarray:
-    """The gradient direction of the shape's implicit function at surface points."""
-    if isinstance(shape, Sphere):
-        return unit_rows(p - shape.center)
-    if isinstance(shape, Cylinder):
-        z = (p - shape.c1) @ shape.axis
-        radial = (p - shape.c1) - z[:, None] * shape.axis
-        rho = np.linalg.norm(radial, axis=1)
-        side = np.abs(rho - shape.radius) < np.minimum(np.abs(z), np.abs(z - shape.height))
-        cap = np.where((z < shape.height / 2)[:, None], -shape.axis, shape.axis)
-        return np.where(side[:, None], unit_rows(radial), cap)
-    grad = np.linalg.inv(shape.edges.T)
-    s = (p - shape.apex) @ grad.T
-    dist = (
-        np.concatenate([np.abs(s), np.abs(1 - s)], axis=1)
-        / np.linalg.norm(grad, axis=1)[[0, 1, 2, 0, 1, 2]]
-    )
-    face = np.argmin(dist, axis=1)
-    sign = np.where(face < 3, -1.0, 1.0)
-    return sign[:, None] * unit_rows(grad[face % 3])
 
 
 def random_shapes(rng, n=12):
@@ -149,57 +116,3 @@ def test_scaling_the_direction_changes_nothing(rng):
         assert np.array_equal(a.hit_obj, b.hit_obj) and np.array_equal(a.hit_ray, b.hit_ray)
         np.testing.assert_allclose(a.hit_t, b.hit_t, rtol=1e-13)
         np.testing.assert_allclose(a.hit_normal, b.hit_normal, atol=1e-13)
-
-
-def test_rays_parallel_to_a_cylinder_axis():
-    tube = Cylinder("t", (0, 0, 0), (0, 0, 4), 1, capped=False)
-    solid = Cylinder("c", (0, 0, 0), (0, 0, 4), 1, capped=True)
-    o = [(0.5, 0, -1), (2, 0, -1), (0.5, 0, 2), (1, 0, -1), (0.5, 0, 5)]
-    d = [(0, 0, 1), (0, 0, 1), (0, 0, 1), (0, 0, 1), (0, 0, -1)]
-    rays = make_rays(o, d)
-    assert trace(rays, [tube]).nearest.tolist() == [-1] * 5  # never meets the side
-    r = trace(rays, [solid])
-    hit = r.nearest >= 0
-    assert hit.tolist() == [True, False, True, False, True]  # inside / outside / rim
-    assert r.hit_t.tolist() == [1.0, 2.0, 1.0]
-    assert r.hit_normal.tolist() == [[0, 0, -1], [0, 0, 1], [0, 0, 1]]
-
-
-def test_box_face_plane_edge_and_signed_zeros():
-    box = Box("b", (0, 0, 0), [(1, 0, 0), (0, 1, 0), (0, 0, 1)])
-    o = [(0, 0.5, -1), (1, 0.5, -1), (0, 0, -1), (0.5, 0.5, -1), (0.5, 0.5, -1), (0.5, 0.5, 0.5)]
-    d = [(0, 0, 1), (0, 0, 1), (0, 0, 1), (0.0, -0.0, 1), (-0.0, 0.0, 1), (0, 0, 1)]
-    r = trace(make_rays(o, d), [box])
-    # In a face plane, or along an edge: on the edge = no hit. Signed zeros do not matter.
-    assert (r.nearest >= 0).tolist() == [False, False, False, True, True, True]
-    assert r.hit_t.tolist() == [1.0, 1.0, 0.5]  # the last starts inside and leaves at the top
-    assert r.hit_normal.tolist() == [[0, 0, -1], [0, 0, -1], [0, 0, 1]]
-    assert not np.isnan(r.hit_point).any()
-
-
-def test_left_handed_box_normals_point_out():
-    box = Box("Box 2", (30, 55, 40), [(5, 0, 0), (0, -5, 0), (0, 0, 20)])
-    o = [(32, 52, 30), (32, 52, 70), (20, 52, 50), (40, 52, 50), (32, 40, 50), (32, 70, 50)]
-    d = [(0, 0, 1), (0, 0, -1), (1, 0, 0), (-1, 0, 0), (0, 1, 0), (0, -1, 0)]
-    r = trace(make_rays(o, d), [box])
-    expected = [(0, 0, -1), (0, 0, 1), (-1, 0, 0), (1, 0, 0), (0, -1, 0), (0, 1, 0)]
-    assert r.hit_normal.tolist() == [list(map(float, e)) for e in expected]
-
-
-def test_tangent_rays_do_not_hit():
-    sphere = Sphere("s", (0, 0, 0), 1)
-    tube = Cylinder("c", (0, 0, -1), (0, 0, 1), 1, capped=False)
-    rays = make_rays([(1, -5, 0), (-1, -5, 0.5)], (0, 1, 0))
-    assert trace(rays, [sphere]).nearest.tolist() == [-1, -1]
-    assert trace(rays, [tube]).nearest.tolist() == [-1, -1]
-
-
-@pytest.mark.parametrize("offset", [1e-3, 1.0, 1e4, 1e8])
-def test_far_from_the_origin_the_distance_stays_exact(offset):
-    """The closest-approach form keeps the hit exact where b^2 - 4ac would cancel."""
-    c = np.array([offset, -offset, offset / 3])
-    sphere = Sphere("s", c, 1)
-    o = c + np.array([0.6, 0, -10])
-    r = trace(make_rays([o], [(0, 0, 1)]), [sphere])
-    # Exact: 10 - sqrt(1 - 0.36) = 9.2, to the precision of the origin's own rounding.
-    assert r.hit_t[0] == pytest.approx(9.2, abs=4 * np.spacing(offset) + 1e-14)

@@ -1,5 +1,6 @@
-"""Every kind, numpy only: hits against the definition and the 60-digit reference, JSON and
-mesh round trips through the recogniser on plain arrays, shells, bounds, edge cases."""
+"""The contract every kind keeps, numpy only: hits against the definition and the 60-digit
+reference, JSON and mesh round trips through the recogniser on plain arrays, shells,
+bounds, the tables. A kind's own edge cases are in ``kinds/test_<kind>.py``."""
 
 from __future__ import annotations
 
@@ -10,8 +11,9 @@ import pytest
 from helpers.reference import errors
 from helpers.shapes import ALL_KINDS, inside, outward_normal, random_shape
 
-from addon.analytic.kinds import KINDS, READERS, Cone, Disc, Fields, Plane, kind_class
+from addon.analytic.kinds import KINDS, READERS, Fields, ImageEllipse, kind_class, table_name
 from addon.analytic.rays import make_rays
+from addon.analytic.recognise import FAMILIES, FITS, RECOGNISERS, mesh_of
 from addon.analytic.recognise.meshes import recognise_mesh
 from addon.analytic.tracer import trace
 
@@ -67,7 +69,7 @@ def test_json_reads_back_the_same_primitive(rng, kind):
     shape = random_shape(rng, kind, "s")
     obj = {"name": "s", "kind": shape.kind} | json.loads(json.dumps(shape.params()))
     again = READERS[shape.kind].read("s", Fields(obj))
-    assert again.key == shape.key
+    assert table_name(type(again)) == table_name(type(shape))
     for key, value in shape.params().items():
         np.testing.assert_allclose(again.params()[key], value, rtol=1e-12, atol=1e-12)
 
@@ -86,7 +88,7 @@ def test_its_mesh_is_recognised_as_itself(rng, kind, fill):
         pytest.skip("no cap fill")
     if fill and not getattr(shape, "capped", True):
         shape = shape.renamed("s")
-    mesh = shape.mesh(48, 24, fill)
+    mesh = mesh_of(shape, 48, 24, fill)
     found = recognise_mesh(mesh.verts, triangles(mesh.faces), mesh.matrix)
     assert found.shape is not None, found.reason
     assert found.shape.kind == shape.kind, found.reason
@@ -120,40 +122,13 @@ def test_shells_hold_the_solid_and_extents_hold_its_surface(rng, kind):
             lo, hi = shape.extent(axis, bounds)
             assert np.all((p @ axis >= lo - 1e-9 * r) & (p @ axis <= hi + 1e-9 * r))
     assert np.all(np.linalg.norm(p - c, axis=1) <= r * (1 + 1e-12))
-    ellipse = shape.image_ellipse(
+    ellipse = shape.image_outline(
         np.array([1.0, 0, 0]), np.array([0.0, 1, 0]), np.array([0.0, 0, 1]), "tight"
     )
-    if ellipse is not None:  # the projection along z lies inside it
-        (cx, cy), q = ellipse
+    if isinstance(ellipse, ImageEllipse):  # the projection along z lies inside it
+        (cx, cy), q = ellipse.centre, ellipse.q
         dxy = p[:, :2] - [cx, cy]
         assert np.all(np.einsum("ij,jk,ik->i", dxy, q, dxy) <= 1 + 1e-9)
-
-
-def test_flat_kinds_edge_rules_and_the_cone_apex():
-    plane = Plane.spanned("p", (0, 0, 0), (2, 0, 0), (0, 1, 0))
-    disc = Disc.spanned("d", (0, 0, 0), (1, 0, 0), (0, 1, 0))
-    o = [(1, 0.5, -1), (1, 0.5, 1), (1, 0.5, 0), (2, 0.5, -1), (1, 0, -1), (0.5, 0.2, -1)]
-    d = [(0, 0, 1), (0, 0, -1), (1, 0, 0), (0, 0, 1), (0, 0, 1), (0.3, 0, 1)]
-    r = trace(make_rays(o, d), [plane])
-    # From below and above: hits, the normal facing the ray; in the plane and on an edge: none.
-    assert (r.nearest >= 0).tolist() == [True, True, False, False, False, True]
-    assert r.hit_normal[r.nearest[:2]].tolist() == [[0, 0, -1], [0, 0, 1]]
-    r = trace(
-        make_rays([(0.3, 0.4, -1), (1, 0, -1), (0.5, 0.5, 0)], [(0, 0, 1)] * 2 + [(1, 0, 0)]),
-        [disc],
-    )
-    assert (r.nearest >= 0).tolist() == [True, False, False]  # on the rim and in the plane: none
-    cone = Cone.right("c", (0, 0, 0), (0, 0, 2), 1.0, 0.0, capped=True)
-    # Down through the apex, the line inside the cone: a hit at the apex, along the axis.
-    r = trace(make_rays([(0, 0, 5), (0, 0.2, 5)], [(0, 0, -1), (0, 0.1, -1)]), [cone])
-    assert r.hit_t[r.nearest[0]] == 3.0 and r.hit_normal[r.nearest[0]].tolist() == [0, 0, 1]
-    assert r.nearest[1] >= 0 and r.hit_t[r.nearest[1]] > 3.0
-    # Parallel to a generator (a = 0), into the open base and out through the far side:
-    # the side's single root, at (0.5, 0, 1).
-    tube = Cone.right("o", (0, 0, 0), (0, 0, 2), 1.0, 0.0, capped=False)
-    r = trace(make_rays([(-0.5, 0, -1)], [(0.5, 0, 1)]), [tube])
-    assert r.hit_t[r.nearest[0]] == pytest.approx(np.sqrt(5), rel=1e-15)
-    np.testing.assert_allclose(r.hit_point[0], [0.5, 0, 1], atol=1e-15)
 
 
 def test_every_kind_is_in_the_table_once_and_unknown_ones_raise():
@@ -161,3 +136,9 @@ def test_every_kind_is_in_the_table_once_and_unknown_ones_raise():
     assert {cls.kind for cls in KINDS.values()} == set(READERS)
     with pytest.raises(ValueError, match="unknown primitive kind 'torus'"):
         kind_class("torus")
+    # Each kind has its recogniser, tried once in FITS order, in its family.
+    assert set(RECOGNISERS) == set(KINDS.values())
+    assert sorted(map(id, FITS)) == sorted(map(id, RECOGNISERS.values()))
+    for cls, family in FAMILIES.items():
+        assert RECOGNISERS[cls] in family
+        assert list(family) == [rec for rec in FITS if rec in family]

@@ -11,11 +11,13 @@ from pathlib import Path
 import bpy
 import numpy as np
 import pytest
+from helpers.recognition import read
 from helpers.scenes import ADD_MESH
 
 import addon.analytic.recognise.meshes as analytic
 from addon.analytic.kinds import Cone, Ellipsoid, EllipticCylinder
-from addon.analytic.kinds.affine import affine_deviation
+from addon.analytic.recognise import RECOGNISERS
+from addon.analytic.recognise.deviation import affine_deviation
 from addon.analytic.recognise.mesh import Mesh, affine, weld
 from addon.blender import recognise as blender_recognise
 from addon.blender.convert import evaluated_arrays
@@ -27,10 +29,6 @@ sys.path.insert(0, str(ROOT / "tools"))
 # Per primitive, the duplicates' transforms: non-uniform scales, turns, a uniform one
 # (a sphere stays a sphere), a mirrored one, one sheared under a rotated parent.
 SCALES = [(1.3, 0.7, 1.1), (0.8, 0.8, 0.8), (-1.2, 0.9, 1.4), (1.0, 2.2, 0.6), (1.0, 1.0, 1.0)]
-
-
-def read(scene) -> dict:
-    return {o.name: o for o in recognise_scene(scene, bpy.context.evaluated_depsgraph_get())}
 
 
 def read_alone(objects) -> dict:
@@ -112,7 +110,7 @@ def assert_as_alone(alone, found, obj, rtol: float = 1e-9, applied=None) -> None
     if applied is not None and isinstance(b.shape, (Ellipsoid, EllipticCylinder, Cone)):
         verts, tris = weld(*evaluated_arrays(obj, bpy.context.evaluated_depsgraph_get()))
         mesh = Mesh(affine(np.array(obj.matrix_world), verts), tris)
-        exact = affine_deviation(mesh, b.shape).as_dict()
+        exact = affine_deviation(mesh, b.shape, RECOGNISERS[type(b.shape)]).as_dict()
         del exact["altitude"]  # not its to give: the recogniser sets it from the mesh
     for key, value in a.deviation.as_dict().items():
         bound = b.deviation.as_dict()[key]

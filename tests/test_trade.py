@@ -11,8 +11,15 @@ import pytest
 from helpers.scenes import add_mesh_scene
 
 from addon.analytic.kinds import Cone, Cylinder, Disc, Ellipsoid, EllipticCylinder, Sphere
-from addon.analytic.kinds.resolution import NoResolution, meets
+from addon.analytic.recognise import (
+    RECOGNISERS,
+    mesh_of,
+    resolution_for,
+    resolution_now,
+    triangles_now,
+)
 from addon.analytic.recognise.meshes import recognise_mesh
+from addon.analytic.recognise.resolution import NoResolution, meets
 from addon.blender.analyse import analyse_scene
 from addon.blender.recognise import recognise_scene
 from addon.judge.trade import panel_lines
@@ -46,7 +53,7 @@ def level_of(res) -> int:
 def read(shape, level: int, fill: str | None):
     """The shape's mesh at ``level`` (a UV sphere's rings half its segments), read back."""
     rings = level // 2 if shape.kind in ("sphere", "ellipsoid") else None
-    arrays = shape.mesh(level, rings, fill)
+    arrays = mesh_of(shape, level, rings, fill)
     m = arrays.matrix
     verts = arrays.verts @ m[:3, :3].T + m[:3, 3]
     tris = [(f[0], f[i], f[i + 1]) for f in arrays.faces for i in range(1, len(f) - 1)]
@@ -61,16 +68,17 @@ def test_the_suggested_mesh_meets_the_target_and_the_next_coarser_does_not(case)
     fill = opts.get("fill")
     found, _ = read(shape, 12, fill)  # read once, as the add-on reads a scene's object
     fitted, detail = found.shape, found.detail
-    levels = fitted.resolution_levels(detail)
+    recogniser = RECOGNISERS[type(fitted)]
+    levels = recogniser.resolution_levels(fitted, detail)
     step = levels.step
-    at = lambda n: fitted.resolution_at(n, detail)  # noqa: E731
+    at = lambda n: recogniser.resolution_at(fitted, n, detail)  # noqa: E731
     for measure in ("gap", "normal_deg"):
         if getattr(at(aim - step), measure) == 0:  # a disc's normals are exact at any
-            assert fitted.resolution_for(None, 1e-3, detail).params["vertices"] == 3
+            assert resolution_for(fitted, None, 1e-3, detail).params["vertices"] == 3
             continue
         target = float(np.sqrt(getattr(at(aim), measure) * getattr(at(aim - step), measure)))
         args = (target, None) if measure == "gap" else (None, target)
-        res = fitted.resolution_for(*args, detail)
+        res = resolution_for(fitted, *args, detail)
         assert level_of(res) == aim and meets(res, *args)
         if fitted.kind in ("sphere", "ellipsoid"):
             assert res.params == {"segments": aim, "rings": aim // 2}
@@ -82,8 +90,8 @@ def test_the_suggested_mesh_meets_the_target_and_the_next_coarser_does_not(case)
         assert res.triangles == triangles
     # Both targets: the finer of the two resolutions.
     g, a = at(aim).gap * 1.001, at(aim // 2 + 2).normal_deg * 1.001 or None
-    both = fitted.resolution_for(g, a, detail)
-    only = [level_of(fitted.resolution_for(*t, detail)) for t in ((g, None), (None, a))]
+    both = resolution_for(fitted, g, a, detail)
+    only = [level_of(resolution_for(fitted, *t, detail)) for t in ((g, None), (None, a))]
     assert level_of(both) == max(only)
 
 
@@ -94,15 +102,15 @@ def test_the_formula_gives_each_recognised_mesh_its_measured_deviation(empty_sce
     layer = bpy.context.view_layer
     for obj in recognise_scene(empty_scene, layer.depsgraph, layer):
         assert obj.shape is not None, obj.reason
-        now = obj.shape.resolution_now(obj.detail)
+        now = resolution_now(obj.shape, obj.detail)
         # The triangles the report gives: those Blender's mesh has (flat kinds: none given).
         mesh = bpy.data.objects[obj.name].data
         blender = sum(len(p.vertices) - 2 for p in mesh.polygons) if now is not None else None
-        assert obj.shape.triangles_now(obj.detail) == blender, obj.name
+        assert triangles_now(obj.shape, obj.detail) == blender, obj.name
         if now is None:  # flat faces: exact at any resolution, nothing to choose
             assert obj.kind in ("box", "plane") and obj.deviation.surface == 0
             with pytest.raises(NoResolution, match="exact surface"):
-                obj.shape.resolution_for(0.01, None, obj.detail)
+                resolution_for(obj.shape, 0.01, None, obj.detail)
             continue
         d = obj.deviation
         if obj.kind == "ellipsoid" and obj.detail["mesh"] == "ico_sphere":  # a bound
@@ -138,7 +146,7 @@ def test_ico_spheres_take_subdivisions():
                 assert found.detail["mesh"] == "ico_sphere"
                 devs.append(getattr(found.deviation, measure))
             target = float(np.sqrt(devs[0] * devs[1]))
-            res = shape.resolution_for(*((target, None) if i == 0 else (None, target)), detail)
+            res = resolution_for(shape, *((target, None) if i == 0 else (None, target)), detail)
             assert res.params == {"subdivisions": aim}
             assert res.triangles == 20 * 4 ** (aim - 1) == len(icosphere(aim)[1])
             assert devs[1] <= target < devs[0]

@@ -47,6 +47,7 @@ from addon.analytic.kinds import (  # noqa: E402
     EllipticCylinder,
     Plane,
     Sphere,
+    table_name,
 )
 from addon.analytic.rays import grid_rays  # noqa: E402
 from addon.analytic.tracer import trace  # noqa: E402
@@ -265,7 +266,7 @@ def judge(shapes, spheres, rays, rays32, i, a, m) -> dict:
     gap = None  # how far apart, by the reference, the two answers' surfaces are on this ray
     if a[0] >= 0 and m[0] >= 0 and a[0] in ts and m[0] in ts:
         gap = float(abs(ts[a[0]] - ts[m[0]]))
-    kind = [shapes[j].key if j >= 0 else None for j in (a[0], m[0], ref)]
+    kind = [table_name(type(shapes[j])) if j >= 0 else None for j in (a[0], m[0], ref)]
     # By the reference: does the ray meet each answer's primitive at all?
     meets = [None if j < 0 else bool(j in ts) for j in (a[0], m[0])]
     return {
@@ -311,7 +312,7 @@ def agreement(shapes, rays, rays32, ours, theirs) -> dict:
         "only_mitsuba_hits": int((differ & (a_obj < 0)).sum()),
         "different_objects": int((differ & (a_obj >= 0) & (m_obj >= 0)).sum()),
     }
-    keys = np.array([s.key for s in shapes])
+    keys = np.array([table_name(type(s)) for s in shapes])
     dt = np.abs(m_t[same] - a_t[same])
     rel = dt / a_t[same]
     cos = np.abs(np.einsum("ij,ij->i", a_n[same], m_n[same]) / np.linalg.norm(m_n[same], axis=1))
@@ -352,7 +353,7 @@ def agreement(shapes, rays, rays32, ours, theirs) -> dict:
         rows.append(
             {
                 "ray": int(i),
-                "kind": shapes[a_obj[i]].key,
+                "kind": table_name(type(shapes[a_obj[i]])),
                 "t": float(a_t[i]),
                 "analytic_error": float(abs(mp.mpf(float(a_t[i])) - ref_t)),
                 "mitsuba_error": float(abs(mp.mpf(float(m_t[i])) - ref_t)),

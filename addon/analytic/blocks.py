@@ -23,7 +23,7 @@ MARGIN = 1  # pixels
 
 def blocks_around(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> np.ndarray:
     """Integer blocks [r0, r1) x [c0, c1) around fractional pixel coordinates, clipped:
-    (m, k) coordinates of m objects -> (m, 4) blocks."""
+    ``rows_f``, ``cols_f`` (m, k) of m objects -> blocks (m, 4)."""
     r0 = np.maximum(np.floor(rows_f.min(axis=1)) - MARGIN, 0)
     r1 = np.minimum(np.ceil(rows_f.max(axis=1)) + MARGIN + 1, grid.rows)
     c0 = np.maximum(np.floor(cols_f.min(axis=1)) - MARGIN, 0)
@@ -32,7 +32,7 @@ def blocks_around(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> np.ndar
 
 
 def perspective_blocks(rays: Rays, shapes: list[Kind]) -> tuple[np.ndarray, np.ndarray]:
-    """(m, 4) blocks of a perspective frame for every object at once: where its bounding
+    """The blocks (m, 4) of a perspective frame for every object at once: where its bounding
     sphere projects (the seed's test may pass there), and within that where a box around
     it projects (a ray may hit it there).
 

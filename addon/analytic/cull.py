@@ -10,7 +10,7 @@ projects onto a disc: the seed's second test compares the pixel's distance to th
 centre with r (on the circle = culled). In tight mode a sphere's disc is tested too,
 and the exact projected ellipse of the kinds whose projection is one (an ellipsoid, a
 disc, an elliptic cylinder or a cone along the rays); each kind says which
-(``image_disc``, ``image_ellipse``).
+(``image_outline``: an ``ImageDisc`` or an ``ImageEllipse``).
 
 Rays that are not parallel use the seed's Q4 bounding-sphere test: with unit d,
 mu = (C - S).d is the closest approach; reject when |C - S|^2 - mu^2 >= r^2, and
@@ -27,7 +27,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from .blocks import block_pieces
-from .kinds import Bounds, Kind, rect
+from .kinds import Bounds, ImageDisc, ImageEllipse, Kind, rect
 from .rays import Rays, chunks
 from .vec import dot
 
@@ -60,7 +60,7 @@ def inside_run(x: np.ndarray, lo: float, hi: float) -> tuple[int, int]:
 
 
 def outside_rect(pix: np.ndarray, r: tuple) -> np.ndarray:
-    """The seed's rectangle test on (2, k) pixel coordinates; True = culled."""
+    """The seed's rectangle test on pixel coordinates ``pix`` (2, ...); True = culled."""
     x, y = pix
     x_min, x_max, y_min, y_max = r
     return outside(x, x_min, x_max) | outside(y, y_min, y_max)
@@ -71,9 +71,10 @@ def outside_disc(dx: np.ndarray, dy: np.ndarray, radius: float) -> np.ndarray:
     return dx * dx + dy * dy >= radius * radius
 
 
-def outside_ellipse(px: np.ndarray, py: np.ndarray, ellipse) -> np.ndarray:
-    """An ellipse's test on image-plane coordinates: culled where (p - c)^T Q (p - c) >= 1."""
-    (cx, cy), q = ellipse
+def outside_ellipse(px: np.ndarray, py: np.ndarray, ellipse: ImageEllipse) -> np.ndarray:
+    """An ellipse's test on image-plane coordinates ``px``, ``py`` (...): culled where
+    (p - c)^T Q (p - c) >= 1."""
+    (cx, cy), q = ellipse.centre, ellipse.q
     dx, dy = px - cx, py - cy
     return q[0, 0] * dx * dx + 2 * q[0, 1] * dx * dy + q[1, 1] * dy * dy >= 1
 
@@ -96,14 +97,13 @@ def codes_at(rays: Rays, shape: Kind, bounds: Bounds, o, d, size: tuple) -> np.n
         u, v, w = rays.basis
         pix = np.broadcast_to(rays.image_xy(o), (2, *size))
         codes[outside_rect(pix, rect(shape, u, v, bounds))] = RECT
-        disc = shape.image_disc(u, v, w, bounds)
-        if disc is not None:
-            centre, radius = disc
+        outline = shape.image_outline(u, v, w, bounds)
+        if isinstance(outline, ImageDisc):
+            centre, radius = outline.centre, outline.radius
             out = outside_disc(pix[0] - centre[0], pix[1] - centre[1], radius)
             codes[(codes == 0) & out] = DISC
-        ellipse = shape.image_ellipse(u, v, w, bounds)
-        if ellipse is not None:
-            codes[(codes == 0) & outside_ellipse(pix[0], pix[1], ellipse)] = ELLIPSE
+        elif isinstance(outline, ImageEllipse):
+            codes[(codes == 0) & outside_ellipse(pix[0], pix[1], outline)] = ELLIPSE
         ahead = shape.extent(w, bounds)[1]
         codes[(codes == 0) & (ahead <= dot(o, w.reshape(col)))] = BEHIND
         return codes
@@ -180,8 +180,9 @@ MATRIX_PAIRS = 1 << 18
 
 
 def sphere_codes(o: np.ndarray, d: np.ndarray, centres: np.ndarray, radii: np.ndarray):
-    """codes_at()'s bounding-sphere test of rays (3, n) or shared (3, 1) against spheres
-    (k, 3), (k,): (n, k) codes, the same arithmetic pair by pair."""
+    """codes_at()'s bounding-sphere test of rays ``o``, ``d`` (3, n) or shared (3, 1)
+    against spheres ``centres`` (k, 3), ``radii`` (k,): codes (n, k), the same arithmetic
+    pair by pair."""
     size = (max(o.shape[1], d.shape[1]), len(radii))
     return sphere_test(centres.T[:, None, :] - o[:, :, None], d[:, :, None], radii * radii, size)
 

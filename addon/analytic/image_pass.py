@@ -21,7 +21,7 @@ import numpy as np
 
 from . import cull, pixels, workers
 from .blocks import block, perspective_blocks
-from .kinds import Bounds, Kind, rect
+from .kinds import Bounds, ImageDisc, ImageEllipse, Kind, rect
 from .packed import Packed, intersect_one
 from .rays import Rays
 from .workers import each
@@ -47,7 +47,8 @@ class DepthImage:
 
 
 def images(rays: Rays, a: np.ndarray) -> np.ndarray:
-    """A (3, n) ray array of the frame as (3, rows, cols), a shared (3, 1) one as (3, 1, 1)."""
+    """A ray array ``a`` (3, n) of the frame as (3, rows, cols), a shared one (3, 1) as
+    (3, 1, 1)."""
     return a.reshape(3, *rays.shape) if a.shape[1] > 1 else a.reshape(3, 1, 1)
 
 
@@ -75,7 +76,7 @@ class Plan:
 
     block: tuple  # (r0, r1, c0, c1): the pixels the seed's tests may pass (candidates)
     inner: tuple  # the pixels of ``block`` whose rays may hit it: the kernel runs there
-    cull: object  # f(rs, cs) -> survivors of a block's band, or None: all survive
+    cull: object  # f(rs, cs) -> survivors (rows, cols) of a block's band, or None: all survive
     kernel: object  # f(rs, cs) -> (t, part), or (t, part, survivors) if ``culls``
     culls: bool = False
 
@@ -103,7 +104,7 @@ def plan(
     def generic(rs, cs):
         return intersect_one(packed, j, at(co, rs, cs), at(cd, rs, cs))
 
-    how, survivors, test = "codes", codes, None
+    survivors, test, reach = codes, None, None
     if axes is not None:
         u, v, w = rays.basis
         x0, x1, y0, y1 = rect(shape, u, v, bounds)
@@ -111,25 +112,24 @@ def plan(
         r0, r1 = cull.inside_run(axes.y, y0, y1)
         b = (r0, r1, c0, c1)
         reach = shape.extent(w, bounds)
-        if reach[1] > axes.plane:  # no origin in front of it: no BEHIND
-            how, survivors = None, None
-            disc = shape.image_disc(u, v, w, bounds)
-            ellipse = shape.image_ellipse(u, v, w, bounds)
-            if disc is not None:
-                (cx, cy), radius = disc
+        if not reach[1] > axes.plane:  # origins in front of it (BEHIND): per-pixel codes
+            axes = None
+        else:
+            survivors = None
+            outline = shape.image_outline(u, v, w, bounds)
+            if isinstance(outline, ImageDisc):
+                (cx, cy), radius = outline.centre, outline.radius
                 dx, dy = axes.x[c0:c1] - cx, axes.y[r0:r1] - cy
-                how = "disc"
 
                 def survivors(rs, cs):
                     return ~cull.outside_disc(dx[None, cs], dy[rs, None], radius)
 
                 survivors = pixels.shifted(survivors, b)
-            elif ellipse is not None:  # the seed's disc test, for a projection that is an ellipse
+            elif isinstance(outline, ImageEllipse):  # the disc test, for an ellipse
                 xs, ys = axes.x[c0:c1], axes.y[r0:r1]
-                how = "ellipse"
 
                 def survivors(rs, cs):
-                    return ~cull.outside_ellipse(xs[None, cs], ys[rs, None], ellipse)
+                    return ~cull.outside_ellipse(xs[None, cs], ys[rs, None], outline)
 
                 survivors = pixels.shifted(survivors, b)
     else:
@@ -138,10 +138,9 @@ def plan(
             pin = pin.within(b)
             test = pixels.conic(pin, *shape.bounding_sphere())
             if test is not None:
-                how, survivors = "conic", pixels.shifted(test, b)
-        reach = None
-    chosen = pixels.choose(shape, axes, pin, how, b, reach, test) if packed.exact else None
-    kernel, culls = chosen if chosen is not None else (generic, False)
+                survivors = pixels.shifted(test, b)
+    chosen = pixels.choose(shape, b, axes, pin, reach, test) if packed.exact else None
+    kernel, culls = (chosen.run, chosen.culls) if chosen is not None else (generic, False)
     inner = tuple(blocks[1][j]) if blocks is not None else b
     return Plan(b, inner, None if culls else survivors, kernel, culls)
 
@@ -372,7 +371,7 @@ def trace_frame(
 
 
 def nearest_depth(rays: Rays, shapes: list[Kind], bounds: Bounds) -> np.ndarray:
-    """(n,) each ray's nearest distance to ``shapes`` (inf: none), by the depth pass alone:
+    """Each ray's nearest distance (n,) to ``shapes`` (inf: none), by the depth pass alone:
     no points or normals (the comparison's shells, say)."""
     packed = Packed(shapes)
     run = DepthPass(rays, shapes, bounds, packed, rays)

@@ -1,10 +1,10 @@
 """Many objects' parameters as arrays, grouped by kind, and the kernels dispatched on them.
 
-Every routine works on (ray, object) pairs given as component-major ray arrays and
-object indices, or on one object broadcast over a block of rays; within a kind one call
-of its kernel serves all of its pairs (``kinds`` holds the kernels, this module only
-groups and gathers). Points and normals are computed afterwards, only for the hits that
-are wanted.
+Every routine works on (ray, object) pairs given as component-major ray arrays (3, k)
+and object indices (k,), or on one object broadcast over a block of rays (3, ...); within
+a kind one call of its kernel serves all of its pairs (``kinds`` holds the kernels, this
+module only groups and gathers). Points and normals are computed afterwards, only for
+the hits that are wanted.
 """
 
 from __future__ import annotations
@@ -27,21 +27,20 @@ class Packed:
         self.classes: list[type[Kind]] = []
         self.params: list[dict] = []
         self._one: dict = {}
-        keys = [s.key for s in shapes]
-        for key in KINDS:  # the table's order: groups are the same for the same kinds
-            members = [j for j, k in enumerate(keys) if k == key]
+        classes = [type(s) for s in shapes]
+        for cls in KINDS.values():  # the table's order: groups are the same for the same kinds
+            members = [j for j, c in enumerate(classes) if c is cls]
             if not members:
                 continue
             g = len(self.classes)
             self.group[members] = g
             self.local[members] = np.arange(len(members))
-            cls = KINDS[key]
             packed = cls.pack([shapes[j] for j in members])
             self.classes.append(cls)
             self.params.append({k: _as(v, dtype) for k, v in packed.items()})
-        unknown = set(keys) - set(KINDS)
+        unknown = set(classes) - set(KINDS.values())
         if unknown:
-            raise ValueError(f"unknown primitive kinds {sorted(unknown)}")
+            raise ValueError(f"unknown primitive kinds {sorted(c.__name__ for c in unknown)}")
 
     @property
     def groups(self) -> range:
@@ -71,13 +70,15 @@ def _as(a: np.ndarray, dtype) -> np.ndarray:
 
 
 def intersect_one(packed: Packed, j: int, o, d):
-    """t and part of one object against rays (o, d) given as (3, ...) arrays or shared (3, 1...)."""
+    """t and part (...) of object ``j`` against rays ``o``, ``d`` (3, ...), either shared
+    (3, 1...)."""
     cls, p = packed.one(j, max(np.ndim(o), np.ndim(d)))
     return cls.hit(p, o, d)
 
 
 def intersect(packed: Packed, o, d, obj) -> tuple[np.ndarray, np.ndarray]:
-    """t (inf = miss) and part for pairs of rays (o, d: (3, k)) and objects ``obj`` (k,)."""
+    """t (k,) (inf = miss) and part (k,) for pairs of rays ``o``, ``d`` (3, k) and objects
+    ``obj`` (k,)."""
     t = np.full(len(obj), np.inf)
     part = np.zeros(len(obj), np.int8)
     groups = packed.group[obj]
@@ -90,7 +91,9 @@ def intersect(packed: Packed, o, d, obj) -> tuple[np.ndarray, np.ndarray]:
 
 
 def surface(packed: Packed, o, d, t, obj, part) -> tuple[np.ndarray, np.ndarray]:
-    """Hit points, re-projected onto the exact surface, and unit outward normals: (3, k) each."""
+    """Hit points (3, k), re-projected onto the exact surface, and unit outward normals
+    (3, k) of hits at ``t`` (k,) along rays ``o``, ``d`` (3, k) on objects ``obj`` (k,), on
+    their parts ``part`` (k,)."""
     p = np.array(np.broadcast_to(o + t * d, (3, len(obj))))
     n = np.zeros(p.shape)
     groups = packed.group[obj]
@@ -100,16 +103,3 @@ def surface(packed: Packed, o, d, t, obj, part) -> tuple[np.ndarray, np.ndarray]
             params = packed.take(g, packed.local[obj[sel]])
             p[:, sel], n[:, sel] = packed.classes[g].surface(params, p[:, sel], part[sel])
     return p, n + 0.0  # + 0.0 turns -0.0 into 0.0
-
-
-def surface_group(packed: Packed, g: int, obj, o, d, t, part, point, normal) -> None:
-    """surface() for hits on objects of kind group g, written into ``point`` and ``normal``."""
-    p = np.multiply(d, t, out=point)
-    p += o  # o + t d
-    cls, local = packed.classes[g], packed.local[obj]
-    at = getattr(cls, "surface_at", None)
-    if at is not None:  # a kind that looks its normals up in its whole pack
-        _, n = at(packed.params[g], local, p, part, point)
-    else:
-        _, n = cls.surface(packed.take(g, local), p, part, point)
-    np.add(n, 0.0, out=normal)  # + 0.0 turns -0.0 into 0.0

@@ -13,13 +13,18 @@ frame much of their work is shared by the whole block:
   seed's bounding-sphere test is a column part plus a row part less one square
   (``Conic``).
 
-A kind's ``frame_kernel`` builds on these; ``choose`` checks what every such kernel relies
-on and asks the kind. A kernel returns (t, part), or (t, part, ok) when it culls its own
+A kind's ``frame_kernel`` builds on these: ``choose`` checks what every such kernel relies
+on and asks the kind, with the object's block of the frame (a ``Frame``), for a
+``FrameKernel``. A kernel returns (t, part), or (t, part, ok) when it culls its own
 pixels; misses come out as inf or NaN (the depth pass silences numpy's warnings once).
+
+Arrays' shapes follow ``kinds.base``: (3, C) and (3, R) a frame's column and row parts
+along its C columns and R rows, (rows, cols) a block's image.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -284,33 +289,56 @@ def mapped(inv: np.ndarray, origin: np.ndarray, axes: Axes | None, pin: Pinhole 
     return Mapped(inv, origin, cols, rows, d, canon, size)
 
 
+@dataclass(frozen=True)
+class Frame:
+    """One object's block of a camera frame, as its kind's ``frame_kernel`` sees it.
+
+    Orthographic: ``axes``, the block's parts, and ``ahead``, how far the object's near
+    side lies in front of the camera's plane along the rays (its extent's low end less
+    the plane's o.w). Perspective: ``pin``, the block's parts (the object lies wholly
+    beyond the near plane), and ``test``, the object's bounding-sphere test over the block
+    (None where the camera is on or inside that sphere)."""
+
+    axes: Axes | None = None
+    ahead: float = 0.0
+    pin: Pinhole | None = None
+    test: Conic | None = None
+
+
+@dataclass(frozen=True)
+class FrameKernel:
+    """A kind's kernel over a block of a frame, in either projection: ``run(rs, cs)`` on
+    slices of the block's own rows and columns (from 0) gives (t, part), t (rows, cols)
+    and part (rows, cols) or one int8; or, if it ``culls`` (it makes the seed's
+    bounding-sphere test itself), (t, part, ok), ok (rows, cols) the rays the test
+    passes."""
+
+    run: Callable[[slice, slice], tuple]
+    culls: bool = False
+
+
 def choose(
     shape,
-    axes: Axes | None,
-    pin: Pinhole | None,
-    how,
     block: tuple,
+    axes: Axes | None = None,
+    pin: Pinhole | None = None,
     reach: tuple | None = None,
     test: Conic | None = None,
-):
+) -> FrameKernel | None:
     """The kind's kernel for this object on this frame, or None for the generic one.
 
-    Returns (f, culls): f(rs, cs) -> (t, part) over frame slices of ``block`` and, if
-    ``culls``, (t, part, ok) with the seed's cull survivors (the caller culls otherwise).
-    ``axes``: an orthographic frame's, with ``reach`` the shape's extent along the rays;
-    ``pin``: a perspective frame's within the block, ``test`` the object's Conic there.
+    ``block`` (r0, r1, c0, c1) the object's pixels; ``axes``: an orthographic frame's
+    (None where the seed's per-pixel tests cull the object: origins may lie in front of
+    it), with ``reach`` the shape's extent along the rays; ``pin``: a perspective frame's
+    within the block, ``test`` the object's Conic there. The kernel's ``run`` takes
+    frame slices of ``block``.
     """
     if block[1] <= block[0] or block[3] <= block[2]:
         return None  # nothing to intersect
     if axes is not None:
-        if how == "codes":
-            return None
-        made = shape.frame_kernel(axes.within(block), None, how, block, reach, None)
-        return (shifted(made, block), False) if made is not None else None
-    if pin is None or not pin.beyond_near(*shape.bounding_sphere()):
+        made = shape.frame_kernel(Frame(axes=axes.within(block), ahead=reach[0] - axes.z))
+    elif pin is None or not pin.beyond_near(*shape.bounding_sphere()):
         return None  # across the near plane: the rays' own origins, generic kernel
-    made = shape.frame_kernel(None, pin, how, block, None, test)
-    if made is None:
-        return None
-    kernel, culls = made
-    return shifted(kernel, block), culls
+    else:
+        made = shape.frame_kernel(Frame(pin=pin, test=test))
+    return None if made is None else FrameKernel(shifted(made.run, block), made.culls)

@@ -137,7 +137,7 @@ def intersect_pairs(packed: Packed, rays: Rays, ray_idx, obj) -> tuple[np.ndarra
 
 
 def points_and_normals(packed: Packed, rays: Rays, ray_idx, t, obj, part):
-    """(k, 3) hit points and unit normals of the given hits, computed a chunk at a time.
+    """The hit points and unit normals (k, 3) of the given hits, a chunk at a time.
 
     Stored component-major and returned as (k, 3) views: rows are copied, not transposed.
     """

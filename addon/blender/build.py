@@ -1,6 +1,6 @@
 """Blender objects from analytic primitives: the demo's seed scene and the tests' scenes.
 
-One function for every kind: the kind gives its mesh as arrays (``Kind.mesh``), this
+One function for every kind: the kind gives its mesh as arrays (``recognise.mesh_of``), this
 makes it a Blender mesh object, named like the primitive.
 """
 
@@ -10,6 +10,7 @@ import bpy
 import numpy as np
 
 from ..analytic.kinds import Kind
+from ..analytic.recognise import mesh_of
 
 
 def _link(obj: bpy.types.Object, collection) -> bpy.types.Object:
@@ -37,7 +38,7 @@ def add_object(
     the normals with it), so that the recogniser reads back the corner the mesh was built
     from; any other map is applied to the vertices, rewound where it mirrors.
     """
-    arrays = shape.mesh(segments, rings, fill)
+    arrays = mesh_of(shape, segments, rings, fill)
     mesh = bpy.data.meshes.new(shape.name)
     m = np.asarray(arrays.matrix, dtype=np.float64)
     linear = m[:3, :3]

@@ -1,14 +1,15 @@
 """The mesh-resolution trade per object: how far its mesh lies from the exact surface, and
 what resolution (and how many triangles) a target gap and normal angle would take.
 
-The formulas are the kinds' own (``Kind.resolution_for``, ``resolution_now``); this only
+The formulas are the kinds' own (``recognise.resolution_for``, ``triangles_now``); this only
 puts them in words and in the report. Nothing here imports bpy.
 """
 
 from __future__ import annotations
 
-from ..analytic.kinds.resolution import NoResolution, Resolution, meets
 from ..analytic.model import SceneObject
+from ..analytic.recognise import resolution_for, triangles_now
+from ..analytic.recognise.resolution import NoResolution, Resolution, meets
 
 
 def object_size(obj: SceneObject) -> float:
@@ -35,12 +36,12 @@ def assess(obj: SceneObject, gap: float | None, normal_deg: float | None):
     }
     detail = obj.detail or {}
     try:
-        out["triangles"] = obj.shape.triangles_now(detail)
+        out["triangles"] = triangles_now(obj.shape, detail)
         if gap is None and normal_deg is None:
             out["reason"] = "no target given"
             return out, None
         out["target"] = {"gap": gap, "normal_deg": normal_deg}
-        needed = obj.shape.resolution_for(gap, normal_deg, detail)
+        needed = resolution_for(obj.shape, gap, normal_deg, detail)
     except NoResolution as err:
         out["reason"] = str(err)
         return out, None

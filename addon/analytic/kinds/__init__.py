@@ -1,13 +1,31 @@
 """The primitive kinds: one module each, and the one table everything else iterates.
 
-``KINDS`` maps each kind's key to its class: the kernels dispatch on it, the recogniser
-tries ``FITS`` in order, JSON is read through ``READERS`` (by the name reports use), and
-an unknown kind raises instead of running another kind's code.
+``KINDS`` maps each kind's class, by its name in snake case (``table_name``:
+"elliptic_cylinder" for ``EllipticCylinder``), to the class: the kernels dispatch on it,
+and an unknown kind raises instead of running another kind's code. JSON is read through
+``READERS``, by the name reports use (``Kind.kind``: "cylinder" for both cylinders). How
+meshes are recognised as each kind is ``recognise``'s table.
+
+A new kind is a module here with one class (``base.Kind`` lists what it implements), a
+row in ``KINDS`` (and in ``READERS`` for a new JSON kind), and its recogniser in
+``recognise``.
 """
 
 from __future__ import annotations
 
-from .base import BOUNDS_MODES, LENGTHS, MAX_COORDINATE, Bounds, Fields, Kind, MeshArrays, rect
+import re
+
+from .base import (
+    BOUNDS_MODES,
+    LENGTHS,
+    MAX_COORDINATE,
+    Bounds,
+    Fields,
+    ImageDisc,
+    ImageEllipse,
+    Kind,
+    rect,
+)
 from .box import Box
 from .cone import Cone
 from .cylinder import Cylinder, EllipticCylinder
@@ -16,8 +34,15 @@ from .ellipsoid import Ellipsoid
 from .plane import Plane
 from .sphere import Sphere
 
+
+def table_name(cls: type[Kind]) -> str:
+    """A kind's class's row in ``KINDS``: its name in snake case ("elliptic_cylinder")."""
+    return re.sub(r"(?<!^)(?=[A-Z])", "_", cls.__name__).lower()
+
+
 KINDS: dict[str, type[Kind]] = {
-    cls.key: cls for cls in (Sphere, Ellipsoid, Cylinder, EllipticCylinder, Cone, Box, Plane, Disc)
+    table_name(cls): cls
+    for cls in (Sphere, Ellipsoid, Cylinder, EllipticCylinder, Cone, Box, Plane, Disc)
 }
 # What a JSON object's "kind" names, and which class reads it (a cylinder with a section
 # is an elliptic one).
@@ -30,46 +55,18 @@ READERS: dict[str, type[Kind]] = {
     "plane": Plane,
     "disc": Disc,
 }
-# The recogniser's order: exact kinds before their affine images, a square prism is a box
-# and a square circle a plane.
-FITS: tuple[type[Kind], ...] = (
-    Box,
-    Plane,
-    Cylinder,
-    EllipticCylinder,
-    Cone,
-    Disc,
-    Sphere,
-    Ellipsoid,
-)
-# The kinds an affine map takes each kind to (one canonical shape), in FITS order: what a
-# linked duplicate of a mesh recognised as one of them can be.
-FAMILIES: dict[type[Kind], tuple[type[Kind], ...]] = {
-    cls: family
-    for family in (
-        (Box,),
-        (Plane,),
-        (Cylinder, EllipticCylinder),
-        (Cone,),
-        (Disc,),
-        (Sphere, Ellipsoid),
-    )
-    for cls in family
-}
 
 
-def kind_class(key: str) -> type[Kind]:
-    """The class of a kind's key; ValueError for one that is not in the table."""
+def kind_class(name: str) -> type[Kind]:
+    """The class of a row of ``KINDS``; ValueError for one that is not in the table."""
     try:
-        return KINDS[key]
+        return KINDS[name]
     except KeyError:
-        raise ValueError(f"unknown primitive kind {key!r} (known: {', '.join(KINDS)})") from None
+        raise ValueError(f"unknown primitive kind {name!r} (known: {', '.join(KINDS)})") from None
 
 
 __all__ = [
     "BOUNDS_MODES",
-    "FAMILIES",
-    "FITS",
     "KINDS",
     "LENGTHS",
     "MAX_COORDINATE",
@@ -82,10 +79,12 @@ __all__ = [
     "EllipticCylinder",
     "Ellipsoid",
     "Fields",
+    "ImageDisc",
+    "ImageEllipse",
     "Kind",
-    "MeshArrays",
     "Plane",
     "Sphere",
     "kind_class",
     "rect",
+    "table_name",
 ]

@@ -1,18 +1,22 @@
-"""What every primitive kind provides: the one interface the rest of the add-on uses.
+"""A primitive kind's geometry: the one interface the rest of the add-on uses (``Kind``).
 
-A kind is one module (``kinds/<kind>.py``) holding everything about it: its parameters
-and their validation, JSON in and out, its extent in both bound modes and bounding
-sphere, the packing of many objects' parameters for the vectorised kernels, the
-intersection and the surface point and normal of a hit, the distance of points from its
-surface parts (for the comparison), its curvature, its camera-frame kernels where it has
-them, the recogniser's fit (mesh arrays in, parameters out) and its mesh as arrays.
-``kinds.KINDS`` is the table everything else iterates; nothing else names a kind.
+A kind is one module (``kinds/<kind>.py``) holding its geometry: its parameters and their
+validation, JSON in and out, its bounds, the packing of many objects' parameters for the
+vectorised kernels, the intersection and the surface point and normal of a hit, the
+distances of points from its surface parts (for the comparison) and its camera-frame
+kernels where it has them. How a mesh is read as one and built as one (its fit, its mesh
+structure, its mesh resolution) is ``recognise/<kind>.py``'s. ``kinds.KINDS`` is the
+table everything else iterates; nothing else names a kind, and no kind module imports
+another (what two share is in ``base``, ``affine``, ``axial``, ``flat`` or ``ball``).
 
-Arrays of the kernels are component-major (see ``numerics``). ``pack`` stacks the
-parameters of a kind's objects along their last axis; ``hit`` and ``surface`` take such a
-stack gathered per ray (one object per ray) or one object's reshaped to broadcast over a
-block of rays. ``hit`` returns the first t > 0 of a hit (inf: a miss) and the part of the
-surface hit (an int8 code of the kind's own).
+Array shapes are written after an array's name, in parentheses: ``o`` (3, k) is k
+vectors component-major (see ``vec``), (3, 1) one shared by them all, ``points`` (n, 3)
+n points as rows, ``tri`` (T, 3, 3) T triangles' vertices; a (3, ...) array is (3, k) or
+a camera frame's block (3, rows, cols). ``pack`` stacks the parameters of a kind's m
+objects along their last axis (m); ``hit`` and ``surface`` take such a stack gathered per
+ray (one object per ray, last axis k) or one object's reshaped to broadcast over a block
+of rays (last axes 1). ``hit`` returns the first t > 0 of a hit (inf: a miss) and the
+part of the surface hit (an int8 code of the kind's own).
 """
 
 from __future__ import annotations
@@ -20,13 +24,10 @@ from __future__ import annotations
 import copy
 import json
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
 import numpy as np
-
-from .resolution import NoResolution, Resolution, coarsest
 
 Bounds = Literal["exercise", "tight"]
 BOUNDS_MODES: tuple[str, ...] = ("exercise", "tight")
@@ -78,7 +79,8 @@ def vector_length(value, name: str) -> float:
 
 
 def spanning(vectors: np.ndarray, name: str) -> np.ndarray:
-    """Vectors (rows) of lengths in range that are not degenerate (span their dimension)."""
+    """``vectors`` (k, 3), rows of lengths in range that are not degenerate (that span
+    their dimension), as they are; ValueError naming what is wrong."""
     v = np.asarray(vectors, dtype=np.float64)
     if not np.isfinite(v).all():
         raise ValueError(f"{name} must be finite")
@@ -95,40 +97,26 @@ def spanning(vectors: np.ndarray, name: str) -> np.ndarray:
     return v
 
 
-# A fitted ellipse this round (relatively: its semi-axes' lengths, their cosine with each
-# other and with the axis it is square to) is a circle's, rounded apart by single-precision
-# vertices: a few 1e-7 of the coordinates, which for a small object away from the origin
-# is up to 1e-6 of its size or more. A tenth of ON_SURFACE, the fits' own tolerance.
-ROUND = 1e-5
-
-
-def rounded_section(a: np.ndarray, b: np.ndarray, axis: np.ndarray) -> tuple:
-    """A fitted ellipse's semi-axis vectors ``a``, ``b`` made a circle's when they are one
-    to within ROUND, square to ``axis`` (a cone's height, a disc's normal): of their mean
-    length, ``a``'s direction less its part along the axis, and ``b`` turned square to
-    both. Otherwise as they are."""
-    ra, rb = math.sqrt(float(a @ a)), math.sqrt(float(b @ b))
-    h = axis / math.sqrt(float(axis @ axis))
-    r = (ra + rb) / 2
-    if not (
-        abs(ra - rb) <= ROUND * r
-        and abs(a @ b) <= ROUND * ra * rb
-        and max(abs(a @ h) / ra, abs(b @ h) / rb) <= ROUND
-    ):
-        return a, b
-    e1 = a - (a @ h) * h
-    e1 = e1 / math.sqrt(float(e1 @ e1))
-    e2 = np.cross(h, e1)
-    return r * e1, (r if e2 @ b >= 0 else -r) * e2
+def perpendicular(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors (3,) making a right-handed frame with the unit vector ``k`` (3,) (in
+    floats: the same bits as numpy's cross and norm, for a fraction of their cost)."""
+    k0, k1, k2 = (float(x) for x in k)
+    # k x (1, 0, 0) or k x (0, 1, 0)
+    c0, c1, c2 = (0.0, k2, -k1) if abs(k0) < 0.9 else (-k2, 0.0, k0)
+    n = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2) or 1.0
+    u0, u1, u2 = c0 / n, c1 / n, c2 / n
+    return np.array([u0, u1, u2]), np.array(
+        [k1 * u2 - k2 * u1, k2 * u0 - k0 * u2, k0 * u1 - k1 * u0]
+    )
 
 
 def box_around(ends: np.ndarray, e1: np.ndarray, e2: np.ndarray) -> np.ndarray:
-    """(8, 3) corners: each of two end points (2, 3) plus -+e1 -+e2."""
+    """The corners (8, 3): each of two end points ``ends`` (2, 3) plus -+e1 -+e2 (3,)."""
     return (ends[:, None, :] + (SIGNS @ np.array((e1, e2)))[None]).reshape(8, 3)
 
 
 def parallelepiped(origin: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """(8, 3) corners origin + any sum of the three edge rows."""
+    """The corners (8, 3): ``origin`` (3,) plus any sum of the rows of ``edges`` (3, 3)."""
     return origin + UNIT_CORNERS @ edges
 
 
@@ -196,38 +184,58 @@ class Fields:
         return key in self.obj
 
 
-@dataclass(frozen=True)
-class MeshArrays:
-    """A mesh of a primitive: vertices in its own coordinates, faces (vertex index tuples),
-    and the 4x4 matrix that places it (an object's transform, when Blender can hold it)."""
-
-    verts: np.ndarray  # (V, 3)
-    faces: list
-    matrix: np.ndarray  # (4, 4)
-    detail: dict
-
-
 class Kind:
-    """The interface of a primitive kind (see the module's docstring)."""
+    """The geometry of a primitive kind: what a new kind implements, all of it listed here
+    (its recognition in meshes is ``recognise.base.Recogniser``'s).
 
-    key: ClassVar[str]  # its row in kinds.KINDS
+    It must give:
+
+    - ``name``: its first dataclass field, the object's name;
+    - ``kind``: class attribute, its name in reports and JSON;
+    - ``JSON``: class attribute, its JSON forms, field by field (docs are made from it);
+    - ``read(name, fields)``: classmethod, the primitive a JSON object describes;
+    - ``params()``: its JSON fields, floats in full precision;
+    - ``corners()``: the corners (8, 3) of a box around the solid;
+    - ``pack(shapes)``: staticmethod, many objects' parameters as arrays;
+    - ``hit(p, o, d)``: staticmethod, the first hit's t and part per ray;
+    - ``surface(p, x, part, out)``: staticmethod, a hit's point and unit outward normal;
+    - ``surface_parts(points)``: distances to its smooth surface parts and their normals;
+    - ``contains(points)``: whether points lie strictly inside the solid;
+    - ``offset(distance, shell)``: the primitive grown or shrunk along its normals.
+
+    It may give (a default stands otherwise):
+
+    - ``extent(axis, bounds)``: [lo, hi] along a unit axis (over ``corners()``);
+    - ``bounding_sphere()``: centre and radius (about the corners' centre);
+    - ``image_outline(u, v, w, bounds)``: a disc or an ellipse holding the projection along
+      w (None);
+    - ``frame_kernel(frame)``: a kernel using a camera frame's structure (None: generic);
+    - ``closed``: property, whether its mesh lies inside the solid (True);
+    - ``curvature_radius()``: its surface's smallest radius of curvature (inf);
+    - ``two_sided``: class attribute, a flat kind whose normals face the ray (False).
+
+    Given, not implemented: ``describe()``, ``renamed(name)``, ``distance(points)``.
+
+    A kind that is an affine image of a canonical shape subclasses ``affine.AffineKind``,
+    which works the bounds, the kernels and the distances from that shape's few pieces.
+    """
+
     kind: ClassVar[str]  # its name in reports and JSON ("cylinder" for elliptic ones too)
     # The forms of its JSON object (primitive files, the report's params): per form, each
     # field with what it holds. docs/REPORT.md is generated from these.
     JSON: ClassVar[tuple[dict[str, str], ...]] = ()
     two_sided: ClassVar[bool] = False  # flat: normals face the ray, compared up to sign
-    own_frame: ClassVar[bool] = False  # its fit chooses a corner in the mesh's own frame
     name: str
 
     # -- parameters ------------------------------------------------------------------
 
-    def params(self) -> dict:
-        """The parameters in reports and JSON (floats in full precision)."""
-        raise NotImplementedError
-
     @classmethod
     def read(cls, name: str, fields: Fields) -> Kind:
         """The primitive a JSON object describes; ValueError naming what is wrong."""
+        raise NotImplementedError
+
+    def params(self) -> dict:
+        """The parameters in reports and JSON (floats in full precision)."""
         raise NotImplementedError
 
     def describe(self) -> list[str]:
@@ -244,48 +252,53 @@ class Kind:
     # -- bounds ----------------------------------------------------------------------
 
     def corners(self) -> np.ndarray:
-        """(8, 3) corners of a box around the solid."""
+        """The corners (8, 3) of a box around the solid."""
         raise NotImplementedError
 
     def extent(self, axis: np.ndarray, bounds: Bounds = "tight") -> tuple[float, float]:
-        """[lo, hi] of the solid along a unit axis: exact ("tight"), or the exercise's
-        formula ("exercise"); for kinds the exercise has none, min/max over the corners of a
-        box around the solid."""
+        """[lo, hi] of the solid along a unit ``axis`` (3,): exact ("tight"), or the
+        exercise's formula ("exercise"); for kinds the exercise has none, min/max over the
+        corners of a box around the solid."""
         p = self.corners() @ axis
         return float(p.min()), float(p.max())
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
-        raise NotImplementedError
+        """Centre (3,) and radius of a ball holding the solid: by default the ball about
+        the corners' centre through the farthest corner."""
+        mid = self.corners().mean(axis=0)
+        return mid, float(np.linalg.norm(self.corners() - mid, axis=1).max())
 
-    def image_disc(self, u, v, w, bounds: Bounds) -> tuple[np.ndarray, float] | None:
-        """The seed's second test for rays along w: a disc (centre in (u, v), radius) that
-        holds the projection, where the seed has one (a cylinder along the rays)."""
-        return None
-
-    def image_ellipse(self, u, v, w, bounds: Bounds) -> tuple[np.ndarray, np.ndarray] | None:
-        """An ellipse that holds the projection along w, (centre, Q): outside where
-        (p - c)^T Q (p - c) >= 1; for kinds whose projection is one (in tight mode)."""
+    def image_outline(self, u, v, w, bounds: Bounds) -> ImageDisc | ImageEllipse | None:
+        """For rays along ``w`` (3,), a disc or an ellipse in the image plane spanned by
+        ``u``, ``v`` (3,) that holds the solid's projection, where it has one: the seed's
+        second test (a cylinder along the rays: ``ImageDisc``), or the exact projected
+        ellipse of a kind whose projection is one (``ImageEllipse``, in tight mode)."""
         return None
 
     # -- intersection ----------------------------------------------------------------
 
     @staticmethod
     def pack(shapes: list) -> dict[str, np.ndarray]:
+        """The parameters of m objects of the kind as arrays, the objects on their last
+        axis: scalars (m,), vectors (3, m), matrices (3, 3, m)."""
         raise NotImplementedError
 
     @staticmethod
     def hit(p: dict, o, d) -> tuple[np.ndarray, np.ndarray]:
+        """The first hit of rays ``o``, ``d`` (3, ...) (unit directions) with the objects of
+        ``p`` (``pack``'s, per ray or broadcast): t (...), inf for a miss, and the part hit
+        (...) int8."""
         raise NotImplementedError
 
     @staticmethod
     def surface(p: dict, x: np.ndarray, part, out=None) -> tuple[np.ndarray, np.ndarray]:
-        """Hit points x (3, k) re-projected onto the part hit (into ``out`` if given) and
-        the unit outward normals there."""
+        """Hit points ``x`` (3, ...) re-projected onto the part hit (``part`` (...), into
+        ``out`` (3, ...) if given) and the unit outward normals there (3, ...)."""
         raise NotImplementedError
 
-    def frame_kernel(self, axes, pin, how: str, block: tuple, reach, test):
-        """A kernel over a camera frame's block using the frame's structure (see
-        ``pixels``), or None for the generic one."""
+    def frame_kernel(self, frame):
+        """A kernel over one block of a camera frame (``pixels.Frame``) using the frame's
+        structure, as a ``pixels.FrameKernel``; None for the generic one."""
         return None
 
     # -- comparison ------------------------------------------------------------------
@@ -296,16 +309,18 @@ class Kind:
         return True
 
     def surface_parts(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(n, k) distances from (n, 3) points to each of its k smooth surface parts, and
-        (n, k, 3) the parts' outward normals at the points' projections."""
+        """Distances (n, k) from ``points`` (n, 3) to each of its k smooth surface parts,
+        and the parts' outward normals (n, k, 3) at the points' projections."""
         raise NotImplementedError
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        """Whether each (n, 3) point lies strictly inside the solid (never for a surface)."""
+        """Whether each of ``points`` (n, 3) lies strictly inside the solid (n,) (never for
+        a surface)."""
         raise NotImplementedError
 
     def distance(self, points: np.ndarray) -> np.ndarray:
-        """Unsigned distance from each (n, 3) point to its surface (the nearest part's)."""
+        """Unsigned distance (n,) from each of ``points`` (n, 3) to its surface (the nearest
+        part's)."""
         return self.surface_parts(points)[0].min(axis=1)
 
     def offset(self, distance: float, shell: bool = False) -> Kind:
@@ -317,61 +332,23 @@ class Kind:
         """The smallest radius of curvature of its surface (inf for flat faces)."""
         return np.inf
 
-    def as_affine(self) -> Kind:
-        """The same primitive as the affine kind of its family (``kinds.FAMILIES``): a
-        sphere as an ellipsoid, a cylinder as an elliptic one; itself if it is one."""
-        return self
 
-    # -- meshes ----------------------------------------------------------------------
+@dataclass(frozen=True)
+class ImageDisc:
+    """The seed's second test: a disc in the image plane (``centre`` (2,), ``radius``)
+    holding the projection; a pixel on its circle is culled."""
 
-    @classmethod
-    def fit(cls, mesh, local: np.ndarray):
-        """The primitive of this kind a world-space mesh is (a ``Recognition``), or raise
-        ``NotPrimitive`` with the reason. ``local`` maps world points to the mesh's own
-        coordinates, where a canonical corner or end is chosen."""
-        raise NotImplementedError
+    centre: np.ndarray
+    radius: float
 
-    def mesh(
-        self, segments: int = 64, rings: int | None = None, fill: str | None = None
-    ) -> MeshArrays:
-        """A Blender-like mesh of the primitive at this resolution."""
-        raise NotImplementedError
 
-    # -- mesh resolution -------------------------------------------------------------
+@dataclass(frozen=True)
+class ImageEllipse:
+    """An ellipse in the image plane holding the projection: outside where
+    (p - centre)^T q (p - centre) >= 1 (``centre`` (2,), ``q`` (2, 2))."""
 
-    # Why a kind has no resolution to choose (its mesh is exact at any), or None.
-    NO_RESOLUTION: ClassVar[str | None] = None
-
-    def resolution_levels(self, detail: dict) -> Sequence[int]:
-        """The resolutions its mesh (as ``detail`` says it was built) comes in, coarse to
-        fine: segments, or an ico sphere's subdivisions."""
-        raise NoResolution(self.NO_RESOLUTION or f"a {self.kind} has no mesh resolution")
-
-    def resolution_at(self, level: int, detail: dict) -> Resolution:
-        """Its mesh at one of ``resolution_levels``, by its own formula: the parameters
-        Blender's Add > Mesh takes, the triangles, the deviation from the exact surface."""
-        raise NoResolution(self.NO_RESOLUTION or f"a {self.kind} has no mesh resolution")
-
-    def resolution_now(self, detail: dict) -> Resolution | None:
-        """The mesh it was read from, by the same formula (None when the formula does not
-        describe that mesh)."""
-        return None
-
-    def triangles_now(self, detail: dict) -> int | None:
-        """The triangles of the mesh it was read from (``resolution_now``'s, without its
-        deviation where that costs a face-by-face pass)."""
-        now = self.resolution_now(detail)
-        return now.triangles if now is not None else None
-
-    def resolution_for(
-        self, gap: float | None, normal_deg: float | None, detail: dict | None
-    ) -> Resolution:
-        """The coarsest mesh of its kind of mesh meeting a target gap (scene units) and a
-        target normal angle (degrees; None: no such target); the finest there is when none
-        does (``resolution.meets`` tells). NoResolution for kinds without one."""
-        detail = detail or {}
-        levels = self.resolution_levels(detail)
-        return coarsest(levels, lambda k: self.resolution_at(k, detail), gap, normal_deg)[0]
+    centre: np.ndarray
+    q: np.ndarray
 
 
 def _fmt(value) -> str:
@@ -383,12 +360,6 @@ def _fmt(value) -> str:
 
 
 def rect(shape: Kind, u: np.ndarray, v: np.ndarray, bounds: Bounds = "tight") -> tuple:
-    """Bounding rectangle (x_min, x_max, y_min, y_max) in the image plane spanned by u, v."""
+    """Bounding rectangle (x_min, x_max, y_min, y_max) in the image plane spanned by ``u``,
+    ``v`` (3,)."""
     return (*shape.extent(u, bounds), *shape.extent(v, bounds))
-
-
-def transform(matrix3: np.ndarray, origin: np.ndarray) -> np.ndarray:
-    """The 4x4 affine matrix of a 3x3 linear part (columns) and an origin."""
-    m = np.eye(4)
-    m[:3, :3], m[:3, 3] = matrix3, origin
-    return m

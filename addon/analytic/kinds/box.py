@@ -6,10 +6,6 @@ inverse of the edge matrix; the box is 0 < s < 1), 1/d allowed to be +-inf, min/
 ``fmin``/``fmax`` so that 0 * inf = NaN cannot leak (a ray in a face plane misses: on the
 edge = no hit, the seed's rule). On a camera frame the slabs' crossing distances are a
 column part plus a row part (``frame_kernel``).
-
-Recognised from any closed mesh whose triangles tile the six faces of a parallelepiped:
-Blender's cube under any transform (sheared too), a subdivided cube, a square prism
-whatever its cap fill.
 """
 
 from __future__ import annotations
@@ -18,27 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..pixels import Axes, Pinhole, summed
-from ..recognise.mesh import (
-    ON_SURFACE,
-    PARALLEL,
-    Deviation,
-    Mesh,
-    NotPrimitive,
-    Recognition,
-    affine,
-)
-from ..vec import angle_deg, cross_rows, dot, length, norm_rows, unit
-from .base import (
-    LENGTHS,
-    UNIT_CORNERS,
-    Kind,
-    MeshArrays,
-    parallelepiped,
-    transform,
-    vec,
-    vector_length,
-)
+from ..pixels import Axes, Frame, FrameKernel, Pinhole, summed
+from ..vec import dot, length, unit
+from .base import LENGTHS, Kind, parallelepiped, vec, vector_length
 
 FACES = np.array([-3, -2, -1, 1, 2, 3], np.int8)  # part codes: -+(i + 1), s_i = 0 or 1
 # A box slab this close to parallel to the rays (|grad.w| / |grad|) goes to the generic
@@ -51,7 +29,6 @@ class Box(Kind):
     name: str
     apex: np.ndarray
     edges: np.ndarray  # rows e1, e2, e3
-    key = "box"
     kind = "box"
     JSON = (
         {
@@ -60,8 +37,6 @@ class Box(Kind):
             "that span a volume)",
         },
     )
-    NO_RESOLUTION = "a box's faces are flat: its mesh is its exact surface at any resolution"
-    own_frame = True
     _cache: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -91,11 +66,11 @@ class Box(Kind):
 
     @property
     def grad(self) -> np.ndarray:
-        """Rows: the gradients of the local coordinates s (the box is 0 < s < 1)."""
+        """The gradients (3, 3), as rows, of the local coordinates s (the box is 0 < s < 1)."""
         return self._cache["grad"]
 
     def vertices(self) -> np.ndarray:
-        """The 8 corners, apex + any sum of edges (index 4 i + 2 j + k)."""
+        """The corners (8, 3), apex + any sum of edges (index 4 i + 2 j + k)."""
         return self._cache["vertices"]
 
     def is_axis_aligned(self) -> bool:
@@ -161,30 +136,17 @@ class Box(Kind):
             x = out
         return x, normal
 
-    @staticmethod
-    def surface_at(p, local, x, part, out=None):
-        """surface() of hits on objects ``local`` of the whole pack: the face normal taken
-        from the flat table (face f of object j at f m + j), without gathering the rest."""
-        m = p["face_normals"].shape[2]
-        table = p["face_normals"].reshape(3, -1)
-        normal = np.empty(x.shape)
-        index = (part + 3 - (part > 0)) * m + local
-        np.take(table, index, axis=1, out=normal, mode="clip")
-        if out is not None:
-            out[...] = x
-            x = out
-        return x, normal
-
-    def frame_kernel(self, axes, pin, how, block, reach, test):
+    def frame_kernel(self, frame: Frame) -> FrameKernel | None:
+        axes, pin = frame.axes, frame.pin
         if axes is not None:
-            if not reach[0] - axes.z > 1e-9 * (1 + abs(axes.z)):
+            if not frame.ahead > 1e-9 * (1 + abs(axes.z)):
                 return None
             slabs = box_slabs(axes, self)
-            return None if slabs is None else (lambda rs, cs: ortho_box(slabs, rs, cs))
+            return None if slabs is None else FrameKernel(lambda rs, cs: ortho_box(slabs, rs, cs))
         local = (self.grad @ (pin.origin - self.apex)).tolist()
         if all(-1e-9 < s < 1 + 1e-9 for s in local):
             return None  # the camera inside (or on) the box: exits too, generic kernel
-        return persp_box(pin, self), False
+        return FrameKernel(persp_box(pin, self))
 
     # -- comparison
     def surface_parts(self, points):
@@ -214,23 +176,11 @@ class Box(Kind):
         frac = d / heights
         return Box(self.name, self.apex - frac @ self.edges, self.edges * (1 + 2 * frac)[:, None])
 
-    # -- meshes
-    @classmethod
-    def fit(cls, mesh: Mesh, local) -> Recognition:
-        return box_from(mesh, local)
-
-    def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
-        """A cube (vertices +-1) mapped by [e1/2 e2/2 e3/2]: its own (-1, -1, -1) corner is
-        the apex, so the recogniser gives back apex and edges."""
-        verts = UNIT_CORNERS * 2 - 1
-        quads = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-        centre = self.apex + self.edges.sum(axis=0) / 2
-        m = self.edges.T / 2
-        return MeshArrays(verts, quads, transform(m, centre), {"mesh": "cube"})
-
 
 def box_t(o, d, apex, grad):
-    """First hit with a parallelepiped by slabs in its own frame.
+    """The first hit of rays ``o``, ``d`` (3, ...) with parallelepipeds (``apex``
+    (3, ...)) by slabs in their own frame: t (...), inf for a miss, and the face (...)
+    int8.
 
     ``grad`` (3, 3, k) holds the inverse of the edge matrix: grad[i] is the gradient of
     the local coordinate s_i, the box being 0 < s < 1.
@@ -255,7 +205,8 @@ def box_t(o, d, apex, grad):
 
 
 def box_normal(grad, face):
-    """Unit outward normal of the hit face: ``grad`` (3, 3, k) or (3, 3, 1) per object."""
+    """Unit outward normals (3, k) of the hit faces ``face`` (k,): ``grad`` (3, 3, k) or
+    (3, 3, 1) per object."""
     face = face.astype(int)
     axis = np.abs(face) - 1
     rows = np.take_along_axis(np.broadcast_to(grad, (3, 3, len(face))), axis[None, None], 0)[0]
@@ -263,8 +214,9 @@ def box_normal(grad, face):
 
 
 def box_slabs(axes: Axes, box: Box):
-    """Per local axis: (column part, row part) of the slab entry and exit distances, and
-    the entry face's part code; None if a slab is too close to parallel to the rays."""
+    """Per local axis: its slab's gradient along the rays, the column part (C,) and row
+    part (R,) of the origins' local coordinate, and the entry face's part code; None if a
+    slab is too close to parallel to the rays."""
     grad = box.grad
     along = (grad @ axes.w).tolist()
     for g, ds in zip(grad, along, strict=True):
@@ -276,7 +228,8 @@ def box_slabs(axes: Axes, box: Box):
 
 
 def ortho_box(slabs, rs: slice, cs: slice):
-    """Near hit of parallel rays with a box wholly in front of the camera's plane."""
+    """Near hit of parallel rays with a box wholly in front of the camera's plane (its
+    ``box_slabs``) over a block's slices: t and part (rows, cols)."""
     near = far = None
     inside = True
     parts = []
@@ -304,7 +257,8 @@ def ortho_box(slabs, rs: slice, cs: slice):
 
 
 def persp_box(pin: Pinhole, box: Box):
-    """Near hit of rays from one origin outside a box, as f(rs, cs) -> (t, part).
+    """Near hit of rays from one origin outside a box, as f(rs, cs) -> (t, part), t and
+    part (rows, cols).
 
     The slabs of the generic kernel in units of |L|, the origin's local coordinates s
     shared and each slab's L.grad a column part plus a row part. For a slab the origin
@@ -337,74 +291,3 @@ def persp_box(pin: Pinhole, box: Box):
         return np.where(hit, pin.distance(near, rs, cs), np.inf), part
 
     return kernel
-
-
-# -- meshes -------------------------------------------------------------------------
-
-
-def box_from(mesh: Mesh, local: np.ndarray) -> Recognition:
-    """A parallelepiped whose six faces the triangles tile. ``local`` maps world points to
-    the mesh's own coordinates, where the apex and the order of the edges are chosen (so a
-    cube's apex is its own (-1, -1, -1) corner, as it was built)."""
-    mesh.check_closed()
-    axes, left = [], np.ones(len(mesh.t), bool)
-    while left.any():  # group the faces by normal direction, largest first
-        if len(axes) == 3:
-            raise NotPrimitive("has faces in more than three directions")
-        ref = mesh.normal[np.argmax(np.where(left, mesh.area2, -1.0))]  # the first largest
-        left &= 1 - np.abs(mesh.normal @ ref) > PARALLEL
-        axes.append(ref)
-    if len(axes) != 3:
-        raise NotPrimitive("has faces in fewer than three directions")
-    n = np.array(axes)
-    if abs(np.linalg.det(n)) < 1e-6:
-        raise NotPrimitive("its face directions do not span a volume")
-    h = mesh.v @ n.T  # (V, 3) heights along each face normal
-    lo, hi = h.min(axis=0), h.max(axis=0)
-    tol = mesh.tol
-    tri_h = np.take(h, mesh.t, axis=0)  # (T, 3 vertices, 3 axes)
-    # (T, 6): the triangle lies in that face (its three vertices do), at lo then at hi.
-    on = np.concatenate(
-        [(np.abs(tri_h - lo) <= tol).all(axis=1), (np.abs(tri_h - hi) <= tol).all(axis=1)], axis=1
-    )
-    if not np.all(on.sum(axis=1) == 1):
-        raise NotPrimitive("has faces across the inside of a parallelepiped")
-    # The corners: where three face planes meet; each face's triangles must tile it.
-    inv = np.linalg.inv(n)
-    corners = (np.where(UNIT_CORNERS.astype(bool), hi, lo)) @ inv.T  # (8, 3)
-    edges_w = corners[[4, 2, 1]] - corners[0]
-    face = norm_rows(cross_rows(edges_w[[1, 0, 0]], edges_w[[2, 2, 1]]))  # face a: the other two
-    face = np.r_[face, face]
-    area = mesh.area2 @ on / 2
-    if np.any(np.abs(area - face) > ON_SURFACE * face):
-        raise NotPrimitive("its faces do not cover a parallelepiped")
-    if norm_rows(mesh.v[None] - corners[:, None]).min(axis=1).max() > tol:
-        raise NotPrimitive("a parallelepiped's corner is not a vertex")
-    # Apex and edges as the mesh was built: its own lowest corner, edges along its axes.
-    own = affine(local, corners)
-    apex_i = int(np.lexsort((own[:, 2], own[:, 1], own[:, 0], own.sum(axis=1)))[0])
-    ends = [apex_i ^ 4, apex_i ^ 2, apex_i ^ 1]  # the corners one edge away (4 i + 2 j + k)
-    edges = corners[ends] - corners[apex_i]
-    order = np.argsort(np.argmax(np.abs(own[ends] - own[apex_i]), axis=1), kind="stable")
-    try:
-        shape = Box("", corners[apex_i], edges[order])
-    except ValueError as err:
-        raise NotPrimitive(f"is a box under a degenerate transform ({err})") from None
-    detail = {"mesh": "cube"} if len(mesh.v) == 8 else {"mesh": "box", "vertices": len(mesh.v)}
-    return Recognition(shape, deviation=box_deviation(mesh, n, lo, hi, tri_h, on), detail=detail)
-
-
-def box_deviation(mesh: Mesh, n: np.ndarray, lo, hi, tri_h: np.ndarray, on) -> Deviation:
-    """The mesh's deviation from its box: how far a face's vertices lie inside its plane
-    (the planes pass through the outermost vertices: none lies outside), and the angle of
-    each triangle's normal to its face's. Flat triangles are farthest at a vertex. Zero
-    for a box built exactly; a vertex moved by 1e-4 moves its faces' triangles so far."""
-    which = on.argmax(axis=1)  # per triangle its face: axis which % 3, at lo (< 3) or hi
-    axis = which % 3
-    plane = np.where(which < 3, lo[axis], hi[axis])
-    heights = np.take_along_axis(tri_h, axis[:, None, None], axis=2)[..., 0]  # (T, 3)
-    gap = float(np.abs(heights - plane[:, None]).max(initial=0))
-    if gap <= 16 * np.finfo(float).eps * float(np.abs(mesh.v).max(initial=0)):
-        gap = 0.0  # the rounding of the heights themselves: a box built exactly
-    turn = angle_deg(mesh.normal, n[axis])  # to the face's normal, or its opposite
-    return Deviation(gap, 0.0, float(np.minimum(turn, 180 - turn).max(initial=0)))

@@ -16,59 +16,26 @@ cone crosses the surface there: it hits the apex (part APEX, normal along the ax
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
 from .. import pixels
-from ..pixels import summed
-from ..recognise.mesh import (
-    ON_SURFACE,
-    Mesh,
-    NotPrimitive,
-    Recognition,
-    Unlikely,
-    conic_fit,
-    levels,
-    perpendicular,
-    principal_axes,
-    regular_polygon,
-    ring_angles,
-    same_angles_rows,
-)
-from ..vec import first_positive, max_rows, min_rows, unit_rows
-from .affine import (
-    AffineKind,
-    affine_deviation,
-    axial_symmetry,
-    face_deviation,
-    image_ellipse_of,
-    radial_bounds,
-)
-from .base import (
-    MeshArrays,
-    box_around,
-    positive_length,
-    rounded_section,
-    spanning,
-    transform,
-    vec,
-    vector_length,
-)
-from .cylinder import MAX_SEGMENTS, PARALLEL_AXIS, plane_normal
-from .resolution import Resolution, polygon_triangles
+from ..pixels import Frame, FrameKernel, summed
+from ..vec import first_positive
+from .affine import image_ellipse_of
+from .axial import PARALLEL_AXIS, AxialKind
+from .base import perpendicular, positive_length, spanning, vec, vector_length
 
 SIDE, BASE, TOP, APEX = 0, 1, 2, 3
 
 
 @dataclass(frozen=True)
-class Cone(AffineKind):
+class Cone(AxialKind):
     """The canonical frustum of ``ratio`` s under origin (c1, the base's centre) + axes s:
     axes' x and y columns the base's semi-axis vectors, z column c2 - c1."""
 
     ratio: float = 0.0
     capped: bool = True
-    key = "cone"
     kind = "cone"
     JSON = (
         {
@@ -85,9 +52,6 @@ class Cone(AffineKind):
             "ratio": "radius2 / radius1 in [0, 1)",
             "capped": "true (default) or false: open ends",
         },
-    )
-    CANONICAL_CORNERS = box_around(
-        np.array([[0.0, 0, 0], [0, 0, 1]]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
     )
 
     def __post_init__(self) -> None:
@@ -117,12 +81,8 @@ class Cone(AffineKind):
         return cls(name, c1, np.stack([u * r1, w * r1, h], axis=1), r2 / r1, capped)
 
     @property
-    def c1(self) -> np.ndarray:
-        return self.origin
-
-    @property
-    def c2(self) -> np.ndarray:
-        return self.origin + self.axes[:, 2]
+    def top(self) -> float:
+        return self.ratio
 
     def circular(self) -> tuple[float, float] | None:
         """(radius1, radius2) if it is a right circular cone."""
@@ -165,14 +125,6 @@ class Cone(AffineKind):
     def extra(self) -> dict:
         return {"ratio": self.ratio, "capped": self.capped}
 
-    def tight_extent(self, axis):
-        a = self.axes.T @ axis
-        reach = float(np.hypot(a[0], a[1]))
-        base, top = float(self.c1 @ axis), float(self.c2 @ axis)
-        lo = min(base - reach, top - self.ratio * reach)
-        hi = max(base + reach, top + self.ratio * reach)
-        return lo, hi
-
     def corners(self) -> np.ndarray:
         """A box-like hull around the frustum: the base's ellipse's box and the top's."""
         s = self.ratio
@@ -181,22 +133,7 @@ class Cone(AffineKind):
         )
         return self.origin + canon @ self.axes.T
 
-    def bounding_sphere(self):
-        """About the axis's midpoint m: a base rim point m - h/2 + e (e in the base's plane,
-        |e| at most its largest semi-axis) is within sqrt(|h|^2/4 + |e|^2 + |P h| |e|) of m,
-        P the projection onto that plane; the top's rim, s e, nearer still."""
-        return self._sphere
-
-    @cached_property
-    def _sphere(self) -> tuple[np.ndarray, float]:
-        h = self.axes[:, 2]
-        sec = self.axes[:, :2]
-        widest = float(np.linalg.svd(sec, compute_uv=False)[0])
-        basis, _ = np.linalg.qr(sec)
-        along = float(np.linalg.norm(basis.T @ h))
-        return self.origin + h / 2, float(np.sqrt(h @ h / 4 + widest**2 + along * widest))
-
-    def image_ellipse(self, u, v, w, bounds):
+    def image_outline(self, u, v, w, bounds):
         h = self.axes[:, 2]
         tilt = float(np.linalg.norm(np.cross(h / np.linalg.norm(h), w)))
         if bounds != "tight" or tilt > PARALLEL_AXIS:
@@ -204,22 +141,22 @@ class Cone(AffineKind):
         grow = np.linalg.norm(h) * tilt
         return image_ellipse_of(self.origin, self.axes[:, :2].T, u, v, grow=grow)
 
-    def frame_kernel(self, axes, pin, how, block, reach, test):
+    def frame_kernel(self, frame: Frame) -> FrameKernel | None:
         """The canonical frustum on the frame seen in its canonical space (``pixels``):
         relative to the apex V and along E, the side's B, the cofactor W = V x E and, per
         ray, V or E are column parts plus row parts (``canonical_t``'s arithmetic)."""
-        m = pixels.mapped(self.inv, self.origin, axes, pin)
-        if axes is not None:
-            if not reach[0] - axes.z > 0:
+        m = pixels.mapped(self.inv, self.origin, frame.axes, frame.pin)
+        if frame.axes is not None:
+            if not frame.ahead > 0:
                 return None
-            return ortho_cone(m, self.ratio, self.capped)
+            return FrameKernel(ortho_cone(m, self.ratio, self.capped))
         f = m.origin
         g = 1 - self.ratio
         rho = np.hypot(f[0], f[1])
         margin = 1e-9
         if rho <= 1 - g * f[2] + margin and -margin <= f[2] <= 1 + margin:
             return None  # the camera inside (or on) it: generic kernel
-        return persp_cone(m, self.ratio, self.capped), False
+        return FrameKernel(persp_cone(m, self.ratio, self.capped))
 
     @staticmethod
     def canonical_t(p, o, d):
@@ -283,31 +220,11 @@ class Cone(AffineKind):
                 normals.append(np.broadcast_to([0.0, 0, 1], s.shape))
         return np.stack(dist, axis=1), np.stack(normals, axis=1)
 
-    @property
-    def singular_normals(self) -> bool:
-        return self.ratio == 0  # the apex
-
-    @classmethod
-    def symmetry(cls, n):
-        return axial_symmetry(n, flip=False)
-
-    def gap_bounds(self, tri, part):
-        parts = ["side"]
-        if self.capped:  # canonical_parts' columns: the side, the base, the top
-            parts.append((0.0, 1.0, (0.0, 0, -1)))
-            if self.ratio > 0:
-                parts.append((1.0, self.ratio, (0.0, 0, 1)))
-        return radial_bounds(tri, part, self.inv, 1 - self.ratio, tuple(parts))
-
     def canonical_contains(self, s):
         if not self.capped:
             return np.zeros(len(s), bool)
         rho = np.hypot(s[:, 0], s[:, 1])
         return (s[:, 2] > 0) & (s[:, 2] < 1) & (rho < 1 - (1 - self.ratio) * s[:, 2])
-
-    @property
-    def closed(self) -> bool:
-        return self.capped
 
     def offset(self, distance, shell=False) -> Cone:
         """Scaled about an inner point so that every surface point moves at least
@@ -331,293 +248,11 @@ class Cone(AffineKind):
         low = np.linalg.svd(self.axes[:, :2], compute_uv=False)
         return float(low[-1] ** 2 / low[0] * (1 + self.ratio) / 2)  # at mid height
 
-    @classmethod
-    def fit(cls, mesh: Mesh, local) -> Recognition:
-        return fit_cone(mesh)
-
-    def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
-        fill = fill or ("NGON" if self.capped else "NOTHING")
-        verts, faces = cone_mesh(segments, self.ratio, fill)
-        return MeshArrays(
-            verts,
-            faces,
-            transform(self.axes, self.origin),
-            {"mesh": "cone", "segments": segments, "fill": fill},
-        )
-
-    # -- mesh resolution
-    def resolution_levels(self, detail):
-        return range(3, MAX_SEGMENTS + 1)
-
-    def resolution_at(self, level, detail):
-        """The canonical frustum's side faces under the map (``face_deviation``). A side face
-        between the rims at phi -+ pi / n has the normal (cos phi, sin phi, g c) (g = 1 - the
-        ratio, c = cos(pi / n)) and lies deepest at its base edge's middle, (1 - c) /
-        sqrt(1 + g^2) inside the side, whose normal at angle a is (cos a, sin a, g) /
-        sqrt(1 + g^2); at a pointed cone's apex the face's own angle counts. For a right
-        circular cone: the gap r1 (1 - c) h / L (L the slant length). The caps are flat."""
-        g, c = 1 - self.ratio, np.cos(np.pi / level)
-        phi = 2 * np.pi * np.arange(level + 1) / level
-        mid = phi[:-1] + np.pi / level
-        face_n = unit_rows(np.c_[np.cos(mid), np.sin(mid), np.full(level, g * c)])
-        side = lambda a: np.c_[np.cos(a), np.sin(a), np.full(len(a), g)]  # noqa: E731
-        vertex_n = unit_rows(np.stack([side(phi[:-1]), side(phi[1:]), side(mid)], axis=1))
-        gap = np.full(level, (1 - c) / np.hypot(1.0, g))
-        worst, spread = face_deviation(self.inv, gap, face_n, vertex_n)
-        return Resolution(
-            "cone", {"segments": level}, cone_triangles(level, self.ratio, detail), worst, spread
-        )
-
-    def resolution_now(self, detail):
-        return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
-
-    def triangles_now(self, detail):
-        if "segments" not in detail:
-            return None
-        return cone_triangles(detail["segments"], self.ratio, detail)
-
-
-def cone_triangles(segments: int, ratio: float, detail: dict) -> int:
-    """Blender's cone of ``segments``: the side (triangles to the apex, or quads) and its
-    ends as ``detail`` has them filled (NGON when it does not say)."""
-    fill = detail.get("fill", "NGON")
-    ends = 0 if fill == "NOTHING" else polygon_triangles(segments, fill) * (1 + (ratio > 0))
-    return segments * (1 + (ratio > 0)) + ends
-
-
-def cone_mesh(segments: int, ratio: float, fill: str) -> tuple[np.ndarray, list]:
-    """Blender's cone in canonical coordinates: base ring at z = 0 (radius 1), the top ring
-    (radius ``ratio``) or the apex at z = 1, caps NGON, TRIFAN or none."""
-    phi = np.arange(segments) * 2 * np.pi / segments
-    ring = np.stack([np.cos(phi), np.sin(phi)], axis=1)
-    verts = [np.c_[ring, np.zeros(segments)]]
-    n = segments
-    if ratio == 0:
-        verts.append([[0.0, 0, 1]])
-        faces = [(j, (j + 1) % n, n) for j in range(n)]
-    else:
-        verts.append(np.c_[ring * ratio, np.ones(n)])
-        faces = [(j, (j + 1) % n, n + (j + 1) % n, n + j) for j in range(n)]
-    top = ratio > 0
-    if fill == "NGON":
-        faces.append(tuple(range(n))[::-1])
-        if top:
-            faces.append(tuple(range(n, 2 * n)))
-    elif fill == "TRIFAN":
-        hub = len(np.vstack(verts))
-        verts.append([[0.0, 0, 0]])
-        faces += [((j + 1) % n, j, hub) for j in range(n)]
-        if top:
-            verts.append([[0.0, 0, 1]])
-            faces += [(n + j, n + (j + 1) % n, hub + 1) for j in range(n)]
-    return np.vstack(verts), faces
-
-
-def _main_positive(n: np.ndarray) -> np.ndarray:
-    """Rows n each turned so that its largest component (the first of equals) is positive."""
-    a = np.abs(n)
-    main = np.where(
-        a[:, 0] >= a[:, 1], np.where(a[:, 0] >= a[:, 2], 0, 2), np.where(a[:, 1] >= a[:, 2], 1, 2)
-    )
-    return n * np.where(n[np.arange(len(n)), main] < 0, -1, 1)[:, None]
-
-
-def copied_end(mesh: Mesh) -> np.ndarray | None:
-    """For an affine copy of a mesh that is a cone in its own space: the normal of its own
-    end planes (canonical z = const) under the map, the inverse transpose of its axes'
-    third row, turned as _end_normals turns them. Its first candidate: the faces' own
-    normals often lead to it only by way of a failed try (an open cone's).
-
-    Not a linked duplicate's: its vertices are its own mesh's mapped, so that the fit
-    alone is reproduced to the bit from the same candidates; a copy's vertices are
-    rounded apart from the mapped ones (``MappedDeviation.residual``), and so is any fit
-    of them from the fit alone."""
-    if mesh.mapped is None or not mesh.mapped.residual:
-        return None
-    if not isinstance(mesh.linked.own.shape, Cone):
-        return None
-    axes = mesh.mapped.matrix[:3, :3] @ mesh.linked.own.shape.axes
-    return _main_positive(unit_rows(np.linalg.inv(axes)[2])[None])[0]
-
-
-def _end_normals(mesh: Mesh) -> list[np.ndarray]:
-    """Candidate normals of a cone's end planes: the most common face normal (a cap's),
-    and the planes of the boundary loops (an open end's rim)."""
-    n = _main_positive(mesh.normal)
-    common = _most_common(n, 6)
-    out = [_plane_of_faces(mesh, n, common), common]
-    for loop in mesh.boundary_loops():
-        if len(loop) >= 3:
-            out.append(plane_normal(mesh.v[loop]))
-    # To 4 decimals too, last: a small sheared cone's cap faces round their normals apart
-    # by 1e-5 (single-precision vertices), so that to 6 the most common is a side quad's.
-    coarse = _most_common(n, 4)
-    for m in (_plane_of_faces(mesh, n, coarse), coarse):
-        if not any(np.array_equal(m, known) for known in out):
-            out.append(m)
-    return out
-
-
-# Faces whose normals are this near (radians) one are taken to lie in its plane.
-IN_PLANE = 1e-3
-
-
-def _plane_of_faces(mesh: Mesh, n: np.ndarray, normal: np.ndarray) -> np.ndarray:
-    """The least-squares plane's normal through the vertices of the faces whose normals
-    ``n`` lie within IN_PLANE of ``normal`` (turned its way): a cap's, from all its
-    vertices, where one fan triangle's single-precision normal may be 0.01 deg off."""
-    near = np.flatnonzero(n @ normal >= np.cos(IN_PLANE) * np.linalg.norm(normal))
-    verts = np.unique(mesh.t[near])
-    if len(verts) < 3:
-        return normal
-    out = plane_normal(mesh.v[verts])
-    return out if out @ normal >= 0 else -out
-
-
-def _most_common(n: np.ndarray, decimals: int) -> np.ndarray:
-    """The most common of the rows n (to ``decimals``), the first in lexicographic order of
-    equals, its first row: as np.unique(axis=0) gives them, by one stable sort."""
-    keys = np.round(n, decimals)
-    order = np.lexsort((keys[:, 2], keys[:, 1], keys[:, 0]))
-    ks = keys[order]
-    differ = ks[1:] != ks[:-1]
-    starts = np.flatnonzero(np.r_[True, differ[:, 0] | differ[:, 1] | differ[:, 2]])
-    counts = np.diff(np.r_[starts, len(n)])
-    return n[order[starts[np.argmax(counts)]]]
-
-
-def fit_cone(mesh: Mesh) -> Recognition:
-    """The cone the mesh is: rings in parallel end planes (the wider one the base), the
-    side's faces between neighbouring rings, all on one affine image of a frustum."""
-    top = mesh.topology
-    if mesh.quick and not (top.closed or len(top.boundary_loops) in (1, 2)):
-        raise Unlikely("its topology is not a cone's")  # _check_canonical's own checks
-    last = NotPrimitive("its vertices are not on a cone's rings")
-    mapped = copied_end(mesh)
-    if mapped is not None:
-        try:
-            return _fit_along(mesh, mapped)
-        except NotPrimitive:
-            pass  # its own end planes are not the mapped ones: its faces tell
-    for n_end in _end_normals(mesh):
-        try:
-            return _fit_along(mesh, unit_rows(n_end))
-        except NotPrimitive as err:
-            last = err  # the reason is the last end plane's (Unlikely: a quick test's)
-    raise last
-
-
-def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Recognition:
-    tol = mesh.tol
-    h = mesh.v @ n_end
-    values, level = levels(h, tol)
-    if len(values) < 2:
-        raise NotPrimitive("is flat")
-    # Every level but the ends' and the apex's holds a ring of >= 3 side vertices.
-    if mesh.quick and len(values) > len(mesh.v) // 3 + 5:
-        raise Unlikely("its vertices lie on too many levels")
-    tl = level[mesh.t]
-    cap = (tl[:, 0] == tl[:, 1]) & (tl[:, 0] == tl[:, 2])
-    side_v = vertices_of(mesh, ~cap)
-    u, w = perpendicular(n_end)
-    ends = [side_v[level[side_v] == lv] for lv in (0, len(values) - 1)]
-    sizes = [
-        np.ptp(mesh.v[r] @ np.stack([u, w], 1), axis=0).max() if len(r) > 1 else 0.0 for r in ends
-    ]
-    base_i = int(np.argmax(sizes))
-    base, top = ends[base_i], ends[1 - base_i]
-    if len(base) < 3:
-        raise NotPrimitive("has no base ring")
-    ellipse = conic_fit(np.stack([mesh.v[base] @ u, mesh.v[base] @ w], axis=1))
-    if ellipse is None:
-        raise NotPrimitive("its base ring is no ellipse")
-    centre, q = ellipse
-    (a0, a1), (b0, b1) = principal_axes(q)
-    c1 = centre[0] * u + centre[1] * w + values[[0, -1][base_i]] * n_end
-    # The section's semi-axes, each turned its main way: the same whichever way n_end was
-    # (a rim's plane comes from an SVD, of either sign).
-    a, b = _main_positive(np.stack([a0 * u + a1 * w, b0 * u + b1 * w]))
-    if len(top) == 1:  # pointed: the apex
-        apex = mesh.v[top[0]]
-        ratio = 0.0
-    else:
-        ellipse_t = conic_fit(np.stack([mesh.v[top] @ u, mesh.v[top] @ w], axis=1))
-        if ellipse_t is None:
-            raise NotPrimitive("its top ring is no ellipse")
-        ct, qt = ellipse_t
-        ratio = float(np.sqrt(np.sqrt(np.linalg.det(q) / np.linalg.det(qt))))
-        apex = ct[0] * u + ct[1] * w + values[[-1, 0][base_i]] * n_end
-        if not 0 < ratio < 1 - 1e-4:
-            raise NotPrimitive("its rings are of one size: a cylinder, not a cone")
-    a, b = rounded_section(a, b, apex - c1)  # a right circular cone's, if nearly
-    axes = np.stack([a, b, apex - c1], axis=1)
-    if abs(np.linalg.det(axes)) < 1e-12 * np.abs(axes).max() ** 3:
-        raise NotPrimitive("is degenerate")
-    capped = bool(cap.any())
-    shape = Cone("", c1, axes, ratio, capped)
-    # A linked duplicate's canonical mesh is its own's, when the fits agree.
-    known = mesh.mapped.same_fit(mesh, shape) if mesh.mapped is not None else None
-    if known is not None:
-        detail = known.detail
-    else:
-        s = (mesh.v - c1) @ np.linalg.inv(axes).T  # canonical coordinates
-        _check_canonical(mesh, s, ratio, cap, level, side_v)
-        fans = int(np.sum(np.hypot(s[:, 0], s[:, 1]) < ON_SURFACE))
-        fill = "NOTHING" if not capped else ("TRIFAN" if fans > (ratio == 0) else "NGON")
-        detail = {
-            "mesh": "cone",
-            "segments": len(base),
-            "fill": fill,
-            "pointed": ratio == 0,
-            "vertices": len(mesh.v),
-        }
-    return Recognition(shape, deviation=affine_deviation(mesh, shape), detail=detail)
-
-
-def vertices_of(mesh: Mesh, faces: np.ndarray) -> np.ndarray:
-    """The vertices of the faces selected (sorted, as np.unique gives them)."""
-    used = np.zeros(len(mesh.v), bool)
-    used[mesh.t[faces]] = True
-    return np.flatnonzero(used)
-
-
-def _check_canonical(mesh: Mesh, s: np.ndarray, ratio: float, cap, level, side_v) -> None:
-    """A frustum's mesh in canonical coordinates s: NotPrimitive if it is not one."""
-    g = 1 - ratio
-    rho = np.hypot(s[:, 0], s[:, 1])
-    z = s[:, 2]
-    if z.min() < -ON_SURFACE or z.max() > 1 + ON_SURFACE:
-        raise NotPrimitive("has vertices beyond its ends")
-    apex = (rho < ON_SURFACE) & (np.abs(z - 1) < ON_SURFACE) & (ratio == 0)
-    on_side = np.abs(rho - (1 - g * z)) <= ON_SURFACE * 2
-    if not np.all(on_side[side_v] | apex[side_v]):
-        raise NotPrimitive("its side is not a cone's")
-    cap_v = vertices_of(mesh, cap)
-    flat = (np.abs(z[cap_v]) <= ON_SURFACE) | (np.abs(z[cap_v] - 1) <= ON_SURFACE)
-    if not flat.all():
-        raise NotPrimitive("has faces off its side and off its ends")
-    tri = level[mesh.t[~cap]]
-    if (max_rows(tri) - min_rows(tri)).max(initial=0) > 1:
-        raise NotPrimitive("has side faces across its rings")
-    ring_v = side_v[~apex[side_v]]  # the rings, level by level (the apex is none)
-    _, ring = np.unique(level[ring_v], return_inverse=True)
-    ang = ring_angles(s[ring_v, :2], ring, ring.max(initial=-1) + 1)
-    if ang is None or not same_angles_rows(ang[0], ang[1:]).all():
-        raise NotPrimitive("its rings are not one polygon, aligned")
-    if not regular_polygon(ang[0]):
-        raise NotPrimitive("its rings are not regular polygons")
-    if cap.any():
-        mesh.check_closed()
-    else:
-        loops = 1 if ratio == 0 else 2
-        if len(mesh.boundary_loops()) != loops:
-            raise NotPrimitive("is open where a cone is not")
-
 
 def _cone_roots(a, b, c, wx, wy, wz, g, vz, ez, za):
-    """The side's roots (t along E, inf where none) from the quadratic's terms and the
-    cofactor W, as canonical_t forms them (in place: temporaries cost more than the
-    arithmetic); z = vz + za + t ez in (0, 1) on the frustum."""
+    """The side's two roots (t along E (...), inf where none) from the quadratic's terms
+    and the cofactor W (...), as canonical_t forms them (in place: temporaries cost more
+    than the arithmetic); z = vz + za + t ez in (0, 1) on the frustum."""
     gw = wx * wx
     gw += wy * wy
     np.sqrt(gw, out=gw)
@@ -642,7 +277,8 @@ def _cone_roots(a, b, c, wx, wy, wz, g, vz, ez, za):
 
 
 def _cone_caps(ratio, capped, oz, oxy, exy, ez):
-    """The caps' crossings: the base (z = 0, radius 1) and the top (z = 1, radius s)."""
+    """The caps' crossings t (...): the base (z = 0, radius 1) and the top (z = 1, radius
+    s), of canonical origins ``oz``, ``oxy`` and directions ``exy``, ``ez`` (...)."""
     if not capped:
         return []
     out = []
@@ -659,8 +295,10 @@ PARTS = np.array([SIDE, SIDE, BASE, TOP], dtype=np.int8)
 
 
 def ortho_cone(m, ratio: float, capped: bool):
-    """Parallel rays: the canonical origins relative to the apex, V = column part + row part;
-    the direction E common, so A is one number and B and W are column plus row parts."""
+    """Near hit of parallel rays with the canonical frustum (``m``, the frame mapped), as
+    f(rs, cs) -> (t, part), t and part (rows, cols): the canonical origins relative to the
+    apex, V = column part + row part; the direction E common, so A is one number and B and
+    W are column plus row parts."""
     g = 1 - ratio
     za = 1 / g
     (vxc, vyc, ozc), (vxr, vyr, ozr) = m.cols, m.rows
@@ -689,8 +327,10 @@ def ortho_cone(m, ratio: float, capped: bool):
 
 
 def persp_cone(m, ratio: float, capped: bool):
-    """Rays from one origin f: V = f - apex common, E = L' a column part plus a row part
-    per component, so A is quadratic in them and B and W = V x E are linear."""
+    """Near hit of rays from one origin f outside the canonical frustum (``m``, the frame
+    mapped), as f(rs, cs) -> (t, part), t and part (rows, cols): V = f - apex common,
+    E = L' a column part plus a row part per component, so A is quadratic in them and B
+    and W = V x E are linear."""
     g = 1 - ratio
     za = 1 / g
     f = m.origin

@@ -6,83 +6,27 @@ The side by the closest approach in the plane across the axis (pbrt-v4 ``Cylinde
 ray parallel to the axis has a = 0 and never meets the side, on purpose; the caps are
 tested as planes, so rays along the axis hit them. On a camera frame the same geometry
 runs on the frame's column and row parts (``frame_kernel``). An elliptic cylinder is
-the unit cylinder under its map (``affine``), intersected by the same kernel there.
+the unit cylinder under its map (``axial``), intersected by the same kernels there.
 
-Recognised from Blender's cylinder (NGON, TRIFAN or no caps) and the Geometry Nodes
-one (rings along the side, rings in the caps): every vertex on a rim or in a cap plane,
-the side's triangles between rim vertices tiling the inscribed prism, every candidate
-axis tried (the first that fits may be wrong: a square tube fits along its sides too).
+The circular one keeps its own kernels in world space: the unit cylinder's under a map
+(``EllipticCylinder``'s) costs 15 % more on an orthographic frame of cylinders (4 % on a
+perspective one) and half as much again per ray by the generic kernel.
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
-from functools import cached_property
 
 import numpy as np
 
 from .. import pixels
-from ..pixels import Axes, Pinhole, summed
-from ..recognise.mesh import (
-    COARSEST,
-    ON_SURFACE,
-    Deviation,
-    Mesh,
-    NotPrimitive,
-    Recognition,
-    Unlikely,
-    circle_fit,
-    conic_fit,
-    level_counts,
-    level_sizes,
-    levels,
-    perpendicular,
-    principal_axes,
-    regular_polygon,
-    ring_angles,
-    same_angles_rows,
-)
-from ..vec import (
-    angle_deg,
-    cross,
-    cross_rows,
-    diff_of_squares,
-    dot,
-    dot_rows,
-    first_positive,
-    length,
-    norm,
-    norm_rows,
-    roots,
-    unit_rows,
-)
-from .affine import (
-    AffineKind,
-    affine_deviation,
-    axial_symmetry,
-    face_deviation,
-    image_ellipse_of,
-    radial_bounds,
-)
-from .base import (
-    Kind,
-    MeshArrays,
-    box_around,
-    positive_length,
-    spanning,
-    transform,
-    vec,
-    vector_length,
-)
-from .resolution import Resolution, polygon_triangles, sagitta
+from ..pixels import Axes, Frame, FrameKernel, Pinhole, summed
+from ..vec import cross, diff_of_squares, dot, first_positive, length, norm, roots, unit_rows
+from .affine import image_ellipse_of
+from .axial import PARALLEL_AXIS, AxialKind
+from .base import ImageDisc, Kind, box_around, positive_length, spanning, vec, vector_length
 
 SIDE, CAP1, CAP2 = 0, 1, 2  # parts: the side, the disc at c1, the disc at c2
-# Blender's cylinder and cone take up to 10,000,000 vertices; suggestions stop well before.
-MAX_SEGMENTS = 100_000
-Z = np.array([0.0, 0.0, 1.0])
-# Below this |axis x w| a cylinder counts as parallel to the rays (seed's second test).
-PARALLEL_AXIS = 1e-9
 
 
 @dataclass(frozen=True)
@@ -92,7 +36,6 @@ class Cylinder(Kind):
     c2: np.ndarray
     radius: float
     capped: bool = True
-    key = "cylinder"
     kind = "cylinder"
     JSON = (
         {
@@ -192,13 +135,13 @@ class Cylinder(Kind):
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         return self._cache["sphere"]
 
-    def image_disc(self, u, v, w, bounds):
+    def image_outline(self, u, v, w, bounds):
         tilt = length(cross(self.axis, w))
         if tilt > PARALLEL_AXIS:
             return None
         mid = (self.c1 + self.c2) / 2
         # Exactly r when parallel; a hair larger keeps a barely tilted axis conservative.
-        return np.array([mid @ u, mid @ v]), self.radius + self.height / 2 * tilt
+        return ImageDisc(np.array([mid @ u, mid @ v]), self.radius + self.height / 2 * tilt)
 
     # -- intersection
     @staticmethod
@@ -219,17 +162,19 @@ class Cylinder(Kind):
     def surface(p, x, part, out=None):
         return cylinder_surface(x, p["c1"], p["axis"], p["height"], p["radius"], part, out)
 
-    def frame_kernel(self, axes, pin, how, block, reach, test):
-        if axes is not None:
-            if reach[0] - axes.z >= self.bounding_sphere()[1]:
-                return ortho_cylinder(axes, self)
+    def frame_kernel(self, frame: Frame) -> FrameKernel | None:
+        if frame.axes is not None:
+            if frame.ahead >= self.bounding_sphere()[1]:
+                kernel = ortho_cylinder(frame.axes, self)
+                return FrameKernel(kernel) if kernel is not None else None
             return None
+        pin = frame.pin
         f = pin.origin - self.c1
         z, rho = f @ self.axis, length(f - (f @ self.axis) * self.axis)
         margin = 1e-9 * (1 + self.height + self.radius)
         if rho <= self.radius + margin and -margin <= z <= self.height + margin:
             return None  # the camera inside (or on) the cylinder: generic kernel
-        return persp_cylinder(pin, self), False
+        return FrameKernel(persp_cylinder(pin, self))
 
     # -- comparison
     @property
@@ -273,94 +218,15 @@ class Cylinder(Kind):
     def curvature_radius(self) -> float:
         return self.radius
 
-    def as_affine(self) -> EllipticCylinder:
-        e1, e2 = self.basis()
-        return EllipticCylinder(
-            self.name,
-            self.c1,
-            np.stack([e1 * self.radius, e2 * self.radius, self.c2 - self.c1], axis=1),
-            self.capped,
-        )
-
-    # -- meshes
-    @classmethod
-    def fit(cls, mesh: Mesh, local) -> Recognition:
-        quick_topology(mesh)
-        linked = linked_prism(mesh)
-        if linked is not None and linked[1] > 1e-2:
-            raise NotPrimitive("is an elliptic or oblique cylinder")
-        reason = "its vertices are not on a cylinder's rims and ends"
-        cands = axis_candidates(mesh)
-        plausible = few_levels(mesh.v, mesh.tol, cands) if mesh.quick else [True] * len(cands)
-        for k, ok in zip(cands, plausible, strict=True):  # every candidate: the first may fail
-            if linked is not None and abs(k @ linked[0]) < 1 - 1e-6:
-                ok = False  # not its axis: that fails
-            if not ok:
-                reason = None
-                continue
-            try:
-                return fit_cylinder(mesh, k)
-            except NotPrimitive as err:
-                reason = str(err)
-        raise NotPrimitive(reason) if reason else Unlikely("its vertices lie on too many levels")
-
-    def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
-        fill = fill or ("NGON" if self.capped else "NOTHING")
-        verts, faces = cylinder_mesh(segments, fill, 1.0)
-        m = np.eye(3)
-        # Along a world axis the mesh is turned by permuting its coordinates, which is exact
-        # (a rotation of 90 degrees is not: cos(pi/2) is -4.4e-8 in float32).
-        along = np.flatnonzero(self.axis)
-        if len(along) == 1:
-            i, sign = int(along[0]), float(np.sign(self.axis[along[0]]))
-            others = [a for a in range(3) if a != i]
-            m = np.zeros((3, 3))
-            m[i, 2], m[others[0], 0], m[others[1], 1] = sign, 1, sign  # a proper turn
-        else:
-            e1, e2 = self.basis()
-            m = np.stack([e1, e2, self.axis], axis=1)
-        scale = np.diag([self.radius, self.radius, self.height / 2])
-        mid = (self.c1 + self.c2) / 2
-        return MeshArrays(
-            verts,
-            faces,
-            transform(m @ scale, mid),
-            {"mesh": "cylinder", "segments": segments, "fill": fill},
-        )
-
-    # -- mesh resolution
-    def resolution_levels(self, detail):
-        return range(3, MAX_SEGMENTS + 1)
-
-    def resolution_at(self, level, detail):
-        """The sagitta r (1 - cos(pi / n)) of the rims' polygon, the side's face normals
-        pi / n off the exact ones at the rims (the caps are flat: exact)."""
-        return Resolution(
-            "cylinder",
-            {"segments": level},
-            tube_triangles(level, detail),
-            sagitta(self.radius, level),
-            180.0 / level,
-        )
-
-    def resolution_now(self, detail):
-        return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
-
-    def triangles_now(self, detail):
-        return tube_triangles_now(detail)
-
 
 @dataclass(frozen=True)
-class EllipticCylinder(AffineKind):
+class EllipticCylinder(AxialKind):
     """The unit cylinder (x^2 + y^2 <= 1, 0 <= z <= 1) under origin + axes s: an elliptic
     section (axes' x and y columns) and an axis c2 - c1 (their z column) oblique to it."""
 
     capped: bool = True
-    key = "elliptic_cylinder"
     kind = "cylinder"
-    CANONICAL_CORNERS = box_around(
-        np.array([[0.0, 0, 0], [0, 0, 1]]), np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
-    )
+    top = 1.0  # the end at z = 1 is the unit disc too
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -375,14 +241,6 @@ class EllipticCylinder(AffineKind):
             raise ValueError("c1 and c2 must differ")
         vector_length(c2 - c1, "height (|c2 - c1|)")
         return cls(name, c1, np.stack([a, b, c2 - c1], axis=1), capped)
-
-    @property
-    def c1(self) -> np.ndarray:
-        return self.origin
-
-    @property
-    def c2(self) -> np.ndarray:
-        return self.origin + self.axes[:, 2]
 
     def params(self) -> dict:
         return {
@@ -401,28 +259,7 @@ class EllipticCylinder(AffineKind):
     def extra(self) -> dict:
         return {"capped": self.capped}
 
-    def tight_extent(self, axis):
-        a = self.axes.T @ axis  # along the axis: the section's reach and the ends
-        reach = float(np.hypot(a[0], a[1]))
-        ends = (float(self.c1 @ axis), float(self.c2 @ axis))
-        return min(ends) - reach, max(ends) + reach
-
-    def bounding_sphere(self):
-        """About the axis's midpoint m: a rim point m -+ h/2 + e (e in the section's plane, |e|
-        at most its largest semi-axis) is within sqrt(|h|^2/4 + |e|^2 + |P h| |e|) of m, P
-        the projection onto that plane."""
-        return self._sphere
-
-    @cached_property
-    def _sphere(self) -> tuple[np.ndarray, float]:
-        h = self.axes[:, 2]
-        sec = self.axes[:, :2]
-        widest = float(np.linalg.svd(sec, compute_uv=False)[0])
-        basis, _ = np.linalg.qr(sec)
-        along = float(np.linalg.norm(basis.T @ h))
-        return self.origin + h / 2, float(np.sqrt(h @ h / 4 + widest**2 + along * widest))
-
-    def image_ellipse(self, u, v, w, bounds):
+    def image_outline(self, u, v, w, bounds):
         h = self.axes[:, 2]
         tilt = length(cross(unit_rows(h), w))
         if bounds != "tight" or tilt > PARALLEL_AXIS:
@@ -430,22 +267,22 @@ class EllipticCylinder(AffineKind):
         mid = self.origin + h / 2
         return image_ellipse_of(mid, self.axes[:, :2].T, u, v, grow=length(h) / 2 * tilt)
 
-    def frame_kernel(self, axes, pin, how, block, reach, test):
+    def frame_kernel(self, frame: Frame) -> FrameKernel | None:
         """The unit cylinder's kernels on the frame seen in its canonical space (``pixels``)."""
-        m = pixels.mapped(self.inv, self.origin, axes, pin)
+        m = pixels.mapped(self.inv, self.origin, frame.axes, frame.pin)
         unit = _unit_cylinder(self.capped)
-        if axes is not None:
-            if reach[0] - axes.z < self.bounding_sphere()[1]:
+        if frame.axes is not None:
+            if frame.ahead < self.bounding_sphere()[1]:
                 return None
             kernel = ortho_cylinder(m.axes, unit)
             if kernel is None:
                 return None
-            return lambda rs, cs: _scaled(kernel(rs, cs), 1.0 / m.stretch)
+            return FrameKernel(lambda rs, cs: _scaled(kernel(rs, cs), 1.0 / m.stretch))
         f = m.origin
         margin = 1e-9
         if np.hypot(f[0], f[1]) <= 1 + margin and -margin <= f[2] <= 1 + margin:
             return None  # the camera inside (or on) it: generic kernel
-        return persp_cylinder(m, unit), False
+        return FrameKernel(persp_cylinder(m, unit))
 
     @staticmethod
     def canonical_t(p, o, d):
@@ -468,18 +305,6 @@ class EllipticCylinder(AffineKind):
     def canonical_contains(self, s):
         return _unit_cylinder(self.capped).contains(s)
 
-    @classmethod
-    def symmetry(cls, n):
-        return axial_symmetry(n, flip=True)
-
-    def gap_bounds(self, tri, part):
-        caps = ((0.0, 1.0, (0.0, 0, -1)), (1.0, 1.0, (0.0, 0, 1))) if self.capped else ()
-        return radial_bounds(tri, part, self.inv, 0.0, ("side", *caps))
-
-    @property
-    def closed(self) -> bool:
-        return self.capped
-
     def offset(self, distance, shell=False) -> EllipticCylinder:
         # Each canonical direction grown by distance / (its world length): a shell at
         # least ``distance`` thick where the section is widest, to first order.
@@ -496,43 +321,6 @@ class EllipticCylinder(AffineKind):
     def curvature_radius(self) -> float:
         s = np.linalg.svd(self.axes[:, :2], compute_uv=False)
         return float(s[-1] ** 2 / s[0])  # an ellipse's tightest: b^2 / a
-
-    @classmethod
-    def fit(cls, mesh: Mesh, local) -> Recognition:
-        return fit_affine_cylinder(mesh)
-
-    def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
-        fill = fill or ("NGON" if self.capped else "NOTHING")
-        verts, faces = cylinder_mesh(segments, fill, 1.0)
-        verts = verts * [1, 1, 0.5] + [0, 0, 0.5]  # z from 0 to 1, as the canonical shape
-        return MeshArrays(
-            verts,
-            faces,
-            transform(self.axes, self.origin),
-            {"mesh": "cylinder", "segments": segments, "fill": fill},
-        )
-
-    # -- mesh resolution
-    def resolution_levels(self, detail):
-        return range(3, MAX_SEGMENTS + 1)
-
-    def resolution_at(self, level, detail):
-        """The unit cylinder's side faces under the map: each face's sagitta 1 - cos(pi / n)
-        stretched, its normal against the exact ones at its rims (``face_deviation``)."""
-        phi = 2 * np.pi * np.arange(level + 1) / level
-        rim = np.c_[np.cos(phi), np.sin(phi), np.zeros(level + 1)]
-        face_n = unit_rows((rim[:-1] + rim[1:]) / 2)
-        gap = np.full(level, 1 - np.cos(np.pi / level))
-        worst, spread = face_deviation(self.inv, gap, face_n, np.stack([rim[:-1], rim[1:]], 1))
-        return Resolution(
-            "cylinder", {"segments": level}, tube_triangles(level, detail), worst, spread
-        )
-
-    def resolution_now(self, detail):
-        return self.resolution_at(detail["segments"], detail) if "segments" in detail else None
-
-    def triangles_now(self, detail):
-        return tube_triangles_now(detail)
 
 
 _UNIT = {}
@@ -553,7 +341,9 @@ def _unit_cylinder(capped: bool) -> Cylinder:
 
 
 def cylinder_t(o, d, c1, axis, height, radius, capped):
-    """First hit with a finite cylinder: its side, and its end discs where capped."""
+    """The first hit of rays ``o``, ``d`` (3, ...) with finite cylinders (``c1``, unit
+    ``axis`` (3, ...), ``height``, ``radius``, ``capped`` (...)): its side, and its end
+    discs where capped. t (...), inf for a miss, and the part (...) int8."""
     f = o - c1
     fz, dz = dot(f, axis), dot(d, axis)
     fp = f - fz * axis  # components perpendicular to the axis
@@ -579,8 +369,10 @@ def cylinder_t(o, d, c1, axis, height, radius, capped):
 
 
 def cylinder_surface(p, c1, k, height, r, part, out=None):
-    """Point snapped onto the part that was hit (side or end disc; into ``out`` if given)
-    and its outward normal. Worked in place: temporaries cost more than the arithmetic."""
+    """Points ``p`` (3, ...) snapped onto the part hit (``part`` (...): the side or an end
+    disc; into ``out`` (3, ...) if given) and the unit outward normals there (3, ...), of
+    cylinders ``c1``, ``k`` (3, ...), ``height``, ``r`` (...). Worked in place:
+    temporaries cost more than the arithmetic."""
     radial = np.subtract(p, c1)
     z = dot(radial, k)
     radial -= z * k
@@ -613,7 +405,8 @@ ALONG_AXIS = 1e-6
 
 
 def side(q, a, z0, dz, h, disc):
-    """A root t = q / a of a cylinder's side where the ray meets it at 0 < z < h, else inf."""
+    """A root t = q / a (rows, cols) of a cylinder's side where the ray meets it at
+    0 < z < h, else inf."""
     t = q / a
     z = z0 + t * dz
     return np.where((disc > 0) & (z > 0) & (z < h) & (t > 0), t, np.inf)
@@ -621,7 +414,8 @@ def side(q, a, z0, dz, h, disc):
 
 def ortho_cylinder(axes: Axes, cyl: Cylinder):
     """Near hit of parallel rays with a cylinder wholly in front of the camera's plane, as
-    f(rs, cs) -> (t, part), or None when the rays run (nearly) along its axis.
+    f(rs, cs) -> (t, part), t and part (rows, cols), or None when the rays run (nearly)
+    along its axis.
 
     With dp the part of w across the axis (a = |dp|^2), the ray line passes the axis line
     at the signed distance s = f.n (n the unit normal to both) and the side's roots are
@@ -665,7 +459,8 @@ def ortho_cylinder(axes: Axes, cyl: Cylinder):
 
 
 def persp_cylinder(pin: Pinhole, cyl: Cylinder):
-    """Near hit of rays from one origin outside a cylinder, as f(rs, cs) -> (t, part).
+    """Near hit of rays from one origin outside a cylinder, as f(rs, cs) -> (t, part), t
+    and part (rows, cols).
 
     The geometry of ortho_cylinder() with the origin shared and in units of |L|: the
     part of L across the axis (a = its squared length, from two perpendiculars: no
@@ -703,307 +498,3 @@ def persp_cylinder(pin: Pinhole, cyl: Cylinder):
         return pin.distance(t, rs, cs), part
 
     return kernel
-
-
-# -- meshes -------------------------------------------------------------------------
-
-
-def tube_triangles_now(detail: dict) -> int | None:
-    """The triangles of the mesh a cylinder (right or elliptic) was read from."""
-    return tube_triangles(detail["segments"], detail) if "segments" in detail else None
-
-
-def tube_triangles(segments: int, detail: dict) -> int:
-    """Blender's cylinder of ``segments``: the side's quads and the caps as ``detail`` has
-    them filled (NGON when it does not say)."""
-    fill = detail.get("fill", "NGON")
-    return 2 * segments + (2 * polygon_triangles(segments, fill) if fill != "NOTHING" else 0)
-
-
-def cylinder_mesh(segments: int, fill: str, radius: float) -> tuple[np.ndarray, list]:
-    """Blender's cylinder: rings of ``segments`` at z = -1 and 1, caps NGON, TRIFAN or none."""
-    phi = np.arange(segments) * 2 * np.pi / segments
-    ring = np.stack([radius * np.cos(phi), radius * np.sin(phi)], axis=1)
-    verts = [np.c_[ring, np.full(segments, -1.0)], np.c_[ring, np.ones(segments)]]
-    faces = [
-        (j, (j + 1) % segments, segments + (j + 1) % segments, segments + j)
-        for j in range(segments)
-    ]
-    if fill == "NGON":
-        faces += [tuple(range(segments))[::-1], tuple(range(segments, 2 * segments))]
-    elif fill == "TRIFAN":
-        hubs = 2 * segments
-        verts.append(np.array([[0.0, 0, -1], [0.0, 0, 1]]))
-        faces += [((j + 1) % segments, j, hubs) for j in range(segments)]
-        faces += [(segments + j, segments + (j + 1) % segments, hubs + 1) for j in range(segments)]
-    return np.vstack(verts), faces
-
-
-def axis_candidates(mesh: Mesh) -> list[np.ndarray]:
-    """Directions one of which is a cylinder's axis: a cap's normal, or the cross product
-    of two side normals."""
-    n0 = mesh.normal[0]
-    dots = np.abs(mesh.normal @ n0)
-    cands = [n0]
-    for j in (int(np.argmin(dots)), int(np.argmax(dots < 0.99))):
-        cands.append(mesh.normal[j])
-        c = cross(n0, mesh.normal[j])  # np.cross's bits
-        if math.sqrt(float(c @ c)) > 1e-6:  # np.linalg.norm's
-            cands.append(unit_rows(c))
-    return cands
-
-
-def fit_cylinder(
-    mesh: Mesh, k: np.ndarray, deviation: bool = True, known: Recognition | None = None
-) -> Recognition:
-    """The cylinder with axis k the mesh is, or NotPrimitive; with its deviation unless
-    not asked (of a canonical mesh: only whether it is too coarse matters). ``known``: the
-    same fit of the same mesh under another affine map (a linked duplicate's own mesh in
-    its canonical frame): only the parameters are worked, its checks and detail hold."""
-    tol = mesh.tol
-    u, w = perpendicular(k)
-    v = mesh.v
-    z = v @ k
-    xy = np.stack([v @ u, v @ w], axis=1)
-    lo, hi = z.min(), z.max()
-    if hi - lo <= tol:
-        raise NotPrimitive("is flat along the axis")
-    centre = circle_fit(xy)
-    rel = xy - centre
-    rho = np.sqrt(rel[:, 0] * rel[:, 0] + rel[:, 1] * rel[:, 1])
-    rim = rho >= rho.max() * (1 - ON_SURFACE)
-    r = float(rho[rim].mean())  # the rims' radius, with their rounding averaged out
-    if known is not None:
-        tri_z = np.take(z, mesh.t)
-        capped = bool(((np.abs(tri_z - lo) <= tol).all(axis=1)).any())
-        axis_point = centre[0] * u + centre[1] * w
-        if k[np.argmax(np.abs(k))] < 0:  # c1 -> c2 along the axis's main direction
-            k, lo, hi = -k, -hi, -lo
-        return Recognition(
-            Cylinder("", axis_point + lo * k, axis_point + hi * k, r, capped), detail=known.detail
-        )
-    at_end = (np.abs(z - lo) <= tol) | (np.abs(z - hi) <= tol)
-    if not np.all(rim | at_end):
-        raise NotPrimitive("has vertices off its side and off its ends")
-    values, level = levels(z[rim], tol)
-    if abs(values[0] - lo) > tol or abs(values[-1] - hi) > tol:
-        raise NotPrimitive("its side does not reach both ends")
-    ang = ring_angles(rel[rim], level, len(values))  # (rings, segments), each sorted
-    if ang is None or ang.shape[1] < 3 or not same_angles_rows(ang[0], ang[1:]).all():
-        raise NotPrimitive("its rings are not one polygon, aligned")
-    if not regular_polygon(ang[0]):  # five points are on some ellipse: a bevelled box's
-        raise NotPrimitive("its rims are not regular polygons")
-    rings, segments = ang.shape
-    tri_z = z[mesh.t]
-    off_lo, off_hi = np.abs(tri_z - lo) > tol, np.abs(tri_z - hi) > tol
-    cap_lo = ~(off_lo[:, 0] | off_lo[:, 1] | off_lo[:, 2])
-    cap_hi = ~(off_hi[:, 0] | off_hi[:, 1] | off_hi[:, 2])
-    side = ~(cap_lo | cap_hi)
-    if not rim[mesh.t[side]].all():
-        raise NotPrimitive("has side faces off the rims (a cone, or another solid)")
-    gaps = np.diff(np.concatenate([ang[0], ang[0][:1] + 2 * np.pi]))
-    polygon = 0.5 * r * r * np.sin(gaps).sum()  # the inscribed rim polygon
-    perimeter = 2 * r * np.sin(gaps / 2).sum()
-    side_area = mesh.area2[side].sum() / 2
-    if abs(side_area - perimeter * (hi - lo)) > ON_SURFACE * side_area:
-        raise NotPrimitive("its side is not the prism between the rims")
-    caps = [bool(c.any()) for c in (cap_lo, cap_hi)]
-    if all(caps):
-        for cap in (cap_lo, cap_hi):
-            if abs(mesh.area2[cap].sum() / 2 - polygon) > ON_SURFACE * polygon:
-                raise NotPrimitive("a cap does not cover its rim")
-        mesh.check_closed()
-    elif not any(caps):
-        if not np.all(rim) or rings < 2:
-            raise NotPrimitive("has end vertices but no caps")
-        if mesh.topology.boundary_edges != 2 * segments or mesh.euler != 0:
-            raise NotPrimitive("is not an open tube")
-    else:
-        raise NotPrimitive("is capped at one end only")
-    # Deviation from the ideal surface, from the side faces (the caps are flat, exact).
-    axis_point = centre[0] * u + centre[1] * w
-    side_n = mesh.normal[side]
-    corners = np.take(v, mesh.t[side], axis=0) - axis_point  # (s, 3, 3)
-    depth = np.abs(np.einsum("ij,ij->i", side_n, corners[:, 0]))  # axis to face plane
-    sagitta = float(np.maximum(r - depth, 0).max())
-    if sagitta > COARSEST * r * (1 + 1e-6):
-        raise NotPrimitive("too coarse to stand for a cylinder")
-    dev = None
-    if deviation:
-        radial = unit_rows(corners - (corners @ k)[..., None] * k)
-        outward = np.where(dot_rows(side_n, radial[:, 0]) < 0, -1.0, 1.0)[:, None] * side_n
-        spread = float(angle_deg(outward[:, None, :], radial).max())
-        poke = float(np.maximum(rho[rim] - r, 0).max())
-        dev = Deviation(sagitta, poke, spread)
-    if k[np.argmax(np.abs(k))] < 0:  # c1 -> c2 along the axis's main direction
-        k, lo, hi = -k, -hi, -lo
-    c1, c2 = axis_point + lo * k, axis_point + hi * k
-    if all(caps):
-        fans = int(np.sum(~rim & (rho <= tol)))
-        fill = "TRIFAN" if fans == 2 and len(v) == 2 * segments + 2 else "NGON"
-    else:
-        fill = "NOTHING"
-    detail = {"mesh": "cylinder", "segments": segments, "fill": fill}
-    if rings > 2 or (all(caps) and fill == "NGON" and len(v) > 2 * segments):
-        detail["vertices"] = len(v)  # rings along the side or inside the caps
-    return Recognition(Cylinder("", c1, c2, r, all(caps)), deviation=dev, detail=detail)
-
-
-def generator_candidates(mesh: Mesh) -> tuple[list[np.ndarray], np.ndarray]:
-    """Directions that most faces are parallel to (a cylinder's or a prism's generator),
-    best first: cross products of pairs of face normals, ranked by how many faces hold them;
-    and (T, candidates) which faces hold each."""
-    n = mesh.normal
-    picks = n[np.unique(np.linspace(0, len(n) - 1, min(len(n), 12)).astype(int))]
-    # Pairs a < b only: (b, a) gives -(a x b), a near duplicate that comes later.
-    a, b = np.triu_indices(len(picks), 1)
-    pairs = cross_rows(picks[a], picks[b])
-    size = norm_rows(pairs)
-    big = size > 1e-3
-    cands = np.concatenate([pairs[big] / size[big, None], axis_candidates(mesh)])
-    # Of directions within 1e-9 (in |cos|) of one kept before, only the first is kept.
-    cands = cands[first_of_each(np.abs(cands @ cands.T) > 1 - 1e-9)]
-    holds = np.abs(n @ np.ascontiguousarray(cands.T)) < 1e-6
-    counts = np.count_nonzero(holds, axis=0)
-    order = [i for i in np.argsort(-counts, kind="stable").tolist() if counts[i] >= 6]
-    return [cands[i] for i in order], holds[:, order]
-
-
-def first_of_each(near: np.ndarray) -> list[int]:
-    """Indices kept going through them in order, each kept unless near[i, j] for a j kept
-    before it: when no index is near only to dropped ones (nearness transitive, as for
-    directions apart by rounding), those near no earlier one at all."""
-    earlier = np.tril(near, -1)
-    plain = ~earlier.any(axis=1)
-    if earlier[:, plain].any(axis=1)[~plain].all():
-        return np.flatnonzero(plain).tolist()
-    kept: list[int] = []
-    for i in range(len(near)):
-        if not near[i, kept].any():
-            kept.append(i)
-    return kept
-
-
-def linked_prism(mesh: Mesh) -> tuple[np.ndarray, float] | None:
-    """For a linked duplicate whose own mesh is a cylinder (or an elliptic one) of 5 sides
-    or more: the unit direction of its own axis under the object's map, and how far that
-    image is from a right circular cylinder (the largest of its section's relative
-    difference of lengths and its |cosines| between section and axis). A regular prism of
-    5 sides or more fits fit_cylinder along its axis only, and only when its image is
-    round within ON_SURFACE (its rim then holds every rim vertex): its own mesh's verdict
-    decides the rest. None for any other mesh."""
-    if mesh.mapped is None:
-        return None
-    own = mesh.linked.own
-    if not isinstance(own.shape, (Cylinder, EllipticCylinder)) or own.detail["segments"] < 5:
-        return None
-    axes = mesh.mapped.matrix[:3, :3] @ mesh.linked.affine_axes
-    lengths = np.sqrt(np.einsum("ij,ij->j", axes, axes))
-    u = axes / lengths
-    skew = np.abs(u.T @ u - np.eye(3))[[0, 0, 1], [1, 2, 2]].max()
-    return u[:, 2], float(max(abs(lengths[0] / lengths[1] - 1), skew))
-
-
-def quick_topology(mesh: Mesh) -> None:
-    """Unlikely unless the topology is a capped cylinder's (closed, genus 0) or an open
-    tube's (Euler characteristic 0, with a boundary), as fit_cylinder requires."""
-    top = mesh.topology
-    if mesh.quick and not (top.closed or (top.euler == 0 and top.boundary_edges)):
-        raise Unlikely("its topology is neither a capped cylinder's nor an open tube's")
-
-
-def few_levels(v: np.ndarray, tol: float, axes: list[np.ndarray]) -> np.ndarray:
-    """Per candidate axis, whether the points v lie on few enough levels along it for
-    fit_cylinder to accept it: every vertex on a rim ring or at an end, each ring of
-    ``segments`` >= 3 vertices, so at most V / 3 levels (a few more for rounding), each
-    of 3 vertices or more."""
-    count, smallest = level_sizes(v @ np.array(axes).T, tol)
-    return (count <= len(v) // 3 + 4) & (smallest >= 3)
-
-
-def fit_affine_cylinder(mesh: Mesh) -> Recognition:
-    """An elliptic or oblique cylinder: the mesh mapped to a right circular one by the
-    affine map its rims give (an ellipse in each end plane, joined along the side)."""
-    reason = "its vertices are on no affine image of a cylinder"
-    try:
-        quick_topology(mesh)
-    except Unlikely:
-        raise NotPrimitive(reason) from None
-    linked = linked_prism(mesh)
-    if linked is not None:  # a copy's: its own mesh's generator, mapped, first
-        found = _fit_along_generator(mesh, linked[0], np.abs(mesh.normal @ linked[0]) < 1e-6)
-        if found is not None:
-            return found
-    cands, holds = generator_candidates(mesh)
-    for k, side in zip(cands[:12], holds.T, strict=False):  # the side's faces hold k
-        found = _fit_along_generator(mesh, k, side)
-        if found is not None:
-            return found
-    raise NotPrimitive(reason)
-
-
-def _fit_along_generator(mesh: Mesh, k: np.ndarray, side: np.ndarray) -> Recognition | None:
-    """fit_affine_cylinder with the side's generator k (unit), held by the faces ``side``;
-    None if the mesh is no such cylinder.
-
-    A candidate from two faces' normals is off by their single-precision rounding (a
-    small sheared cylinder's thin side faces: 1e-5), so that some side faces do not hold
-    it to 1e-6: it is refined to the direction all the faces that hold it to 1e-3 are
-    closest to parallel to (least squares), and the side is the faces that hold that to
-    1e-4 (an end face is held to no better than 1e-3: checked below)."""
-    loose = np.abs(mesh.normal @ k) < 1e-3
-    if side.sum() < loose.sum() and loose.sum() >= 6:
-        refined = np.linalg.svd(mesh.normal[loose], full_matrices=False)[2][-1]
-        k = refined * np.sign(refined @ k)
-        side = np.abs(mesh.normal @ k) < 1e-4
-    if k[np.argmax(np.abs(k))] < 0:  # c1 -> c2 along the generator's main direction
-        k = -k
-    if side.all():  # an open tube: the rims' plane gives the ends
-        loops = mesh.boundary_loops()
-        if len(loops) != 2:
-            return None
-        n_end = plane_normal(mesh.v[loops[0]])
-    else:
-        n_end = mesh.normal[np.argmin(side)]  # the first face off the side
-    if abs(n_end @ k) < 1e-3:
-        return None
-    n_end = n_end * np.sign(n_end @ k)
-    h = mesh.v @ n_end
-    lo, hi = h.min(), h.max()
-    # In the canonical frame the vertices lie on few levels of z = (h - lo) / (hi - lo)
-    # (fit_cylinder's test, its tolerance at most 2e-4 there: the unit rims span 2).
-    if mesh.quick and level_counts(h, 2.1e-4 * (hi - lo)) > len(h) // 3 + 4:
-        return None
-    rim = np.unique(mesh.t[side])
-    base = rim[np.abs(h[rim] - lo) <= mesh.tol]
-    if len(base) < 3:
-        return None
-    u, w = perpendicular(n_end)
-    ellipse = conic_fit(np.stack([mesh.v[base] @ u, mesh.v[base] @ w], axis=1))
-    if ellipse is None:
-        return None
-    centre, q = ellipse
-    (a0, a1), (b0, b1) = principal_axes(q)
-    c1 = centre[0] * u + centre[1] * w + lo * n_end
-    along = k * (hi - lo) / (k @ n_end)  # from the base plane to the top one along k
-    axes = np.stack([a0 * u + a1 * w, b0 * u + b1 * w, along], axis=1)
-    inv = np.linalg.inv(axes)
-    canon = (mesh.v - c1) @ inv.T
-    known = None  # a linked duplicate's, when this is its own mesh's fit mapped
-    if mesh.mapped is not None:
-        own = mesh.known(EllipticCylinder)
-        if own is not None and mesh.mapped.apart(own.shape, EllipticCylinder, c1, inv) <= 1e-5:
-            known = own
-    try:
-        found = fit_cylinder(mesh.moved(canon), Z, deviation=False, known=known)
-    except NotPrimitive:
-        return None
-    canon = found.shape  # close to the unit cylinder: fold its own ends and radius in
-    fold = axes * [canon.radius, canon.radius, canon.height]
-    shape = EllipticCylinder("", c1 + axes @ canon.c1, fold, canon.capped)
-    return Recognition(shape, deviation=affine_deviation(mesh, shape), detail=found.detail)
-
-
-def plane_normal(points: np.ndarray) -> np.ndarray:
-    """The unit normal of the least-squares plane through points."""
-    return np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2][-1]

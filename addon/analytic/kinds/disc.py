@@ -2,8 +2,7 @@
 an ellipse): Blender's circle with a fill (NGON or TRIFAN) under any transform.
 
 Flat (``flat``): a ray meets it where it crosses its plane inside the ellipse; on the
-rim is no hit. Recognised from a flat sheet whose outline is one regular polygon in the
-ellipse's own coordinates, filled (by one face, or by a fan about the centre).
+rim is no hit.
 """
 
 from __future__ import annotations
@@ -12,35 +11,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..recognise.mesh import (
-    ON_SURFACE,
-    Deviation,
-    Mesh,
-    NotPrimitive,
-    Recognition,
-    conic_fit,
-    perpendicular,
-    principal_axes,
-    regular_polygon,
-)
-from .base import (
-    UNIT_CORNERS,
-    MeshArrays,
-    positive_length,
-    rounded_section,
-    spanning,
-    transform,
-    vec,
-    vector_length,
-)
-from .cylinder import MAX_SEGMENTS
-from .flat import FlatKind, flat_mesh
-from .resolution import Resolution, polygon_triangles, sagitta
+from .affine import image_ellipse_of
+from .base import UNIT_CORNERS, perpendicular, positive_length, spanning, vec, vector_length
+from .flat import FlatKind
 
 
 @dataclass(frozen=True)
 class Disc(FlatKind):
-    key = "disc"
     kind = "disc"
     JSON = (
         {"center": "[x, y, z]", "normal": "[nx, ny, nz]: its side's direction", "radius": "r > 0"},
@@ -53,7 +30,7 @@ class Disc(FlatKind):
         return self.origin
 
     def section(self) -> np.ndarray:
-        """(2, 3) the ellipse's two semi-axis vectors (rows)."""
+        """The ellipse's two semi-axis vectors, as rows (2, 3)."""
         return self.axes[:, :2].T
 
     def radius(self) -> float | None:
@@ -93,9 +70,7 @@ class Disc(FlatKind):
     def bounding_sphere(self):
         return self.center, float(np.linalg.svd(self.section(), compute_uv=False)[0])
 
-    def image_ellipse(self, u, v, w, bounds):
-        from .affine import image_ellipse_of
-
+    def image_outline(self, u, v, w, bounds):
         if bounds != "tight":
             return None
         return image_ellipse_of(self.center, self.section(), u, v)
@@ -116,76 +91,3 @@ class Disc(FlatKind):
         low = np.linalg.svd(self.section(), compute_uv=False)[-1]
         factor = max(1 + distance / low, 1e-6)
         return Disc.spanned(self.name, self.center, *(self.section() * factor))
-
-    @classmethod
-    def fit(cls, mesh: Mesh, local) -> Recognition:
-        centre, n, basis = flat_mesh(mesh)
-        rim = mesh.boundary_loops()[0]
-        inner = np.setdiff1d(np.arange(len(mesh.v)), rim)
-        xy = (mesh.v - centre) @ basis.T
-        ellipse = conic_fit(xy[rim])
-        if ellipse is None:
-            raise NotPrimitive("its outline is no ellipse")
-        c2, q = ellipse
-        (a0, a1), (b0, b1) = principal_axes(q)
-        a, b = a0 * basis[0] + a1 * basis[1], b0 * basis[0] + b1 * basis[1]
-        a, b = rounded_section(a, b, np.cross(basis[0], basis[1]))  # a circle's, if nearly
-        origin = centre + c2 @ basis
-        shape = Disc.spanned("", origin, a, b)
-        s = shape.canonical(mesh.v)
-        rho = np.hypot(s[:, 0], s[:, 1])
-        if np.abs(rho[rim] - 1).max() > ON_SURFACE:
-            raise NotPrimitive("its outline is not on one ellipse")
-        if not regular_polygon(np.sort(np.arctan2(s[rim, 1], s[rim, 0]))):
-            raise NotPrimitive("its outline is not a regular polygon in its own coordinates")
-        if len(inner) > 1 or (len(inner) == 1 and rho[inner[0]] > ON_SURFACE):
-            raise NotPrimitive("has vertices inside its outline other than a centre")
-        segments = len(rim)
-        polygon = 0.5 * segments * np.sin(2 * np.pi / segments)  # canonical area
-        area = mesh.area2.sum() / 2 / abs(np.linalg.det(shape.axes))  # in canonical units
-        if abs(area - polygon) > ON_SURFACE * polygon:
-            raise NotPrimitive("its faces do not fill its outline")
-        widest = float(np.linalg.svd(shape.section(), compute_uv=False)[0])
-        poke = float(np.maximum(rho[rim] - 1, 0).max() * widest)
-        deviation = Deviation(widest * (1 - np.cos(np.pi / segments)), poke, 0.0)
-        fill = "TRIFAN" if len(inner) else "NGON"
-        return Recognition(
-            shape,
-            deviation=deviation,
-            detail={"mesh": "circle", "vertices": segments, "fill": fill},
-        )
-
-    def mesh(self, segments=64, rings=None, fill=None) -> MeshArrays:
-        phi = np.arange(segments) * 2 * np.pi / segments
-        verts = np.c_[np.cos(phi), np.sin(phi), np.zeros(segments)]
-        if fill == "TRIFAN":
-            verts = np.vstack([verts, [0.0, 0, 0]])
-            faces = [(j, (j + 1) % segments, segments) for j in range(segments)]
-        else:
-            fill, faces = "NGON", [tuple(range(segments))]
-        return MeshArrays(
-            verts,
-            faces,
-            transform(self.axes, self.origin),
-            {"mesh": "circle", "vertices": segments, "fill": fill},
-        )
-
-    # -- mesh resolution
-    def resolution_levels(self, detail):
-        return range(3, MAX_SEGMENTS + 1)
-
-    def resolution_at(self, level, detail):
-        """The outline's polygon: the sagitta of its widest semi-axis's circle (as ``fit``
-        measures it); its faces lie in its plane, so its normals are exact at any."""
-        widest = float(np.linalg.svd(self.section(), compute_uv=False)[0])
-        fill = detail.get("fill", "NGON")
-        return Resolution(
-            "circle",
-            {"vertices": level},
-            polygon_triangles(level, fill),
-            sagitta(widest, level),
-            0.0,
-        )
-
-    def resolution_now(self, detail):
-        return self.resolution_at(detail["vertices"], detail) if "vertices" in detail else None

@@ -15,8 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import pixels
-from ..pixels import summed
-from ..recognise.mesh import Mesh, NotPrimitive
+from ..pixels import Frame, FrameKernel, summed
 from ..vec import cross, length
 from .affine import AffineKind
 from .base import spanning
@@ -57,15 +56,17 @@ class FlatKind(AffineKind):
 
     @staticmethod
     def inside(x, y):
+        """Whether canonical in-plane points ``x``, ``y`` (...) lie strictly inside its
+        outline (...)."""
         raise NotImplementedError
 
-    def frame_kernel(self, axes, pin, how, block, reach, test):
+    def frame_kernel(self, frame: Frame) -> FrameKernel | None:
         """Where the frame's rays cross the canonical plane z = 0 (``pixels.mapped``): its
         canonical z and the inside test's x, y are column parts plus row parts."""
-        m = pixels.mapped(self.inv, self.origin, axes, pin)
+        m = pixels.mapped(self.inv, self.origin, frame.axes, frame.pin)
         inside = self.inside
-        if axes is not None:
-            if not reach[0] - axes.z > 0:
+        if frame.axes is not None:
+            if not frame.ahead > 0:
                 return None
             (xc, yc, zc), (xr, yr, zr) = m.cols, m.rows
             dx, dy, dz = m.d.tolist()
@@ -79,7 +80,7 @@ class FlatKind(AffineKind):
                 y = yc[None, cs] + yr[rs, None] + t * dy
                 return np.where(inside(x, y) & (t > 0), t, np.inf), part
 
-            return kernel
+            return FrameKernel(kernel)
         f = m.origin
         comps = m.linear(np.eye(3))
 
@@ -89,7 +90,7 @@ class FlatKind(AffineKind):
             hit = inside(f[0] + t * lx, f[1] + t * ly) & (t > 0)
             return m.distance(np.where(hit, t, np.inf), rs, cs), (lz > 0).astype(np.int8)
 
-        return kernel, False
+        return FrameKernel(kernel)
 
     @classmethod
     def canonical_t(cls, p, o, d):
@@ -123,20 +124,3 @@ class FlatKind(AffineKind):
 
     def canonical_parts(self, s):
         raise NotImplementedError  # surface_parts is exact in world units here
-
-    def bounding_sphere(self):
-        mid = self.corners().mean(axis=0)
-        return mid, float(np.linalg.norm(self.corners() - mid, axis=1).max())
-
-
-def flat_mesh(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The plane of a flat, open, disc-like mesh: a point on it, its unit normal, and the
-    vertices' in-plane coordinates (u, v) with the basis; NotPrimitive if it is not flat."""
-    centre = mesh.v.mean(axis=0)
-    _, sv, vt = np.linalg.svd(mesh.v - centre, full_matrices=False)
-    n = vt[2]
-    if np.abs((mesh.v - centre) @ n).max() > mesh.tol:
-        raise NotPrimitive("is not flat")
-    if np.any(mesh.edge_faces > 2) or mesh.euler != 1 or len(mesh.boundary_loops()) != 1:
-        raise NotPrimitive("is not one flat sheet with one outline")
-    return centre, n, vt[:2]

@@ -1,8 +1,8 @@
 """Triangle meshes as the recognisers see them (numpy; bpy reads the data elsewhere).
 
 A mesh is recognised in world space (its vertices under the object's matrix), by its
-topology and geometry, never by its name: each kind's ``fit`` (in ``kinds``) tries it,
-using the topology facts and the fitting helpers here. Coincident vertices are welded
+topology and geometry, never by its name: each kind's recogniser (``recognise/<kind>.py``)
+tries it, using the topology facts and the fitting helpers here. Coincident vertices are welded
 first (an Edge Split duplicates them without moving any). Blender stores vertices and
 matrices in single precision; the model is exact with respect to that stored data. The
 deviation of a mesh from its ideal surface (how far its faces lie inside it, how far its
@@ -130,7 +130,7 @@ class Topology:
 
     @cached_property
     def edge_face_pairs(self) -> np.ndarray:
-        """(E, 2) the two triangles of every interior edge."""
+        """The two triangles (E, 2) of every interior edge."""
         face_of = np.repeat(np.arange(len(self.t)), 3)
         order = np.argsort(self.edge_inverse, kind="stable")
         inv = self.edge_inverse[order]
@@ -189,8 +189,8 @@ class Mesh:
         self, verts: np.ndarray, tris: np.ndarray, topo: Topology | None = None, quick: bool = False
     ):
         self.quick = quick  # whether the fits may reject it by their quick tests (Unlikely)
-        # A linked duplicate's: its own mesh's fits (affine.OwnFits) and the object's map
-        # of its deviation (affine.MappedDeviation).
+        # A linked duplicate's: its own mesh's fits (linked.OwnFits) and the object's map
+        # of its deviation (linked.MappedDeviation).
         self.linked = None
         self.mapped = None
         self.v = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
@@ -227,11 +227,11 @@ class Mesh:
         heights = self.area2 / np.where(longest > 0, longest, 1)
         return float(heights.min()) if len(heights) else np.inf
 
-    def known(self, kind: type) -> Recognition | None:
-        """For a linked duplicate's mesh, its own mesh's fit as ``kind`` (None otherwise,
-        or if it is none there): what that fit checked in the kind's canonical frame, the
-        same for every affine image, need not be checked again."""
-        return self.linked.found(kind) if self.linked is not None else None
+    def known(self, recogniser: type) -> Recognition | None:
+        """For a linked duplicate's mesh, its own mesh's fit by ``recogniser`` (None
+        otherwise, or if it is none there): what that fit checked in the kind's canonical
+        frame, the same for every affine image, need not be checked again."""
+        return self.linked.found(recogniser) if self.linked is not None else None
 
     def moved(self, verts: np.ndarray) -> Mesh:
         """The same triangles on other coordinates (a canonical frame's)."""
@@ -268,7 +268,7 @@ class Mesh:
             raise NotPrimitive("is not a closed surface of genus 0")
 
     def edge_face_pairs(self) -> np.ndarray:
-        """(E, 2) the two triangles of every interior edge."""
+        """The two triangles (E, 2) of every interior edge."""
         return self.topology.edge_face_pairs
 
     def boundary_loops(self) -> tuple[np.ndarray, ...]:
@@ -282,19 +282,6 @@ class Mesh:
 
 def affine(matrix: np.ndarray, p: np.ndarray) -> np.ndarray:
     return p @ matrix[:3, :3].T + matrix[:3, 3]
-
-
-def perpendicular(k: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Two unit vectors making a right-handed frame with the unit vector k (in floats: the
-    same bits as numpy's cross and norm, for a fraction of their cost)."""
-    k0, k1, k2 = (float(x) for x in k)
-    # k x (1, 0, 0) or k x (0, 1, 0)
-    c0, c1, c2 = (0.0, k2, -k1) if abs(k0) < 0.9 else (-k2, 0.0, k0)
-    n = math.sqrt(c0 * c0 + c1 * c1 + c2 * c2) or 1.0
-    u0, u1, u2 = c0 / n, c1 / n, c2 / n
-    return np.array([u0, u1, u2]), np.array(
-        [k1 * u2 - k2 * u1, k2 * u0 - k0 * u2, k0 * u1 - k1 * u0]
-    )
 
 
 def circle_fit(xy: np.ndarray) -> np.ndarray:
@@ -390,7 +377,8 @@ def conic_fit(xy: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def principal_axes(q: np.ndarray) -> np.ndarray:
-    """(2, 2) rows: an ellipse's semi-axis vectors (its principal axes, scaled) from Q."""
+    """An ellipse's semi-axis vectors (its principal axes, scaled) as rows (2, 2), from its
+    ``q`` (2, 2)."""
     vals, vecs = np.linalg.eigh(q)
     return (vecs / np.sqrt(vals)).T
 
@@ -400,3 +388,48 @@ def regular_polygon(angles: np.ndarray) -> bool:
     n = len(angles)
     gaps = np.diff(np.concatenate([angles, angles[:1] + 2 * np.pi]))
     return n >= 3 and bool(np.abs(gaps - 2 * np.pi / n).max() <= ON_SURFACE)
+
+
+def plane_normal(points: np.ndarray) -> np.ndarray:
+    """The unit normal (3,) of the least-squares plane through ``points`` (n, 3)."""
+    return np.linalg.svd(points - points.mean(axis=0), full_matrices=False)[2][-1]
+
+
+def flat_mesh(mesh: Mesh) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plane of a flat, open, disc-like mesh: a point on it (3,), its unit normal (3,),
+    and the in-plane basis (2, 3); NotPrimitive if it is not one flat sheet."""
+    centre = mesh.v.mean(axis=0)
+    _, sv, vt = np.linalg.svd(mesh.v - centre, full_matrices=False)
+    n = vt[2]
+    if np.abs((mesh.v - centre) @ n).max() > mesh.tol:
+        raise NotPrimitive("is not flat")
+    if np.any(mesh.edge_faces > 2) or mesh.euler != 1 or len(mesh.boundary_loops()) != 1:
+        raise NotPrimitive("is not one flat sheet with one outline")
+    return centre, n, vt[:2]
+
+
+# A fitted ellipse this round (relatively: its semi-axes' lengths, their cosine with each
+# other and with the axis it is square to) is a circle's, rounded apart by single-precision
+# vertices: a few 1e-7 of the coordinates, which for a small object away from the origin
+# is up to 1e-6 of its size or more. A tenth of ON_SURFACE, the fits' own tolerance.
+ROUND = 1e-5
+
+
+def rounded_section(a: np.ndarray, b: np.ndarray, axis: np.ndarray) -> tuple:
+    """A fitted ellipse's semi-axis vectors ``a``, ``b`` (3,) made a circle's when they are
+    one to within ROUND, square to ``axis`` (3,) (a cone's height, a disc's normal): of
+    their mean length, ``a``'s direction less its part along the axis, and ``b`` turned
+    square to both. Otherwise as they are."""
+    ra, rb = math.sqrt(float(a @ a)), math.sqrt(float(b @ b))
+    h = axis / math.sqrt(float(axis @ axis))
+    r = (ra + rb) / 2
+    if not (
+        abs(ra - rb) <= ROUND * r
+        and abs(a @ b) <= ROUND * ra * rb
+        and max(abs(a @ h) / ra, abs(b @ h) / rb) <= ROUND
+    ):
+        return a, b
+    e1 = a - (a @ h) * h
+    e1 = e1 / math.sqrt(float(e1 @ e1))
+    e2 = np.cross(h, e1)
+    return r * e1, (r if e2 @ b >= 0 else -r) * e2

@@ -1,10 +1,10 @@
-"""Mesh -> primitive: the kinds' fits tried in order on the welded world-space mesh.
+"""Mesh -> primitive: the kinds' recognisers tried in order on the welded world-space mesh.
 
-Each kind recognises itself (``kinds.<kind>.fit``) by topology and geometry, in world
-space, so that the same solid gets the same verdict whatever route built it; ``mesh``
-holds the shared topology facts. The first kind that fits is the answer, with its
-mesh's deviation from the exact surface; when none does, the reason names each kind's
-objection.
+Each kind's recogniser (``recognise/<kind>.py``, tried in ``FITS`` order) reads the mesh
+by topology and geometry, in world space, so that the same solid gets the same verdict
+whatever route built it; ``mesh`` holds the shared topology facts. The first kind that
+fits is the answer, with its mesh's deviation from the exact surface; when none does, the
+reason names each kind's objection.
 
 A mesh that many objects share (linked duplicates), and meshes that are affine copies of
 one another (``affine_copies``), are recognised once, in the first one's own space; each
@@ -22,9 +22,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..kinds import FAMILIES, FITS, Kind
-from ..kinds.affine import MappedDeviation, OwnFits
+from ..kinds import table_name
 from ..vec import norm_rows
+from . import FAMILIES, FITS, RECOGNISERS
+from .base import Recogniser
+from .linked import MappedDeviation, OwnFits
 from .mesh import Mesh, NotPrimitive, Recognition, Unlikely, affine, topology, weld
 
 NAMES = "a sphere, ellipsoid, cylinder, cone, box, plane or disc"
@@ -84,35 +86,42 @@ def recognise_welded(mesh: Mesh, matrix: np.ndarray) -> Recognition:
         return Recognition(None, f"not {NAMES}: it {err}")
     local = np.linalg.inv(matrix)
     reasons = {}
-    for kind in FITS:
+    for rec in FITS:
         try:
-            return with_altitude(kind.fit(mesh, local), mesh)
+            return with_altitude(rec.fit(mesh, local), mesh)
         except NotPrimitive as err:
-            reasons[kind] = err
+            reasons[rec] = err
         except (np.linalg.LinAlgError, ValueError) as err:  # a degenerate fit
-            reasons[kind] = f"degenerate ({err})"
+            reasons[rec] = f"degenerate ({err})"
     # None fits. A kind its quick tests rejected gets its full fit's reason.
     mesh.quick = False
-    for kind, err in reasons.items():
+    for rec, err in reasons.items():
         if isinstance(err, Unlikely):
             try:
                 # only if a quick test was wrong: then it is
-                return with_altitude(kind.fit(mesh, local), mesh)
+                return with_altitude(rec.fit(mesh, local), mesh)
             except NotPrimitive as full:
-                reasons[kind] = full
+                reasons[rec] = full
             except (np.linalg.LinAlgError, ValueError) as full:
-                reasons[kind] = f"degenerate ({full})"
+                reasons[rec] = f"degenerate ({full})"
     what = f"{len(mesh.v)} vertices, {len(mesh.t)} triangles"
-    why = "; ".join(f"{kind.key.replace('_', ' ')}: {err}" for kind, err in reasons.items())
+    why = "; ".join(f"{_named(rec)}: {err}" for rec, err in reasons.items())
     return Recognition(None, f"not {NAMES} ({what}; {why})")
 
 
-def first_fit(mesh: Mesh, matrix: np.ndarray, kinds: tuple[type[Kind], ...]) -> Recognition | None:
-    """The first of ``kinds`` (in FITS order) the mesh is, or None."""
+def _named(rec: type[Recogniser]) -> str:
+    """A recogniser's kind in a reason's words ("elliptic cylinder")."""
+    return table_name(rec.kind).replace("_", " ")
+
+
+def first_fit(
+    mesh: Mesh, matrix: np.ndarray, kinds: tuple[type[Recogniser], ...]
+) -> Recognition | None:
+    """The first of the recognisers ``kinds`` (in FITS order) that the mesh is, or None."""
     local = np.linalg.inv(matrix) if any(k.own_frame for k in kinds) else None
-    for kind in kinds:
+    for rec in kinds:
         try:
-            return with_altitude(kind.fit(mesh, local), mesh)
+            return with_altitude(rec.fit(mesh, local), mesh)
         except (NotPrimitive, np.linalg.LinAlgError, ValueError):
             continue
     return None
@@ -293,7 +302,7 @@ class CopyBase:
     t: np.ndarray
     topo: object  # mesh.Topology
     fits: OwnFits
-    family: tuple  # the kinds its copies can be (FAMILIES)
+    family: tuple  # the kinds its copies can be, by their recognisers (FAMILIES)
     thinnest: float  # check_basic's measure: its thinnest face's area over its extent^2
     spread: VertexSpread  # of the mesh its copies are copies of (this one, or lifted from it)
 
@@ -306,7 +315,7 @@ class CopyBase:
             v,
             t,
             topo,
-            OwnFits(mesh, found),
+            OwnFits(mesh, found, RECOGNISERS[type(found.shape)]),
             FAMILIES[type(found.shape)],
             float(mesh.area2.min()) / mesh.size**2,
             spread,
@@ -326,16 +335,16 @@ def _plan_copies(meshes, alike, own_t, bases: list, jobs: list, cache) -> None:
     spread = VertexSpread.of(own_v)
     first = other = CopyBase.of(own_v, own_t, topo, own, spread)
     lift = np.eye(4)
-    if type(own.shape) is not first.family[0] and len(alike) > 1:
+    if type(own.shape) is not first.family[0].kind and len(alike) > 1:
         # An affine image (an ellipsoid, say): its copies are recognised from it where it
         # is the exact kind, so that those of that kind share what the fit knows (a
         # sphere's structure). Its own objects keep its own space: their vertices are it.
-        lifted = own.shape.as_affine()
+        lifted = RECOGNISERS[type(own.shape)].as_affine(own.shape)
         to = np.eye(4)
         to[:3, :3], to[:3, 3] = lifted.axes, lifted.origin
         exact_v = affine(np.linalg.inv(to), own_v)
         exact = recognise_welded(Mesh(exact_v, own_t, topo, quick=True), np.eye(4))
-        if type(exact.shape) is first.family[0]:
+        if type(exact.shape) is first.family[0].kind:
             other, lift = CopyBase.of(exact_v, own_t, topo, exact, spread), to
     bases += [first] if other is first else [first, other]
     at_first, at_other = len(bases) - (1 if other is first else 2), len(bases) - 1

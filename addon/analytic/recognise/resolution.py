@@ -12,6 +12,10 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+# Blender's cylinder, cone and circle take up to 10,000,000 vertices, its UV sphere up to
+# 100,000 segments; suggestions stop at this many segments (or vertices).
+MAX_SEGMENTS = 100_000
+
 
 class NoResolution(ValueError):
     """The kind's mesh has no resolution to choose (the message says why)."""
