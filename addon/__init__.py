@@ -1,4 +1,5 @@
-"""Analytic Raycast: exact ray casting against a scene's spheres, cylinders and cubes.
+"""Analytic Raycast: exact ray casting against a scene's spheres, ellipsoids, cylinders,
+cones, boxes, planes and discs.
 
 ``addon.analytic`` is numpy only; ``addon.blender`` needs bpy and is imported only
 when Blender registers the add-on or a command needs it.

@@ -55,9 +55,26 @@ def build_parser() -> Parser:
     v.add_argument("scenes", nargs="+", metavar="SCENE.blend", help="opened read-only")
     v.add_argument("--scene", help="which scene of each file (default: the file's own)")
     v.add_argument(
+        "--view-layer",
+        metavar="NAME",
+        help="which view layer of the scene (default: the file's own): what it renders is "
+        "what is checked",
+    )
+    frames = v.add_mutually_exclusive_group()
+    frames.add_argument(
+        "--frame", type=_frame, metavar="N", help="the frame to check (default: the file's own)"
+    )
+    frames.add_argument(
+        "--frames",
+        metavar="RANGES",
+        help="frames to check, a report each (DIR/<file>/frame-0050.json), as Flamenco writes "
+        "them: 47, 1-30, '3, 5-10, 47-327', every n-th: 1-100:10",
+    )
+    v.add_argument(
         "--camera",
-        help="camera object (default: the scene camera); auto: an orthographic view framing "
-        "every visible object, for files without a camera (default 960 x 540)",
+        help="camera object (default: the scene camera, as camera markers switch it); auto: "
+        "an orthographic view framing every visible object (default 960 x 540); "
+        "auto-if-missing: the scene camera, or that view for a file without one",
     )
     v.add_argument(
         "--resolution",
@@ -273,6 +290,18 @@ def _stride(text: str) -> int:
     return value
 
 
+def _frame(text: str) -> int:
+    from .farm.plan import FRAME_RANGE
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if abs(value) > FRAME_RANGE:
+        raise argparse.ArgumentTypeError(f"Blender's frames are within +-{FRAME_RANGE:,}")
+    return value
+
+
 def _share_of(text: str) -> float:
     """A share in [0, 1], written 0.9 or 90%."""
     try:
@@ -352,7 +381,7 @@ def run_cast(args) -> int:
 
 
 def run_validate(args) -> int:
-    from .farm.plan import plan
+    from .farm.plan import parse_frames, plan
     from .outputs.request import Options
 
     if args.jobs > 1 and args.inside_blender:
@@ -373,6 +402,7 @@ def run_validate(args) -> int:
         rays=args.rays,
         camera=args.camera,
         scene=args.scene,
+        view_layer=args.view_layer,
         resolution=tuple(args.resolution) if args.resolution else None,
         stride=args.stride,
         bounds=args.bounds,
@@ -393,8 +423,11 @@ def run_validate(args) -> int:
         raise InputError(f"--target-normal-deg must be below 180, not {args.target_normal_deg:g}")
     _check_views(args, args.scenes + ([args.rays] if args.rays else []))
     images = args.images or (args.html if args.html and not args.rays else None)
+    frames = parse_frames(args.frames) if args.frames else None
+    if args.frame is not None:
+        frames = [args.frame]
     tasks, summary_path = plan(
-        args.scenes, args.report, images, args.save, options, args.root, args.summary
+        args.scenes, args.report, images, args.save, options, args.root, args.summary, frames
     )
     with Claim(summary_path or tasks[0].report, "summary" if summary_path else "report"):
         return _validate_planned(args, tasks, summary_path)

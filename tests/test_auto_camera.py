@@ -165,7 +165,9 @@ def test_the_panel_casts_from_the_auto_view(empty_scene):
         settings.ray_source, settings.stride = "AUTO", 8
         assert bpy.ops.analytic_raycast.cast.poll()  # no camera needed
         assert bpy.ops.analytic_raycast.cast() == {"FINISHED"}
-        line = settings.summary
+        prefix = f"frame {empty_scene.frame_current}: "  # the panel names the frame it checked
+        assert settings.summary.startswith(prefix), settings.summary
+        line = settings.summary.removeprefix(prefix)
         assert line.startswith(f"{120 * 68:,} rays") and "0 disagree" in line, line
         run = state.get(settings.run_id).summary  # every count the panel's line shows
         for key, word in (("silhouette", "silhouette"), ("occluded", "occluded")):

@@ -114,6 +114,8 @@ def values(secret: Path):
 READ = [
     ("format",),
     ("error",),
+    ("compare",),
+    ("source", "frame"),
     ("summary",),
     ("summary", "status"),
     ("summary", "passed"),

@@ -50,6 +50,11 @@ class InputError(Exception):
     """Bad input: the message names the file, the entry and the problem, in one line."""
 
 
+class NoCamera(InputError):
+    """A scene with no camera to cast rays from: among several files, a status of its own
+    (nothing to check there without one), not an unreadable file."""
+
+
 def available_memory() -> int:
     """Bytes this machine can still give (MemAvailable), or 8 GiB if it does not say."""
     try:

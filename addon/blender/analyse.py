@@ -48,6 +48,7 @@ def analysis_steps(
     tolerances: dict | None = None,
     precision: str = "double",
     share: Share | None = None,
+    memo: dict | None = None,
 ) -> Generator[float, None, Analysis]:
     """The analysis in steps: yields the fraction done, returns the Analysis.
 
@@ -58,7 +59,7 @@ def analysis_steps(
     t0 = clock()
     view_layer.update()  # evaluate edits made since the last update
     inventory = scene_instances(scene, view_layer.depsgraph)
-    objects = recognise_scene(scene, view_layer.depsgraph, view_layer, share, inventory)
+    objects = recognise_scene(scene, view_layer.depsgraph, view_layer, share, inventory, memo)
     notes = [] if supported(objects) else [nothing_to_check(scene, objects)]
     if notes:  # nothing to compare: no ray casting either
         compare_with = "none"
@@ -184,12 +185,13 @@ def analyse_scene(
     tolerances: dict | None = None,
     precision: str = "double",
     share: Share | None = None,
+    memo: dict | None = None,
 ) -> Analysis:
     """Recognise, trace and (unless ``compare_with`` is "none") compare with Blender's ray
     casting by that engine, on the same rays; ``share`` shares recognition out (the
-    command line's processes)."""
+    command line's processes), ``memo`` keeps it across a file's frames."""
     view_layer = view_layer or bpy.context.view_layer
     steps = analysis_steps(
-        scene, view_layer, rays, bounds, compare_with, tolerances, precision, share
+        scene, view_layer, rays, bounds, compare_with, tolerances, precision, share, memo
     )
     return run_steps(steps, progress)

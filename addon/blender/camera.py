@@ -5,7 +5,7 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from ..analytic.inputs import InputError, available_memory
+from ..analytic.inputs import InputError, NoCamera, available_memory
 from ..analytic.rays import Grid, Rays, grid_rays, make_rays, stride_that_fits, window_pixels
 from .convert import matrix_array
 
@@ -124,7 +124,10 @@ def camera_rays(
     """
     camera = camera or scene.camera
     if camera is None or camera.type != "CAMERA":
-        raise InputError(f"scene {scene.name!r} has no camera to cast rays from")
+        raise NoCamera(
+            f"scene {scene.name!r} has no camera to cast rays from (--camera auto frames "
+            "every visible object; --camera auto-if-missing does so where a file has none)"
+        )
     if stride < 1:
         raise InputError(f"stride must be at least 1, not {stride}")
     if camera.data.type not in ("ORTHO", "PERSP"):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, replace
 
 import bpy
@@ -94,6 +95,7 @@ def recognise_scene(
     view_layer=None,
     share: Share | None = None,
     inventory: Inventory | None = None,
+    memo: dict | None = None,
 ) -> list[SceneObject]:
     """Every object of the scene but cameras, lights and our overlays, in name order, then
     every instance (``inventory``: the scene's, read from the depsgraph when not given),
@@ -105,7 +107,10 @@ def recognise_scene(
     Each mesh is read once, and the meshes are recognised together (``recognise_alike``):
     the objects sharing one unchanged (linked duplicates), a prototype's instances, and
     meshes that are affine copies of another (the same primitive added again, its
-    transform applied), are recognised once and mapped."""
+    transform applied), are recognised once and mapped. ``memo`` (kept by the caller
+    across the frames of one file) holds what was recognised at earlier frames: a mesh
+    unchanged under an unchanged matrix is not recognised again; its "again" is the list
+    of the objects that were (their mesh or their matrix changed)."""
     view_layer = view_layer or scene.view_layers[0]
     inventory = inventory if inventory is not None else scene_instances(scene, depsgraph)
     in_layer = layer_names(view_layer)
@@ -141,8 +146,7 @@ def recognise_scene(
             pieces += pieces_of(*inventory.meshes[key], [i.matrix for i in members], members)
         else:
             out += [SceneObject(i.name, None, inventory.unreadable[key]) for i in members]
-    found = recognise_alike([(p.verts, p.tris, p.matrices) for p in pieces], {}, share)
-    found = [with_defects(piece, each, share) for piece, each in zip(pieces, found, strict=True)]
+    found = recognised(pieces, share, memo)
     slots = {id(obj): at for shared in users.values() for at, obj in shared}
     parted: dict[int, list] = {}
     for piece, each in zip(pieces, found, strict=True):
@@ -161,6 +165,33 @@ def recognise_scene(
         elif obj is not None:
             flat.append(obj)
     return flat
+
+
+def recognised(pieces: list[Piece], share: Share | None, memo: dict | None) -> list[list]:
+    """Each piece's recognitions with their defects (``with_defects``): from ``memo``
+    where the piece's mesh and matrices are the ones recognised before, else anew."""
+    keys = []
+    for piece in pieces:
+        mesh = hashlib.blake2b(piece.verts.tobytes() + piece.tris.tobytes()).digest()
+        keys.append([(mesh, np.asarray(m, np.float64).tobytes()) for m in piece.matrices])
+    known = memo.setdefault("found", {}) if memo is not None else {}
+    todo = [i for i, ks in enumerate(keys) if not all(k in known for k in ks)]
+    fresh = recognise_alike(
+        [(pieces[i].verts, pieces[i].tris, pieces[i].matrices) for i in todo], {}, share
+    )
+    for i, each in zip(todo, fresh, strict=True):
+        for key, one in zip(keys[i], with_defects(pieces[i], each, share), strict=True):
+            known[key] = one
+    if memo is not None:  # the objects recognised anew, that an earlier frame had
+        seen = memo.setdefault("names", set())
+        names = [name_of(owner) for i in todo for owner in pieces[i].owners]
+        memo["again"] = sorted(n for n in names if n in seen)
+        seen.update(names)
+    return [[known[key] for key in ks] for ks in keys]
+
+
+def name_of(owner) -> str:
+    return owner.name if isinstance(owner, Instance) else owner.name_full
 
 
 def with_defects(piece: Piece, found: list, share: Share | None) -> list[tuple]:

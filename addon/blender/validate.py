@@ -22,15 +22,32 @@ from .auto_view import AUTO, auto_rays
 from .bake import bake
 from .camera import camera_rays, camera_source
 from .files import open_blend, save_copy
+from .recognise import layer_names
 from .snapshot import side_view, snapshot, temporary_camera
 
+# What this process recognised at the frames of the file it has open (``recognise_scene``).
+MEMO: dict = {}
+# --camera auto-if-missing: each file's own camera, an automatic view where it has none.
+AUTO_IF_MISSING = "auto-if-missing"
 
-def find_camera(scene: bpy.types.Scene, name: str | None) -> bpy.types.Object | None:
-    if name is None:
-        return scene.camera
-    obj = bpy.data.objects.get(name)
-    if obj is None or obj.type != "CAMERA":
+
+def find_camera(
+    scene: bpy.types.Scene, view_layer: bpy.types.ViewLayer, name: str | None
+) -> bpy.types.Object | None:
+    """The camera asked for (the scene's, at its frame: camera markers switch it), which
+    the view layer must evaluate: a camera in an excluded collection, or another scene's,
+    has no matrix the depsgraph has placed (it would cast from a stale one)."""
+    obj = scene.camera if name is None else bpy.data.objects.get(name)
+    if name is not None and (obj is None or obj.type != "CAMERA"):
         raise InputError(f"no camera named {name!r}")
+    if obj is None:
+        return None
+    if obj.name_full not in layer_names(view_layer) or obj.hide_viewport:
+        raise InputError(
+            f"camera {obj.name_full!r} is not in view layer {view_layer.name!r} (excluded, "
+            "disabled in viewports, or another scene's): its matrix is not evaluated there; "
+            "link it to the scene or name another with --camera"
+        )
     return obj
 
 
@@ -54,47 +71,80 @@ def find_scene(name: str | None) -> bpy.types.Scene:
     return bpy.context.scene
 
 
-def validate_file(task: Task, share: Share | None = None) -> dict:
-    """The file's report (also written to ``task.report``); InputError for a bad file.
-    ``share`` shares recognition out (the command line's processes, ``farm.pool``)."""
+def find_view_layer(scene: bpy.types.Scene, name: str | None) -> bpy.types.ViewLayer:
+    """The view layer asked for (what it renders is what is checked), or the file's own."""
+    if name is None:
+        return bpy.context.view_layer
+    layer = scene.view_layers.get(name)
+    if layer is None:
+        have = ", ".join(repr(v.name) for v in scene.view_layers)
+        raise InputError(f"no view layer named {name!r} in scene {scene.name!r} (it has {have})")
+    return layer
+
+
+def validate_file(task: Task, share: Share | None = None, reopen: bool = True) -> dict:
+    """The file's report (also written to ``task.report``) at the task's frame (or the
+    file's own); InputError for a bad file. ``share`` shares recognition out (the command
+    line's processes, ``farm.pool``); ``reopen`` False: the file is open already, as the
+    last task of this process left it (another frame of it)."""
     opts = task.options
-    path = open_blend(task.file)
+    path = open_blend(task.file) if reopen else Path(task.file).resolve()
+    if reopen:  # what earlier frames of another file recognised is not this file's
+        MEMO.clear()
     notes, view = [], None
     cost = bytes_per_ray(opts.compare, bool(task.images))
     try:
         scene = find_scene(opts.scene)
+        layer = find_view_layer(scene, opts.view_layer)
+        if task.frame is not None:
+            scene.frame_set(task.frame)  # animation, drivers, constraints, camera markers
+        layer.update()
+        camera = None
         if opts.rays:
             rays = read_rays(opts.rays)
         elif opts.camera == AUTO and not _is_camera(bpy.data.objects.get(AUTO)):
-            rays, view = auto_rays(
-                scene, bpy.context.view_layer, opts.stride, opts.resolution, cost
-            )
+            rays, view = auto_rays(scene, layer, opts.stride, opts.resolution, cost)
         else:
-            camera = find_camera(scene, opts.camera)
-            rays = camera_rays(scene, camera, opts.stride, opts.resolution, cost)
+            own = None if opts.camera in (AUTO, AUTO_IF_MISSING) else opts.camera
+            camera = find_camera(scene, layer, AUTO if opts.camera == AUTO else own)
+            if camera is None and opts.camera == AUTO_IF_MISSING:
+                rays, view = auto_rays(scene, layer, opts.stride, opts.resolution, cost)
+                notes.append(
+                    "--camera auto-if-missing: the file has no camera; an automatic view is checked"
+                )
+            else:
+                placed = camera.evaluated_get(layer.depsgraph) if camera else None
+                rays = camera_rays(scene, placed, opts.stride, opts.resolution, cost)
             if opts.camera == AUTO:
                 notes.append(
                     f"--camera auto: the file's camera named {AUTO!r} is used, "
                     "not an automatic view"
                 )
     except InputError as err:
-        raise InputError(f"{path}: {err}") from None
+        raise type(err)(f"{path}: {err}") from None
     tolerances = {"surface": opts.tolerance_surface, "normal_deg": opts.tolerance_normal_deg}
     analysis = analyse_scene(
         scene,
         rays,
         opts.bounds,
         opts.compare,
+        view_layer=layer,
         tolerances=tolerances,
         precision=opts.precision,
         share=share,
+        memo=MEMO if task.frame is not None else None,
     )
     source = {
         "file": str(path),
         "scene": scene.name,
-        "view_layer": bpy.context.view_layer.name,
+        "view_layer": layer.name,
+        "frame": scene.frame_current,
         "rays": opts.rays or "camera",
     }
+    if task.frame is not None:  # asked by --frame/--frames: cases are named by frame
+        source["frame_asked"] = True
+    if task.frame is not None and "again" in MEMO:  # an earlier frame of it ran here
+        source["recognised_again"] = MEMO.pop("again")
     if not opts.rays:
         source["camera"] = view or camera_source(scene, camera, rays)
     targets = {"gap": opts.target_gap, "normal_deg": opts.target_normal_deg}

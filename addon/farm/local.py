@@ -13,27 +13,48 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
+from pathlib import Path
 
-from ..analytic.inputs import InputError
+from ..analytic.inputs import InputError, NoCamera
 from ..analytic.memory import own_process
 from ..analytic.recognise.meshes import Share
 from ..outputs.request import Task
-from ..outputs.schema import entry_from_report, error_report
+from ..outputs.schema import entry_from_report, error_report, skipped_report
+
+# The file this process last checked, as (path, its modification time) while it is open
+# unchanged: another frame of it needs no second opening.
+_OPEN: list = [None]
 
 
 def run_task(task: Task, share: Share | None = None) -> tuple[dict, float]:
     """Validate one file (in whatever process this runs); its report and the seconds taken.
+    The file the last task left open is used again for another of its frames (a --save
+    bakes overlays into it: opened anew after that).
 
-    A bad file gives an error report instead of raising.
+    A bad file gives an error report instead of raising; a scene without a camera a
+    skipped one (nothing to check there without one).
     """
     start = time.perf_counter()
+    key = (str(Path(task.file).resolve()), _mtime(task.file), task.options.scene)
+    reopen = _OPEN[0] != key
+    _OPEN[0] = None
     try:
         from ..blender.validate import validate_file
 
-        report = validate_file(task, share)
+        report = validate_file(task, share, reopen)
+        _OPEN[0] = key if not task.save else None
+    except NoCamera as err:
+        report = skipped_report(task.file, str(err), task.frame)
     except InputError as err:
-        report = error_report(task.file, str(err))
+        report = error_report(task.file, str(err), task.frame)
     return report, time.perf_counter() - start
+
+
+def _mtime(path: str) -> float | None:
+    try:
+        return Path(path).stat().st_mtime
+    except OSError:
+        return None
 
 
 class Progress:

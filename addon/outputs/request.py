@@ -34,6 +34,7 @@ class Options:
     rays: str | None = None
     camera: str | None = None
     scene: str | None = None  # which scene of each file (default: the file's own)
+    view_layer: str | None = None  # which of its view layers (default: the file's own)
     resolution: tuple[int, int] | None = None
     stride: int = 1
     bounds: str = "tight"
@@ -61,3 +62,4 @@ class Task:
     images: str | None
     save: str | None
     options: Options
+    frame: int | None = None  # the frame to check (None: the file's current frame)

@@ -97,9 +97,17 @@ def check_report(report: object) -> dict:
     if type(report) is not dict or report.get("format") not in READS:
         given = report.get("format") if type(report) is dict else report
         raise ReportError(f"not an analytic-raycast report (its format is {_show(given)})")
+    _text(report.get("compare"), "compare")  # the engine a failure message names
     source = _dict(report.get("source"), "source")
     for key in ("file", "scene", "rays", "view_layer"):
         _text(source.get(key), f"source.{key}")
+    frame = source.get("frame")
+    if frame is not None and not (_is_int(frame) and abs(frame) <= 2**31):
+        raise ReportError(f"its source.frame is {_show(frame)}, not a frame")
+    if not isinstance(source.get("frame_asked", False), bool):
+        raise ReportError(
+            f"its source.frame_asked is {_show(source['frame_asked'])}, not true or false"
+        )
     if "error" in report and report["error"] is not None:
         _text(report["error"], "error")
         summary = _dict(report.get("summary"), "summary")
@@ -242,11 +250,16 @@ def entry_from_report(report: dict, report_name: str | None) -> dict:
         entry = {"file": source.get("scene"), "scene": None, "report": report_name}
     else:
         entry = {"file": source.get("file"), "scene": source.get("scene"), "report": report_name}
+    entry["frame"] = source.get("frame")
+    if source.get("frame_asked"):
+        entry["frame_asked"] = True
     if report.get("error") is not None:
         entry.update(status="error", reason=report["error"])
         return entry
     s = report["summary"]
     entry["status"] = status_of(report)
+    if entry["status"] == "skipped" and s.get("reason"):
+        entry["reason"] = s["reason"]
     entry.update({k: s.get(k) for k in SUMMARY_KEYS})
     cov = s.get("coverage") or {}
     entry.update(
@@ -266,7 +279,9 @@ def summarise(entries: list[dict]) -> dict:
     from the skipped ones (nothing to check) and the unreadable ones (errors): "passed"
     is true when none failed and none was unreadable."""
     # One order whatever order the files came in, or however they were split into runs.
-    entries = sorted(entries, key=lambda e: (str(e.get("file")), str(e.get("report"))))
+    entries = sorted(
+        entries, key=lambda e: (str(e.get("file")), e.get("frame") or 0, str(e.get("report")))
+    )
     done = [e for e in entries if e["status"] in ("passed", "failed")]
 
     def total(key):
@@ -301,11 +316,23 @@ def summarise(entries: list[dict]) -> dict:
     }
 
 
-def error_report(file: str, reason: str) -> dict:
-    """The report of a file that could not be checked."""
+def skipped_report(file: str, reason: str, frame: int | None = None) -> dict:
+    """The report of a file with nothing to check at all (no camera to cast rays from)."""
     return {
         "format": REPORT_FORMAT,
-        "source": {"file": str(Path(file).resolve()), "scene": None},  # as a read file's
+        "source": {"file": str(Path(file).resolve()), "scene": None, "frame": frame}
+        | ({"frame_asked": True} if frame is not None else {}),
+        "warnings": [f"nothing to check: {reason}"],
+        "summary": {"passed": True, "status": "skipped", "checked": False, "reason": reason},
+    }
+
+
+def error_report(file: str, reason: str, frame: int | None = None) -> dict:
+    """The report of a file (or a frame of it) that could not be checked."""
+    return {
+        "format": REPORT_FORMAT,
+        "source": {"file": str(Path(file).resolve()), "scene": None}  # as a read file's
+        | ({"frame": frame, "frame_asked": True} if frame is not None else {}),
         "error": reason,
         "summary": {"passed": False, "status": "error"},
     }

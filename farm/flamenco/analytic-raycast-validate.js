@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 //
 // Flamenco job type: Analytic Raycast's `validate` over many .blend files, a chunk of
-// files a task, then one `merge` of their reports into the job's summary.
+// files a task (or, with `frames`, a chunk of one file's frames a task, as Blender's own
+// render job type chunks them), then one `merge` of their reports into the job's summary.
 //
 // Install: copy this file into the `scripts/` folder beside flamenco-manager and restart
 // the Manager; the job type is then "analytic-raycast-validate". Workers need the
@@ -26,8 +27,10 @@ const JOB_TYPE = {
           description: "The .blend files, one path a line (absolute, or relative to root)" },
         { key: "report_dir", type: "string", subtype: "dir_path", required: true,
           description: "Folder for the reports and the job's summary.json (best a fresh one)" },
+        { key: "frames", type: "string", default: "",
+          description: "Frames to check, as the render job type takes them (47, 1-30, '3, 5-10'; every n-th: 1-100:10); empty: each file's own frame" },
         { key: "chunk_size", type: "int32", default: 20, propargs: { min: 1 },
-          description: "Files a task (one Blender start each)" },
+          description: "Files a task, or with frames, frames of one file a task (one Blender start each)" },
         { key: "command", type: "string", default: "blender -b -c analytic_raycast",
           description: "What runs the add-on's command line, e.g. {blender} -b -c analytic_raycast" },
         { key: "extra_args", type: "string", default: "",
@@ -60,9 +63,19 @@ function compileJob(job) {
         throw `chunk_size must be a whole number of files, at least 1, not ${settings.chunk_size}`;
     }
 
+    // A chunk is [files, frames text or null]: files a task, or one file's frames a task.
     const chunks = [];
-    for (let start = 0; start < files.length; start += chunkSize) {
-        chunks.push(files.slice(start, start + chunkSize));
+    const frames = frameList(String(settings.frames || "").trim());
+    if (frames === null) {
+        for (let start = 0; start < files.length; start += chunkSize) {
+            chunks.push([files.slice(start, start + chunkSize), null]);
+        }
+    } else {
+        for (const file of files) {
+            for (let start = 0; start < frames.length; start += chunkSize) {
+                chunks.push([[file], rangesText(frames.slice(start, start + chunkSize))]);
+            }
+        }
     }
     const width = Math.max(3, String(chunks.length).length);
     const names = chunks.map((_, i) => `validate-${zeroPadded(i + 1, width)}`);
@@ -75,11 +88,11 @@ function compileJob(job) {
             "merge", `${reportDir}/`, "--out", `${reportDir}/summary.json`, "--exit-zero",
         ]),
     }));
-    chunks.forEach((chunk, i) => {
+    chunks.forEach(([chunk, range], i) => {
         const task = author.Task(names[i], "blender");
         task.addCommand(author.Command("exec", {
             exe: command[0],
-            args: command.slice(1).concat(["validate"], chunk, [
+            args: command.slice(1).concat(["validate"], chunk, range ? ["--frames", range] : [], [
                 "--root", root, "--report", `${reportDir}/`,
                 "--summary", `summary-${names[i]}.json`, "--exit-zero",
             ], extra),
@@ -88,7 +101,49 @@ function compileJob(job) {
         merge.addDependency(task);
     });
     job.addTask(merge); // after its dependencies: the Manager stores the task as added
-    print(`${files.length} files in ${chunks.length} tasks under ${root}, reports in ${reportDir}`);
+    const what = frames === null ? "" : `, ${frames.length} frames each`;
+    print(`${files.length} files${what} in ${chunks.length} tasks under ${root}, reports in ${reportDir}`);
+}
+
+// The frames of a range text (47, 1-30, "3, 5-10", 1-100:10) in order, none twice; null
+// for an empty text (each file's own frame). As validate reads them: refused alike.
+function frameList(text) {
+    if (!text) return null;
+    const seen = Object.create(null);
+    const out = [];
+    for (const item of text.split(",").map((part) => part.trim())) {
+        const m = /^(-?\d+)(?:\s*-\s*(-?\d+))?(?:\s*:\s*(\d+))?$/.exec(item);
+        if (!m) throw `frames: "${item}" is not a frame, a range A-B or A-B:STEP`;
+        const first = Number(m[1]), last = m[2] === undefined ? first : Number(m[2]);
+        const step = m[3] === undefined ? 1 : Number(m[3]);
+        if (last < first || step < 1) throw `frames: "${item}" runs backwards or by a step below 1`;
+        if (Math.abs(first) > 1048574 || Math.abs(last) > 1048574) {
+            throw `frames: Blender's frames are within +-1048574, not "${item}"`;
+        }
+        if (out.length + (last - first) / step > 100000) throw "frames: more than 100,000 frames";
+        for (let f = first; f <= last; f += step) {
+            if (!seen[f]) {
+                seen[f] = true;
+                out.push(f);
+            }
+        }
+    }
+    return out.sort((a, b) => a - b);
+}
+
+// Frames (sorted) as the shortest range text: 1-10, 12, 14-16.
+function rangesText(frames) {
+    const parts = [];
+    let start = frames[0], end = frames[0];
+    for (const f of frames.slice(1).concat([null])) {
+        if (f !== null && f === end + 1) {
+            end = f;
+            continue;
+        }
+        parts.push(start === end ? String(start) : `${start}-${end}`);
+        start = end = f;
+    }
+    return parts.join(",");
 }
 
 // The job's settings, with JOB_TYPE's defaults for those not given (a job submitted

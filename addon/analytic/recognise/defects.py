@@ -71,10 +71,12 @@ def reoriented(verts: np.ndarray, tris: np.ndarray) -> tuple[np.ndarray, np.ndar
     none so turned (a curved primitive's fit sees through a turned face; a flat one's does
     not)."""
     v, t = weld(verts, tris)
+    if not len(t) or len(v) < 3:
+        return None
     a, b, c = v[t[:, 0]], v[t[:, 1]], v[t[:, 2]]
     n = cross_rows(b - a, c - a)
     spread = v - v.mean(axis=0)
-    if not len(t) or np.linalg.svd(spread, compute_uv=False)[-1] > 1e-6 * np.abs(spread).max():
+    if np.linalg.svd(spread, compute_uv=False)[-1] > 1e-6 * np.abs(spread).max():
         return None
     axis = np.linalg.svd(n, full_matrices=False)[2][0]  # the normals' common direction
     side = n @ axis

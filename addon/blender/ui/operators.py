@@ -56,7 +56,8 @@ def store(context, analysis: Analysis, seconds: float) -> str:
     """Keep a finished analysis and make the scene show it."""
     settings = context.scene.analytic_raycast
     summary = judge(analysis.objects, analysis.trace, analysis.comparison).summary
-    line = summary_line(summary, seconds)
+    summary["frame"] = context.scene.frame_current  # Cast and Bake: the current frame
+    line = f"frame {summary['frame']}: " + summary_line(summary, seconds)
     run_id = state.add(state.Run(analysis, summary))
     settings.run_id = run_id
     settings.summary = line
@@ -106,7 +107,7 @@ def start_analysis(context):
 
 
 class ANALYTIC_RAYCAST_OT_cast(bpy.types.Operator):
-    """Cast rays at the visible scene's spheres, cylinders and cubes and draw what they hit"""
+    """Cast rays at the scene's primitives at the current frame and draw what they hit"""
 
     bl_idname = "analytic_raycast.cast"
     bl_label = "Cast"

@@ -120,8 +120,10 @@ def _view(camera: object) -> dict | None:
 
 
 def case_order(cases: list[dict]) -> list[dict]:
-    """The cases in summary.json's order (by file path, then report name)."""
-    return sorted(cases, key=lambda c: (str(c.get("file")), str(c.get("report"))))
+    """The cases in summary.json's order (by file path, frame, then report name)."""
+    return sorted(
+        cases, key=lambda c: (str(c.get("file")), c.get("frame") or 0, str(c.get("report")))
+    )
 
 
 def folder_and_name(file: str | None) -> tuple[str, str]:

@@ -59,6 +59,7 @@ ENTRY_KEYS = (
     "coverage",
     "failures",
     "coarse",
+    "frame",
 )
 ROW_KEYS = ENTRY_KEYS + (
     "seconds",
@@ -173,6 +174,8 @@ def page_data(cases: list[dict], folder: Path, made: list[Path] | None = None) -
         row = {key: case.get(key) for key in ROW_KEYS}
         row["i"] = k
         row["name"] = os.path.relpath(row["file"], under) if under and row["file"] else row["file"]
+        if case.get("frame_asked"):  # a row per frame, the file's together
+            row["name"] = f"{row['name']} (frame {case['frame']})"
         row["pictures"] = place_pictures(case, k, folder, made if made is not None else [])
         rows.append(row)
     return {

@@ -39,6 +39,8 @@ def _seconds(value: float | None) -> str:
 def testcase(case: dict) -> ET.Element:
     """One file's <testcase>."""
     folder, name = folder_and_name(case.get("file"))
+    if case.get("frame_asked"):  # a test case per file and frame
+        name = f"{name} [frame {case['frame']}]"
     attrs = {"classname": _text(folder), "name": _text(name), "time": _seconds(case.get("seconds"))}
     el = ET.Element("testcase", attrs)
     status = case["status"]
