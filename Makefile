@@ -74,10 +74,13 @@ accuracy: $(STAMP)
 html-shot: $(STAMP)
 	$(PY) tools/html_shot.py docs/html_report.png
 
-# The README's pictures (the demo's snapshot, the HTML report) and docs/ACCURACY.md, made by
-# this commit's code.
+# The README's pictures (the demo's snapshot, the HTML report), docs/ACCURACY.md and the
+# generated parts of the reference pages (tools/docs.py: the options from the parser, the
+# kinds' JSON fields, the module list; tests/test_docs.py fails when they are stale), made
+# by this commit's code.
 docs: demo accuracy html-shot
 	cp out/snapshot.png docs/snapshot.png
+	$(PY) tools/docs.py
 
 extension: $(STAMP)
 	mkdir -p dist
