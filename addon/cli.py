@@ -17,7 +17,7 @@ from pathlib import Path
 from .analytic.inputs import InputError
 from .analytic.kinds import BOUNDS_MODES
 from .judge.coverage import COARSE_SHARE, coverage_words
-from .outputs.atomic import Claim, check_writable, stream_kind
+from .outputs.atomic import Claim, blender_exit_on_stderr, check_writable, stream_kind
 from .outputs.overlays import CATEGORIES, DEFAULT_CATEGORIES, parse_categories
 from .outputs.request import COMPARE
 
@@ -521,6 +521,7 @@ ALWAYS_SAID = (
     "viewport and render differ:",
     "coverage:",
     "coarse meshes:",
+    "file written by a newer Blender",
 )
 
 
@@ -622,6 +623,7 @@ def main(argv: list[str] | None = None, inside_blender: bool = False) -> int:
         # Our own process: small pages and freed arrays' pages kept for reuse, for good
         # (recognition may fork onto every core: ``_share``).
         own_process()
+        blender_exit_on_stderr()
         return args.run(args)
     except InputError as err:
         print(f"{PROG}: {err}" if not str(err).startswith(PROG) else str(err), file=sys.stderr)

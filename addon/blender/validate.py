@@ -92,6 +92,12 @@ def validate_file(task: Task, share: Share | None = None, reopen: bool = True) -
     if reopen:  # what earlier frames of another file recognised is not this file's
         MEMO.clear()
     notes, view = [], None
+    if tuple(bpy.data.version) > tuple(bpy.app.version_file):  # Blender said so, unheard
+        made = ".".join(map(str, bpy.data.version[:2]))
+        notes.append(
+            f"file written by a newer Blender ({made}) than this {bpy.app.version_string}: "
+            "what this one cannot read of it is left out of the check"
+        )
     cost = bytes_per_ray(opts.compare, bool(task.images))
     try:
         scene = find_scene(opts.scene)

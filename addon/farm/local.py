@@ -18,6 +18,7 @@ from pathlib import Path
 from ..analytic.inputs import InputError, NoCamera
 from ..analytic.memory import own_process
 from ..analytic.recognise.meshes import Share
+from ..outputs.atomic import blender_exit_on_stderr
 from ..outputs.request import Task
 from ..outputs.schema import entry_from_report, error_report, skipped_report
 
@@ -48,6 +49,13 @@ def run_task(task: Task, share: Share | None = None) -> tuple[dict, float]:
     except InputError as err:
         report = error_report(task.file, str(err), task.frame)
     return report, time.perf_counter() - start
+
+
+def _worker_start() -> None:
+    """A worker's conditions: the command line's own (``own_process``), and Blender's
+    exit-time messages on stderr."""
+    own_process()
+    blender_exit_on_stderr()
 
 
 def _mtime(path: str) -> float | None:
@@ -118,7 +126,7 @@ def run(
     pending = list(range(len(tasks)))
     while pending:  # a worker that dies takes its file with it; the others go on
         with ProcessPoolExecutor(
-            max_workers=jobs, mp_context=get_context("spawn"), initializer=own_process
+            max_workers=jobs, mp_context=get_context("spawn"), initializer=_worker_start
         ) as pool:
             futures = {i: pool.submit(run_task, tasks[i]) for i in pending}
             pending = []
@@ -130,7 +138,7 @@ def run(
         if pending:  # run the survivors of a crash one by one to find the culprit
             i = pending.pop(0)
             with ProcessPoolExecutor(
-                max_workers=1, mp_context=get_context("spawn"), initializer=own_process
+                max_workers=1, mp_context=get_context("spawn"), initializer=_worker_start
             ) as pool:
                 try:
                     finished(i, *pool.submit(run_task, tasks[i]).result())

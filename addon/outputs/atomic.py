@@ -10,6 +10,7 @@ into, never replaced. ``Claim`` keeps two live runs from writing one summary.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import fcntl
 import os
@@ -209,3 +210,24 @@ class Claim:
         for folder in self.made:  # the folders made for the lock, if nothing else came
             with contextlib.suppress(OSError):
                 folder.rmdir()
+
+
+def blender_exit_on_stderr() -> None:
+    """What Blender prints as this process ends goes to stderr, not stdout: its allocator's
+    "Error: Not freed memory blocks: N" (bpy 5.0.1 leaks 14 blocks a mesh reading a file
+    of Blender 5.1 or later) would follow a report written to ``-``. The atexit handlers
+    run before the C++ destructors that print it."""
+
+    if _EXIT_ON_STDERR:
+        return
+    _EXIT_ON_STDERR.append(True)
+
+    def move() -> None:
+        with contextlib.suppress(OSError, ValueError):
+            sys.stdout.flush()
+            os.dup2(2, 1)
+
+    atexit.register(move)
+
+
+_EXIT_ON_STDERR: list = []  # registered once a process
