@@ -1,10 +1,10 @@
-# make demo | make test | make test-all | make extension | make bench | make bench-peer | make bench-farm | make accuracy | make docs | make html-shot
+# make demo | make test | make test-all | make extension | make bench | make bench-peer | make bench-farm | make bench-scatter | make accuracy | make docs | make html-shot
 PYTHON ?= python3.11
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test lint extension docs bench bench-peer libllvm bench-farm accuracy html-shot test-all clean
+.PHONY: demo test lint extension docs bench bench-peer libllvm bench-farm bench-scatter accuracy html-shot test-all clean
 
 BLENDER_EXT = $(PY) tools/blender_ext.py
 
@@ -54,12 +54,17 @@ libllvm:
 bench: $(STAMP) $(BENCH_VENV)/.installed libllvm
 	$(PY) tools/bench.py --out docs
 	$(PY) tools/bench_farm.py --out docs
+	$(PY) tools/bench_scatter.py --out docs
 	$(MAKE) bench-peer
 
 # docs/PEER.md and docs/bench/peer.json: the frame pass beside Mitsuba 3 (analytic shapes,
 # float32), timed on the same rays, its disagreements judged by the 60-digit reference.
 bench-peer: $(STAMP) $(BENCH_VENV)/.installed libllvm
 	$(PY) tools/bench_peer.py --out docs
+
+# docs/SCATTER.md alone: validate on Geometry Nodes scatters of 10^3 to 10^5 instances.
+bench-scatter: $(STAMP)
+	$(PY) tools/bench_scatter.py --out docs
 
 # docs/FARM.md alone: 40 files through --jobs 2, the Flamenco job type's commands and --dask.
 bench-farm: $(STAMP)

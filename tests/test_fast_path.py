@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from helpers.cameras import camera
 from helpers.shapes import ALL_KINDS, random_rotation, random_shapes
 
+from addon.analytic import image_pass
 from addon.analytic.cull import code_matrix, inside_run, outside
 from addon.analytic.image_pass import TWO_THREADS, trace_frame
 from addon.analytic.kinds import Box, Cylinder, Sphere, table_name
@@ -370,3 +373,49 @@ def test_each_objects_hits_are_counted_alike_on_every_route(rng, ortho):
         complete=True,
     )
     assert far.object_hits.sum() > every.object_hits.sum()
+
+
+@pytest.mark.parametrize("near", [0.0, 3.0])
+def test_small_spheres_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch, near):
+    """Many small spheres (a scatter's) go to one batch of pixel pairs: every figure of the
+    frame pass is what each sphere's own plan and kernel give, bit for bit, with big
+    spheres, other kinds, ties (the same sphere twice: the
+    earlier keeps the pixel), spheres across the near plane and behind the camera among
+    them, and the rays clipped by a far plane (a camera inside a sphere: elsewhere)."""
+    grid = camera(rng, False, width=320, height=180)
+    grid = dataclasses.replace(grid, near=near, far=40.0)
+    rays = grid_rays(grid)
+    eye = grid.matrix[:3, 3]
+    shapes = [
+        Sphere(f"s{k}", c, r)
+        for k, (c, r) in enumerate(
+            zip(rng.uniform(-4, 4, (600, 3)), rng.uniform(0.05, 0.4, 600), strict=True)
+        )
+    ]
+    shapes += [shapes[7].renamed("twin of s7"), Sphere("big", (0.5, 0, 0), 3.0)]
+    shapes += [Sphere("behind", eye * 1.3, 0.5)]
+    shapes += [Sphere("at the near plane", eye * (1 - 3.0 / 20), 0.5)]
+    shapes += random_shapes(rng, 12, ALL_KINDS)
+    batched = trace(rays, shapes, complete=False)
+    monkeypatch.setattr(image_pass, "SMALL_BLOCK", 0)
+    alone = trace(rays, shapes, complete=False)
+    for name in (
+        "hit_ray",
+        "hit_obj",
+        "hit_t",
+        "hit_point",
+        "hit_normal",
+        "nearest",
+        "candidates_per_ray",
+        "candidate_objects",
+        "object_hits",
+    ):
+        a, b = getattr(batched, name), getattr(alone, name)
+        assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
+    hit = set(batched.hit_obj.tolist())
+    assert {7, 601} <= hit and len(hit) > 150
+    assert 600 not in hit  # the twin loses every pixel to s7
+    # The batch took most of them (its objects' plans were never made).
+    monkeypatch.undo()
+    run = image_pass.DepthPass(rays, shapes, "tight", Packed(shapes), rays)
+    assert sum(len(js) for js, _, _ in run.batches) > 500

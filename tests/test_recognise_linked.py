@@ -16,7 +16,7 @@ from helpers.scenes import ADD_MESH
 
 import addon.analytic.recognise.meshes as analytic
 from addon.analytic.kinds import Cone, Ellipsoid, EllipticCylinder
-from addon.analytic.recognise import RECOGNISERS
+from addon.analytic.recognise import RECOGNISERS, place
 from addon.analytic.recognise.deviation import affine_deviation
 from addon.analytic.recognise.mesh import Mesh, affine, weld
 from addon.blender import recognise as blender_recognise
@@ -91,21 +91,30 @@ def assert_as_alone(alone, found, obj, rtol: float = 1e-9, applied=None) -> None
     if "axis" in da:
         assert np.allclose(da.pop("axis"), db.pop("axis"), rtol=0, atol=1e-12 + rtol), obj.name
     assert da == db, obj.name
+    to_world = np.array(obj.matrix_world) @ (np.eye(4) if applied is None else applied)
+    singular = np.linalg.svd(to_world[:3, :3], compute_uv=False)
+    # A linked duplicate whose matrix is a similarity to single precision is its own
+    # mesh's fit moved by the nearest similarity (``place``): apart from the fit alone by
+    # at most (s1 - s3) times its reach.
+    spread = singular[0] - singular[-1]
+    placed = applied is None and spread <= place.SIMILAR * singular[0]
+    slack = 2 * spread * a.shape.bounding_sphere()[1] if placed else 0.0
     pa, pb = a.shape.params(), b.shape.params()
     assert pa.keys() == pb.keys(), obj.name
+    if placed:  # the same solid, maybe its ends or axes named the other way round
+        assert_same_solid(a.shape, b.shape, slack + 1e-9 * a.shape.bounding_sphere()[1], obj)
+        pa = {}
     for key, value in pa.items():
         value = np.asarray(value, float)
         scale = max(np.abs(value).max(), 1.0)
         np.testing.assert_allclose(
-            pb[key], value, rtol=rtol, atol=rtol * scale, err_msg=f"{obj.name} {key}"
+            pb[key], value, rtol=rtol, atol=rtol * scale + slack, err_msg=f"{obj.name} {key}"
         )
     # The shared deviation is its own mesh's mapped: a bound of the object's own, and
     # not a loose one (the map stretches one way at most kappa times more than another).
     # A copy's fit is of its own vertices by way of the first's (the side's generator
     # mapped), apart from the fit alone by rounding: so are their deviations, and it is
     # held to the deviation of its own mesh from its own fit, worked in full.
-    to_world = np.array(obj.matrix_world) @ (np.eye(4) if applied is None else applied)
-    singular = np.linalg.svd(to_world[:3, :3], compute_uv=False)
     exact = {}
     if applied is not None and isinstance(b.shape, (Ellipsoid, EllipticCylinder, Cone)):
         verts, tris = weld(*evaluated_arrays(obj, bpy.context.evaluated_depsgraph_get()))
@@ -114,6 +123,9 @@ def assert_as_alone(alone, found, obj, rtol: float = 1e-9, applied=None) -> None
         del exact["altitude"]  # not its to give: the recogniser sets it from the mesh
     for key, value in a.deviation.as_dict().items():
         bound = b.deviation.as_dict()[key]
+        if key == "altitude":  # a measure of the mesh, not a bound: the same, scaled
+            assert abs(bound - value) <= (1e-9 + 2 * spread / singular[0]) * value, obj.name
+            continue
         assert value <= bound * (1 + max(rtol * 10, 1e-12)) + 1e-15, (obj.name, key, value, bound)
         if key in exact:
             assert exact[key] <= bound * (1 + 1e-12) + 1e-15, (obj.name, key, exact[key], bound)
@@ -123,6 +135,19 @@ def assert_as_alone(alone, found, obj, rtol: float = 1e-9, applied=None) -> None
     # normals are measured, as alone.
     if a.deviation.normal_deg < 45:
         assert b.deviation.normal_deg < 90, (obj.name, a.deviation, b.deviation)
+
+
+def assert_same_solid(a, b, within: float, obj) -> None:
+    """``a`` and ``b`` are one solid to ``within``: the same distance to its surface from
+    points about it (on, inside and outside), and the same inside."""
+    centre, radius = a.bounding_sphere()
+    rng = np.random.default_rng(7)
+    points = centre + radius * rng.uniform(-1.5, 1.5, (400, 3))
+    near = centre + (a.corners() - centre) * rng.uniform(0.3, 1.2, (64, 1, 1))  # (64, 8, 3)
+    points = np.concatenate([points, near.reshape(-1, 3)])
+    gap = np.abs(a.distance(points) - b.distance(points)).max()
+    assert gap <= within, (obj.name, gap, within)
+    assert np.array_equal(a.contains(points), b.contains(points)), obj.name
 
 
 def test_linked_duplicates_get_the_verdicts_they_would_get_alone(empty_scene, rng, monkeypatch):

@@ -31,27 +31,21 @@ def blocks_around(grid: Grid, rows_f: np.ndarray, cols_f: np.ndarray) -> np.ndar
     return np.stack([r0, np.maximum(r1, r0), c0, np.maximum(c1, c0)], axis=1).astype(int)
 
 
-def perspective_blocks(rays: Rays, shapes: list[Kind]) -> tuple[np.ndarray, np.ndarray]:
-    """The blocks (m, 4) of a perspective frame for every object at once: where its bounding
-    sphere projects (the seed's test may pass there), and within that where a box around
-    it projects (a ray may hit it there).
+def sphere_blocks(grid: Grid, centre: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """The blocks (m, 4) of a perspective frame (``grid.unit_axes`` not None) where balls
+    (``centre`` (m, 3), ``radius`` (m,)) project, all at once.
 
     A sphere's projection is bounded along the frame's x by the two planes through the
     camera and its Y axis that touch the sphere, x = k z with
     k = (x z -+ r sqrt(x^2 + z^2 - r^2)) / (z^2 - r^2) in camera space; likewise along y.
     """
-    grid = rays.grid
-    m = len(shapes)
+    m = len(centre)
     full = np.tile([0, grid.rows, 0, grid.cols], (m, 1))
-    if grid.unit_axes is None or not m:  # a sheared camera: every pixel is tested
-        return full, full.copy()
     unit_axes, scale = grid.unit_axes
     origin = grid.matrix[:3, 3]
     z_plane = grid.corners[0, 2]  # the frame plane, z < 0 in front of the camera
-    spheres = [s.bounding_sphere() for s in shapes]
-    centre = np.array([c for c, _ in spheres])
-    local = (centre - origin) @ unit_axes / scale  # camera space
-    r = np.array([radius for _, radius in spheres]) / scale.min()
+    local = (np.asarray(centre).reshape(-1, 3) - origin) @ unit_axes / scale  # camera space
+    r = np.asarray(radius, dtype=np.float64) / scale.min()
     x, y, z = local.T
     ahead = z + r <= 0.01 * z_plane  # well in front: the projection is bounded
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -65,6 +59,48 @@ def perspective_blocks(rays: Rays, shapes: list[Kind]) -> tuple[np.ndarray, np.n
     outer = blocks_around(grid, rows_f.reshape(m, 2), cols_f.reshape(m, 2))
     outer[~ahead] = full[~ahead]
     outer[z - r >= 0] = 0  # wholly behind the camera
+    return outer
+
+
+# Pairs block_pairs gives at a time: their arrays stay within ~100 MB.
+PAIR_BATCH = 1 << 21
+
+
+def block_pairs(blocks: np.ndarray, size: int = PAIR_BATCH) -> Iterator[tuple]:
+    """The pixels of blocks (m, 4: rows [r0, r1), columns [c0, c1)) as (row, column,
+    block) index arrays, by batches of whole blocks of about ``size`` pixels, each block's
+    pixels row by row."""
+    blocks = np.asarray(blocks, dtype=np.int64).reshape(-1, 4)
+    height = np.maximum(blocks[:, 1] - blocks[:, 0], 0)
+    width = np.maximum(blocks[:, 3] - blocks[:, 2], 0)
+    area = height * width
+    ends = np.cumsum(area)
+    lo = 0
+    while lo < len(blocks):
+        base = int(ends[lo - 1]) if lo else 0
+        hi = max(int(np.searchsorted(ends, base + size, side="right")), lo + 1)
+        which = np.repeat(np.arange(lo, hi), area[lo:hi])
+        k = np.arange(len(which)) - np.repeat(ends[lo:hi] - area[lo:hi] - base, area[lo:hi])
+        w = np.maximum(width[which], 1)
+        yield blocks[which, 0] + k // w, blocks[which, 2] + k % w, which
+        lo = hi
+
+
+def perspective_blocks(rays: Rays, shapes: list[Kind]) -> tuple[np.ndarray, np.ndarray]:
+    """The blocks (m, 4) of a perspective frame for every object at once: where its bounding
+    sphere projects (the seed's test may pass there, ``sphere_blocks``), and within that
+    where a box around it projects (a ray may hit it there)."""
+    grid = rays.grid
+    m = len(shapes)
+    full = np.tile([0, grid.rows, 0, grid.cols], (m, 1))
+    if grid.unit_axes is None or not m:  # a sheared camera: every pixel is tested
+        return full, full.copy()
+    unit_axes, scale = grid.unit_axes
+    origin = grid.matrix[:3, 3]
+    z_plane = grid.corners[0, 2]  # the frame plane, z < 0 in front of the camera
+    spheres = [s.bounding_sphere() for s in shapes]
+    centre = np.array([c for c, _ in spheres])
+    outer = sphere_blocks(grid, centre, np.array([radius for _, radius in spheres]))
     corners = (np.array([s.corners() for s in shapes]) - origin) @ unit_axes / scale
     in_front = np.all(corners[..., 2] < 0.01 * z_plane, axis=1)
     depth = np.where(in_front[:, None], corners[..., 2], -1.0)

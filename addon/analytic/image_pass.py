@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import cull, pixels, workers
-from .blocks import block, perspective_blocks
+from .blocks import block, block_pairs, perspective_blocks
 from .kinds import Bounds, ImageDisc, ImageEllipse, Kind, rect
 from .packed import Packed, intersect_one
 from .rays import Rays
@@ -79,6 +79,29 @@ class Plan:
     cull: object  # f(rs, cs) -> survivors (rows, cols) of a block's band, or None: all survive
     kernel: object  # f(rs, cs) -> (t, part), or (t, part, survivors) if ``culls``
     culls: bool = False
+
+
+# The plan of an object no pixel of the frame can reach.
+NOTHING = Plan((0, 0, 0, 0), (0, 0, 0, 0), None, None)
+# An object's block of at most this many pixels goes to its kind's batch, if it has one:
+# an object's own plan and kernel calls cost about 100 us, a batch's pair 0.1 us.
+SMALL_BLOCK = 4096
+
+
+def batches_of(pin, shapes: list[Kind], blocks: np.ndarray, small: np.ndarray) -> list:
+    """Per kind with a batch (``Kind.frame_batch``), the small objects it takes (indices
+    into ``shapes``, in order), their places among the objects it was given, and the
+    batch: [(objects, places, FrameBatch)]."""
+    by_kind: dict[type, list[int]] = {}
+    for j in np.flatnonzero(small).tolist():
+        by_kind.setdefault(type(shapes[j]), []).append(j)
+    out = []
+    for cls, js in by_kind.items():
+        idx = np.array(js)
+        made = cls.frame_batch(pin, [shapes[j] for j in js], blocks[idx])
+        if made is not None and made.taken.any():
+            out.append((idx[made.taken], np.flatnonzero(made.taken), made))
+    return out
 
 
 def plan(
@@ -194,9 +217,29 @@ class DepthPass:
         self.ends = None if ends is None else ends.reshape(rays.shape) if len(ends) > 1 else ends
         axes, pin = pixels.axes_of(rays), pixels.pinhole_of(rays)
         blocks = perspective_blocks(rays, shapes) if not rays.parallel else None
+        # An object whose block (perspective_blocks', for every object at once) holds no
+        # pixel is left out before its plan is made: most of a large scatter's, on a
+        # coarse grid. Its plan would cull nothing and enter nothing. Small blocks of a
+        # kind that works many objects at once (``Kind.frame_batch``) are its batches'.
+        skip = np.zeros(len(shapes), bool)
+        self.batches: list[tuple[np.ndarray, np.ndarray, object]] = []
+        if axes is None and blocks is not None:
+            outer = blocks[0]
+            area = np.maximum(outer[:, 1] - outer[:, 0], 0) * np.maximum(
+                outer[:, 3] - outer[:, 2], 0
+            )
+            skip = area == 0
+            if pin is not None and packed.exact:
+                small = ~skip & (area <= SMALL_BLOCK)
+                self.batches = batches_of(pin, shapes, outer, small)
+        batched = {int(j) for js, _, _ in self.batches for j in js}
         self.plans = [
-            plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
-            for j in range(len(shapes))
+            Plan(tuple(blocks[0][j]), tuple(blocks[0][j]), None, None)
+            if j in batched
+            else NOTHING
+            if out
+            else plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
+            for j, out in enumerate(skip.tolist())
         ]
         made = pending.result() if pending is not None else buffers(rays.shape)
         self.depth, self.winner, self.part, self.candidates = made
@@ -240,13 +283,45 @@ class DepthPass:
         return seen or bool(ok.any())
 
     def run(self) -> None:
-        """Every object in order over its whole block (a tie keeps the earlier object)."""
+        """Every object in order over its whole block (a tie keeps the earlier object),
+        then the batches' objects: each pixel keeps the nearest hit, and of equal ones the
+        earliest object's, whichever order they come in."""
         seen = self.seen
         # The kernels' misses are inf and NaN by design: one error state for all of them.
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             for j, p in enumerate(self.plans):
+                if p.kernel is None:
+                    continue  # nothing to do, or a batch's
                 for rs, cs in bands(p.block):
                     seen[j] = self.band(j, rs, cs, seen[j])
+            for objects, places, batch in self.batches:
+                self.batch(objects, places, batch)
+
+    def batch(self, objects: np.ndarray, places: np.ndarray, batch) -> None:
+        """One kind's batch (``pixels.FrameBatch``) of the objects ``objects`` (indices
+        into the scene's; ``places`` theirs among the objects the batch was made of), by
+        pairs of pixels and objects, into the depth buffer."""
+        cols = self.depth.shape[1]
+        depth, winner = self.depth.reshape(-1), self.winner.reshape(-1)
+        part, candidates = self.part.reshape(-1), self.candidates.reshape(-1)
+        ends = None if self.ends is None else self.ends.reshape(-1)
+        for rows, cs, local in block_pairs(np.array([self.plans[j].block for j in objects])):
+            t, pt, ok = batch.run(rows, cs, places[local])
+            pix, obj = rows * cols + cs, objects[local]
+            candidates += np.bincount(pix[ok], minlength=len(candidates)).astype(candidates.dtype)
+            self.seen[np.unique(obj[ok])] = True
+            hit = ok & (t < (np.inf if ends is None else ends if len(ends) == 1 else ends[pix]))
+            self.hits += np.bincount(obj[hit], minlength=len(self.hits))
+            pix, obj, t = pix[hit], obj[hit], t[hit]
+            pt = np.broadcast_to(pt, hit.shape)[hit]
+            # Per pixel the nearest pair, of equal ones the earliest object's ...
+            order = np.lexsort((obj, t, pix))
+            first = order[np.r_[True, pix[order][1:] != pix[order][:-1]]] if len(order) else order
+            pix, obj, t, pt = pix[first], obj[first], t[first], pt[first]
+            # ... and it enters where it is nearer than what is there, or as near and earlier.
+            wins = (t < depth[pix]) | ((t == depth[pix]) & (obj < winner[pix]))
+            pix = pix[wins]
+            depth[pix], winner[pix], part[pix] = t[wins], obj[wins], pt[wins]
 
     def image(self) -> DepthImage:
         return DepthImage(self.depth, self.winner, self.part, self.candidates, self.seen, self.hits)

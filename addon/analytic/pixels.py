@@ -143,9 +143,12 @@ class Pinhole:
 
     def beyond_near(self, centre: np.ndarray, radius: float) -> bool:
         """Whether a ball lies wholly beyond the near plane (and the rays start before it)."""
-        forward = -self.axes[:, 2]
-        depth = float((centre - self.origin) @ forward)
-        return depth - radius > self.clip_start * (1 + 1e-9) + 1e-12 * abs(depth)
+        return bool(self.balls_beyond_near(ball_terms(self, centre, radius))[0])
+
+    def balls_beyond_near(self, terms: BallTerms) -> np.ndarray:
+        """beyond_near of many balls at once (their ``ball_terms``)."""
+        depth = terms.depth
+        return depth - terms.r > self.clip_start * (1 + 1e-9) + 1e-12 * np.abs(depth)
 
     def distance(self, t_l: np.ndarray, rs: slice, cs: slice) -> np.ndarray:
         """t = (t_L - near) |L|: the rays' own distance of hits at t_L L (in place)."""
@@ -219,19 +222,49 @@ class Conic:
         return self.test(*self.parts(rs, cs))
 
 
+@dataclass(frozen=True)
+class BallTerms:
+    """What the bounding-sphere test needs of balls (centre C, radius r) seen from a
+    pinhole's origin S, for m balls at once (arrays (m,)): m = C - S in the camera's unit
+    basis (a0, a1, a2), k = |m|^2 - r^2, the depth of C along the view, r and r^2. Worked
+    coordinate by coordinate, each a sum of products in one order, so that one ball's
+    terms and a thousand balls' are the same bits (``conic`` and ``Kind.frame_batch``)."""
+
+    a0: np.ndarray
+    a1: np.ndarray
+    a2: np.ndarray
+    k: np.ndarray
+    depth: np.ndarray
+    r: np.ndarray
+    r2: np.ndarray
+
+
+def ball_terms(pin: Pinhole, centres, radii) -> BallTerms:
+    """BallTerms of balls ``centres`` (m, 3) or (3,), ``radii`` (m,) or one float."""
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+    r = np.asarray(radii, dtype=np.float64).reshape(-1)
+    m0, m1, m2 = (c - pin.origin).T
+    ax = pin.axes
+    a0 = m0 * ax[0, 0] + m1 * ax[1, 0] + m2 * ax[2, 0]
+    a1 = m0 * ax[0, 1] + m1 * ax[1, 1] + m2 * ax[2, 1]
+    a2 = m0 * ax[0, 2] + m1 * ax[1, 2] + m2 * ax[2, 2]
+    r2 = r * r
+    k = m0 * m0 + m1 * m1 + m2 * m2 - r2
+    return BallTerms(a0, a1, a2, k, -a2, r, r2)
+
+
 def conic(pin: Pinhole, centre: np.ndarray, radius: float) -> Conic | None:
     """The test for a sphere over the block of ``pin`` (Pinhole.within), or None when it
     needs the per-pixel form (the camera on or inside the sphere)."""
-    m = centre - pin.origin
-    k = float(m @ m) - radius * radius
-    if not k > 1e-9 * radius * radius:
+    terms = ball_terms(pin, centre, radius)
+    k, r2 = float(terms.k[0]), float(terms.r2[0])
+    if not k > 1e-9 * r2:
         return None
-    a0, a1, a2 = (m @ pin.axes).tolist()  # m in the camera's (unit) basis
+    a0, a1, a2 = float(terms.a0[0]), float(terms.a1[0]), float(terms.a2[0])
     s0, s1, s2 = pin.scale.tolist()
     x, y, z = pin.x, pin.y, pin.z
     row = a1 * s2 * z - a2 * s1 * y  # (m x L) . X: the row alone
     col = a2 * s0 * x - a0 * s2 * z  # . Y: the column alone
-    r2 = radius * radius
     disc = (r2 * pin.n[0] - col * col, r2 * pin.n[1] - row * row)
     ml = pin.parts(a0 * s0, a1 * s1, a2 * s2)  # pin.linear(m) from m's a0, a1, a2
     return Conic(k, ml, disc, (-a1 * s0 * x, a0 * s1 * y))
@@ -315,6 +348,19 @@ class FrameKernel:
 
     run: Callable[[slice, slice], tuple]
     culls: bool = False
+
+
+@dataclass(frozen=True)
+class FrameBatch:
+    """A kind's kernel over many small objects of a perspective frame at once, by pairs:
+    ``taken`` (m,) says which of the objects given it works (the others keep their own
+    blocks and kernels); ``run(rows, cols, objects)`` on pairs of frame pixels (rows,
+    cols: (p,) indices into the frame) and objects (p,) among those given gives (t, part,
+    ok), each (p,) or part one int8: the bits each object's own frame kernel gives there,
+    ok the rays its bounding-sphere test passes."""
+
+    taken: np.ndarray
+    run: Callable[[np.ndarray, np.ndarray, np.ndarray], tuple]
 
 
 def choose(

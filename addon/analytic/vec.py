@@ -48,7 +48,7 @@ def cross_cm(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def length(a) -> float:
     """|a| of a 3-vector, without under- or overflow (np.linalg.norm costs microseconds)."""
-    return math.hypot(*np.asarray(a, float).tolist())
+    return math.hypot(*(a.tolist() if isinstance(a, np.ndarray) else a))
 
 
 def diff_of_squares(a, b):

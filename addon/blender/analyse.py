@@ -157,10 +157,12 @@ def origin_warnings(result: Trace) -> list[str]:
     eye = result.rays.eye
     if eye is None:  # rays from many origins (orthographic, ray files)
         return []
+    # An object holding the eye meets every ray from it, so no ray's culling dropped it.
+    some = result.candidate_objects if len(result.rays) else np.ones(len(result.shapes), bool)
     return [
         f"the rays start inside {s.name}: each hits its inside surface first"
-        for s in result.shapes
-        if s.contains(eye[None])[0]
+        for s, maybe in zip(result.shapes, some.tolist(), strict=True)
+        if maybe and s.contains(eye[None])[0]
     ]
 
 

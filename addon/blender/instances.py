@@ -42,8 +42,12 @@ class Instance:
     instancer: str  # the full name of the object that instances it
     source: str  # the full name of the object instanced (the instancer's, for its own geometry)
     key: int  # its prototype: the pointer of the evaluated mesh it shares with its kind
-    matrix: np.ndarray  # (4, 4) its world matrix
-    flat: tuple  # the same as Blender's float32 matrix holds it, as ray_cast returns it
+    matrix: np.ndarray  # (4, 4) its world matrix (Blender's float32 values, exactly)
+
+    @property
+    def flat(self) -> tuple:
+        """Its matrix as ``flat_matrix`` gives Blender's (ray_cast returns it so)."""
+        return tuple(self.matrix.ravel().tolist())
 
 
 @dataclass
@@ -121,16 +125,11 @@ def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
             shapes = made[source]
             what = "geometry" if len(shapes) == 1 else f"geometry {shapes.index(key) + 1}"
         prototype = f"{instancer} / {what}"
-        for k, (_pid, matrix) in enumerate(sorted(members, key=lambda m: m[0])):
-            inventory.instances.append(
-                Instance(
-                    f"{prototype} #{k}",
-                    prototype,
-                    instancer,
-                    source,
-                    key,
-                    np.array(matrix, dtype=np.float64),
-                    flat_matrix(matrix),
-                )
-            )
+        members.sort(key=lambda m: m[0])
+        # Every matrix of the prototype at once: a float32 Matrix's values are doubles.
+        matrices = np.array([m for _, m in members], dtype=np.float64).reshape(-1, 4, 4)
+        inventory.instances += [
+            Instance(f"{prototype} #{k}", prototype, instancer, source, key, matrix)
+            for k, matrix in enumerate(matrices)
+        ]
     return inventory

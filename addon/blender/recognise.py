@@ -220,11 +220,11 @@ def with_defects(piece: Piece, found: list, share: Share | None) -> list[tuple]:
         )
     inward_by_hand: dict[bool, int] = {}
     out = []
-    for matrix, one in zip(piece.matrices, found, strict=True):
+    hands = np.linalg.det(np.asarray(piece.matrices, dtype=np.float64)[:, :3, :3]) < 0
+    for matrix, one, mirrored in zip(piece.matrices, found, hands.tolist(), strict=True):
         if one.shape is None:
             out.append((one, ()))
             continue
-        mirrored = bool(np.linalg.det(matrix[:3, :3]) < 0)
         if mirrored not in inward_by_hand:
             world = piece.verts @ matrix[:3, :3].T + matrix[:3, 3]
             inward_by_hand[mirrored] = inward_faces(one.shape, world, piece.tris, mirrored)
@@ -237,6 +237,10 @@ def owned_object(owner, found: Recognition, defects: tuple, piece: Piece) -> Sce
     made = (
         instance_object(owner, found) if isinstance(owner, Instance) else scene_object(owner, found)
     )
+    if piece.parts == 1 and not piece.loose:
+        if defects:
+            object.__setattr__(made, "defects", defects)  # made here, and no one else's yet
+        return made
     detail = dict(made.detail or {})
     if piece.loose:
         detail["loose_vertices"] = piece.loose  # no face uses them: never rendered

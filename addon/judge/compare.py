@@ -169,8 +169,13 @@ def _first_must(
     rows = np.flatnonzero(need)
     if trace.cull_codes is not None:  # the trace's own cull decisions, on these rays
         pairs = cull.candidates_of(trace.cull_codes[rows])
-    else:  # culled again on these rays alone, not on all of them
-        pairs = list(cull.candidate_rays(rays.subset(rows), trace.shapes, trace.bounds))
+    else:  # culled again on these rays alone, not on all of them, and only against the
+        # objects some ray of the trace survived culling for (a scatter's few in view)
+        seen = np.flatnonzero(trace.candidate_objects)
+        some = [trace.shapes[j] for j in seen]
+        pairs = [
+            (int(seen[j]), k) for j, k in cull.candidate_rays(rays.subset(rows), some, trace.bounds)
+        ]
     # The shells of the objects these rays may meet (only those: each costs an offset).
     used = sorted({j for j, _ in pairs})
     at = {j: i for i, j in enumerate(used)}

@@ -18,7 +18,7 @@ worked from these here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import ClassVar
 
 import numpy as np
@@ -144,6 +144,10 @@ class AffineKind(Kind):
         if zero.any():  # rounded onto the centre or the axis (from 2^53 sizes away): any normal
             n[:, zero] = np.array([[1.0], [0.0], [0.0]])
         return x, unit(n)
+
+    def moved(self, lin, t) -> AffineKind:
+        """Its origin and axes mapped (its other fields kept): exact for any map."""
+        return replace(self, origin=lin @ self.origin + t, axes=lin @ self.axes)
 
     # -- comparison
     def canonical(self, points: np.ndarray) -> np.ndarray:

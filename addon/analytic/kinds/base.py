@@ -21,7 +21,6 @@ part of the surface hit (an int8 code of the kind's own).
 
 from __future__ import annotations
 
-import copy
 import json
 import math
 from dataclasses import dataclass
@@ -201,7 +200,9 @@ class Kind:
     - ``surface(p, x, part, out)``: staticmethod, a hit's point and unit outward normal;
     - ``surface_parts(points)``: distances to its smooth surface parts and their normals;
     - ``contains(points)``: whether points lie strictly inside the solid;
-    - ``offset(distance, shell)``: the primitive grown or shrunk along its normals.
+    - ``offset(distance, shell)``: the primitive grown or shrunk along its normals;
+    - ``moved(lin, t)``: the primitive under the map x -> lin x + t (an instance placed,
+      not fitted again).
 
     It may give (a default stands otherwise):
 
@@ -210,6 +211,8 @@ class Kind:
     - ``image_outline(u, v, w, bounds)``: a disc or an ellipse holding the projection along
       w (None);
     - ``frame_kernel(frame)``: a kernel using a camera frame's structure (None: generic);
+    - ``frame_batch(pin, shapes, blocks)``: staticmethod, one kernel for many small
+      objects of the kind on a perspective frame, by pixel pairs (None: none);
     - ``closed``: property, whether its mesh lies inside the solid (True);
     - ``curvature_radius()``: its surface's smallest radius of curvature (inf);
     - ``two_sided``: class attribute, a flat kind whose normals face the ray (False).
@@ -245,8 +248,9 @@ class Kind:
     def renamed(self, name: str) -> Kind:
         """The same primitive under another name (a shallow copy: what it derived from
         its parameters stays valid, and is not worked again)."""
-        new = copy.copy(self)
-        object.__setattr__(new, "name", name)
+        new = object.__new__(type(self))  # copy.copy's shallow copy at a fifth of its cost
+        new.__dict__.update(self.__dict__)
+        new.__dict__["name"] = name
         return new
 
     # -- bounds ----------------------------------------------------------------------
@@ -301,6 +305,13 @@ class Kind:
         structure, as a ``pixels.FrameKernel``; None for the generic one."""
         return None
 
+    @staticmethod
+    def frame_batch(pin, shapes: list, blocks: np.ndarray):
+        """For ``shapes`` of the kind on a perspective frame (``pixels.Pinhole`` ``pin``,
+        their blocks (m, 4)), a ``pixels.FrameBatch`` working those it can by pairs of
+        pixels and objects, the same bits as their frame kernels; None for none."""
+        return None
+
     # -- comparison ------------------------------------------------------------------
 
     @property
@@ -326,6 +337,13 @@ class Kind:
     def offset(self, distance: float, shell: bool = False) -> Kind:
         """Grown (distance > 0) or shrunk by ``distance`` along its normals; ``shell``: the
         shell around its mesh, which keeps open ends open."""
+        raise NotImplementedError
+
+    def moved(self, lin: np.ndarray, t: np.ndarray) -> Kind:
+        """The primitive under the map x -> ``lin`` x + ``t`` (``lin`` (3, 3), det > 0),
+        of the same kind: its points mapped, its vectors by ``lin``. A kind that maps keep
+        only when they are similarities (round ones) needs ``lin`` a scaled rotation, and
+        scales its lengths by its first column's length."""
         raise NotImplementedError
 
     def curvature_radius(self) -> float:

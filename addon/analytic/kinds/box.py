@@ -169,6 +169,9 @@ class Box(Kind):
         s = (p - self.apex) @ self.grad.T
         return np.all((s > 0) & (s < 1), axis=1)
 
+    def moved(self, lin, t) -> Box:
+        return Box(self.name, lin @ self.apex + t, self.edges @ lin.T)
+
     def offset(self, distance, shell=False) -> Box:
         """Every face moved outward (distance > 0) or inward by ``distance``."""
         heights = 1.0 / np.linalg.norm(self.grad, axis=1)  # distance between opposite faces

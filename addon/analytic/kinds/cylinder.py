@@ -207,6 +207,10 @@ class Cylinder(Kind):
         rho = np.linalg.norm(rel - z[:, None] * self.axis, axis=1)
         return (z > 0) & (z < self.height) & (rho < self.radius)
 
+    def moved(self, lin, t) -> Cylinder:
+        c1, c2 = lin @ self.c1 + t, lin @ self.c2 + t
+        return Cylinder(self.name, c1, c2, length(lin[:, 0]) * self.radius, self.capped)
+
     def offset(self, distance, shell=False) -> Cylinder:
         """Grown or shrunk by ``distance`` in radius and, unless an open tube's ``shell``,
         at both ends."""

@@ -50,6 +50,11 @@ class FlatKind(AffineKind):
             raise ValueError("edges must span a plane (they are degenerate)")
         return cls(name, origin, np.stack([a, b, n / size], axis=1), *rest)
 
+    def moved(self, lin, t) -> FlatKind:
+        """Its origin and edges mapped, the normal made from them (a unit vector)."""
+        a, b = lin @ self.axes[:, 0], lin @ self.axes[:, 1]
+        return type(self).spanned(self.name, lin @ self.origin + t, a, b)
+
     @property
     def normal(self) -> np.ndarray:
         return self.axes[:, 2]

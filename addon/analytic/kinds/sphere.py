@@ -16,10 +16,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..pixels import Conic, Frame, FrameKernel, Pinhole
+from ..pixels import Conic, Frame, FrameBatch, FrameKernel, Pinhole, ball_terms
 from ..vec import diff_of_squares, dot, first_positive, length, norm, roots, unit_rows
 from .ball import ortho_ball
 from .base import ImageDisc, Kind, box_around, positive_length, vec
+
+# The camera is on or inside a sphere when |m|^2 - r^2 <= INSIDE r^2 (|m| <= r (1 + 1e-9)).
+INSIDE = (1 + 1e-9) ** 2 - 1
 
 
 @dataclass(frozen=True)
@@ -35,8 +38,7 @@ class Sphere(Kind):
         object.__setattr__(self, "center", vec(self.center, "center"))
         r = positive_length(self.radius, "radius")
         object.__setattr__(self, "radius", r)
-        c, (e1, e2, e3) = self.center, np.eye(3) * r
-        object.__setattr__(self, "_corners", box_around(np.array((c - e3, c + e3)), e1, e2))
+        object.__setattr__(self, "_corners", None)  # worked when first asked: seldom
 
     # -- parameters
     def params(self) -> dict:
@@ -48,6 +50,9 @@ class Sphere(Kind):
 
     # -- bounds
     def corners(self) -> np.ndarray:
+        if self._corners is None:
+            c, (e1, e2, e3) = self.center, np.eye(3) * self.radius
+            object.__setattr__(self, "_corners", box_around(np.array((c - e3, c + e3)), e1, e2))
         return self._corners
 
     def extent(self, axis, bounds="tight") -> tuple[float, float]:
@@ -84,9 +89,37 @@ class Sphere(Kind):
                 return FrameKernel(ortho_ball(frame.axes, self.center, self.radius))
             return None
         pin, test = frame.pin, frame.test
-        if test is None or length(pin.origin - self.center) <= self.radius * (1 + 1e-9):
+        if test is None or test.k <= INSIDE * (self.radius * self.radius):
             return None  # the camera inside (or on) the sphere: the far root, generic kernel
         return FrameKernel(persp_sphere(pin, test), culls=True)
+
+    @staticmethod
+    def frame_batch(pin, shapes, blocks) -> FrameBatch:
+        """persp_sphere's arithmetic pair by pair, for the spheres it would take: wholly
+        beyond the near plane, the camera outside (``conic``'s terms, the same bits)."""
+        terms = ball_terms(pin, [s.center for s in shapes], [s.radius for s in shapes])
+        a0, a1, a2, k, r2 = terms.a0, terms.a1, terms.a2, terms.k, terms.r2
+        taken = pin.balls_beyond_near(terms) & (k > 1e-9 * r2) & (k > INSIDE * r2)
+        s0, s1, s2 = pin.scale.tolist()
+        z, n0, n1, near = pin.z, pin.n[0], pin.n[1], pin.near
+
+        def run(rows, cols, j):
+            x, y = pin.x[cols], pin.y[rows]
+            # Conic's parts, as conic() makes them (the same products in the same order).
+            col = a2[j] * s0 * x - a0[j] * s2 * z
+            row = a1[j] * s2 * z - a2[j] * s1 * y
+            disc = (r2[j] * n0[cols] - col * col) + (r2[j] * n1[rows] - row * row)
+            c3 = -a1[j] * s0 * x + a0[j] * s1 * y
+            disc -= c3 * c3
+            ml = (a0[j] * s0 * x + a2[j] * s2 * z) + a1[j] * s1 * y
+            ok = (ml > 0) & (disc > 0)
+            t = k[j] / (ml + np.sqrt(disc))  # persp_sphere's near root, then pin.distance
+            if near:
+                t -= near
+            t *= np.sqrt(n0[cols] + n1[rows])
+            return np.where(ok, t, np.inf), np.int8(0), ok
+
+        return FrameBatch(taken, run)
 
     # -- comparison
     def surface_parts(self, points):
@@ -97,6 +130,9 @@ class Sphere(Kind):
     def contains(self, points):
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         return np.linalg.norm(p - self.center, axis=1) < self.radius
+
+    def moved(self, lin, t) -> Sphere:
+        return Sphere(self.name, lin @ self.center + t, length(lin[:, 0]) * self.radius)
 
     def offset(self, distance, shell=False) -> Sphere:
         return Sphere(self.name, self.center, max(self.radius + distance, 1e-6 * self.radius))

@@ -28,6 +28,7 @@ from . import FAMILIES, FITS, RECOGNISERS
 from .base import Recogniser
 from .linked import MappedDeviation, OwnFits
 from .mesh import Mesh, NotPrimitive, Recognition, Unlikely, affine, topology, weld
+from .place import placed, similar
 
 NAMES = "a sphere, ellipsoid, cylinder, cone, box, plane or disc"
 # A linked duplicate whose map stretches some direction this many times more than another
@@ -226,6 +227,9 @@ def affine_copies(own: VertexSpread, vs: np.ndarray) -> list[tuple[np.ndarray, f
     return out
 
 
+# A job's base when its object is its mesh's own refusal, under a similarity.
+REFUSED = -2
+
 # How recognition's jobs may be shared out: called with ``run(place, here)`` and the
 # count of jobs, it returns every job's answer in order (``farm.pool.forked``).
 Share = Callable[[Callable[[int, bool], Recognition], int], list[Recognition]]
@@ -330,7 +334,15 @@ def _plan_copies(meshes, alike, own_t, bases: list, jobs: list, cache) -> None:
     topo = topology(own_t, len(own_v), cache)
     own = recognise_welded(Mesh(own_v, own_t, topo, quick=True), np.eye(4))
     if own.shape is None:
-        jobs += [(i, j, -1, None, None) for i, _ in alike for j in range(len(meshes[i][2]))]
+        # No primitive: nor is it under a similarity (the recognisers' tolerances are
+        # relative), so the objects of this very mesh under one are refused with its own
+        # reason, once; the others (and the copies) are recognised on their own.
+        first = alike[0][0]
+        alike_own = similar(np.asarray(meshes[first][2], dtype=np.float64).reshape(-1, 4, 4))[0]
+        for i, _ in alike:
+            for j in range(len(meshes[i][2])):
+                refused = i == first and bool(alike_own[j])
+                jobs.append((i, j, REFUSED, None, own) if refused else (i, j, -1, None, None))
         return
     spread = VertexSpread.of(own_v)
     first = other = CopyBase.of(own_v, own_t, topo, own, spread)
@@ -365,6 +377,8 @@ def _run_job(meshes, bases, job, cache) -> Recognition:
     """One object's recognition: as a copy of its base where that settles it, else alone.
     A job's ``to_base`` maps its base's space to its own mesh's (``_plan_copies``)."""
     i, j, base, v, to_base = job
+    if base == REFUSED:  # its mesh's own refusal (``_plan_copies``)
+        return to_base
     verts, tris, matrices = meshes[i]
     matrix = np.asarray(matrices[j], dtype=np.float64)
     found = None
@@ -374,16 +388,38 @@ def _run_job(meshes, bases, job, cache) -> Recognition:
 
 
 def _run_jobs(meshes, bases, jobs, cache, share: Share | None) -> list[Recognition]:
-    """Every job's Recognition, in order: here, or shared out by ``share`` (the command line's
-    forked processes, ``farm.pool``), which calls a job by its place in the list and, in
-    this process, with the scene's topology cache."""
+    """Every job's Recognition, in order: placed where its object's matrix moves its base's
+    own fit as a similarity (``_placed_jobs``), the others fitted here or shared out by
+    ``share`` (the command line's forked processes, ``farm.pool``), which calls a job by
+    its place in the list and, in this process, with the scene's topology cache."""
+    out = _placed_jobs(meshes, bases, jobs)
+    rest = [q for q, found in enumerate(out) if found is None]
 
-    def run(q: int, here: bool) -> Recognition:
-        return _run_job(meshes, bases, jobs[q], cache if here else {})
+    def run(k: int, here: bool) -> Recognition:
+        return _run_job(meshes, bases, jobs[rest[k]], cache if here else {})
 
-    if share is None:
-        return [run(q, True) for q in range(len(jobs))]
-    return share(run, len(jobs))
+    fitted = [run(k, True) for k in range(len(rest))] if share is None else share(run, len(rest))
+    for q, found in zip(rest, fitted, strict=True):
+        out[q] = found
+    return out
+
+
+def _placed_jobs(meshes, bases, jobs) -> list[Recognition | None]:
+    """Per job, its base's own fit placed under the object's matrix (``place.placed``):
+    for the objects of a base's own mesh (linked duplicates, instances), all of a base's
+    matrices at once; its mesh's own refusal (REFUSED); None for the others."""
+    out: list[Recognition | None] = [None] * len(jobs)
+    of_base: dict[int, list[int]] = {}
+    for q, (_, _, base, v, refusal) in enumerate(jobs):
+        if base == REFUSED:
+            out[q] = refusal
+        elif base >= 0 and v is bases[base].v:
+            of_base.setdefault(base, []).append(q)
+    for base, qs in of_base.items():
+        matrices = np.stack([np.asarray(meshes[jobs[q][0]][2][jobs[q][1]]) for q in qs])
+        for q, found in zip(qs, placed(bases[base].fits.own, bases[base].v, matrices), strict=True):
+            out[q] = found
+    return out
 
 
 def _as_copy(

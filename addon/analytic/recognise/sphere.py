@@ -11,7 +11,14 @@ from ..vec import angle_deg, norm_rows, unit_rows
 from .base import MeshArrays, Recogniser, transform
 from .mesh import COARSEST, ON_SURFACE, Deviation, Mesh, NotPrimitive, Recognition
 from .resolution import Resolution
-from .spheres import face_planes, ico_resolution, sphere_levels, sphere_structure, uv_sphere
+from .spheres import (
+    face_planes,
+    ico_resolution,
+    sphere_levels,
+    sphere_structure,
+    sphere_triangles,
+    uv_sphere,
+)
 
 
 class SphereRecogniser(Recogniser):
@@ -63,6 +70,10 @@ class SphereRecogniser(Recogniser):
         if detail.get("mesh") == "ico_sphere":
             return ico_resolution(level, shape.radius, 1.0)
         return uv_resolution(level, level // 2, shape.radius)
+
+    @staticmethod
+    def triangles_now(shape, detail):
+        return sphere_triangles(detail)
 
     @staticmethod
     def resolution_now(shape, detail):

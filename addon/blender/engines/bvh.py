@@ -31,6 +31,13 @@ from ...analytic.rays import Rays
 from ...judge.answer import NO_HIT, UNMODELLED, OtherHits
 from ..instances import Inventory
 from ..tags import ours
+from .instanced import (
+    DENSE_PAIRS,
+    candidate_pairs,
+    cast_instances,
+    instance_balls,
+    realizing_costs_more,
+)
 
 # Object types whose evaluated geometry ray_cast hits, and empties that instance geometry.
 SURFACES = {"MESH", "CURVE", "SURFACE", "FONT", "META", "CURVES", "POINTCLOUD", "VOLUME"}
@@ -282,24 +289,82 @@ def nodes_ray_cast(
     modelled: list[str],
     inventory: Inventory | None = None,
     chunk: int | None = None,
+    realize: bool | None = None,
 ) -> Generator[int, None, OtherHits]:
     """Every ray's nearest hit by Blender's BVH ray casting, ``chunk`` rays an evaluation
     (all at once by default); yields the rays done, returns the hits as
     ``ray_cast.iter_scene_ray_cast`` does: an instance is named as the inventory names
-    it, and a hit on what is not modelled is UNMODELLED."""
+    it, and a hit on what is not modelled is UNMODELLED.
+
+    Instances are realized for the Raycast node, or cast on a tree per prototype
+    (``instanced``) when that takes less time by their triangles and their rays' pairs
+    (``realize`` None), or as ``realize`` says."""
     start = time.perf_counter()
     n = len(rays)
     inventory = inventory or Inventory()
     targets = targets_of(scene, view_layer, frozenset(inventory.not_rendered))
-    instances = [inst for inst in inventory.instances if inst.key in inventory.meshes]
+    groups = _by_prototype(inventory)
     index = {name: j for j, name in enumerate(modelled)}
     obj = np.full(n, NO_HIT)
     member = np.full(n, -1)  # what was hit: a target's place, or T + an instance's
     point = np.full((n, 3), np.nan)
     normal = np.full((n, 3), np.nan)
-    if not targets and not instances:
+    if not targets and not groups:
         yield n
         return OtherHits(obj, [None] * n, point, normal, time.perf_counter() - start)
+    count = len(targets)
+    kinds = np.array(
+        [index.get(t.name_full, UNMODELLED) if t.type == "MESH" else UNMODELLED for t in targets]
+        + [index.get(inst.name, UNMODELLED) for inst in inventory.instances],
+        dtype=np.int64,
+    )
+    # The instances' rays, (ray, instance) pairs by prototype, when they are cast here.
+    pairs = {}
+    framed = rays.grid is not None and not rays.grid.ortho and rays.grid.unit_axes is not None
+    if realize is None and not framed and n * len(inventory.instances) > DENSE_PAIRS:
+        realize = True  # every pair of these rays and balls would be tested
+    if groups and realize is not True:
+        matrices = {key: np.stack([m for _, m in members]) for key, members in groups.items()}
+        for key in groups:
+            pairs[key] = candidate_pairs(
+                rays, *instance_balls(inventory.meshes[key][0], matrices[key])
+            )
+        triangles = sum(len(inventory.meshes[key][1]) * len(m) for key, m in groups.items())
+        if realize is None and not realizing_costs_more(
+            triangles, sum(len(p[0]) for p in pairs.values())
+        ):
+            pairs = {}
+    realized = Inventory() if pairs else inventory
+    if targets or not pairs:
+        yield from _realized_cast(
+            scene, view_layer, rays, targets, realized, kinds, chunk, (obj, member, point, normal)
+        )
+    if pairs:
+        best = np.full(n, np.inf)
+        hit = member >= 0
+        best[hit] = np.einsum("ki,ki->k", point[hit] - rays.origins[hit], rays.directions[hit])
+        for key, members in groups.items():
+            verts, tris = inventory.meshes[key]
+            ray, inst, at, nrm = cast_instances(rays, verts, tris, matrices[key], best, pairs[key])
+            place = count + np.array([k for k, _ in members], np.int64)[inst]
+            member[ray], obj[ray], point[ray], normal[ray] = place, kinds[place], at, nrm
+        yield n
+    names = Names(
+        [t.name_full for t in targets] + [inst.name for inst in inventory.instances], member
+    )
+    on_instance = (member >= count) & (obj == UNMODELLED)
+    return OtherHits(obj, names, point, normal, time.perf_counter() - start, on_instance)
+
+
+def _realized_cast(
+    scene, view_layer, rays: Rays, targets: list, inventory: Inventory, kinds, chunk, out
+):
+    """The Raycast node's pass over the targets and the inventory's instances, realized:
+    each ray's hit written into ``out`` (its object, member, point and normal arrays);
+    yields the rays done."""
+    obj, member, point, normal = out
+    n = len(rays)
+    instances = [inst for inst in inventory.instances if inst.key in inventory.meshes]
     # The middle of the scene's extent, in single precision as the object's matrix holds it.
     corners = np.array([list(c) for t in targets for c in t.bound_box]).reshape(-1, 3)
     worlds = [np.array(t.matrix_world) for t in targets]
@@ -309,36 +374,27 @@ def nodes_ray_cast(
     )
     centre = ((pts.min(axis=0) + pts.max(axis=0)) / 2).astype(np.float32).astype(np.float64)
     ends = np.broadcast_to(rays.t_max_at(slice(None)), n) if rays.t_max is not None else None
-    count = len(targets)
     with _temporary(scene, targets, inventory, centre) as ray_obj:
         ray_obj.location = centre.tolist()
-        kinds = np.array(
-            [
-                index.get(t.name_full, UNMODELLED) if t.type == "MESH" else UNMODELLED
-                for t in targets
-            ]
-            + [index.get(inst.name, UNMODELLED) for inst in inventory.instances],
-            dtype=np.int64,
-        )
         step = chunk or n
         for lo in range(0, n, step):
             hi = min(lo + step, n)
             mesh = _ray_mesh(ray_obj, rays, lo, hi, centre, ends)
             depsgraph = view_layer.depsgraph
             depsgraph.update()
-            out = ray_obj.evaluated_get(depsgraph).data
-            hit = _read(out, "hit", bool, 1)
+            got = ray_obj.evaluated_get(depsgraph).data
+            hit = _read(got, "hit", bool, 1)
             where = np.flatnonzero(hit) + lo
-            oid = _read(out, "oid", np.int32, 1)[hit]
+            oid = _read(got, "oid", np.int32, 1)[hit]
             obj[where] = kinds[oid]
             member[where] = oid
-            point[where] = _read(out, "pos", np.float32, 3)[hit] + centre
-            nrm = _read(out, "nrm", np.float32, 3)[hit].astype(np.float64)
+            point[where] = _read(got, "pos", np.float32, 3)[hit] + centre
+            nrm = _read(got, "nrm", np.float32, 3)[hit].astype(np.float64)
             normal[where] = nrm / np.linalg.norm(nrm, axis=1)[:, None]
             del mesh
             yield hi
         matrices = worlds + [inst.matrix for inst in inventory.instances]
-        mirrored = np.array([np.linalg.det(m[:3, :3]) < 0 for m in matrices])
+        mirrored = np.array([np.linalg.det(m[:3, :3]) < 0 for m in matrices], dtype=bool)
         flip = np.zeros(n, bool)
         flip[member >= 0] = mirrored[member[member >= 0]]
         probes = [(t, np.array(t.matrix_world, dtype=np.float64)) for t in targets] + [
@@ -350,11 +406,6 @@ def nodes_ray_cast(
         ]
         if flip.any() and keeps_winding(view_layer.depsgraph, probes, rays, member, flip, normal):
             normal[flip] *= -1
-        names = Names(
-            [t.name_full for t in targets] + [inst.name for inst in inventory.instances], member
-        )
-    on_instance = (member >= count) & (obj == UNMODELLED)
-    return OtherHits(obj, names, point, normal, time.perf_counter() - start, on_instance)
 
 
 # Whether this Blender's Realize Instances keeps a mirrored instance's face winding, so that

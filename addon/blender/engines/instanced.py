@@ -1,0 +1,201 @@
+"""Blender's ray casting on instances without realizing them: a mathutils BVHTree per
+prototype, in its own space, cast along each ray that may reach one of its instances.
+
+Realizing a scatter for the Raycast node copies every instance's triangles (10^4 UV
+spheres: 9.8 million triangles, 16 s and 2.7 GB before a ray is cast). Scene.ray_cast
+casts in each object's own space on its own tree; so does this: each prototype's tree is
+built once, each (ray, instance) pair whose ray meets the instance's bounding ball (the
+prototype mesh's own ball under the instance's matrix: from the mesh, not from what the
+analysis fitted) is mapped into the prototype's space and cast there, and a ray keeps its
+nearest hit. The pairs are the pixels of each ball's block on a camera frame (elsewhere
+every pair), each tested exactly, nearest ball first; a pair whose ball starts beyond
+the ray's best hit so far is not cast. BVHTree.ray_cast has no batch form: a Python
+call a pair (``PAIR_SECONDS``).
+"""
+
+from __future__ import annotations
+
+import gc
+import itertools
+
+import numpy as np
+from mathutils.bvhtree import BVHTree
+
+from ...analytic.blocks import block_pairs, sphere_blocks
+from ...analytic.rays import Rays
+
+# Measured here (2 cores, bpy 5.0.1): a BVHTree.ray_cast call with its mapping ~3-5 us a
+# pair; realizing instances for the Raycast node and building its tree ~1.7 us a triangle.
+PAIR_SECONDS = 5e-6
+TRIANGLE_SECONDS = 1.7e-6
+# Pairs cast a batch (their arrays and lists made at once): ~30 MB.
+CAST_BATCH = 1 << 16
+# The balls are grown by this much of their radius: the tree's single-precision vertices.
+BALL_MARGIN = 1e-5
+
+
+def own_ball(verts: np.ndarray) -> tuple[np.ndarray, float]:
+    """A ball (centre, radius) holding a mesh's vertices: about its box's middle."""
+    c = (verts.min(axis=0) + verts.max(axis=0)) / 2
+    return c, float(np.sqrt(((verts - c) ** 2).sum(axis=1).max(initial=0.0)))
+
+
+def instance_balls(verts: np.ndarray, matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The own ball of a prototype's mesh under each of ``matrices`` (m, 4, 4): centres
+    (m, 3) and radii (m,) (grown by the largest singular value of each linear part)."""
+    c, r = own_ball(verts)
+    centres = matrices[:, :3, :3] @ c + matrices[:, :3, 3]
+    stretch = np.linalg.svd(matrices[:, :3, :3], compute_uv=False)[:, 0]
+    return centres, stretch * r * (1 + BALL_MARGIN) + 1e-30
+
+
+def candidate_pairs(rays: Rays, centres: np.ndarray, radii: np.ndarray) -> tuple:
+    """The (ray, instance) pairs whose ray meets an instance's ball, by ray and from the
+    nearest ball: ray indices, instance indices, and where along the ray it enters the
+    ball (0 from inside). On a perspective frame every ball's pixel block at once
+    (``blocks.sphere_blocks``), else every pair (``_dense_pairs``), each tested exactly."""
+    grid = rays.grid
+    if grid is None or grid.ortho or grid.unit_axes is None:
+        found = _dense_pairs(rays, centres, radii)
+    else:
+        found = _frame_pairs(rays, sphere_blocks(grid, centres, radii), centres, radii)
+    ray, inst, start = found
+    order = np.lexsort((start, ray))
+    return ray[order], inst[order], start[order]
+
+
+# Pairs of rays and balls _dense_pairs tests at a time, and beyond which rays that form
+# no perspective frame are cast on realized instances instead (``nodes_ray_cast``).
+DENSE_BATCH = 1 << 21
+DENSE_PAIRS = 50_000_000
+
+
+def _dense_pairs(rays: Rays, centres: np.ndarray, radii: np.ndarray) -> tuple:
+    """Every (ray, ball) pair tested, by batches of balls."""
+    n = len(rays)
+    step = max(1, DENSE_BATCH // max(n, 1))
+    ray_all = np.arange(n)
+    out = [], [], []
+    for lo in range(0, len(radii), step):
+        ball = np.repeat(np.arange(lo, min(lo + step, len(radii))), n)
+        ray = np.tile(ray_all, len(ball) // max(n, 1))
+        for part, got in zip(out, _meets(rays, ray, ball, centres, radii), strict=True):
+            part.append(got)
+    if not out[0]:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    return tuple(np.concatenate(part) for part in out)
+
+
+def _meets(rays: Rays, ray: np.ndarray, ball: np.ndarray, centres, radii) -> tuple:
+    """Of the pairs (``ray``, ``ball``), those whose ray meets the ball before it ends:
+    ray, ball and where it enters (0 from inside)."""
+    o = rays.o_at(ray)
+    f = (o.T if o.shape[1] > 1 else o[:, 0]) - centres[ball]
+    d = np.broadcast_to(rays.d_at(ray), (3, len(ray))).T
+    b = np.einsum("ki,ki->k", f, d)
+    miss = f - b[:, None] * d  # the closest approach to the centre
+    half2 = radii[ball] ** 2 - np.einsum("ki,ki->k", miss, miss)  # the half chord, squared
+    half = np.sqrt(np.maximum(half2, 0.0))
+    keep = (half2 >= 0) & (half - b > 0) & (-b - half < rays.t_max_at(ray))
+    return ray[keep], ball[keep], np.maximum(-b[keep] - half[keep], 0.0)
+
+
+def _frame_pairs(rays: Rays, blocks: np.ndarray, centres: np.ndarray, radii: np.ndarray):
+    """The pixels of each ball's block (``blocks`` (m, 4)) whose rays meet the ball: ray,
+    ball and entry distance, by batches of balls (``blocks.block_pairs``)."""
+    cols = rays.grid.cols
+    out = [], [], []
+    for row, col, ball in block_pairs(blocks):
+        for part, got in zip(
+            out, _meets(rays, row * cols + col, ball, centres, radii), strict=True
+        ):
+            part.append(got)
+    if not out[0]:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0)
+    return tuple(np.concatenate(part) for part in out)
+
+
+def cast_instances(
+    rays: Rays,
+    verts: np.ndarray,
+    tris: np.ndarray,
+    matrices: np.ndarray,
+    best_t: np.ndarray,
+    pairs: tuple | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Rays cast on a prototype's mesh (``verts``, ``tris``) at each of ``matrices``: per
+    ray that hits one nearer than ``best_t`` (updated in place), its ray index, the
+    instance's index, the world point and the unit world normal (M^-T of the face's)."""
+    matrices = np.asarray(matrices, dtype=np.float64).reshape(-1, 4, 4)
+    ray, inst, start = (
+        pairs if pairs is not None else candidate_pairs(rays, *instance_balls(verts, matrices))
+    )
+    none = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3))
+    if not len(ray):
+        return none
+    tree = BVHTree.FromPolygons(verts.tolist(), tris.tolist(), all_triangles=True)
+    inv = np.linalg.inv(matrices)
+    cast = tree.ray_cast
+    best = best_t.tolist()  # a list's items are read faster than an array's
+    hit_k, locs, nrms = [], [], []
+    collecting = gc.isenabled()
+    gc.disable()  # millions of small lists: the collector would walk them again and again
+    try:
+        for lo in range(0, len(ray), CAST_BATCH):
+            at = slice(lo, lo + CAST_BATCH)
+            r, i = ray[at], inst[at]
+            o = np.broadcast_to(rays.o_at(r), (3, len(r)))
+            o = np.einsum("kij,jk->ki", inv[i, :3, :3], o) + inv[i, :3, 3]
+            d = np.einsum("kij,jk->ki", inv[i, :3, :3], np.broadcast_to(rays.d_at(r), (3, len(r))))
+            scale = np.sqrt((d * d).sum(axis=1))  # own units per world unit along the ray
+            reach = np.minimum(np.broadcast_to(rays.t_max_at(r), len(r)) * scale, 3.0e38)
+            rows = zip(
+                r.tolist(),
+                start[at].tolist(),
+                o.tolist(),
+                d.tolist(),
+                reach.tolist(),
+                scale.tolist(),
+                strict=True,
+            )
+            for k, (q, s0, ok, dk, far, sc) in enumerate(rows, lo):
+                if s0 >= best[q]:
+                    continue  # its ball begins beyond the nearest hit so far
+                loc, nrm, _face, dist = cast(ok, dk, far)
+                if loc is None:
+                    continue
+                t = dist / sc
+                if t < best[q]:
+                    best[q] = t
+                    hit_k.append(k)
+                    locs.append(loc[:])
+                    nrms.append(nrm[:])
+    finally:
+        if collecting:
+            gc.enable()
+    if not hit_k:
+        return none
+    k = np.array(hit_k)
+    # The last hit kept for a ray is its nearest (its best only ever shrinks).
+    last = np.flatnonzero(np.r_[ray[k][1:] != ray[k][:-1], True])
+    k = k[last]
+    best_t[ray[k]] = np.array(best)[ray[k]]
+    loc = _rows(locs)[last]
+    nrm = _rows(nrms)[last]
+    m = matrices[inst[k]]
+    point = np.einsum("kij,kj->ki", m[:, :3, :3], loc) + m[:, :3, 3]
+    world_n = np.einsum("kji,kj->ki", inv[inst[k], :3, :3], nrm)  # M^-T n
+    world_n /= np.linalg.norm(world_n, axis=1)[:, None]
+    return ray[k], inst[k], point, world_n
+
+
+def _rows(triples: list) -> np.ndarray:
+    """A list of 3-tuples as an (n, 3) array (np.array on tuples costs five times more)."""
+    flat = np.fromiter(itertools.chain.from_iterable(triples), np.float64, 3 * len(triples))
+    return flat.reshape(-1, 3)
+
+
+def realizing_costs_more(triangles: int, pairs: int) -> bool:
+    """Whether realizing the instances for the Raycast node would take longer than casting
+    their pairs one by one (``TRIANGLE_SECONDS``, ``PAIR_SECONDS``)."""
+    return triangles * TRIANGLE_SECONDS > pairs * PAIR_SECONDS

@@ -1,0 +1,199 @@
+"""Scatters at the cost of their distinct meshes: instances placed, not fitted (their
+prototype's own fit moved by their matrix), and Blender's ray casting on them without
+realizing them (a tree per prototype, cast in its own space). Each checked against what
+the tool did not compute: each instance's mesh recognised alone, Scene.ray_cast on the
+same rays, and the Raycast node over the realized instances."""
+
+from __future__ import annotations
+
+import bpy
+import numpy as np
+import pytest
+from helpers.scenes import look_at
+
+import addon.analytic.recognise.meshes as meshes
+from addon.analytic.rays import make_rays
+from addon.analytic.recognise.meshes import recognise_mesh
+from addon.blender.analyse import run_steps
+from addon.blender.camera import camera_rays
+from addon.blender.convert import evaluated_arrays
+from addon.blender.engines.bvh import nodes_ray_cast
+from addon.blender.engines.ray_cast import iter_scene_ray_cast
+from addon.blender.files import quiet
+from addon.blender.instances import scene_instances
+from addon.blender.recognise import recognise_scene
+
+ADDS = {
+    "Ball": lambda: bpy.ops.mesh.primitive_uv_sphere_add(radius=0.3, segments=24, ring_count=12),
+    "Box": lambda: bpy.ops.mesh.primitive_cube_add(size=0.5),
+    "Can": lambda: bpy.ops.mesh.primitive_cylinder_add(radius=0.25, depth=0.6, vertices=24),
+    "Cone": lambda: bpy.ops.mesh.primitive_cone_add(radius1=0.3, depth=0.6, vertices=24),
+    "Disc": lambda: bpy.ops.mesh.primitive_circle_add(radius=0.3, vertices=24, fill_type="NGON"),
+}
+
+
+def scatter(rng, count: int = 40) -> bpy.types.Scene:
+    """A collection of five prototypes instanced ``count`` times by empties, each turned at
+    random and scaled uniformly (single-precision matrices: similarities to ~1e-7), and
+    two more: one mirrored, one stretched (placed neither: fitted alone)."""
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    group = bpy.data.collections.new("Protos")
+    for k, (name, add) in enumerate(ADDS.items()):
+        add()
+        obj = bpy.context.object
+        obj.name = name
+        obj.location = (k - 2.0, 0, 0)
+        scene.collection.objects.unlink(obj)
+        group.objects.link(obj)
+    for i in range(count + 2):
+        empty = bpy.data.objects.new(f"Set{i:02d}", None)
+        empty.instance_type, empty.instance_collection = "COLLECTION", group
+        empty.location = (rng.uniform(-4, 4), rng.uniform(-4, 4), rng.uniform(-1, 1))
+        empty.rotation_euler = rng.uniform(-np.pi, np.pi, 3).tolist()
+        empty.scale = [float(rng.uniform(0.4, 1.2))] * 3
+        if i == count:
+            empty.scale = (-0.8, 0.8, 0.8)
+        elif i == count + 1:
+            empty.scale = (1.0, 0.6, 1.3)
+        scene.collection.objects.link(empty)
+    look_at(scene, (0, -3, 14), (0, 0, 0), size=(160, 120))
+    bpy.context.view_layer.update()
+    return scene
+
+
+def test_instances_are_placed_as_they_would_be_fitted_alone(empty_scene, rng, monkeypatch):
+    scene = scatter(rng)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    fitted = []
+    real = meshes._run_job
+    monkeypatch.setattr(meshes, "_run_job", lambda *a: fitted.append(a[2]) or real(*a))
+    inventory = scene_instances(scene, depsgraph)
+    found = {o.name: o for o in recognise_scene(scene, depsgraph, inventory=inventory)}
+    # Only the mirrored and the stretched instances are fitted, each on its own.
+    assert len(fitted) == 2 * len(ADDS)
+    kinds = set()
+    for inst in inventory.instances:
+        verts, tris = inventory.meshes[inst.key]
+        alone = recognise_mesh(verts, tris, inst.matrix)
+        placed = found[inst.name]
+        assert type(alone.shape) is type(placed.shape), inst.name
+        kinds.add(type(alone.shape).__name__)
+        singular = np.linalg.svd(inst.matrix[:3, :3], compute_uv=False)
+        spread = singular[0] - singular[-1]
+        # The same solid: the distances to it from points about it agree (two fits of
+        # single-precision vertices: apart by their rounding, ~1e-7 of the size).
+        centre, radius = alone.shape.bounding_sphere()
+        points = centre + radius * rng.uniform(-1.5, 1.5, (300, 3))
+        gap = np.abs(alone.shape.distance(points) - placed.shape.distance(points)).max()
+        assert gap <= 2 * spread * radius + 1e-7 * radius, (inst.name, gap)
+        # Its deviation bounds how far the instance's mesh lies from it (at the vertices
+        # and the faces' centroids), and is the mesh's own alone to rounding.
+        world = verts @ inst.matrix[:3, :3].T + inst.matrix[:3, 3]
+        on = np.concatenate([world, world[tris].mean(axis=1)])
+        far = placed.shape.distance(on).max()
+        b = placed.deviation
+        assert far <= max(b.surface, b.outside) * (1 + 1e-9) + 1e-12, (inst.name, far, b)
+        for key in ("surface", "outside", "normal_deg"):
+            mine, bound = getattr(alone.deviation, key), getattr(b, key)
+            turn = np.degrees(4 * spread / singular[-1])
+            loose = turn if key == "normal_deg" else 4 * spread * radius + 1e-7 * radius
+            assert abs(bound - mine) <= 1e-6 * mine + loose + 1e-12, (inst.name, key, mine, bound)
+        # The mesh's structure is its own (the instance's names aside); a pole's axis mapped.
+        mine = {k: v for k, v in placed.detail.items() if k in alone.detail}
+        if "axis" in mine:
+            assert np.allclose(mine.pop("axis"), alone.detail["axis"], atol=1e-9), inst.name
+        assert mine == {k: v for k, v in alone.detail.items() if k != "axis"}, inst.name
+    assert {"Sphere", "Box", "Cylinder", "Cone", "Disc", "Ellipsoid"} <= kinds
+
+
+def nearest(scene, rays, inventory, names, engine, **how):
+    layer = bpy.context.view_layer
+    return run_steps(engine(scene, layer, rays, names, inventory, **how))
+
+
+def assert_same_hits(a, b, rays, within: float = 2e-3) -> None:
+    """Two casters' hits per ray: the same object on all but a few rays (a grazing ray,
+    rounded apart), the same points and normals to single precision."""
+    names_a = np.array([x or "" for x in a.name])
+    names_b = np.array([x or "" for x in b.name])
+    differ = names_a != names_b
+    assert differ.mean() <= within, (differ.sum(), len(differ))
+    both = (names_a != "") & ~differ
+    assert both.sum() > 0.1 * len(rays)
+    gap = np.linalg.norm(a.point[both] - b.point[both], axis=1)
+    assert gap.max() < 1e-4, gap.max()
+    turn = np.einsum("ki,ki->k", a.normal[both], b.normal[both])
+    assert turn.min() > 1 - 1e-4, turn.min()
+
+
+@pytest.mark.parametrize("rays_of", ["camera", "ray list"])
+def test_instances_cast_in_their_own_space_hit_what_realized_ones_do(empty_scene, rng, rays_of):
+    """The tree per prototype against the Raycast node over the realized instances and
+    Scene.ray_cast itself: the same object hit, the same points and normals (mirrored and
+    stretched instances among them), on camera rays and on a list of rays from one
+    point (no frame: the pairs come from the analytic pass's own culling)."""
+    scene = scatter(rng)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    inventory = scene_instances(scene, depsgraph)
+    names = [inst.name for inst in inventory.instances]
+    if rays_of == "camera":
+        rays = camera_rays(scene, stride=2)
+    else:
+        target = rng.uniform(-4, 4, (4000, 3)) * [1, 1, 0.3]
+        rays = make_rays(np.broadcast_to([0.5, -2.0, 9.0], target.shape), target - [0.5, -2, 9])
+    own = nearest(scene, rays, inventory, names, nodes_ray_cast, realize=False)
+    realized = nearest(scene, rays, inventory, names, nodes_ray_cast, realize=True)
+    assert_same_hits(own, realized, rays)
+    sample = np.sort(rng.choice(len(rays), 1500, replace=False))
+    picked = make_rays(rays.origins[sample], rays.directions[sample])
+    truth = nearest(scene, picked, inventory, names, iter_scene_ray_cast)
+    mine = nearest(scene, picked, inventory, names, nodes_ray_cast, realize=False)
+    assert_same_hits(mine, truth, picked)
+    # The mirrored and the stretched instances are hit too.
+    hit = {x for x in own.name if x}
+    for odd in ("Set40", "Set41"):
+        assert any(n.startswith(odd) for n in hit), odd
+
+
+def test_a_scatter_under_a_camera_chooses_by_cost_and_keeps_the_verdict(empty_scene, rng):
+    """The default (``realize`` None) takes a route by the triangles and pairs it would
+    cast; whichever it takes, the hits are the routes' own."""
+    scene = scatter(rng, count=12)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    inventory = scene_instances(scene, depsgraph)
+    names = [inst.name for inst in inventory.instances]
+    rays = camera_rays(scene, stride=4)
+    chosen = nearest(scene, rays, inventory, names, nodes_ray_cast)
+    own = nearest(scene, rays, inventory, names, nodes_ray_cast, realize=False)
+    assert_same_hits(chosen, own, rays, within=1e-3)
+
+
+def test_a_shared_mesh_that_is_no_primitive_is_refused_once(empty_scene, rng, monkeypatch):
+    """Linked duplicates of a torus, turned and scaled uniformly, get the reason it gets
+    alone without being recognised again; one stretched is recognised on its own."""
+    bpy.ops.mesh.primitive_torus_add()
+    first = bpy.context.object
+    objects = [first]
+    for k in range(60):
+        obj = bpy.data.objects.new(f"Torus.{k:02d}", first.data)
+        bpy.context.scene.collection.objects.link(obj)
+        obj.location = rng.uniform(-9, 9, 3).tolist()
+        obj.rotation_euler = rng.uniform(-np.pi, np.pi, 3).tolist()
+        obj.scale = [float(rng.uniform(0.3, 2.0))] * 3
+        objects.append(obj)
+    objects[-1].scale = (1.0, 1.7, 0.6)
+    bpy.context.view_layer.update()
+    alone_calls = []
+    real = meshes.recognise_mesh
+    monkeypatch.setattr(meshes, "recognise_mesh", lambda *a: alone_calls.append(1) or real(*a))
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    found = {o.name: o for o in recognise_scene(bpy.context.scene, depsgraph)}
+    assert len(alone_calls) == 1  # the stretched one
+    monkeypatch.undo()
+    for obj in objects:
+        verts, tris = evaluated_arrays(obj, depsgraph)
+        alone = recognise_mesh(verts, tris, np.array(obj.matrix_world))
+        assert alone.shape is None and found[obj.name].shape is None
+        assert found[obj.name].reason == alone.reason, obj.name
