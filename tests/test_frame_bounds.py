@@ -48,23 +48,27 @@ def scene(tmp_path_factory):
 
 
 def test_a_frame_too_large_is_refused_with_the_stride_that_fits_what_was_asked(scene, tmp_path):
-    free = 0.8 * available_memory()
     size = (65536, 65536)
     for extra, images in (
         ([], False),
         (["--images", tmp_path / "maps"], True),
         (["--compare", "none"], False),
     ):
+        # The command measures the memory available when it runs: between the two
+        # readings here (other processes come and go on a shared machine).
+        before = 0.8 * available_memory()
         done = run_cli(
             "validate", scene, "--report", tmp_path / "r.json", "--resolution", *size, *extra
         )
+        after = 0.8 * available_memory()
         assert done.returncode == 2
         line = done.stderr.strip()
         assert len(line.splitlines()) == 1 and "4,294,967,296 rays" in line
         k = int(line.rsplit("use a stride of ", 1)[1].split()[0])
         cost = bytes_per_ray("none" if "none" in extra else "bvh", images)
         whole = ((0, size[1]), (0, size[0]))
-        assert rays_at(*whole, k) * cost <= free < rays_at(*whole, k - 1) * cost
+        assert rays_at(*whole, k) * cost <= max(before, after)
+        assert min(before, after) < rays_at(*whole, k - 1) * cost
         assert not (tmp_path / "r.json").exists() and not (tmp_path / "maps").exists()
 
 
