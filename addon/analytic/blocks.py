@@ -86,21 +86,35 @@ def block_pairs(blocks: np.ndarray, size: int = PAIR_BATCH) -> Iterator[tuple]:
         lo = hi
 
 
-def perspective_blocks(rays: Rays, shapes: list[Kind]) -> tuple[np.ndarray, np.ndarray]:
+def perspective_blocks(
+    rays: Rays, shapes: list[Kind], inner_of: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The blocks (m, 4) of a perspective frame for every object at once: where its bounding
     sphere projects (the seed's test may pass there, ``sphere_blocks``), and within that
-    where a box around it projects (a ray may hit it there)."""
+    where a box around it projects (a ray may hit it there), for the objects ``inner_of``
+    (m,) bool names (all by default; the others' inner block is their outer one)."""
     grid = rays.grid
     m = len(shapes)
     full = np.tile([0, grid.rows, 0, grid.cols], (m, 1))
     if grid.unit_axes is None or not m:  # a sheared camera: every pixel is tested
         return full, full.copy()
-    unit_axes, scale = grid.unit_axes
-    origin = grid.matrix[:3, 3]
-    z_plane = grid.corners[0, 2]  # the frame plane, z < 0 in front of the camera
     spheres = [s.bounding_sphere() for s in shapes]
     centre = np.array([c for c, _ in spheres])
     outer = sphere_blocks(grid, centre, np.array([radius for _, radius in spheres]))
+    inner = outer.copy()
+    which = np.arange(m) if inner_of is None else np.flatnonzero(inner_of)
+    if len(which):
+        inner[which] = box_blocks(grid, [shapes[j] for j in which], outer[which])
+    return outer, inner
+
+
+def box_blocks(grid: Grid, shapes: list[Kind], outer: np.ndarray) -> np.ndarray:
+    """Within the objects' ``outer`` blocks (``sphere_blocks``'), where the boxes around
+    them project (a perspective grid with ``unit_axes``)."""
+    unit_axes, scale = grid.unit_axes
+    origin = grid.matrix[:3, 3]
+    z_plane = grid.corners[0, 2]  # the frame plane, z < 0 in front of the camera
+    m = len(shapes)
     corners = (np.array([s.corners() for s in shapes]) - origin) @ unit_axes / scale
     in_front = np.all(corners[..., 2] < 0.01 * z_plane, axis=1)
     depth = np.where(in_front[:, None], corners[..., 2], -1.0)
@@ -114,7 +128,7 @@ def perspective_blocks(rays: Rays, shapes: list[Kind]) -> tuple[np.ndarray, np.n
     inner[:, 3] = np.minimum(inner[:, 3], outer[:, 3])
     inner[:, 1] = np.maximum(inner[:, 1], inner[:, 0])
     inner[:, 3] = np.maximum(inner[:, 3], inner[:, 2])
-    return outer, inner
+    return inner
 
 
 def block(rays: Rays, shape: Kind, bounds: Bounds) -> tuple[int, int, int, int]:

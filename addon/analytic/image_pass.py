@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import cull, pixels, workers
-from .blocks import block, block_pairs, perspective_blocks
+from .blocks import block, block_pairs, box_blocks, perspective_blocks
 from .kinds import Bounds, ImageDisc, ImageEllipse, Kind, rect
 from .packed import Packed, intersect_one
 from .rays import Rays
@@ -216,30 +216,38 @@ class DepthPass:
         ends = rays.t_max  # where the rays end, as an image (None: unbounded)
         self.ends = None if ends is None else ends.reshape(rays.shape) if len(ends) > 1 else ends
         axes, pin = pixels.axes_of(rays), pixels.pinhole_of(rays)
-        blocks = perspective_blocks(rays, shapes) if not rays.parallel else None
         # An object whose block (perspective_blocks', for every object at once) holds no
         # pixel is left out before its plan is made: most of a large scatter's, on a
         # coarse grid. Its plan would cull nothing and enter nothing. Small blocks of a
         # kind that works many objects at once (``Kind.frame_batch``) are its batches'.
-        skip = np.zeros(len(shapes), bool)
+        # The others' inner blocks are worked then, for them alone.
+        m = len(shapes)
+        skip, batched = np.zeros(m, bool), np.zeros(m, bool)
         self.batches: list[tuple[np.ndarray, np.ndarray, object]] = []
-        if axes is None and blocks is not None:
-            outer = blocks[0]
-            area = np.maximum(outer[:, 1] - outer[:, 0], 0) * np.maximum(
-                outer[:, 3] - outer[:, 2], 0
-            )
-            skip = area == 0
-            if pin is not None and packed.exact:
-                small = ~skip & (area <= SMALL_BLOCK)
-                self.batches = batches_of(pin, shapes, outer, small)
-        batched = {int(j) for js, _, _ in self.batches for j in js}
+        blocks = None
+        if not rays.parallel:
+            outer, inner = perspective_blocks(rays, shapes, np.zeros(m, bool))
+            blocks = (outer, inner)
+            if axes is None:
+                area = np.maximum(outer[:, 1] - outer[:, 0], 0) * np.maximum(
+                    outer[:, 3] - outer[:, 2], 0
+                )
+                skip = area == 0
+                if pin is not None and packed.exact:
+                    small = ~skip & (area <= SMALL_BLOCK)
+                    self.batches = batches_of(pin, shapes, outer, small)
+                    for js, _, _ in self.batches:
+                        batched[js] = True
+            own = np.flatnonzero(~skip & ~batched)
+            if rays.grid.unit_axes is not None and len(own):
+                inner[own] = box_blocks(rays.grid, [shapes[j] for j in own], outer[own])
         self.plans = [
             Plan(tuple(blocks[0][j]), tuple(blocks[0][j]), None, None)
-            if j in batched
+            if in_batch
             else NOTHING
             if out
             else plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
-            for j, out in enumerate(skip.tolist())
+            for j, (out, in_batch) in enumerate(zip(skip.tolist(), batched.tolist(), strict=True))
         ]
         made = pending.result() if pending is not None else buffers(rays.shape)
         self.depth, self.winner, self.part, self.candidates = made
