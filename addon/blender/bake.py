@@ -18,6 +18,7 @@ import bpy
 import numpy as np
 
 from ..outputs.overlays import CATEGORY_NAMES, DEFAULT_CATEGORIES, Overlay, marker_mesh
+from .convert import fill_triangles
 from .tags import OVERLAY_COLLECTION, TAG, overlay_collection, overlay_objects
 from .tags import ours as _ours
 
@@ -123,13 +124,7 @@ def _markers_mesh(name: str, points, style: np.ndarray, scale: float) -> bpy.typ
     if len(points):
         sized = replace(points, radius=points.radius * scale)
         verts, tris = marker_mesh(sized)
-        # By foreach_set, not from_pydata: its lists of a million triangles took seconds.
-        mesh.vertices.add(len(verts))
-        mesh.vertices.foreach_set("co", verts.astype(np.float32).ravel())
-        mesh.loops.add(3 * len(tris))
-        mesh.loops.foreach_set("vertex_index", tris.astype(np.int32).ravel())
-        mesh.polygons.add(len(tris))
-        mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * len(tris), 3, dtype=np.int32))
+        fill_triangles(mesh, verts, tris)
         mesh.polygons.foreach_set("material_index", np.repeat(style.astype(np.int32), 20))
         mesh.update(calc_edges=True)
         return mesh

@@ -17,6 +17,17 @@ def mesh_arrays(mesh: bpy.types.Mesh) -> tuple[np.ndarray, np.ndarray]:
     return verts.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3)
 
 
+def fill_triangles(mesh: bpy.types.Mesh, verts: np.ndarray, tris: np.ndarray) -> None:
+    """An empty mesh given (V, 3) vertices and (T, 3) triangles, in bulk (by foreach_set,
+    not from_pydata: its lists of a million triangles take seconds); the caller updates it."""
+    mesh.vertices.add(len(verts))
+    mesh.vertices.foreach_set("co", verts.astype(np.float32).ravel())
+    mesh.loops.add(3 * len(tris))
+    mesh.loops.foreach_set("vertex_index", tris.astype(np.int32).ravel())
+    mesh.polygons.add(len(tris))
+    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * len(tris), 3, dtype=np.int32))
+
+
 def matrix_array(matrix) -> np.ndarray:
     """(4, 4) float64 of a mathutils Matrix (or any nested sequence)."""
     return np.array(matrix, dtype=np.float64)

@@ -237,10 +237,8 @@ def owned_object(owner, found: Recognition, defects: tuple, piece: Piece) -> Sce
     made = (
         instance_object(owner, found) if isinstance(owner, Instance) else scene_object(owner, found)
     )
-    if piece.parts == 1 and not piece.loose:
-        if defects:
-            object.__setattr__(made, "defects", defects)  # made here, and no one else's yet
-        return made
+    if piece.parts == 1 and not piece.loose:  # most objects and instances: nothing to add
+        return replace(made, defects=defects) if defects else made
     detail = dict(made.detail or {})
     if piece.loose:
         detail["loose_vertices"] = piece.loose  # no face uses them: never rendered

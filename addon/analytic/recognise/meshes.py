@@ -377,8 +377,6 @@ def _run_job(meshes, bases, job, cache) -> Recognition:
     """One object's recognition: as a copy of its base where that settles it, else alone.
     A job's ``to_base`` maps its base's space to its own mesh's (``_plan_copies``)."""
     i, j, base, v, to_base = job
-    if base == REFUSED:  # its mesh's own refusal (``_plan_copies``)
-        return to_base
     verts, tris, matrices = meshes[i]
     matrix = np.asarray(matrices[j], dtype=np.float64)
     found = None

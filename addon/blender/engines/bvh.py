@@ -29,6 +29,7 @@ from mathutils import Vector
 
 from ...analytic.rays import Rays
 from ...judge.answer import NO_HIT, UNMODELLED, OtherHits
+from ..convert import fill_triangles
 from ..instances import Inventory
 from ..tags import ours
 from .instanced import (
@@ -212,12 +213,7 @@ def _by_prototype(inventory: Inventory) -> dict[int, list[tuple[int, np.ndarray]
 def _mesh_of(verts: np.ndarray, tris: np.ndarray) -> bpy.types.Mesh:
     """A mesh of (V, 3) vertices and (T, 3) triangles, made in bulk."""
     mesh = bpy.data.meshes.new(NAME)
-    mesh.vertices.add(len(verts))
-    mesh.vertices.foreach_set("co", verts.astype(np.float32).ravel())
-    mesh.loops.add(3 * len(tris))
-    mesh.loops.foreach_set("vertex_index", tris.astype(np.int32).ravel())
-    mesh.polygons.add(len(tris))
-    mesh.polygons.foreach_set("loop_start", np.arange(0, 3 * len(tris), 3, dtype=np.int32))
+    fill_triangles(mesh, verts, tris)
     mesh.update()
     return mesh
 
