@@ -9,7 +9,7 @@ import pytest
 from helpers.cameras import camera
 from helpers.shapes import ALL_KINDS, random_rotation, random_shapes
 
-from addon.analytic import image_pass
+from addon.analytic import image_pass, pixels
 from addon.analytic.cull import code_matrix, inside_run, outside
 from addon.analytic.image_pass import TWO_THREADS, trace_frame
 from addon.analytic.kinds import Box, Cylinder, Sphere, table_name
@@ -419,3 +419,54 @@ def test_small_spheres_batched_are_the_bits_of_their_own_kernels(rng, monkeypatc
     monkeypatch.undo()
     run = image_pass.DepthPass(rays, shapes, "tight", Packed(shapes), rays)
     assert sum(len(js) for js, _, _ in run.batches) > 500
+
+
+@pytest.mark.parametrize("near", [0.0, 3.0])
+def test_small_boxes_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch, near):
+    """Many small boxes (a scatter of cubes, turned and sheared) go to one batch of pixel
+    pairs: every figure of the frame pass is what each box's own plan and kernel give, bit
+    for bit, with a big box, spheres and other kinds among them, a box twice (the earlier
+    keeps the pixel), boxes across the near plane and behind the camera, and the rays
+    clipped by a far plane; a box around the camera is not the batch's."""
+    grid = camera(rng, False, width=320, height=180)
+    grid = dataclasses.replace(grid, near=near, far=40.0)
+    rays = grid_rays(grid)
+    eye = grid.matrix[:3, 3]
+    shapes = []
+    for k in range(500):
+        edges = random_rotation(rng) * rng.uniform(0.05, 0.5, 3)[:, None]
+        if k % 5 == 0:
+            edges = edges + rng.normal(0, 0.05, (3, 3))  # a parallelepiped
+        shapes.append(Box(f"b{k}", rng.uniform(-4, 4, 3), edges))
+    big = Box("big", (-1, -1, -1), np.eye(3) * 3)
+    shapes += [big, big.renamed("twin of big")]
+    shapes += [Box("behind", eye * 1.3, np.eye(3) * 0.5)]
+    shapes += [Box("at the near plane", eye * (1 - 3.0 / 20), np.eye(3) * 0.5)]
+    shapes += [Sphere(f"s{k}", c, 0.2) for k, c in enumerate(rng.uniform(-4, 4, (50, 3)))]
+    shapes += random_shapes(rng, 12, ALL_KINDS)
+    batched = trace(rays, shapes, complete=False)
+    monkeypatch.setattr(image_pass, "SMALL_BLOCK", 0)
+    alone = trace(rays, shapes, complete=False)
+    for name in (
+        "hit_ray",
+        "hit_obj",
+        "hit_t",
+        "hit_point",
+        "hit_normal",
+        "nearest",
+        "candidates_per_ray",
+        "candidate_objects",
+        "object_hits",
+    ):
+        a, b = getattr(batched, name), getattr(alone, name)
+        assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
+    hit = set(batched.hit_obj.tolist())
+    assert 500 in hit and len(hit) > 150
+    assert 501 not in hit  # the twin loses every pixel to the big one
+    monkeypatch.undo()
+    run = image_pass.DepthPass(rays, shapes, "tight", Packed(shapes), rays)
+    boxes = [js for js, _, batch in run.batches if isinstance(shapes[js[0]], Box)]
+    assert sum(len(js) for js in boxes) > 400
+    around = Box("around the camera", eye - 0.01, np.eye(3) * 0.02)
+    pin = pixels.pinhole_of(rays)
+    assert not Box.frame_batch(pin, [around], np.array([[0, 10, 0, 10]])).taken.any()

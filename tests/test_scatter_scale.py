@@ -197,3 +197,22 @@ def test_a_shared_mesh_that_is_no_primitive_is_refused_once(empty_scene, rng, mo
         alone = recognise_mesh(verts, tris, np.array(obj.matrix_world))
         assert alone.shape is None and found[obj.name].shape is None
         assert found[obj.name].reason == alone.reason, obj.name
+
+
+def test_the_balls_stretch_bounds_the_largest_singular_value(rng):
+    """The instances' balls grow by a bound on each matrix's largest stretch, worked
+    without an SVD each: never below numpy's SVD, equal to it on similarities."""
+    from addon.blender.engines.instanced import largest_stretch
+
+    lin = rng.standard_normal((20_000, 3, 3))
+    lin[:10] = np.diag([1e-3, 1.0, 1e3])  # far from a similarity
+    largest = np.linalg.svd(lin, compute_uv=False)[:, 0]
+    bound = largest_stretch(lin)
+    assert np.all(bound >= largest)
+    assert np.all(bound <= largest * np.sqrt(3))  # q + 2p: at most sqrt(3) times
+    turns = (
+        np.linalg.qr(rng.standard_normal((2000, 3, 3)))[0]
+        * rng.uniform(1e-3, 1e3, 2000)[:, None, None]
+    )
+    exact = np.linalg.svd(turns, compute_uv=False)[:, 0]
+    assert np.allclose(largest_stretch(turns), exact, rtol=1e-11, atol=0)

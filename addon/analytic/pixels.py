@@ -253,6 +253,21 @@ def ball_terms(pin: Pinhole, centres, radii) -> BallTerms:
     return BallTerms(a0, a1, a2, k, -a2, r, r2)
 
 
+def ball_pairs(pin: Pinhole, terms: BallTerms, rows, cols, j) -> tuple[np.ndarray, np.ndarray]:
+    """``conic``'s m.L and disc (the same products in the same order: its bits) on pairs
+    of frame pixels (``rows``, ``cols`` (p,)) and balls ``j`` (p,) of ``terms``."""
+    a0, a1, a2, r2 = terms.a0[j], terms.a1[j], terms.a2[j], terms.r2[j]
+    s0, s1, s2 = pin.scale.tolist()
+    x, y, z = pin.x[cols], pin.y[rows], pin.z
+    col = a2 * s0 * x - a0 * s2 * z
+    row = a1 * s2 * z - a2 * s1 * y
+    disc = (r2 * pin.n[0][cols] - col * col) + (r2 * pin.n[1][rows] - row * row)
+    c3 = -a1 * s0 * x + a0 * s1 * y
+    disc -= c3 * c3
+    ml = (a0 * s0 * x + a2 * s2 * z) + a1 * s1 * y
+    return ml, disc
+
+
 def conic(pin: Pinhole, centre: np.ndarray, radius: float) -> Conic | None:
     """The test for a sphere over the block of ``pin`` (Pinhole.within), or None when it
     needs the per-pixel form (the camera on or inside the sphere)."""

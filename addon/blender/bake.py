@@ -133,8 +133,11 @@ def _markers_mesh(name: str, points, style: np.ndarray, scale: float) -> bpy.typ
 
 
 def baked_part(kind: str, marks, limit: int = BAKE_LIMIT) -> np.ndarray:
-    """Indices of the marks of a layer to bake: all flagged ones, and of the others an
-    evenly spread sample, so that at most ``limit`` are baked unless more are flagged."""
+    """Indices of the marks of a layer to bake: all flagged ones; of the others, those
+    with the largest values (the worst heat: up to a quarter of the room) and an evenly
+    spread sample of the rest, so that at most ``limit`` are baked unless more are
+    flagged. Which marks are kept does not depend on their order (a scatter's first
+    instances are not favoured over its last)."""
     n = len(marks)
     if n <= limit:
         return np.arange(n)
@@ -142,8 +145,13 @@ def baked_part(kind: str, marks, limit: int = BAKE_LIMIT) -> np.ndarray:
     flagged = np.isin(marks.category, codes)
     rest = np.flatnonzero(~flagged)
     room = min(max(limit - int(flagged.sum()), 0), len(rest))
-    sample = rest[np.linspace(0, len(rest) - 1, room).astype(np.int64)]  # distinct: room <= len
-    return np.sort(np.concatenate([np.flatnonzero(flagged), sample]))
+    value = np.asarray(marks.value, dtype=np.float64)[rest]
+    valued = np.flatnonzero(np.isfinite(value))
+    top = min(room // 4, len(valued))
+    worst = valued[np.argsort(-value[valued], kind="stable")[:top]]
+    others = np.setdiff1d(np.arange(len(rest)), worst, assume_unique=True)
+    spread = others[np.linspace(0, len(others) - 1, room - top).astype(np.int64)]
+    return np.sort(np.concatenate([np.flatnonzero(flagged), rest[worst], rest[spread]]))
 
 
 def remove_baked(scene: bpy.types.Scene) -> int:

@@ -123,7 +123,22 @@ def _offset(trace: Trace, by: np.ndarray, shell: bool = False) -> list:
 
     For the shell around a mesh an open tube keeps its ends open: only its wall has a mesh.
     """
-    return [s.offset(float(d), shell) for s, d in zip(trace.shapes, by, strict=True)]
+    return offsets(trace.shapes, by, shell)
+
+
+def offsets(shapes: list, by: np.ndarray, shell: bool = False) -> list:
+    """``shapes`` each offset by its distance in ``by``, a kind's at once (its
+    ``offset_all``)."""
+    by = np.asarray(by, dtype=np.float64)
+    out: list = [None] * len(shapes)
+    groups: dict[type, list[int]] = {}
+    for i, s in enumerate(shapes):
+        groups.setdefault(type(s), []).append(i)
+    for kind, idx in groups.items():
+        moved = kind.offset_all([shapes[i] for i in idx], by[idx], shell)
+        for i, s in zip(idx, moved, strict=True):
+            out[i] = s
+    return out
 
 
 def shell_depth(trace: Trace, tol: Tolerance) -> np.ndarray | None:
@@ -180,8 +195,8 @@ def _first_must(
     used = sorted({j for j, _ in pairs})
     at = {j: i for i, j in enumerate(used)}
     shapes = [trace.shapes[j] for j in used]
-    inner = Packed([s.offset(float(d), True) for s, d in zip(shapes, shrink[used], strict=True)])
-    outer = Packed([s.offset(float(d), True) for s, d in zip(shapes, grow[used], strict=True)])
+    inner = Packed(offsets(shapes, shrink[used], True))
+    outer = Packed(offsets(shapes, grow[used], True))
     for j, k in pairs:  # inner within exact
         idx = rows[k]
         o, d = rays.o_at(idx), rays.d_at(idx)

@@ -12,20 +12,32 @@ from ..analytic.kinds import rect
 from ..analytic.tracer import Trace
 from .answer import NO_HIT
 from .compare import OCCLUDED, SILHOUETTE, Comparison
-from .groups import by_object
 
 
 def per_object(values: np.ndarray, owner: np.ndarray, m: int) -> tuple[list, list]:
     """The max and 99th percentile of ``values`` (n,) for each of objects 0..m-1 (``owner``
-    (n,), negative for none): one grouping by object, then each object's values alone
-    (the percentile partitions, it does not sort): O(values + objects)."""
+    (n,), negative for none; None for an object with no value): one sort by object and
+    value for all of them, np.percentile's linear method (its bits) on each run."""
     keep = (owner >= 0) & np.isfinite(values)
     owner, values = owner[keep], values[keep]
+    order = np.lexsort((values, owner))
+    ranked = values[order]
+    ends = np.searchsorted(owner[order], np.arange(m + 1))
+    count = np.diff(ends)
+    present = np.flatnonzero(count)
+    start, n = ends[present], count[present]
+    virtual = (n - 1) * 0.99  # np.percentile(run, 99) of each run, as numpy works it
+    below = np.floor(virtual)
+    gamma = virtual - below
+    lo = start + np.minimum(below.astype(np.intp), n - 1)
+    hi = start + np.minimum(below.astype(np.intp) + 1, n - 1)
+    a, b = ranked[lo], ranked[hi]
+    diff = b - a
+    p99_run = np.where(gamma >= 0.5, b - diff * (1 - gamma), a + diff * gamma)
     maxima, p99 = [None] * m, [None] * m
-    for j, idx in by_object(owner, m):
-        run = values[idx]
-        maxima[j] = float(run.max())
-        p99[j] = float(np.percentile(run, 99, method="linear"))
+    tops = ranked[start + n - 1].tolist()
+    for j, top, p in zip(present.tolist(), tops, p99_run.tolist(), strict=True):
+        maxima[j], p99[j] = top, p
     return maxima, p99
 
 

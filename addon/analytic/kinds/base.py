@@ -215,6 +215,8 @@ class Kind:
       objects of the kind on a perspective frame, by pixel pairs (None: none);
     - ``closed``: property, whether its mesh lies inside the solid (True);
     - ``curvature_radius()``: its surface's smallest radius of curvature (inf);
+    - ``moved_all(lin, t)``, ``offset_all(shapes, distances, shell)``: many moved or
+      offset at once, in arrays (``moved`` or ``offset`` on each);
     - ``two_sided``: class attribute, a flat kind whose normals face the ray (False).
 
     Given, not implemented: ``describe()``, ``renamed(name)``, ``distance(points)``.
@@ -345,6 +347,23 @@ class Kind:
         only when they are similarities (round ones) needs ``lin`` a scaled rotation, and
         scales its lengths by its first column's length."""
         raise NotImplementedError
+
+    def moved_all(self, lin: np.ndarray, t: np.ndarray) -> list[Kind | None]:
+        """``moved`` under each of n maps (``lin`` (n, 3, 3), ``t`` (n, 3)), None where the
+        moved one leaves the kind's range; a kind with many instances to place does them
+        in arrays."""
+        out: list[Kind | None] = []
+        for k in range(len(lin)):
+            try:
+                out.append(self.moved(lin[k], t[k]))
+            except ValueError:
+                out.append(None)
+        return out
+
+    @staticmethod
+    def offset_all(shapes: list, distances: np.ndarray, shell: bool = False) -> list:
+        """``offset`` of each of ``shapes`` (of one kind) by its distance (n,)."""
+        return [s.offset(float(d), shell) for s, d in zip(shapes, distances, strict=True)]
 
     def curvature_radius(self) -> float:
         """The smallest radius of curvature of its surface (inf for flat faces)."""

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..pixels import Axes, Frame, FrameKernel, Pinhole, summed
+from ..pixels import Axes, Frame, FrameBatch, FrameKernel, Pinhole, ball_pairs, ball_terms, summed
 from ..vec import dot, length, unit
-from .base import LENGTHS, Kind, parallelepiped, vec, vector_length
+from .base import LENGTHS, MAX_COORDINATE, UNIT_CORNERS, Kind, vec, vector_length
 
 FACES = np.array([-3, -2, -1, 1, 2, 3], np.int8)  # part codes: -+(i + 1), s_i = 0 or 1
 # A box slab this close to parallel to the rays (|grad.w| / |grad|) goes to the generic
@@ -44,25 +44,39 @@ class Box(Kind):
         e = np.asarray(self.edges, dtype=np.float64).reshape(3, 3)
         if not np.all(np.isfinite(e)):
             raise ValueError("edges must be finite")
-        with np.errstate(all="ignore"):  # out of range: named by vector_length
-            norms = np.linalg.norm(e, axis=1)
-        for i, edge in enumerate(norms.tolist()):
+        norms, spans = _spans(e[None])
+        for i, edge in enumerate(norms[0].tolist()):
             if not LENGTHS[0] <= edge <= LENGTHS[1]:
                 vector_length(e[i], f"edge {i + 1}'s length")
-        scale = float(np.prod(norms))
-        with np.errstate(divide="ignore", invalid="ignore"):  # singular: no warning, a reason
-            det = np.linalg.det(e)
-        if scale == 0 or not abs(det) > 1e-12 * scale:
+        if not spans[0]:
             raise ValueError("edges must span a volume (they are degenerate)")
         object.__setattr__(self, "edges", e)
-        vertices = parallelepiped(self.apex, e)
-        centre = self.apex + e.sum(axis=0) / 2
-        radius = float(np.linalg.norm(vertices - centre, axis=1).max())
-        object.__setattr__(
-            self,
-            "_cache",
-            {"grad": np.linalg.inv(e.T), "vertices": vertices, "sphere": (centre, radius)},
-        )
+        object.__setattr__(self, "_cache", _derived(self.apex[None], e[None])[0])
+
+    @classmethod
+    def many(cls, name: str, apex: np.ndarray, edges: np.ndarray) -> list[Box | None]:
+        """n boxes ``apex`` (n, 3), ``edges`` (n, 3, 3) at once, each as the constructor
+        makes it, and None for those it would refuse (out of range or degenerate): a
+        scatter's placed instances and offsets, without a constructor call each."""
+        apex = np.array(apex, dtype=np.float64).reshape(-1, 3)
+        edges = np.array(edges, dtype=np.float64).reshape(-1, 3, 3)
+        with np.errstate(all="ignore"):
+            norms, spans = _spans(edges)
+            ok = (
+                np.isfinite(apex).all(axis=1)
+                & (np.abs(apex).max(axis=1) <= MAX_COORDINATE)
+                & np.isfinite(edges).all(axis=(1, 2))
+                & ((norms >= LENGTHS[0]) & (norms <= LENGTHS[1])).all(axis=1)
+                & spans
+            )
+        keep = np.flatnonzero(ok)
+        caches = _derived(apex[keep], edges[keep])
+        out: list[Box | None] = [None] * len(apex)
+        for k, cache in zip(keep.tolist(), caches, strict=True):
+            box = object.__new__(cls)
+            box.__dict__.update(name=name, apex=apex[k], edges=edges[k], _cache=cache)
+            out[k] = box
+        return out
 
     @property
     def grad(self) -> np.ndarray:
@@ -143,10 +157,63 @@ class Box(Kind):
                 return None
             slabs = box_slabs(axes, self)
             return None if slabs is None else FrameKernel(lambda rs, cs: ortho_box(slabs, rs, cs))
-        local = (self.grad @ (pin.origin - self.apex)).tolist()
-        if all(-1e-9 < s < 1 + 1e-9 for s in local):
+        s0, gc = slab_terms(pin, self.grad[None], self.apex[None])
+        if _camera_inside(s0)[0]:
             return None  # the camera inside (or on) the box: exits too, generic kernel
-        return FrameKernel(persp_box(pin, self))
+        return FrameKernel(persp_box(pin, s0[0].tolist(), gc[0]))
+
+    @staticmethod
+    def frame_batch(pin, shapes, blocks) -> FrameBatch:
+        """persp_box's arithmetic pair by pair (the same products in the same order: its
+        bits), for the boxes it would take: their bounding spheres wholly beyond the near
+        plane, the camera outside them; ``ok`` their bounding spheres' test (``conic``'s)."""
+        grad = np.array([b.grad for b in shapes])
+        s0, gc = slab_terms(pin, grad, np.array([b.apex for b in shapes]))
+        spheres = [b.bounding_sphere() for b in shapes]
+        terms = ball_terms(pin, [c for c, _ in spheres], [r for _, r in spheres])
+        taken = pin.balls_beyond_near(terms) & (terms.k > 1e-9 * terms.r2) & ~_camera_inside(s0)
+        # Each box's slabs in persp_box's order: those the camera is outside of first.
+        order = np.argsort((s0 >= 0) & (s0 <= 1), axis=1, kind="stable")
+        s_of = np.take_along_axis(s0, order, 1)
+        g_of = np.take_along_axis(gc, order[..., None], 1)
+        code = (order + 1).astype(np.int8)
+        x_all, y_all, z, near = pin.x, pin.y, pin.z, pin.near
+        n0, n1 = pin.n
+
+        def run(rows, cols, j):
+            ml, disc = ball_pairs(pin, terms, rows, cols, j)
+            ok = (ml > 0) & (disc > 0)
+            t, part = np.full(len(ok), np.inf), np.zeros(len(ok), np.int8)
+            # The slabs only where the bounding sphere's test passes: no other pair enters.
+            at = np.flatnonzero(ok)
+            t[at], part[at] = slabs(rows[at], cols[at], j[at])
+            return t, part, ok
+
+        def slabs(rows, cols, j):
+            x, y = x_all[cols], y_all[rows]
+            for q in range(3):
+                s, g, c = s_of[j, q], g_of[j, q], code[j, q]
+                ds = (g[:, 0] * x + g[:, 2] * z) + g[:, 1] * y
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    ta, tb = -s / ds, (1 - s) / ds
+                below = s < 0
+                lo_out, hi_out = np.where(below, ta, tb), np.where(below, tb, ta)
+                entry = np.where(below, -c, c)
+                if q == 0:  # outside: the first slab always is
+                    t_near, t_far, part = lo_out, hi_out, entry
+                    continue
+                outside = below | (s > 1)
+                lo = np.where(outside, lo_out, np.fmin(ta, tb))
+                hi = np.where(outside, hi_out, np.fmax(ta, tb))
+                part = np.where(outside & (lo > t_near), entry, part)
+                t_near, t_far = np.maximum(t_near, lo), np.minimum(t_far, hi)
+            hit = (t_near < t_far) & (t_near > 0)
+            if near:
+                t_near -= near
+            t_near *= np.sqrt(n0[cols] + n1[rows])
+            return np.where(hit, t_near, np.inf), part
+
+        return FrameBatch(taken, run)
 
     # -- comparison
     def surface_parts(self, points):
@@ -172,12 +239,59 @@ class Box(Kind):
     def moved(self, lin, t) -> Box:
         return Box(self.name, lin @ self.apex + t, self.edges @ lin.T)
 
+    def moved_all(self, lin, t) -> list[Box | None]:
+        apex = lin @ self.apex + t
+        return Box.many(self.name, apex, self.edges @ np.swapaxes(lin, 1, 2))
+
     def offset(self, distance, shell=False) -> Box:
         """Every face moved outward (distance > 0) or inward by ``distance``."""
-        heights = 1.0 / np.linalg.norm(self.grad, axis=1)  # distance between opposite faces
-        d = np.maximum(distance, -0.49 * heights)
-        frac = d / heights
-        return Box(self.name, self.apex - frac @ self.edges, self.edges * (1 + 2 * frac)[:, None])
+        return _offsets([self], np.array([distance]))[0]
+
+    @staticmethod
+    def offset_all(shapes, distances, shell=False) -> list[Box]:
+        return _offsets(shapes, np.asarray(distances, dtype=np.float64))
+
+
+def _offsets(boxes: list[Box], distance: np.ndarray) -> list[Box]:
+    """The boxes with every face moved outward (distance (n,) > 0) or inward, at most
+    0.49 of the distance between opposite faces inward."""
+    grad = np.array([b.grad for b in boxes])  # (n, 3, 3)
+    edges = np.array([b.edges for b in boxes])
+    apex = np.array([b.apex for b in boxes])
+    heights = 1.0 / np.sqrt(np.einsum("nij,nij->ni", grad, grad))  # between opposite faces
+    frac = np.maximum(distance[:, None], -0.49 * heights) / heights
+    moved_apex = apex - np.einsum("ni,nij->nj", frac, edges)
+    made = Box.many("", moved_apex, edges * (1 + 2 * frac)[..., None])
+    out = []
+    for b, new, k in zip(boxes, made, range(len(boxes)), strict=True):
+        if new is None:  # refused: the constructor names why
+            new = Box(b.name, apex[k] - frac[k] @ edges[k], edges[k] * (1 + 2 * frac[k])[:, None])
+        new.__dict__["name"] = b.name  # its own new object
+        out.append(new)
+    return out
+
+
+def _spans(edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Edge lengths (n, 3) of n boxes' edges (n, 3, 3), and whether they span a volume
+    (n,): |det| above 1e-12 of the lengths' product."""
+    with np.errstate(all="ignore"):  # out of range or singular: named by the caller
+        norms = np.linalg.norm(edges, axis=2)
+        det = np.linalg.det(edges)
+    scale = np.prod(norms, axis=1)
+    return norms, (scale != 0) & (np.abs(det) > 1e-12 * scale)
+
+
+def _derived(apex: np.ndarray, edges: np.ndarray) -> list[dict]:
+    """What n boxes ``apex`` (n, 3), ``edges`` (n, 3, 3) derive from their parameters:
+    their local coordinates' gradients, corners and bounding spheres."""
+    grad = np.linalg.inv(np.swapaxes(edges, 1, 2))
+    vertices = apex[:, None, :] + UNIT_CORNERS @ edges
+    centre = apex + edges.sum(axis=1) / 2
+    radius = np.sqrt(((vertices - centre[:, None]) ** 2).sum(axis=2)).max(axis=1)
+    return [
+        {"grad": g, "vertices": v, "sphere": (c, r)}
+        for g, v, c, r in zip(grad, vertices, centre, radius.tolist(), strict=True)
+    ]
 
 
 def box_t(o, d, apex, grad):
@@ -259,9 +373,30 @@ def ortho_box(slabs, rs: slice, cs: slice):
     return np.where(hit, near, np.inf), part
 
 
-def persp_box(pin: Pinhole, box: Box):
+def slab_terms(pin: Pinhole, grad: np.ndarray, apex: np.ndarray) -> tuple:
+    """For m boxes (``grad`` (m, 3, 3), ``apex`` (m, 3)) seen from a pinhole: the origin's
+    local coordinates s0 (m, 3) and each slab's gradient in the scaled camera axes, gc
+    (m, 3, 3) (g.L = gc0 x + gc2 z + gc1 y), coordinate by coordinate, each a sum of
+    products in one order: one box's and a thousand boxes' are the same bits."""
+    rel = pin.origin - apex
+    s0 = grad[..., 0] * rel[:, None, 0] + grad[..., 1] * rel[:, None, 1]
+    s0 = s0 + grad[..., 2] * rel[:, None, 2]
+    ax, scale = pin.axes, pin.scale
+    gc = np.empty(grad.shape)
+    for a in range(3):
+        g = grad[..., 0] * ax[0, a] + grad[..., 1] * ax[1, a] + grad[..., 2] * ax[2, a]
+        gc[..., a] = g * scale[a]
+    return s0, gc
+
+
+def _camera_inside(s0: np.ndarray) -> np.ndarray:
+    """Whether the camera lies inside (or on) each box (m,), by its local coordinates."""
+    return ((s0 > -1e-9) & (s0 < 1 + 1e-9)).all(axis=1)
+
+
+def persp_box(pin: Pinhole, s0: list, gc: np.ndarray):
     """Near hit of rays from one origin outside a box, as f(rs, cs) -> (t, part), t and
-    part (rows, cols).
+    part (rows, cols); ``s0``, ``gc`` its ``slab_terms``.
 
     The slabs of the generic kernel in units of |L|, the origin's local coordinates s
     shared and each slab's L.grad a column part plus a row part. For a slab the origin
@@ -269,11 +404,7 @@ def persp_box(pin: Pinhole, box: Box):
     other way has both crossings behind it and misses. A slab around the origin is
     crossed once ahead and once behind: its entry is never the nearest of a hit.
     """
-    s0 = box.grad @ (pin.origin - box.apex)
-    slabs = [
-        (float(s0[i]), part, i + 1)
-        for i, part in enumerate(zip(*pin.linear(box.grad), strict=True))
-    ]
+    slabs = [(s0[i], pin.parts(*gc[i].tolist()), i + 1) for i in range(3)]
     slabs.sort(key=lambda slab: 0 <= slab[0] <= 1)  # stable: outside slabs first, in order
 
     def kernel(rs: slice, cs: slice):

@@ -21,10 +21,30 @@ import numpy as np
 
 from .. import pixels
 from ..pixels import Axes, Frame, FrameKernel, Pinhole, summed
-from ..vec import cross, diff_of_squares, dot, first_positive, length, norm, roots, unit_rows
+from ..vec import (
+    cross,
+    cross_rows,
+    diff_of_squares,
+    dot,
+    first_positive,
+    length,
+    norm,
+    roots,
+    unit_rows,
+)
 from .affine import image_ellipse_of
 from .axial import PARALLEL_AXIS, AxialKind
-from .base import ImageDisc, Kind, box_around, positive_length, spanning, vec, vector_length
+from .base import (
+    LENGTHS,
+    MAX_COORDINATE,
+    SIGNS,
+    ImageDisc,
+    Kind,
+    positive_length,
+    spanning,
+    vec,
+    vector_length,
+)
 
 SIDE, CAP1, CAP2 = 0, 1, 2  # parts: the side, the disc at c1, the disc at c2
 
@@ -63,24 +83,33 @@ class Cylinder(Kind):
         height = vector_length(self.c2 - self.c1, "height (|c2 - c1|)")
         object.__setattr__(self, "radius", r)
         object.__setattr__(self, "capped", bool(self.capped))
-        axis = (self.c2 - self.c1) / height
-        a = cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
-        e1 = a / length(a)
-        basis = (e1, cross(axis, e1))
-        for b in basis:
-            b.flags.writeable = False  # shared by every caller
-        ends, e1r = np.array((self.c1, self.c2)), e1 * r
-        object.__setattr__(
-            self,
-            "_cache",
-            {
-                "height": height,
-                "axis": axis,
-                "across": basis,
-                "corners": box_around(ends, e1r, cross(axis, e1r)),
-                "sphere": ((self.c1 + self.c2) / 2, float(np.hypot(height / 2, r))),
-            },
-        )
+        cache = _derived(self.c1[None], self.c2[None], np.array([r]), np.array([height]))
+        object.__setattr__(self, "_cache", cache[0])
+
+    @classmethod
+    def many(cls, name: str, c1, c2, radius, capped: bool) -> list[Cylinder | None]:
+        """n cylinders ``c1``, ``c2`` (n, 3), ``radius`` (n,) at once, each as the
+        constructor makes it, and None for those it would refuse (out of range): a
+        scatter's placed instances and offsets, without a constructor call each."""
+        c1 = np.array(c1, dtype=np.float64).reshape(-1, 3)
+        c2 = np.array(c2, dtype=np.float64).reshape(-1, 3)
+        radius = np.array(radius, dtype=np.float64).reshape(-1)
+        with np.errstate(all="ignore"):
+            height = np.linalg.norm(c2 - c1, axis=1)
+            ok = np.ones(len(c1), bool)
+            for v in (c1, c2):
+                ok &= np.isfinite(v).all(axis=1) & (np.abs(v).max(axis=1) <= MAX_COORDINATE)
+            for length_ in (radius, height):
+                ok &= (length_ >= LENGTHS[0]) & (length_ <= LENGTHS[1])
+        keep = np.flatnonzero(ok)
+        caches = _derived(c1[keep], c2[keep], radius[keep], height[keep])
+        out: list[Cylinder | None] = [None] * len(c1)
+        for k, cache in zip(keep.tolist(), caches, strict=True):
+            made = object.__new__(cls)
+            fields = {"name": name, "c1": c1[k], "c2": c2[k], "radius": float(radius[k])}
+            made.__dict__.update(fields, capped=bool(capped), _cache=cache)
+            out[k] = made
+        return out
 
     @property
     def height(self) -> float:
@@ -211,16 +240,71 @@ class Cylinder(Kind):
         c1, c2 = lin @ self.c1 + t, lin @ self.c2 + t
         return Cylinder(self.name, c1, c2, length(lin[:, 0]) * self.radius, self.capped)
 
+    def moved_all(self, lin, t) -> list[Cylinder | None]:
+        c1, c2 = lin @ self.c1 + t, lin @ self.c2 + t
+        scale = np.array([length(col) for col in lin[:, :, 0].tolist()])
+        return Cylinder.many(self.name, c1, c2, scale * self.radius, self.capped)
+
     def offset(self, distance, shell=False) -> Cylinder:
         """Grown or shrunk by ``distance`` in radius and, unless an open tube's ``shell``,
         at both ends."""
-        k = self.axis
-        d = 0.0 if shell and not self.capped else max(distance, -0.49 * self.height)
-        r = max(self.radius + distance, 1e-6 * self.radius)
-        return Cylinder(self.name, self.c1 - d * k, self.c2 + d * k, r, self.capped)
+        return Cylinder.offset_all([self], np.array([distance]), shell)[0]
+
+    @staticmethod
+    def offset_all(shapes, distances, shell=False) -> list[Cylinder]:
+        out: list[Cylinder] = [None] * len(shapes)  # type: ignore[list-item]
+        for capped in (True, False):  # one batch each: an open tube's shell keeps its ends
+            idx = [i for i, s in enumerate(shapes) if s.capped == capped]
+            if not idx:
+                continue
+            dist = np.asarray(distances, dtype=np.float64)[idx]
+            c1 = np.array([shapes[i].c1 for i in idx])
+            c2 = np.array([shapes[i].c2 for i in idx])
+            k = np.array([shapes[i].axis for i in idx])
+            height = np.array([shapes[i].height for i in idx])
+            radius = np.array([shapes[i].radius for i in idx])
+            d = np.zeros(len(idx)) if shell and not capped else np.maximum(dist, -0.49 * height)
+            r = np.maximum(radius + dist, 1e-6 * radius)
+            c1, c2 = c1 - d[:, None] * k, c2 + d[:, None] * k
+            for j, (i, made) in enumerate(
+                zip(idx, Cylinder.many("", c1, c2, r, capped), strict=True)
+            ):
+                if made is None:  # refused: the constructor names why
+                    made = Cylinder(shapes[i].name, c1[j], c2[j], r[j], capped)
+                made.__dict__["name"] = shapes[i].name  # its own new object
+                out[i] = made
+        return out
 
     def curvature_radius(self) -> float:
         return self.radius
+
+
+def _derived(c1: np.ndarray, c2: np.ndarray, radius: np.ndarray, height: np.ndarray) -> list:
+    """What n cylinders (``c1``, ``c2`` (n, 3), ``radius``, ``height`` (n,)) derive from
+    their parameters: axis, a basis across it, box corners and bounding sphere."""
+    axis = (c2 - c1) / height[:, None]
+    ref = np.where((np.abs(axis[:, 0]) < 0.9)[:, None], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
+    a = cross_rows(axis, ref)
+    e1 = a / np.array([length(row) for row in a.tolist()])[:, None]
+    e2 = cross_rows(axis, e1)
+    for b in (e1, e2):
+        b.flags.writeable = False  # shared by every caller
+    e1r = e1 * radius[:, None]
+    # box_around's corners: each end plus -+e1 r -+ (axis x e1 r)
+    spread = np.einsum("sk,nkj->nsj", SIGNS, np.stack((e1r, cross_rows(axis, e1r)), axis=1))
+    corners = (np.stack((c1, c2), axis=1)[:, :, None, :] + spread[:, None]).reshape(-1, 8, 3)
+    centre = (c1 + c2) / 2
+    reach = np.hypot(height / 2, radius).tolist()
+    return [
+        {
+            "height": float(height[k]),
+            "axis": axis[k],
+            "across": (e1[k], e2[k]),
+            "corners": corners[k],
+            "sphere": (centre[k], reach[k]),
+        }
+        for k in range(len(c1))
+    ]
 
 
 @dataclass(frozen=True)

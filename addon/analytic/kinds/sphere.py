@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..pixels import Conic, Frame, FrameBatch, FrameKernel, Pinhole, ball_terms
+from ..pixels import Conic, Frame, FrameBatch, FrameKernel, Pinhole, ball_pairs, ball_terms
 from ..vec import diff_of_squares, dot, first_positive, length, norm, roots, unit_rows
 from .ball import ortho_ball
-from .base import ImageDisc, Kind, box_around, positive_length, vec
+from .base import LENGTHS, MAX_COORDINATE, ImageDisc, Kind, box_around, positive_length, vec
 
 # The camera is on or inside a sphere when |m|^2 - r^2 <= INSIDE r^2 (|m| <= r (1 + 1e-9)).
 INSIDE = (1 + 1e-9) ** 2 - 1
@@ -98,20 +98,12 @@ class Sphere(Kind):
         """persp_sphere's arithmetic pair by pair, for the spheres it would take: wholly
         beyond the near plane, the camera outside (``conic``'s terms, the same bits)."""
         terms = ball_terms(pin, [s.center for s in shapes], [s.radius for s in shapes])
-        a0, a1, a2, k, r2 = terms.a0, terms.a1, terms.a2, terms.k, terms.r2
+        k, r2 = terms.k, terms.r2
         taken = pin.balls_beyond_near(terms) & (k > 1e-9 * r2) & (k > INSIDE * r2)
-        s0, s1, s2 = pin.scale.tolist()
-        z, n0, n1, near = pin.z, pin.n[0], pin.n[1], pin.near
+        n0, n1, near = pin.n[0], pin.n[1], pin.near
 
         def run(rows, cols, j):
-            x, y = pin.x[cols], pin.y[rows]
-            # Conic's parts, as conic() makes them (the same products in the same order).
-            col = a2[j] * s0 * x - a0[j] * s2 * z
-            row = a1[j] * s2 * z - a2[j] * s1 * y
-            disc = (r2[j] * n0[cols] - col * col) + (r2[j] * n1[rows] - row * row)
-            c3 = -a1[j] * s0 * x + a0[j] * s1 * y
-            disc -= c3 * c3
-            ml = (a0[j] * s0 * x + a2[j] * s2 * z) + a1[j] * s1 * y
+            ml, disc = ball_pairs(pin, terms, rows, cols, j)
             ok = (ml > 0) & (disc > 0)
             t = k[j] / (ml + np.sqrt(disc))  # persp_sphere's near root, then pin.distance
             if near:
@@ -134,8 +126,44 @@ class Sphere(Kind):
     def moved(self, lin, t) -> Sphere:
         return Sphere(self.name, lin @ self.center + t, length(lin[:, 0]) * self.radius)
 
+    def moved_all(self, lin, t) -> list[Sphere | None]:
+        scale = np.array([length(col) for col in lin[:, :, 0].tolist()])
+        return Sphere.many(self.name, lin @ self.center + t, scale * self.radius)
+
     def offset(self, distance, shell=False) -> Sphere:
         return Sphere(self.name, self.center, max(self.radius + distance, 1e-6 * self.radius))
+
+    @staticmethod
+    def offset_all(shapes, distances, shell=False) -> list[Sphere]:
+        radius = np.array([s.radius for s in shapes])
+        grown = np.maximum(radius + distances, 1e-6 * radius)
+        made = Sphere.many("", np.array([s.center for s in shapes]).reshape(-1, 3), grown)
+        out = []
+        for s, new, r in zip(shapes, made, grown.tolist(), strict=True):
+            new = new or Sphere(s.name, s.center, r)  # refused: the constructor names why
+            new.__dict__["name"] = s.name  # its own new object
+            out.append(new)
+        return out
+
+    @classmethod
+    def many(cls, name: str, center, radius) -> list[Sphere | None]:
+        """n spheres ``center`` (n, 3), ``radius`` (n,) at once, each as the constructor
+        makes it, and None for those it would refuse (out of range)."""
+        center = np.array(center, dtype=np.float64).reshape(-1, 3)
+        radius = np.array(radius, dtype=np.float64).reshape(-1)
+        with np.errstate(invalid="ignore"):
+            ok = (
+                np.isfinite(center).all(axis=1)
+                & (np.abs(center).max(axis=1, initial=0.0) <= MAX_COORDINATE)
+                & (radius >= LENGTHS[0])
+                & (radius <= LENGTHS[1])
+            )
+        out: list[Sphere | None] = [None] * len(center)
+        for k, r in zip(np.flatnonzero(ok).tolist(), radius[ok].tolist(), strict=True):
+            made = object.__new__(cls)
+            made.__dict__.update(name=name, center=center[k], radius=r, _corners=None)
+            out[k] = made
+        return out
 
     def curvature_radius(self) -> float:
         return self.radius

@@ -68,29 +68,30 @@ def placed(own: Recognition, own_v: np.ndarray, matrices: np.ndarray) -> list[Re
         moves = to - lin @ c
         gaps = spread * reach
     dev, detail = own.deviation, own.detail or {}
-    out: list[Recognition | None] = []
-    for k in range(len(matrices)):
-        if not ok[k]:
-            out.append(None)
+    out: list[Recognition | None] = [None] * len(matrices)
+    chosen = np.flatnonzero(ok)
+    # None: moved out of a kind's range of sizes, to be fitted on its own
+    shapes = own.shape.moved_all(lin[chosen], moves[chosen])
+    if dev is not None:  # each one's deviation, worked for all at once
+        s1, s3 = sv[:, 0], sv[:, 2]
+        figures = zip(
+            (s1 * dev.surface + gaps).tolist(),
+            (s1 * dev.outside + gaps).tolist(),
+            np.minimum(90.0, dev.normal_deg + np.degrees(2 * spread / s3)).tolist(),
+            (s3 * dev.altitude).tolist(),
+            strict=True,
+        )
+        deviations = [Deviation(*f) for f in figures]
+    axes = None
+    if "axis" in detail:  # the poles' axis, mapped
+        axes = np.einsum("nij,j->ni", matrices[:, :3, :3], np.asarray(detail["axis"]))
+        axes = (axes / np.linalg.norm(axes, axis=1)[:, None]).tolist()
+    for k, shape in zip(chosen.tolist(), shapes, strict=True):
+        if shape is None:
             continue
-        try:
-            shape = own.shape.moved(lin[k], moves[k])
-        except ValueError:  # moved out of a kind's range of sizes: fitted on its own
-            out.append(None)
-            continue
-        gap = float(gaps[k])
-        deviation = None
-        if dev is not None:
-            s1, s3 = float(sv[k, 0]), float(sv[k, 2])
-            deviation = Deviation(
-                s1 * dev.surface + gap,
-                s1 * dev.outside + gap,
-                min(90.0, dev.normal_deg + float(np.degrees(2 * spread[k] / s3))),
-                s3 * dev.altitude,
-            )
         more = dict(detail)
-        if "axis" in more:  # the poles' axis, mapped
-            axis = matrices[k, :3, :3] @ np.asarray(more["axis"])
-            more["axis"] = [float(x) for x in axis / np.linalg.norm(axis)]
-        out.append(Recognition(shape, own.reason, deviation, more or own.detail))
+        if axes is not None:
+            more["axis"] = axes[k]
+        deviation = None if dev is None else deviations[k]
+        out[k] = Recognition(shape, own.reason, deviation, more or own.detail)
     return out

@@ -34,9 +34,8 @@ from ..instances import Inventory
 from ..tags import ours
 from .instanced import (
     DENSE_PAIRS,
-    candidate_pairs,
     cast_instances,
-    instance_balls,
+    prototype_pairs,
     realizing_costs_more,
 )
 
@@ -322,9 +321,7 @@ def nodes_ray_cast(
     if groups and realize is not True:
         matrices = {key: np.stack([m for _, m in members]) for key, members in groups.items()}
         for key in groups:
-            pairs[key] = candidate_pairs(
-                rays, *instance_balls(inventory.meshes[key][0], matrices[key])
-            )
+            pairs[key] = prototype_pairs(rays, inventory.meshes[key][0], matrices[key])
         triangles = sum(len(inventory.meshes[key][1]) * len(m) for key, m in groups.items())
         if realize is None and not realizing_costs_more(
             triangles, sum(len(p[0]) for p in pairs.values())
@@ -390,7 +387,8 @@ def _realized_cast(
             del mesh
             yield hi
         matrices = worlds + [inst.matrix for inst in inventory.instances]
-        mirrored = np.array([np.linalg.det(m[:3, :3]) < 0 for m in matrices], dtype=bool)
+        lin = np.array(matrices, dtype=np.float64).reshape(-1, 4, 4)[:, :3, :3]
+        mirrored = np.linalg.det(lin) < 0 if len(lin) else np.zeros(0, bool)
         flip = np.zeros(n, bool)
         flip[member >= 0] = mirrored[member[member >= 0]]
         probes = [(t, np.array(t.matrix_world, dtype=np.float64)) for t in targets] + [

@@ -8,8 +8,9 @@ built once, each (ray, instance) pair whose ray meets the instance's bounding ba
 prototype mesh's own ball under the instance's matrix: from the mesh, not from what the
 analysis fitted) is mapped into the prototype's space and cast there, and a ray keeps its
 nearest hit. The pairs are the pixels of each ball's block on a camera frame (elsewhere
-every pair), each tested exactly, nearest ball first; a pair whose ball starts beyond
-the ray's best hit so far is not cast. BVHTree.ray_cast has no batch form: a Python
+every pair), each tested exactly, nearest ball first; a pair that misses the mesh's own
+box (its bounds in its own space), or whose box starts beyond the ray's best hit so far,
+is not cast. BVHTree.ray_cast has no batch form: a Python
 call a pair (``PAIR_SECONDS``).
 """
 
@@ -30,7 +31,8 @@ PAIR_SECONDS = 5e-6
 TRIANGLE_SECONDS = 1.7e-6
 # Pairs cast a batch (their arrays and lists made at once): ~30 MB.
 CAST_BATCH = 1 << 16
-# The balls are grown by this much of their radius: the tree's single-precision vertices.
+# The balls and boxes are grown by this much of the ball's radius: the tree's
+# single-precision vertices.
 BALL_MARGIN = 1e-5
 
 
@@ -42,11 +44,22 @@ def own_ball(verts: np.ndarray) -> tuple[np.ndarray, float]:
 
 def instance_balls(verts: np.ndarray, matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The own ball of a prototype's mesh under each of ``matrices`` (m, 4, 4): centres
-    (m, 3) and radii (m,) (grown by the largest singular value of each linear part)."""
+    (m, 3) and radii (m,) (grown by a bound on each linear part's largest stretch)."""
     c, r = own_ball(verts)
     centres = matrices[:, :3, :3] @ c + matrices[:, :3, 3]
-    stretch = np.linalg.svd(matrices[:, :3, :3], compute_uv=False)[:, 0]
-    return centres, stretch * r * (1 + BALL_MARGIN) + 1e-30
+    return centres, largest_stretch(matrices[:, :3, :3]) * r * (1 + BALL_MARGIN) + 1e-30
+
+
+def largest_stretch(lin: np.ndarray) -> np.ndarray:
+    """An upper bound (m,) on the largest singular value of each of ``lin`` (m, 3, 3),
+    equal to it for a similarity, without an SVD each (10 us a matrix): the eigenvalues
+    of A = L^T L are q + e_i with q = tr(A) / 3, sum e_i = 0 and sum e_i^2 = |A - q I|^2,
+    so the largest is at most q + sqrt(2/3) |A - q I| (Frobenius norms)."""
+    a = np.einsum("nki,nkj->nij", lin, lin)
+    q = np.trace(a, axis1=1, axis2=2) / 3
+    dev = a - q[:, None, None] * np.eye(3)
+    spread = np.sqrt(np.einsum("nij,nij->n", dev, dev) * (2 / 3))
+    return np.sqrt(q + spread) * (1 + 1e-12)  # the rounding of the sums
 
 
 def candidate_pairs(rays: Rays, centres: np.ndarray, radii: np.ndarray) -> tuple:
@@ -62,6 +75,43 @@ def candidate_pairs(rays: Rays, centres: np.ndarray, radii: np.ndarray) -> tuple
     ray, inst, start = found
     order = np.lexsort((start, ray))
     return ray[order], inst[order], start[order]
+
+
+def prototype_pairs(rays: Rays, verts: np.ndarray, matrices: np.ndarray) -> tuple:
+    """The (ray, instance) pairs to cast for a prototype's mesh ``verts`` at each of
+    ``matrices`` (m, 4, 4): those whose ray meets the instance's ball (``candidate_pairs``
+    on ``instance_balls``)."""
+    matrices = np.asarray(matrices, dtype=np.float64).reshape(-1, 4, 4)
+    return candidate_pairs(rays, *instance_balls(verts, matrices))
+
+
+def own_box(verts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A mesh's bounds (lo, hi (3,)) in its own space, grown by the tree's rounding."""
+    grow = BALL_MARGIN * own_ball(verts)[1] + 1e-30
+    return verts.min(axis=0) - grow, verts.max(axis=0) + grow
+
+
+def box_entry(o: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray, t_max) -> np.ndarray:
+    """Where rays ``o`` + t ``d`` (k, 3) enter the box [``lo``, ``hi``] (0 from inside),
+    inf for those that miss it before ``t_max``: by slabs, a slab along a ray being all
+    of t or none."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ta, tb = (lo - o) / d, (hi - o) / d
+    flat = d == 0
+    inside = (o >= lo) & (o <= hi)
+    near = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(ta, tb)).max(axis=1)
+    far = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(ta, tb)).min(axis=1)
+    meets = (near <= far) & (far >= 0) & (near <= t_max)
+    return np.where(meets, np.maximum(near, 0.0), np.inf)
+
+
+def _own_rays(rays: Rays, r: np.ndarray, inv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rays ``r`` in their instances' own spaces (``inv`` (k, 4, 4) the inverses of the
+    instances' matrices): origins and directions (k, 3), t the world t."""
+    o = np.broadcast_to(rays.o_at(r), (3, len(r)))
+    o = np.einsum("kij,jk->ki", inv[:, :3, :3], o) + inv[:, :3, 3]
+    d = np.einsum("kij,jk->ki", inv[:, :3, :3], np.broadcast_to(rays.d_at(r), (3, len(r))))
+    return o, d
 
 
 # Pairs of rays and balls _dense_pairs tests at a time, and beyond which rays that form
@@ -127,13 +177,12 @@ def cast_instances(
     ray that hits one nearer than ``best_t`` (updated in place), its ray index, the
     instance's index, the world point and the unit world normal (M^-T of the face's)."""
     matrices = np.asarray(matrices, dtype=np.float64).reshape(-1, 4, 4)
-    ray, inst, start = (
-        pairs if pairs is not None else candidate_pairs(rays, *instance_balls(verts, matrices))
-    )
+    ray, inst, start = pairs if pairs is not None else prototype_pairs(rays, verts, matrices)
     none = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3))
     if not len(ray):
         return none
     tree = BVHTree.FromPolygons(verts.tolist(), tris.tolist(), all_triangles=True)
+    box_lo, box_hi = own_box(verts)
     inv = np.linalg.inv(matrices)
     cast = tree.ray_cast
     best = best_t.tolist()  # a list's items are read faster than an array's
@@ -144,23 +193,32 @@ def cast_instances(
         for lo in range(0, len(ray), CAST_BATCH):
             at = slice(lo, lo + CAST_BATCH)
             r, i = ray[at], inst[at]
-            o = np.broadcast_to(rays.o_at(r), (3, len(r)))
-            o = np.einsum("kij,jk->ki", inv[i, :3, :3], o) + inv[i, :3, 3]
-            d = np.einsum("kij,jk->ki", inv[i, :3, :3], np.broadcast_to(rays.d_at(r), (3, len(r))))
+            o, d = _own_rays(rays, r, inv[i])
+            t_max = np.broadcast_to(rays.t_max_at(r), len(r))
+            # A pair begins where its ray enters the mesh's own box (the mesh's, not the
+            # fitted primitive's: what Blender is asked does not depend on the analysis),
+            # inf if it misses it; that cuts a cube's or a cylinder's calls by a sixth
+            # to a third (a sphere's ball is the tighter).
+            begins = np.maximum(start[at], box_entry(o, d, box_lo, box_hi, t_max))
+            # Those that begin beyond their ray's nearest hit before this batch never
+            # cast: dropped here, before they are made into lists.
+            live = np.flatnonzero(begins < np.fromiter(map(best.__getitem__, r.tolist()), float))
+            o, d, t_max = o[live], d[live], t_max[live]
             scale = np.sqrt((d * d).sum(axis=1))  # own units per world unit along the ray
-            reach = np.minimum(np.broadcast_to(rays.t_max_at(r), len(r)) * scale, 3.0e38)
+            reach = np.minimum(t_max * scale, 3.0e38)
             rows = zip(
-                r.tolist(),
-                start[at].tolist(),
+                (lo + live).tolist(),
+                r[live].tolist(),
+                begins[live].tolist(),
                 o.tolist(),
                 d.tolist(),
                 reach.tolist(),
                 scale.tolist(),
                 strict=True,
             )
-            for k, (q, s0, ok, dk, far, sc) in enumerate(rows, lo):
+            for k, q, s0, ok, dk, far, sc in rows:
                 if s0 >= best[q]:
-                    continue  # its ball begins beyond the nearest hit so far
+                    continue  # it begins beyond the nearest hit so far
                 loc, nrm, _face, dist = cast(ok, dk, far)
                 if loc is None:
                     continue
