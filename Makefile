@@ -58,9 +58,11 @@ bench: $(STAMP) $(BENCH_VENV)/.installed libllvm
 	$(MAKE) bench-peer
 
 # docs/PEER.md and docs/bench/peer.json: the frame pass beside Mitsuba 3 (analytic shapes,
-# float32), timed on the same rays, its disagreements judged by the 60-digit reference.
+# float32), timed on the same rays, its disagreements judged by the 60-digit reference;
+# docs/SCATTER_PEER.md: the same on frames of 10^3 to 10^5 spheres.
 bench-peer: $(STAMP) $(BENCH_VENV)/.installed libllvm
 	$(PY) tools/bench_peer.py --out docs
+	$(PY) tools/bench_peer_scatter.py --out docs
 
 # docs/SCATTER.md alone: validate on Geometry Nodes scatters of 10^3 to 10^5 instances.
 bench-scatter: $(STAMP)

@@ -375,14 +375,16 @@ def test_each_objects_hits_are_counted_alike_on_every_route(rng, ortho):
     assert far.object_hits.sum() > every.object_hits.sum()
 
 
+@pytest.mark.parametrize("ortho", [False, True], ids=["perspective", "orthographic"])
 @pytest.mark.parametrize("near", [0.0, 3.0])
-def test_small_spheres_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch, near):
-    """Many small spheres (a scatter's) go to one batch of pixel pairs: every figure of the
-    frame pass is what each sphere's own plan and kernel give, bit for bit, with big
+def test_small_spheres_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch, near, ortho):
+    """Many small spheres (a scatter's) go to one batch of pixel pairs, and their hits'
+    points and normals are collected a kind at a time: every figure of the frame pass is
+    what each sphere's own plan, kernel and collection give, bit for bit, with big
     spheres, other kinds, ties (the same sphere twice: the
     earlier keeps the pixel), spheres across the near plane and behind the camera among
     them, and the rays clipped by a far plane (a camera inside a sphere: elsewhere)."""
-    grid = camera(rng, False, width=320, height=180)
+    grid = camera(rng, ortho, width=320, height=180)
     grid = dataclasses.replace(grid, near=near, far=40.0)
     rays = grid_rays(grid)
     eye = grid.matrix[:3, 3]
@@ -398,6 +400,7 @@ def test_small_spheres_batched_are_the_bits_of_their_own_kernels(rng, monkeypatc
     shapes += random_shapes(rng, 12, ALL_KINDS)
     batched = trace(rays, shapes, complete=False)
     monkeypatch.setattr(image_pass, "SMALL_BLOCK", 0)
+    monkeypatch.setattr(image_pass, "SMALL_HITS", -1)  # every object's hits its own
     alone = trace(rays, shapes, complete=False)
     for name in (
         "hit_ray",
@@ -446,6 +449,7 @@ def test_small_boxes_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch,
     shapes += random_shapes(rng, 12, ALL_KINDS)
     batched = trace(rays, shapes, complete=False)
     monkeypatch.setattr(image_pass, "SMALL_BLOCK", 0)
+    monkeypatch.setattr(image_pass, "SMALL_HITS", -1)  # every object's hits its own
     alone = trace(rays, shapes, complete=False)
     for name in (
         "hit_ray",

@@ -212,7 +212,9 @@ def markdown(results: dict) -> str:
         )
     lines += [
         "",
-        "Where the time goes at Full HD (the bvh run's own timings, seconds):",
+        "Where the time goes at Full HD (the bvh run's own timings, seconds; Blender's "
+        "cast runs beside the analytic pass and part of the comparison, on a thread of "
+        "its own, so the columns overlap):",
         "",
         "| prototype | instances | recognise | analytic pass | Blender's BVH | compare | total |",
         "| --- | --- | --- | --- | --- | --- | --- |",
@@ -224,6 +226,11 @@ def markdown(results: dict) -> str:
             f"| {t.get('analytic_total', 0):.2f} | {t.get('bvh', 0):.2f} "
             f"| {t.get('compare', 0):.2f} | {t.get('total', 0):.2f} |"
         )
+    lines += [
+        "",
+        "The analytic pass beside Mitsuba 3 on frames of as many spheres: "
+        "[SCATTER_PEER.md](SCATTER_PEER.md) (`make bench-peer`).",
+    ]
     return "\n".join(lines) + "\n"
 
 

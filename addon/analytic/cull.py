@@ -28,6 +28,7 @@ import numpy as np
 
 from .blocks import block_pieces
 from .kinds import Bounds, ImageDisc, ImageEllipse, Kind, rect
+from .pixels import inside_runs, outside_disc
 from .rays import Rays, chunks
 from .vec import dot
 
@@ -50,13 +51,8 @@ def outside(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
 def inside_run(x: np.ndarray, lo: float, hi: float) -> tuple[int, int]:
     """[first, stop) of the entries of a strictly monotonic x that pass outside() (a run):
     by bisection, not a test of every entry."""
-    n = len(x)
-    if n > 1 and x[0] > x[-1]:  # decreasing: the run of the reversed, increasing x
-        first, stop = inside_run(x[::-1], lo, hi)
-        return (n - stop, n - first) if first < stop else (0, 0)
-    first = int(x.searchsorted(lo, side="right"))  # the first x > lo
-    stop = int(x.searchsorted(hi, side="left"))  # the first x >= hi
-    return (first, stop) if first < stop else (0, 0)
+    first, stop = inside_runs(x, np.array([lo]), np.array([hi]))
+    return int(first[0]), int(stop[0])
 
 
 def outside_rect(pix: np.ndarray, r: tuple) -> np.ndarray:
@@ -64,11 +60,6 @@ def outside_rect(pix: np.ndarray, r: tuple) -> np.ndarray:
     x, y = pix
     x_min, x_max, y_min, y_max = r
     return outside(x, x_min, x_max) | outside(y, y_min, y_max)
-
-
-def outside_disc(dx: np.ndarray, dy: np.ndarray, radius: float) -> np.ndarray:
-    """The seed's disc test on offsets from the disc's centre (on the circle = culled)."""
-    return dx * dx + dy * dy >= radius * radius
 
 
 def outside_ellipse(px: np.ndarray, py: np.ndarray, ellipse: ImageEllipse) -> np.ndarray:

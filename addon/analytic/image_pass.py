@@ -84,8 +84,13 @@ class Plan:
 # The plan of an object no pixel of the frame can reach.
 NOTHING = Plan((0, 0, 0, 0), (0, 0, 0, 0), None, None)
 # An object's block of at most this many pixels goes to its kind's batch, if it has one:
-# an object's own plan and kernel calls cost about 100 us, a batch's pair 0.1 us.
-SMALL_BLOCK = 4096
+# an object's own plan and kernel calls cost about 100 us and 10-20 ns a pixel, a
+# batch's pair 0.1-0.3 us (measured here: 10^3 spheres of ~4,000-pixel blocks took
+# 0.9 s batched at 4,096 and 0.56 s at 1,024).
+SMALL_BLOCK = 1024
+# An object of at most this many hits, of a kind that batches, is collected with its kind's
+# others (``Collector``): its own surface call costs about 40 us, a hit's share 0.1 us.
+SMALL_HITS = 256
 
 
 def batches_of(pin, shapes: list[Kind], blocks: np.ndarray, small: np.ndarray) -> list:
@@ -102,6 +107,28 @@ def batches_of(pin, shapes: list[Kind], blocks: np.ndarray, small: np.ndarray) -
         if made is not None and made.taken.any():
             out.append((idx[made.taken], np.flatnonzero(made.taken), made))
     return out
+
+
+def ortho_batches(axes, shapes: list[Kind]) -> tuple[list, np.ndarray]:
+    """On an orthographic frame, per kind with a batch there (``Kind.ortho_batch``), the
+    objects of small blocks it takes (as ``batches_of``), and their blocks (m, 4)."""
+    blocks = np.zeros((len(shapes), 4), np.int64)
+    by_kind: dict[type, list[int]] = {}
+    for j, s in enumerate(shapes):
+        if type(s).ortho_batch is not Kind.ortho_batch:
+            by_kind.setdefault(type(s), []).append(j)
+    out = []
+    for cls, js in by_kind.items():
+        idx = np.array(js)
+        made_blocks, made = cls.ortho_batch(axes, [shapes[j] for j in js])
+        area = np.maximum(made_blocks[:, 1] - made_blocks[:, 0], 0) * np.maximum(
+            made_blocks[:, 3] - made_blocks[:, 2], 0
+        )
+        small = made.taken & (area <= SMALL_BLOCK)
+        if small.any():
+            blocks[idx[small]] = made_blocks[small]
+            out.append((idx[small], np.flatnonzero(small), made))
+    return out, blocks
 
 
 def plan(
@@ -241,8 +268,14 @@ class DepthPass:
             own = np.flatnonzero(~skip & ~batched)
             if rays.grid.unit_axes is not None and len(own):
                 inner[own] = box_blocks(rays.grid, [shapes[j] for j in own], outer[own])
+            batch_blocks = outer
+        elif axes is not None and packed.exact and bounds == "tight":
+            # (the exercise's bounds test no disc: each object its own plan)
+            self.batches, batch_blocks = ortho_batches(axes, shapes)
+            for js, _, _ in self.batches:
+                batched[js] = True
         self.plans = [
-            Plan(tuple(blocks[0][j]), tuple(blocks[0][j]), None, None)
+            Plan(tuple(batch_blocks[j]), tuple(batch_blocks[j]), None, None)
             if in_batch
             else NOTHING
             if out
@@ -353,15 +386,26 @@ class Collector:
     object's winners are found in its block, and its kind's surface is computed with its
     own parameters broadcast over them (nothing is gathered per hit). Each object's hits
     go to a slice of the output fixed beforehand, so objects may be collected in any
-    order, by any thread, with the same result."""
+    order, by any thread, with the same result.
+
+    Objects of few hits (at most SMALL_HITS: a scatter's) of a kind that batches on a
+    frame (``Kind.frame_batch``) are collected a kind at a time instead, their
+    parameters gathered per hit: the same bits, the kind's surface working element by
+    element, without a few dozen numpy calls an object."""
 
     def __init__(self, rays: Rays, packed: Packed, image: DepthImage, blocks: list[tuple]):
         self.o, self.d = rays.o, rays.d
         self.packed, self.image, self.blocks = packed, image, blocks
         cols = image.depth.shape[1]
         self.cols = cols
-        self.pixels = [self.winners(j) for j in range(len(blocks))]
-        counts = np.array([len(p) for p in self.pixels], dtype=np.int64)
+        # Every object's winners at once, each object's in frame order: the winner image
+        # holds an object only in its block.
+        won = image.winner.reshape(-1)
+        pix = np.flatnonzero(won >= 0)
+        owner = won[pix]
+        order = np.argsort(owner, kind="stable")
+        self.won, self.owner = pix[order], owner[order]
+        counts = np.bincount(owner, minlength=len(blocks)).astype(np.int64)
         self.offsets = np.r_[0, np.cumsum(counts)]
         k, n = int(self.offsets[-1]), image.depth.size
         ix = np.int32  # pixels and objects: 4 bytes a hit fewer to write than int64
@@ -373,32 +417,57 @@ class Collector:
             np.empty((3, k)),
             np.full(n, -1, ix),
         )
+        batching = np.array(
+            [cls.frame_batch is not Kind.frame_batch for cls in packed.classes], bool
+        )
+        m = len(blocks)
+        self.batched = (
+            batching[packed.group[:m]] & (counts <= SMALL_HITS)
+            if len(batching)
+            else np.zeros(m, bool)
+        )
 
     def winners(self, j: int) -> np.ndarray:
-        """Flat frame indices of the pixels object j won, in its block."""
-        r0, r1, c0, c1 = self.blocks[j]
-        if r1 <= r0 or c1 <= c0:
-            return np.zeros(0, np.int64)
-        rows, cols = np.nonzero(self.image.winner[r0:r1, c0:c1] == j)
-        return (rows + r0) * self.cols + (cols + c0)
+        """Flat frame indices of the pixels object j won, in frame order."""
+        return self.won[int(self.offsets[j]) : int(self.offsets[j + 1])]
 
     def object(self, j: int) -> None:
         """The hits of object j: their points and normals, into its slice of the output."""
-        pix = self.pixels[j]
+        pix = self.winners(j)
         if not len(pix):
             return
-        out, here = self.out, slice(int(self.offsets[j]), int(self.offsets[j + 1]))
+        here = slice(int(self.offsets[j]), int(self.offsets[j + 1]))
+        self.fill(here, pix, j, *self.packed.one(j, 2))
+
+    def kind(self, g: int) -> None:
+        """The hits of kind group g's batched objects at once, its parameters per hit."""
+        objects = self.batched & (self.packed.group[: len(self.blocks)] == g)
+        here = np.flatnonzero(objects[self.owner])
+        if not len(here):
+            return
+        obj = self.owner[here]
+        params = self.packed.take(g, self.packed.local[obj])
+        self.fill(here, self.won[here], obj, self.packed.classes[g], params)
+
+    def fill(self, here, pix: np.ndarray, obj, cls, params: dict) -> None:
+        """Hits ``here`` (a slice or indices of the output) at frame pixels ``pix`` of
+        objects ``obj``: their points o + t d and the kind's normals there."""
+        out = self.out
         out.ray[here] = pix
-        out.obj[here] = j
-        t = self.image.depth.reshape(-1).take(pix, out=out.t[here], mode="clip")
-        out.nearest[pix] = np.arange(here.start, here.stop, dtype=out.nearest.dtype)
+        out.obj[here] = obj
+        t = self.image.depth.reshape(-1).take(pix)
+        out.t[here] = t
+        if isinstance(here, slice):
+            out.nearest[pix] = np.arange(here.start, here.stop, dtype=out.nearest.dtype)
+        else:
+            out.nearest[pix] = here
         o, d = self.vectors_at(self.o, pix), self.vectors_at(self.d, pix)
         part = self.image.part.reshape(-1).take(pix)
-        cls, params = self.packed.one(j, 2)
-        point = np.multiply(d, t, out=out.point[:, here])
+        point = np.multiply(d, t)
         point += o  # o + t d
-        _, normal = cls.surface(params, point, part, point)
-        np.add(normal, 0.0, out=out.normal[:, here])  # + 0.0 turns -0.0 into 0.0
+        point, normal = cls.surface(params, point, part, point)
+        out.point[:, here] = point
+        out.normal[:, here] = normal + 0.0  # + 0.0 turns -0.0 into 0.0
 
     @staticmethod
     def vectors_at(a: np.ndarray, pix: np.ndarray) -> np.ndarray:
@@ -411,15 +480,22 @@ class Collector:
         return picked
 
     def run(self, threads: int) -> Hits:
-        """Every object's hits, the objects split between ``threads`` by their hit counts."""
-        order = range(len(self.blocks))
+        """Every object's hits, the objects split between ``threads`` by their hit counts;
+        then the batched kinds'."""
+        own = np.flatnonzero(~self.batched)
         if threads > 1:
-            cuts = np.searchsorted(self.offsets, self.offsets[-1] * np.arange(1, threads) / threads)
-            spans = np.split(np.arange(len(self.blocks)), np.clip(cuts, 0, len(self.blocks)))
+            cum = self.offsets[own + 1] - self.offsets[own]
+            cum = np.cumsum(cum)
+            cuts = (
+                np.searchsorted(cum, cum[-1] * np.arange(1, threads) / threads) if len(cum) else []
+            )
+            spans = np.split(own, np.clip(cuts, 0, len(own)))
             each(lambda js: [self.object(int(j)) for j in js], [s for s in spans if len(s)])
         else:
-            for j in order:
+            for j in own.tolist():
                 self.object(j)
+        for g in self.packed.groups:
+            self.kind(g)
         return self.out
 
 

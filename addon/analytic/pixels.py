@@ -32,6 +32,24 @@ import numpy as np
 from .rays import Rays
 
 
+def inside_runs(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``inside_run`` of many intervals (``lo``, ``hi`` (m,)) at once: first, stop (m,),
+    (0, 0) for an empty run."""
+    n = len(x)
+    if n > 1 and x[0] > x[-1]:  # decreasing: the run of the reversed, increasing x
+        first, stop = inside_runs(x[::-1], lo, hi)
+        return np.where(first < stop, n - stop, 0), np.where(first < stop, n - first, 0)
+    first = x.searchsorted(lo, side="right")  # the first x > lo
+    stop = x.searchsorted(hi, side="left")  # the first x >= hi
+    empty = first >= stop
+    return np.where(empty, 0, first), np.where(empty, 0, stop)
+
+
+def outside_disc(dx: np.ndarray, dy: np.ndarray, radius: float) -> np.ndarray:
+    """The seed's disc test on offsets from the disc's centre (on the circle = culled)."""
+    return dx * dx + dy * dy >= radius * radius
+
+
 @dataclass
 class Axes:
     """An orthographic frame's separable parts: world origins = cols[:, c] + rows[:, r].

@@ -213,6 +213,8 @@ class Kind:
     - ``frame_kernel(frame)``: a kernel using a camera frame's structure (None: generic);
     - ``frame_batch(pin, shapes, blocks)``: staticmethod, one kernel for many small
       objects of the kind on a perspective frame, by pixel pairs (None: none);
+    - ``ortho_batch(axes, shapes)``: staticmethod, the same on an orthographic frame,
+      with the objects' blocks (None: none);
     - ``closed``: property, whether its mesh lies inside the solid (True);
     - ``curvature_radius()``: its surface's smallest radius of curvature (inf);
     - ``moved_all(lin, t)``, ``offset_all(shapes, distances, shell)``: many moved or
@@ -312,6 +314,12 @@ class Kind:
         """For ``shapes`` of the kind on a perspective frame (``pixels.Pinhole`` ``pin``,
         their blocks (m, 4)), a ``pixels.FrameBatch`` working those it can by pairs of
         pixels and objects, the same bits as their frame kernels; None for none."""
+        return None
+
+    @staticmethod
+    def ortho_batch(axes, shapes: list):
+        """For ``shapes`` of the kind on an orthographic frame (``pixels.Axes``), their
+        blocks (m, 4) and a ``pixels.FrameBatch`` as ``frame_batch``'s; None for none."""
         return None
 
     # -- comparison ------------------------------------------------------------------
