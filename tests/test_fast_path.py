@@ -375,6 +375,29 @@ def test_each_objects_hits_are_counted_alike_on_every_route(rng, ortho):
     assert far.object_hits.sum() > every.object_hits.sum()
 
 
+def batched_and_alone(rays, shapes, monkeypatch):
+    """The frame pass with its batches, asserted to be, figure by figure and bit for bit,
+    the pass with every object on its own plan, kernel and collection; the batched one."""
+    batched = trace(rays, shapes, complete=False)
+    monkeypatch.setattr(image_pass, "SMALL_BLOCK", 0)
+    monkeypatch.setattr(image_pass, "SMALL_HITS", -1)  # every object's hits its own
+    alone = trace(rays, shapes, complete=False)
+    for name in (
+        "hit_ray",
+        "hit_obj",
+        "hit_t",
+        "hit_point",
+        "hit_normal",
+        "nearest",
+        "candidates_per_ray",
+        "candidate_objects",
+        "object_hits",
+    ):
+        a, b = getattr(batched, name), getattr(alone, name)
+        assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
+    return batched
+
+
 @pytest.mark.parametrize("ortho", [False, True], ids=["perspective", "orthographic"])
 @pytest.mark.parametrize("near", [0.0, 3.0])
 def test_small_spheres_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch, near, ortho):
@@ -398,23 +421,7 @@ def test_small_spheres_batched_are_the_bits_of_their_own_kernels(rng, monkeypatc
     shapes += [Sphere("behind", eye * 1.3, 0.5)]
     shapes += [Sphere("at the near plane", eye * (1 - 3.0 / 20), 0.5)]
     shapes += random_shapes(rng, 12, ALL_KINDS)
-    batched = trace(rays, shapes, complete=False)
-    monkeypatch.setattr(image_pass, "SMALL_BLOCK", 0)
-    monkeypatch.setattr(image_pass, "SMALL_HITS", -1)  # every object's hits its own
-    alone = trace(rays, shapes, complete=False)
-    for name in (
-        "hit_ray",
-        "hit_obj",
-        "hit_t",
-        "hit_point",
-        "hit_normal",
-        "nearest",
-        "candidates_per_ray",
-        "candidate_objects",
-        "object_hits",
-    ):
-        a, b = getattr(batched, name), getattr(alone, name)
-        assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
+    batched = batched_and_alone(rays, shapes, monkeypatch)
     hit = set(batched.hit_obj.tolist())
     assert {7, 601} <= hit and len(hit) > 150
     assert 600 not in hit  # the twin loses every pixel to s7
@@ -447,23 +454,7 @@ def test_small_boxes_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch,
     shapes += [Box("at the near plane", eye * (1 - 3.0 / 20), np.eye(3) * 0.5)]
     shapes += [Sphere(f"s{k}", c, 0.2) for k, c in enumerate(rng.uniform(-4, 4, (50, 3)))]
     shapes += random_shapes(rng, 12, ALL_KINDS)
-    batched = trace(rays, shapes, complete=False)
-    monkeypatch.setattr(image_pass, "SMALL_BLOCK", 0)
-    monkeypatch.setattr(image_pass, "SMALL_HITS", -1)  # every object's hits its own
-    alone = trace(rays, shapes, complete=False)
-    for name in (
-        "hit_ray",
-        "hit_obj",
-        "hit_t",
-        "hit_point",
-        "hit_normal",
-        "nearest",
-        "candidates_per_ray",
-        "candidate_objects",
-        "object_hits",
-    ):
-        a, b = getattr(batched, name), getattr(alone, name)
-        assert a.shape == b.shape and a.tobytes() == b.tobytes(), name
+    batched = batched_and_alone(rays, shapes, monkeypatch)
     hit = set(batched.hit_obj.tolist())
     assert 500 in hit and len(hit) > 150
     assert 501 not in hit  # the twin loses every pixel to the big one

@@ -396,8 +396,6 @@ class Collector:
     def __init__(self, rays: Rays, packed: Packed, image: DepthImage, blocks: list[tuple]):
         self.o, self.d = rays.o, rays.d
         self.packed, self.image, self.blocks = packed, image, blocks
-        cols = image.depth.shape[1]
-        self.cols = cols
         # Every object's winners at once, each object's in frame order: the winner image
         # holds an object only in its block.
         won = image.winner.reshape(-1)
@@ -483,12 +481,9 @@ class Collector:
         """Every object's hits, the objects split between ``threads`` by their hit counts;
         then the batched kinds'."""
         own = np.flatnonzero(~self.batched)
-        if threads > 1:
-            cum = self.offsets[own + 1] - self.offsets[own]
-            cum = np.cumsum(cum)
-            cuts = (
-                np.searchsorted(cum, cum[-1] * np.arange(1, threads) / threads) if len(cum) else []
-            )
+        if threads > 1 and len(own):
+            cum = np.cumsum(self.offsets[own + 1] - self.offsets[own])
+            cuts = np.searchsorted(cum, cum[-1] * np.arange(1, threads) / threads)
             spans = np.split(own, np.clip(cuts, 0, len(own)))
             each(lambda js: [self.object(int(j)) for j in js], [s for s in spans if len(s)])
         else:
