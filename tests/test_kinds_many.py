@@ -68,3 +68,43 @@ def test_what_the_constructor_refuses_is_none():
                 same(proto.moved(lin[k], t[k]), placed[k])
     flat = Box.many("b", [[0.0, 0.0, 0.0]] * 2, [np.eye(3), [[1, 0, 0], [0, 1, 0], [1, 1, 0]]])
     assert flat[0] is not None and flat[1] is None
+
+
+def test_surface_parts_of_many_objects_are_each_ones():
+    """The comparison's distances and normals, worked a kind at a time: a sphere's are its
+    own call's bits; a box's the distances to its faces that its geometry gives; a kind
+    without its own (cylinders, capped and open) each object's own call, the parts an
+    open tube lacks at distance inf."""
+    rng = np.random.default_rng(4)
+    spheres = [Sphere(f"s{k}", rng.uniform(-5, 5, 3), rng.uniform(0.1, 2)) for k in range(20)]
+    spheres += PROTOS[1:]  # other kinds in the list: not these points'
+    which = rng.integers(0, 20, 500)
+    points = rng.uniform(-6, 6, (500, 3))
+    dist, normals = Sphere.surface_parts_many(spheres, which, points)
+    for j in range(20):
+        d, n = spheres[j].surface_parts(points[which == j])
+        assert d.tobytes() == dist[which == j].tobytes()
+        assert n.tobytes() == normals[which == j].tobytes()
+    # Axis-aligned boxes [a, a + size]: a point inside is size - s from the face at s.
+    boxes = [Box(f"b{k}", rng.uniform(-5, 5, 3), np.diag(rng.uniform(1, 3, 3))) for k in range(8)]
+    boxes += PROTOS[2:]
+    which = rng.integers(0, 8, 300)
+    apex = np.array([b.apex for b in boxes[:8]])[which]
+    size = np.array([np.diag(b.edges) for b in boxes[:8]])[which]
+    frac = rng.uniform(0.05, 0.95, (300, 3))
+    dist, normals = Box.surface_parts_many(boxes, which, apex + frac * size)
+    for i in range(3):
+        assert np.allclose(dist[:, 2 * i], frac[:, i] * size[:, i], rtol=0, atol=1e-12)
+        assert np.allclose(dist[:, 2 * i + 1], (1 - frac[:, i]) * size[:, i], rtol=0, atol=1e-12)
+        assert np.allclose(normals[:, 2 * i], -np.eye(3)[i]) and np.allclose(
+            normals[:, 2 * i + 1], np.eye(3)[i]
+        )
+    cans = [PROTOS[2], PROTOS[3]]  # capped, open
+    which = np.array([0, 1, 1, 0, 1])
+    points = rng.uniform(-1, 3, (5, 3))
+    dist, normals = Cylinder.surface_parts_many(cans, which, points)
+    for j in (0, 1):
+        d, n = cans[j].surface_parts(points[which == j])
+        assert np.array_equal(dist[which == j, : d.shape[1]], d)
+        assert np.array_equal(normals[which == j, : d.shape[1]], n)
+        assert np.all(np.isinf(dist[which == j, d.shape[1] :]))

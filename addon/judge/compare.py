@@ -209,12 +209,13 @@ def _first_must(
     return first, which
 
 
-def _errors(shape, p: np.ndarray, n: np.ndarray, allowed: np.ndarray):
-    """(distance of each point p from the exact surface, angle in degrees of its normal n
-    to the exact normal there): the angle is judged against every part of the surface the
-    point is near (at a rim or an edge the mesh face may belong to either side), else
-    against the nearest part."""
-    dist, normals = shape.surface_parts(p)
+def _errors(shapes: list, which: np.ndarray, p: np.ndarray, n: np.ndarray, allowed: np.ndarray):
+    """(distance of each point p from the exact surface of its object ``shapes[which]``,
+    all of one kind, angle in degrees of its normal n to the exact normal there): the
+    angle is judged against every part of the surface the point is near (at a rim or an
+    edge the mesh face may belong to either side), else against the nearest part."""
+    cls = type(shapes[int(which[0])])
+    dist, normals = cls.surface_parts_many(shapes, which, p)
     k = len(p)
     nearest = dist.argmin(axis=1)
     near = dist <= allowed[:, None]
@@ -222,15 +223,27 @@ def _errors(shape, p: np.ndarray, n: np.ndarray, allowed: np.ndarray):
     # Most points are near one part only: their angle is to that part's normal alone.
     one = near.sum(axis=1) == 1
     angle = np.empty(k)
-    angle[one] = _angle(normals[one, nearest[one]], n[one], shape.two_sided)
+    angle[one] = _angle(normals[one, nearest[one]], n[one], cls.two_sided)
     many = np.flatnonzero(~one)  # at a rim or an edge: the least angle over the near parts
     if len(many):
         parts = normals.shape[1]
         each = _angle(
-            normals[many].reshape(-1, 3), np.repeat(n[many], parts, axis=0), shape.two_sided
+            normals[many].reshape(-1, 3), np.repeat(n[many], parts, axis=0), cls.two_sided
         ).reshape(-1, parts)
         angle[many] = np.where(near[many], each, np.inf).min(axis=1)
     return dist[np.arange(k), nearest], angle
+
+
+def by_kind(shapes: list, x: np.ndarray):
+    """The indices i of ``x`` (object indices) whose objects are of one kind, a kind at a
+    time (each in x's order)."""
+    kinds: dict[type, int] = {}
+    code = np.array([kinds.setdefault(type(s), len(kinds)) for s in shapes], np.int64)
+    of = code[x]
+    for c in range(len(kinds)):
+        sel = np.flatnonzero(of == c)
+        if len(sel):
+            yield sel
 
 
 def _angle(a: np.ndarray, b: np.ndarray, two_sided: bool | np.ndarray) -> np.ndarray:
@@ -309,10 +322,11 @@ def _judge_at_exact_hits(
     if len(need):
         again = _angle(exact_normals(need), n_b[need], two_sided[need])
         off = np.flatnonzero((again > allowed_n[rows[need]]) | (again > 90))
-        for j, sel in by_object(x[need[off]], len(trace.shapes)):
+        for sel in by_kind(trace.shapes, x[need[off]]):
             at = need[off[sel]]
+            j = x[at]
             reach = tol.surface[j] + tol.outside[j] + 1e-12 * (1 + np.abs(p_a[at]).max(axis=1))
-            least = _errors(trace.shapes[j], p_a[at], n_b[at], reach)[1]
+            least = _errors(trace.shapes, j, p_a[at], n_b[at], reach)[1]
             again[off[sel]] = np.minimum(again[off[sel]], least)
         r = rows[need]
         norm_err[r] = np.where(loose[need], again, np.minimum(norm_err[r], again))
@@ -407,16 +421,15 @@ def compare(
         curvature = np.array([s.curvature_radius() for s in trace.shapes])
         allowed_n[rows] = tol.normal_deg[x] + np.degrees(gap / curvature[x]) + NORMAL_SLACK_DEG
 
-        # One formula per object, on chunks of its hits shared between threads (numpy
+        # One formula per kind, on chunks of its hits shared between threads (numpy
         # releases the GIL in these large operations); each chunk writes its own rows.
-        def judge(item):
-            j, sel = item
-            surf, angle = _errors(trace.shapes[j], p_b[sel], n_b[sel], allowed_s[rows[sel]])
+        def judge(sel):
+            surf, angle = _errors(trace.shapes, x[sel], p_b[sel], n_b[sel], allowed_s[rows[sel]])
             surf_err[rows[sel]], norm_err[rows[sel]] = surf, angle
 
         items = [
-            (j, sel[k : k + JUDGE_CHUNK])
-            for j, sel in by_object(x, len(trace.shapes))
+            sel[k : k + JUDGE_CHUNK]
+            for sel in by_kind(trace.shapes, x)
             for k in range(0, len(sel), JUDGE_CHUNK)
         ]
         workers.each(judge, items, 1 if len(rows) < JUDGE_CHUNK else None)

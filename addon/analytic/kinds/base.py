@@ -217,6 +217,8 @@ class Kind:
       with the objects' blocks (None: none);
     - ``closed``: property, whether its mesh lies inside the solid (True);
     - ``curvature_radius()``: its surface's smallest radius of curvature (inf);
+    - ``surface_parts_many(shapes, which, points)``: staticmethod, ``surface_parts`` of
+      many objects at once (each object's own call);
     - ``moved_all(lin, t)``, ``offset_all(shapes, distances, shell)``: many moved or
       offset at once, in arrays (``moved`` or ``offset`` on each);
     - ``two_sided``: class attribute, a flat kind whose normals face the ray (False).
@@ -333,6 +335,23 @@ class Kind:
         """Distances (n, k) from ``points`` (n, 3) to each of its k smooth surface parts,
         and the parts' outward normals (n, k, 3) at the points' projections."""
         raise NotImplementedError
+
+    @staticmethod
+    def surface_parts_many(shapes: list, which: np.ndarray, points: np.ndarray) -> tuple:
+        """``surface_parts`` of many objects of the kind at once: each of ``points`` (n, 3)
+        of ``shapes[which[i]]``, as (n, k) and (n, k, 3); an object of fewer parts than
+        another (an open tube beside a capped one) has its missing ones at distance inf."""
+        order = np.argsort(which, kind="stable")
+        ends = np.flatnonzero(np.diff(which[order])) + 1
+        found = []
+        for sel in np.split(order, ends):
+            found.append((sel, *shapes[int(which[sel[0]])].surface_parts(points[sel])))
+        parts = max(d.shape[1] for _, d, _ in found)
+        dist = np.full((len(points), parts), np.inf)
+        normals = np.zeros((len(points), parts, 3))
+        for sel, d, nrm in found:
+            dist[sel, : d.shape[1]], normals[sel, : d.shape[1]] = d, nrm
+        return dist, normals
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         """Whether each of ``points`` (n, 3) lies strictly inside the solid (n,) (never for

@@ -217,19 +217,30 @@ class Box(Kind):
 
     # -- comparison
     def surface_parts(self, points):
+        return Box.surface_parts_many([self], np.zeros(len(points), np.intp), points)
+
+    @staticmethod
+    def surface_parts_many(shapes, which, points):
+        """Distances to the six faces' parallelograms and their outward normals, each
+        point with its own box's local coordinates."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        grad = self.grad  # row i: gradient of the local coordinate s_i
-        height = 1.0 / np.linalg.norm(grad, axis=1)  # distance between opposite faces
-        s = (p - self.apex) @ grad.T
+        used, at = np.unique(which, return_inverse=True)  # the boxes these points are of
+        grads = np.array([shapes[j].grad for j in used.tolist()])  # row i: grad of s_i
+        apexes = np.array([shapes[j].apex for j in used.tolist()])
+        heights = 1.0 / np.linalg.norm(grads, axis=2)  # distance between opposite faces
+        grad, height = grads[at], heights[at]  # (n, 3, 3), (n, 3)
+        s = np.einsum("nij,nj->ni", grad, p - apexes[at])
         excess = np.maximum(np.maximum(-s, s - 1), 0) * height  # outside the slab, per axis
-        dist, normals = [], []
+        dist = np.empty((len(p), 6))
+        normals = np.empty((len(p), 6, 3))
         for i in range(3):
             others = [j for j in range(3) if j != i]
             aside = np.linalg.norm(excess[:, others], axis=1)  # off the face's parallelogram
-            for val, sign in ((0.0, -1.0), (1.0, 1.0)):
-                dist.append(np.hypot((s[:, i] - val) * height[i], aside))
-                normals.append(np.broadcast_to(sign * grad[i] * height[i], p.shape))
-        return np.stack(dist, axis=1), np.stack(normals, axis=1)
+            outward = grad[:, i] * height[:, i, None]
+            for k, (val, sign) in enumerate(((0.0, -1.0), (1.0, 1.0))):
+                dist[:, 2 * i + k] = np.hypot((s[:, i] - val) * height[:, i], aside)
+                normals[:, 2 * i + k] = sign * outward
+        return dist, normals
 
     def contains(self, points):
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)

@@ -157,6 +157,16 @@ class Sphere(Kind):
         dist = np.abs(np.linalg.norm(rel, axis=1) - self.radius)
         return dist[:, None], unit_rows(rel)[:, None, :]
 
+    @staticmethod
+    def surface_parts_many(shapes, which, points):
+        """``surface_parts``' arithmetic with each point's sphere gathered: its bits."""
+        used, at = np.unique(which, return_inverse=True)  # the spheres these points are of
+        centre = np.array([shapes[j].center for j in used.tolist()]).reshape(-1, 3)[at]
+        radius = np.array([shapes[j].radius for j in used.tolist()])[at]
+        rel = np.asarray(points, dtype=np.float64).reshape(-1, 3) - centre
+        dist = np.abs(np.linalg.norm(rel, axis=1) - radius)
+        return dist[:, None], unit_rows(rel)[:, None, :]
+
     def contains(self, points):
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
         return np.linalg.norm(p - self.center, axis=1) < self.radius
