@@ -131,12 +131,10 @@ def offsets(shapes: list, by: np.ndarray, shell: bool = False) -> list:
     ``offset_all``)."""
     by = np.asarray(by, dtype=np.float64)
     out: list = [None] * len(shapes)
-    groups: dict[type, list[int]] = {}
-    for i, s in enumerate(shapes):
-        groups.setdefault(type(s), []).append(i)
-    for kind, idx in groups.items():
-        moved = kind.offset_all([shapes[i] for i in idx], by[idx], shell)
-        for i, s in zip(idx, moved, strict=True):
+    for idx in by_kind(shapes, np.arange(len(shapes))):
+        kind = type(shapes[int(idx[0])])
+        moved = kind.offset_all([shapes[i] for i in idx.tolist()], by[idx], shell)
+        for i, s in zip(idx.tolist(), moved, strict=True):
             out[i] = s
     return out
 

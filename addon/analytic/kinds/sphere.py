@@ -67,7 +67,7 @@ class Sphere(Kind):
         return self._corners
 
     def extent(self, axis, bounds="tight") -> tuple[float, float]:
-        c = _along(self.center, axis)
+        c = float(along(np.reshape(axis, (1, 3)), self.center)[0])
         return c - self.radius, c + self.radius
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
@@ -76,7 +76,7 @@ class Sphere(Kind):
     def image_outline(self, u, v, w, bounds):
         if bounds != "tight":
             return None
-        return ImageDisc(np.array([_along(self.center, u), _along(self.center, v)]), self.radius)
+        return ImageDisc(np.array(along(np.array([u, v]), self.center)), self.radius)
 
     # -- intersection
     @staticmethod
@@ -131,23 +131,20 @@ class Sphere(Kind):
         camera's plane), ``ok`` the seed's disc test: the bits of each one's own plan."""
         c = np.array([s.center for s in shapes]).reshape(-1, 3)
         r = np.array([s.radius for s in shapes])
-        cu, cv, cw = (c[:, 0] * a[0] + c[:, 1] * a[1] + c[:, 2] * a[2] for a in axes.uvw.tolist())
+        cu, cv, cw = along(axes.uvw, c.T)
         cols = inside_runs(axes.x, cu - r, cu + r)
         rows = inside_runs(axes.y, cv - r, cv + r)
         blocks = np.stack([rows[0], rows[1], cols[0], cols[1]], axis=1)
         taken = (cw + r > axes.plane) & ((cw - r) - axes.z >= r)
         f0, f1, f2 = axes.cols  # the columns' part of o - c, as ortho_ball makes it
         xr, yr, br = along(axes.uvw, axes.rows)
-        u, v, w = axes.uvw.tolist()
         x_all, y_all, r2 = axes.x, axes.y, r * r
 
         def run(rows, cols, j):
             ok = ~outside_disc(x_all[cols] - cu[j], y_all[rows] - cv[j], r[j])
-            g0, g1, g2 = f0[cols] - c[j, 0], f1[cols] - c[j, 1], f2[cols] - c[j, 2]
-            dx = (g0 * u[0] + g1 * u[1] + g2 * u[2]) + xr[rows]
-            dy = (g0 * v[0] + g1 * v[1] + g2 * v[2]) + yr[rows]
-            b = (g0 * w[0] + g1 * w[1] + g2 * w[2]) + br[rows]
-            return ball_hit(dx, dy, b, r2[j]), np.int8(0), ok
+            g = (f0[cols] - c[j, 0], f1[cols] - c[j, 1], f2[cols] - c[j, 2])
+            xc, yc, bc = along(axes.uvw, g)
+            return ball_hit(xc + xr[rows], yc + yr[rows], bc + br[rows], r2[j]), np.int8(0), ok
 
         return blocks, FrameBatch(taken, run)
 
@@ -271,10 +268,3 @@ def persp_sphere(pin: Pinhole, test: Conic):
         return np.where(ok, t, np.inf), np.int8(0), ok
 
     return kernel
-
-
-def _along(c: np.ndarray, axis) -> float:
-    """c . axis as the sum c0 a0 + c1 a1 + c2 a2 in that order (as the batches make it)."""
-    c0, c1, c2 = c.tolist()
-    a0, a1, a2 = np.asarray(axis, dtype=np.float64).tolist()
-    return c0 * a0 + c1 * a1 + c2 * a2
