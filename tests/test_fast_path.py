@@ -465,3 +465,48 @@ def test_small_boxes_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch,
     around = Box("around the camera", eye - 0.01, np.eye(3) * 0.02)
     pin = pixels.pinhole_of(rays)
     assert not Box.frame_batch(pin, [around], np.array([[0, 10, 0, 10]])).taken.any()
+
+
+@pytest.mark.parametrize("near", [0.0, 3.0])
+def test_small_cylinders_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch, near):
+    """Many small cylinders (a scatter's: capped and open, every way up) go to one batch of
+    pixel pairs, and their hits are collected a kind at a time: every figure of the frame
+    pass is what each cylinder's own plan, kernel and collection give, bit for bit, with
+    the camera beyond either cap's plane and between them, a big cylinder, a cylinder
+    twice (the earlier keeps the pixel), cylinders across the near plane and behind the
+    camera, and the rays clipped by a far plane; one around the camera is not the batch's."""
+    grid = camera(rng, False, width=320, height=180)
+    grid = dataclasses.replace(grid, near=near, far=40.0)
+    rays = grid_rays(grid)
+    eye = grid.matrix[:3, 3]
+    shapes = []
+    for k in range(500):
+        c1 = rng.uniform(-4, 4, 3)
+        axis = rng.normal(size=3)
+        if k % 7 == 0:  # pointing at the camera: its cap faces it
+            axis = eye - c1
+        axis *= rng.uniform(0.1, 0.6) / np.linalg.norm(axis)
+        shapes.append(Cylinder(f"c{k}", c1, c1 + axis, rng.uniform(0.05, 0.3), k % 3 != 0))
+    big = Cylinder("big", (0, 0, -1.5), (0, 0, 1.5), 1.5)
+    shapes += [big, big.renamed("twin of big")]
+    shapes += [Cylinder("behind", eye * 1.3, eye * 1.35, 0.5)]
+    shapes += [Cylinder("at the near plane", eye * (1 - 3.0 / 20), eye * 0.84, 0.1)]
+    shapes += [Sphere(f"s{k}", c, 0.2) for k, c in enumerate(rng.uniform(-4, 4, (50, 3)))]
+    shapes += random_shapes(rng, 12, ALL_KINDS)
+    batched = batched_and_alone(rays, shapes, monkeypatch)
+    hit = set(batched.hit_obj.tolist())
+    assert 500 in hit and len(hit) > 150
+    assert 501 not in hit  # the twin loses every pixel to the big one
+    small = batched.hit_obj < 500
+    axes = np.array([shapes[j].axis for j in batched.hit_obj[small].tolist()])
+    along = np.einsum("ij,ij->i", axes, batched.hit_normal[small])
+    # Sides and both caps (normals along the axis, either way) among the batch's hits.
+    assert (np.abs(along) < 1e-9).sum() > 1000
+    assert (along > 1 - 1e-12).sum() > 100 and (along < -1 + 1e-12).sum() > 100
+    monkeypatch.undo()
+    run = image_pass.DepthPass(rays, shapes, "tight", Packed(shapes), rays)
+    tubes = [js for js, _, batch in run.batches if isinstance(shapes[js[0]], Cylinder)]
+    assert sum(len(js) for js in tubes) > 400
+    around = Cylinder("around the camera", eye - 0.01, eye + 0.01, 0.02)
+    pin = pixels.pinhole_of(rays)
+    assert not Cylinder.frame_batch(pin, [around], np.array([[0, 10, 0, 10]])).taken.any()

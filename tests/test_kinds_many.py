@@ -72,9 +72,8 @@ def test_what_the_constructor_refuses_is_none():
 
 def test_surface_parts_of_many_objects_are_each_ones():
     """The comparison's distances and normals, worked a kind at a time: a sphere's are its
-    own call's bits; a box's the distances to its faces that its geometry gives; a kind
-    without its own (cylinders, capped and open) each object's own call, the parts an
-    open tube lacks at distance inf."""
+    own call's bits; a box's and a cylinder's (capped and open) the distances to their
+    faces that their geometry gives, the discs an open tube lacks at distance inf."""
     rng = np.random.default_rng(4)
     spheres = [Sphere(f"s{k}", rng.uniform(-5, 5, 3), rng.uniform(0.1, 2)) for k in range(20)]
     spheres += PROTOS[1:]  # other kinds in the list: not these points'
@@ -99,12 +98,67 @@ def test_surface_parts_of_many_objects_are_each_ones():
         assert np.allclose(normals[:, 2 * i], -np.eye(3)[i]) and np.allclose(
             normals[:, 2 * i + 1], np.eye(3)[i]
         )
-    cans = [PROTOS[2], PROTOS[3]]  # capped, open
+    # Cylinders, capped and open, turned and moved: points placed in each one's own frame
+    # at a known radius rho and height z are hypot(rho - r, beyond the ends) from the side,
+    # hypot(z, beyond the rim) and hypot(z - h, beyond the rim) from the discs.
+    cans, frames = [], []
+    for k in range(12):
+        turn = np.linalg.qr(rng.standard_normal((3, 3)))[0]
+        c1, r, h = rng.uniform(-5, 5, 3), rng.uniform(0.2, 2), rng.uniform(0.5, 4)
+        cans.append(Cylinder(f"c{k}", c1, c1 + h * turn[:, 2], r, capped=k % 3 != 0))
+        frames.append(turn)
+    cans += [PROTOS[0], PROTOS[1]]
+    which = rng.integers(0, 12, 400)
+    rho, z = rng.uniform(0.01, 3, 400), rng.uniform(-2, 6, 400)
+    phi = rng.uniform(0, 2 * np.pi, 400)
+    own = np.stack([rho * np.cos(phi), rho * np.sin(phi), z], axis=1)
+    turns = np.array(frames)[which]
+    points = np.array([cans[j].c1 for j in which]) + np.einsum("nij,nj->ni", turns, own)
+    dist, normals = Cylinder.surface_parts_many(cans, which, points)
+    r = np.array([cans[j].radius for j in which])
+    h = np.array([cans[j].height for j in which])
+    rim = np.maximum(rho - r, 0)
+    expected = np.stack(
+        [
+            np.hypot(rho - r, np.maximum(np.maximum(-z, z - h), 0)),
+            np.hypot(z, rim),
+            np.hypot(z - h, rim),
+        ],
+        axis=1,
+    )
+    capped = np.array([cans[j].capped for j in which])
+    assert np.allclose(dist[capped], expected[capped], rtol=0, atol=1e-12)
+    assert np.allclose(dist[~capped, 0], expected[~capped, 0], rtol=0, atol=1e-12)
+    assert np.all(np.isinf(dist[~capped, 1:]))
+    outward = np.einsum("nij,nj->ni", turns, own * [1, 1, 0]) / rho[:, None]
+    assert np.allclose(normals[:, 0], outward, rtol=0, atol=1e-12)
+    assert np.allclose(normals[capped, 2], turns[capped, :, 2], rtol=0, atol=1e-15)
+    assert np.allclose(normals[capped, 1], -turns[capped, :, 2], rtol=0, atol=1e-15)
+    # One cylinder's own call is its rows of the many, its parts alone.
+    for j in (0, 1):
+        d, n = cans[j].surface_parts(points[which == j])
+        assert d.shape[1] == (3 if cans[j].capped else 1)
+        assert d.tobytes() == dist[which == j, : d.shape[1]].copy().tobytes()
+        assert n.tobytes() == normals[which == j, : d.shape[1]].copy().tobytes()
+
+
+def test_the_default_many_is_each_objects_own_call():
+    """A kind without its own (elliptic cylinders, capped and open): each object's own
+    call, the parts an open tube lacks at distance inf."""
+    from addon.analytic.kinds.cylinder import EllipticCylinder
+
+    rng = np.random.default_rng(5)
+    section = [[1.0, 0, 0], [0, 0.5, 0]]
+    cans = [
+        EllipticCylinder.from_ends(f"e{k}", (0, 0, k), (0, 0, k + 1), section, k % 2 == 0)
+        for k in range(2)
+    ]
     which = np.array([0, 1, 1, 0, 1])
     points = rng.uniform(-1, 3, (5, 3))
-    dist, normals = Cylinder.surface_parts_many(cans, which, points)
+    dist, normals = EllipticCylinder.surface_parts_many(cans, which, points)
     for j in (0, 1):
         d, n = cans[j].surface_parts(points[which == j])
         assert np.array_equal(dist[which == j, : d.shape[1]], d)
         assert np.array_equal(normals[which == j, : d.shape[1]], n)
         assert np.all(np.isinf(dist[which == j, d.shape[1] :]))
+    assert dist.shape[1] > cans[1].surface_parts(points[:1])[0].shape[1]  # padded

@@ -20,15 +20,17 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import pixels
-from ..pixels import Axes, Frame, FrameKernel, Pinhole, summed
+from ..pixels import Axes, Frame, FrameBatch, FrameKernel, Pinhole, ball_pairs, ball_terms, summed
 from ..vec import (
     cross,
     cross_rows,
     diff_of_squares,
     dot,
+    dot_rows,
     first_positive,
     length,
     norm,
+    norm_rows,
     roots,
     unit_rows,
 )
@@ -198,12 +200,76 @@ class Cylinder(Kind):
                 return FrameKernel(kernel) if kernel is not None else None
             return None
         pin = frame.pin
-        f = pin.origin - self.c1
-        z, rho = f @ self.axis, length(f - (f @ self.axis) * self.axis)
-        margin = 1e-9 * (1 + self.height + self.radius)
-        if rho <= self.radius + margin and -margin <= z <= self.height + margin:
+        c1, axis, e1, e2, radius, height, _ = _arrays([self])
+        fz, g = cylinder_terms(pin, c1, axis, e1, e2)
+        if camera_inside(pin, c1, axis, radius, height, fz)[0]:
             return None  # the camera inside (or on) the cylinder: generic kernel
-        return FrameKernel(persp_cylinder(pin, self))
+        parts = [pin.parts(*row) for row in g[0].tolist()]
+        return FrameKernel(persp_cylinder(pin, self, float(fz[0]), parts))
+
+    @staticmethod
+    def frame_batch(pin, shapes, blocks) -> FrameBatch:
+        """persp_cylinder's arithmetic pair by pair (the same products in the same order:
+        its bits), for the cylinders it would take: their bounding spheres wholly beyond
+        the near plane, the camera outside them; ``ok`` their bounding spheres' test."""
+        c1, axis, e1, e2, radius, height, capped = _arrays(shapes)
+        fz, g = cylinder_terms(pin, c1, axis, e1, e2)
+        spheres = [c.bounding_sphere() for c in shapes]
+        terms = ball_terms(pin, [c for c, _ in spheres], [r for _, r in spheres])
+        taken = pin.balls_beyond_near(terms) & (terms.k > 1e-9 * terms.r2)
+        taken &= ~camera_inside(pin, c1, axis, radius, height, fz)
+        # The cap facing the camera, where capped: its plane's z less the camera's, and code.
+        below, above = capped & (fz < 0), capped & (fz > height)
+        cap_z = np.where(below, 0.0 - fz, np.where(above, height - fz, np.nan))
+        cap_code = np.where(below, np.int8(CAP1), np.int8(CAP2))
+        has_cap, tube = below | above, ~capped
+        x_all, y_all, z, near = pin.x, pin.y, pin.z, pin.near
+        n0, n1 = pin.n
+
+        def run(rows, cols, j):
+            ml, disc = ball_pairs(pin, terms, rows, cols, j)
+            ok = (ml > 0) & (disc > 0)
+            t, part = np.full(len(ok), np.inf), np.full(len(ok), np.int8(SIDE))
+            at = np.flatnonzero(ok)  # the side and caps only where the sphere's test passes
+            t[at], part[at] = pairs(rows[at], cols[at], j[at])
+            return t, part, ok
+
+        def pairs(rows, cols, j):
+            x, y = x_all[cols], y_all[rows]
+
+            def along(q):  # persp_cylinder's summed(pin.parts(...)): column part + row part
+                gq = g[j, q]
+                return (gq[:, 0] * x + gq[:, 2] * z) + gq[:, 1] * y
+
+            u1, u2 = along(0), along(1)
+            a = u1 * u1 + u2 * u2
+            dz, nb, ss = along(2), along(3), along(4)
+            ra = np.sqrt(a) * radius[j]
+            adisc = (ra - ss) * (ra + ss)
+            root = np.sqrt(adisc)
+            z0, h = fz[j], height[j]
+            t = side(nb - root, a, z0, dz, h, adisc)
+            open_ = tube[j]
+            if open_.any():
+                far = side(
+                    nb[open_] + root[open_], a[open_], z0[open_], dz[open_], h[open_], adisc[open_]
+                )
+                t[open_] = np.fmin(t[open_], far)
+            part = np.full(len(t), np.int8(SIDE))
+            capped_ = np.flatnonzero(has_cap[j])
+            if len(capped_):
+                k = j[capped_]
+                tc = cap_z[k] / dz[capped_]
+                inside = (np.abs(a[capped_] * tc - nb[capped_]) < root[capped_]) & (tc > 0)
+                inside &= tc < t[capped_]
+                hit = capped_[inside]
+                t[hit], part[hit] = tc[inside], cap_code[k[inside]]
+            if near:
+                t -= near
+            t *= np.sqrt(n0[cols] + n1[rows])
+            return t, part
+
+        return FrameBatch(taken, run)
 
     # -- comparison
     @property
@@ -211,20 +277,30 @@ class Cylinder(Kind):
         return self.capped
 
     def surface_parts(self, points):
+        dist, normals = Cylinder.surface_parts_many([self], np.zeros(len(points), np.intp), points)
+        parts = 3 if self.capped else 1  # an open tube: its side alone
+        return dist[:, :parts], normals[:, :parts]
+
+    @staticmethod
+    def surface_parts_many(shapes, which, points):
+        """Distances to the side (within its height) and the end discs, and their outward
+        normals, each point with its own cylinder's axis; an open tube's discs at inf."""
         p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-        k, h, r = self.axis, self.height, self.radius
-        rel = p - self.c1
-        z = rel @ k
+        used, at = np.unique(which, return_inverse=True)  # the cylinders of these points
+        c1, axis, e1, _, radius, height, capped = _arrays([shapes[j] for j in used.tolist()])
+        k, h, r = axis[at], height[at], radius[at]
+        rel = p - c1[at]
+        z = dot_rows(rel, k)
         radial = rel - z[:, None] * k
-        rho = np.linalg.norm(radial, axis=1)
+        rho = norm_rows(radial)
         beyond = np.maximum(np.maximum(-z, z - h), 0)  # past the ends, along the axis
         side = np.hypot(rho - r, beyond)
-        side_n = unit_rows(np.where(rho[:, None] > 0, radial, self.across()))
-        if not self.capped:
-            return side[:, None], side_n[:, None, :]
+        side_n = unit_rows(np.where(rho[:, None] > 0, radial, e1[at]))
         out = np.maximum(rho - r, 0)  # outside the discs' rim
         dist = np.stack([side, np.hypot(z, out), np.hypot(z - h, out)], axis=1)
-        normals = np.stack([side_n, np.broadcast_to(-k, p.shape), np.broadcast_to(k, p.shape)], 1)
+        normals = np.stack([side_n, -k, k], axis=1)
+        tube = ~capped[at]
+        dist[tube, 1:], normals[tube, 1:] = np.inf, 0.0
         return dist, normals
 
     def contains(self, points):
@@ -370,7 +446,11 @@ class EllipticCylinder(AxialKind):
         margin = 1e-9
         if np.hypot(f[0], f[1]) <= 1 + margin and -margin <= f[2] <= 1 + margin:
             return None  # the camera inside (or on) it: generic kernel
-        return FrameKernel(persp_cylinder(m, unit))
+        # The unit cylinder's terms in the canonical space, its L' a mapped pinhole's.
+        f = m.origin - unit.c1
+        fz = float(f @ unit.axis)
+        along = np.array((*unit.basis(), unit.axis, fz * unit.axis - f, cross(f, unit.axis)))
+        return FrameKernel(persp_cylinder(m, unit, fz, list(zip(*m.linear(along), strict=True))))
 
     @staticmethod
     def canonical_t(p, o, d):
@@ -500,6 +580,42 @@ def side(q, a, z0, dz, h, disc):
     return np.where((disc > 0) & (z > 0) & (z < h) & (t > 0), t, np.inf)
 
 
+def _arrays(shapes: list) -> tuple[np.ndarray, ...]:
+    """c1, axis, e1, e2 (m, 3), radius, height (m,) and capped (m,) of m cylinders."""
+    c1 = np.array([c.c1 for c in shapes]).reshape(-1, 3)
+    axis = np.array([c.axis for c in shapes]).reshape(-1, 3)
+    basis = np.array([c.basis() for c in shapes]).reshape(-1, 2, 3)
+    radius = np.array([c.radius for c in shapes], dtype=np.float64)
+    height = np.array([c.height for c in shapes], dtype=np.float64)
+    capped = np.array([c.capped for c in shapes], bool)
+    return c1, axis, basis[:, 0], basis[:, 1], radius, height, capped
+
+
+def cylinder_terms(pin: Pinhole, c1, axis, e1, e2) -> tuple[np.ndarray, np.ndarray]:
+    """For m cylinders (rows (m, 3)) seen from a pinhole: the camera's height fz (m,) over
+    c1 along the axis, and persp_cylinder's five vectors e1, e2, k, fz k - f and f x k
+    (f = S - c1) in the scaled camera axes, g (m, 5, 3) (g.L = g0 x + g2 z + g1 y);
+    coordinate by coordinate, each a sum of products in one order: one cylinder's terms
+    and a thousand cylinders' are the same bits."""
+    f = pin.origin - c1
+    fz = dot_rows(f, axis)
+    vectors = np.stack((e1, e2, axis, fz[:, None] * axis - f, cross_rows(f, axis)), axis=1)
+    ax, scale = pin.axes, pin.scale
+    g = np.empty(vectors.shape)
+    for a in range(3):
+        v = vectors[..., 0] * ax[0, a] + vectors[..., 1] * ax[1, a] + vectors[..., 2] * ax[2, a]
+        g[..., a] = v * scale[a]
+    return fz, g
+
+
+def camera_inside(pin: Pinhole, c1, axis, radius, height, fz) -> np.ndarray:
+    """Whether a pinhole's origin lies inside (or on) each of m cylinders (m,)."""
+    f = pin.origin - c1
+    rho = norm_rows(f - fz[:, None] * axis)
+    margin = 1e-9 * (1 + height + radius)
+    return (rho <= radius + margin) & (-margin <= fz) & (fz <= height + margin)
+
+
 def ortho_cylinder(axes: Axes, cyl: Cylinder):
     """Near hit of parallel rays with a cylinder wholly in front of the camera's plane, as
     f(rs, cs) -> (t, part), t and part (rows, cols), or None when the rays run (nearly)
@@ -546,9 +662,10 @@ def ortho_cylinder(axes: Axes, cyl: Cylinder):
     return kernel
 
 
-def persp_cylinder(pin: Pinhole, cyl: Cylinder):
+def persp_cylinder(pin: Pinhole, cyl: Cylinder, fz: float, parts: list):
     """Near hit of rays from one origin outside a cylinder, as f(rs, cs) -> (t, part), t
-    and part (rows, cols).
+    and part (rows, cols); ``fz`` and ``parts`` its ``cylinder_terms``, the five vectors'
+    g.L as (column, row) parts (an elliptic cylinder's unit one: in its canonical space).
 
     The geometry of ortho_cylinder() with the origin shared and in units of |L|: the
     part of L across the axis (a = its squared length, from two perpendiculars: no
@@ -556,11 +673,8 @@ def persp_cylinder(pin: Pinhole, cyl: Cylinder):
     are each a column part plus a row part; t = t_L |L|. Only the cap facing the origin
     can be entered (none when the origin lies between the caps' planes).
     """
-    k, r, h = cyl.axis, cyl.radius, cyl.height
-    f = pin.origin - cyl.c1
-    fz = float(f @ k)
-    along = np.array((*cyl.basis(), k, fz * k - f, cross(f, k)))
-    p1, p2, dz_p, nb_p, ss_p = zip(*pin.linear(along), strict=True)
+    r, h = cyl.radius, cyl.height
+    p1, p2, dz_p, nb_p, ss_p = parts
     cap = None
     if cyl.capped and fz < 0:
         cap = (0.0 - fz, CAP1)
