@@ -1,7 +1,9 @@
-"""The benchmark plot, from docs/bench/results.json (runs in .venv-bench: matplotlib)."""
+"""The benchmark plot, from docs/bench/results.json and, where make bench has written it,
+docs/bench/scatter.json beside it (runs in .venv-bench: matplotlib)."""
 
 import json
 import sys
+from pathlib import Path
 
 import matplotlib
 
@@ -11,7 +13,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 def main(results_path: str, png_path: str) -> None:
     r = json.load(open(results_path))
-    fig, (a, b, c) = plt.subplots(1, 3, figsize=(15, 4.5))
+    scatter_path = Path(results_path).with_name("scatter.json")
+    scatter = json.loads(scatter_path.read_text()) if scatter_path.exists() else None
+    panels = 4 if scatter else 3
+    fig, axes = plt.subplots(1, panels, figsize=(5 * panels, 4.5))
+    a, b, c = axes[:3]
     rows = r["objects"]
     n = [x["objects"] for x in rows]
     a.loglog(n, [x["analytic_us_per_ray"] for x in rows], "o-", label="analytic (numpy)")
@@ -39,12 +45,49 @@ def main(results_path: str, png_path: str) -> None:
     c.axhline(r["mesh"][0]["analytic_us_per_ray"], color="k", lw=1, label="analytic")
     c.set(xlabel="mesh segments", ylabel="µs per ray", title="Cost of a finer mesh")
     c.legend(fontsize=8)
+    if scatter:
+        scatter_panel(axes[3], scatter)
     fig.suptitle(
         f"{r['machine']['cpu']}, {r['machine']['cores']} cores — bpy "
         f"{r['machine']['bpy']}, numpy {r['machine']['numpy']}"
     )
     fig.tight_layout()
     fig.savefig(png_path, dpi=90)
+
+
+def scatter_panel(ax, scatter: dict) -> None:
+    """Whole validate commands against the instances of a scatter, per prototype: the
+    time a user waits at Full HD with Blender's comparison and without it."""
+    markers = {"sphere": "o", "cube": "s", "cylinder": "^"}
+    kinds = list(dict.fromkeys(row["kind"] for row in scatter["rows"]))
+    for k, kind in enumerate(kinds):
+        colour = f"C{k}"
+        rows = sorted(
+            (x for x in scatter["rows"] if x["kind"] == kind), key=lambda x: x["instances"]
+        )
+        n = [x["instances"] for x in rows]
+        mark = markers.get(kind, "x")
+        ax.loglog(
+            n,
+            [x["bvh"]["full"]["median_s"] for x in rows],
+            mark + "-",
+            color=colour,
+            label=f"{kind}: bvh",
+        )
+        ax.loglog(
+            n,
+            [x["none"]["full"]["median_s"] for x in rows],
+            mark + "--",
+            color=colour,
+            label=f"{kind}: none",
+        )
+    v = scatter["versions"]
+    ax.set(
+        xlabel="instances (Geometry Nodes scatter)",
+        ylabel="s, whole validate command, Full HD",
+        title=f"Scatters (bpy {v['bpy']}, {scatter['machine']['date']})",
+    )
+    ax.legend(fontsize=8)
 
 
 if __name__ == "__main__":

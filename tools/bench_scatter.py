@@ -1,17 +1,20 @@
 """make bench, the scatter table: whole commands on Geometry Nodes scatters, as a user runs
 them (each a fresh process, cold), and the analytic pass alone on the same instances.
 
-A scene is a grid of N points (N = 10^3, 10^4, 10^5), each an Instance on Points of one
+A scene is a grid of N points (N = 10^3, 10^4, 10^5; 10^6 for the ``--large``
+prototypes, spheres by default), each an Instance on Points of one
 prototype (a 32 x 16 UV sphere, a cube or a 32-vertex cylinder, the prototype out of the
 render), under a Full-HD perspective camera that frames the grid (about two thirds of
 the pixels on an instance). Per scene: ``validate --compare none`` and ``--compare bvh``
-at stride 64 and at Full HD (the median of REPEATS runs; one at 10^5), peak memory, the
+at stride 64 and at Full HD (the median of REPEATS runs; one from 10^5 on), peak memory, the
 report's size, and the verdict's counts (the engine must agree with Scene.ray_cast as
 the other benches hold it: tests/test_scatter_scale.py does on sampled rays).
 
     python tools/bench_scatter.py [--out docs] [--sizes 1000,10000,100000] [--kinds sphere]
+        [--large sphere]
 
-Writes docs/bench/scatter.json and docs/SCATTER.md.
+Writes docs/bench/scatter.json and docs/SCATTER.md, and redraws docs/benchmarks.png (its
+scatter panel) from docs/bench/results.json and the new scatter.json.
 """
 
 from __future__ import annotations
@@ -32,7 +35,9 @@ sys.path.insert(0, str(ROOT / "tools"))
 from machine import machine  # noqa: E402
 
 PY = sys.executable
+BENCH_PY = ROOT / ".venv-bench" / "bin" / "python"
 REPEATS = 3
+LARGE = 1_000_000  # the ``--large`` prototypes' extra size
 # The issue's goals beyond a stride-64 run of the same file, seconds.
 GOALS = {
     "none_beyond": {10_000: 0.8, 100_000: 1.5, 1_000_000: 5.0},
@@ -137,10 +142,10 @@ def validate(path: Path, report: Path, repeats: int, *extra: str) -> dict:
     return out
 
 
-def run(folder: Path, sizes: list[int], kinds: list[str]) -> dict:
+def run(folder: Path, sizes: list[int], kinds: list[str], large: list[str]) -> dict:
     rows = []
     for kind in kinds:
-        for count in sizes:
+        for count in sizes + ([LARGE] if kind in large and LARGE not in sizes else []):
             path = scene_file(folder, count, kind)
             repeats = REPEATS if count <= 10_000 else 1
             report = folder / f"r_{kind}_{count}.json"
@@ -189,7 +194,7 @@ def markdown(results: dict) -> str:
         "",
         "Geometry Nodes scatters (Instance on Points of one prototype on a grid, under a "
         "Full-HD perspective camera); whole `validate` commands, each a fresh process "
-        '(the median of 3 runs, 1 at 10^5), and the same at stride 64. "Beyond" is the '
+        '(the median of 3 runs, 1 from 10^5 on), and the same at stride 64. "Beyond" is the '
         "Full-HD run less the stride-64 one: what the frame adds to starting Blender, "
         "reading the file and the per-instance work. The goals are the scatter issue's.",
         "",
@@ -239,14 +244,20 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "docs")
     parser.add_argument("--sizes", default="1000,10000,100000")
     parser.add_argument("--kinds", default="sphere,cube,cylinder")
+    parser.add_argument("--large", default="sphere", help="prototypes also run at 10^6")
     args = parser.parse_args()
     sizes = [int(x) for x in args.sizes.split(",")]
     kinds = args.kinds.split(",")
+    large = [k for k in args.large.split(",") if k]
     with tempfile.TemporaryDirectory(prefix="bench-scatter-") as folder:
-        results = run(Path(folder), sizes, kinds)
+        results = run(Path(folder), sizes, kinds, large)
     (args.out / "bench").mkdir(parents=True, exist_ok=True)
     (args.out / "bench" / "scatter.json").write_text(json.dumps(results, indent=1))
     (args.out / "SCATTER.md").write_text(markdown(results))
+    main_results = args.out / "bench" / "results.json"
+    if BENCH_PY.exists() and main_results.exists():  # the curve in docs/benchmarks.png
+        plot = [str(BENCH_PY), str(ROOT / "tools" / "bench_plot.py"), str(main_results)]
+        subprocess.run([*plot, str(args.out / "benchmarks.png")], check=True)
 
 
 if __name__ == "__main__":
