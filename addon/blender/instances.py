@@ -18,6 +18,7 @@ they are not modelled, and Blender's answer is taken past them (``not_rendered``
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import bpy
@@ -97,27 +98,33 @@ def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
     inventory = Inventory(not_rendered=not_rendered(scene))
     groups: dict[tuple, list] = {}  # (instancer, source, key) -> [(persistent id, matrix)]
     made: dict[str, list[int]] = {}  # an instancer's own geometry's prototypes, in order
+    # Per instancer (by name), whether it is ours and whether its type's own surface comes
+    # as an instance of itself: read once, not once an instance (10^5 in a scatter).
+    instancers: dict[str, tuple[bool, bool]] = {}
     for inst in depsgraph.object_instances:
         if not inst.is_instance or inst.parent is None or not inst.show_self:
             continue
         instancer = inst.parent.original
-        if ours(instancer):
+        name = instancer.name_full
+        if name not in instancers:
+            instancers[name] = (ours(instancer), instancer.type in OWN_AS_INSTANCE)
+        skip, own_type = instancers[name]
+        if skip:
             continue
         obj = inst.object
         data = obj.data
         key = data.as_pointer() if data is not None else id(obj)
         source = obj.original.name_full if obj.original is not None else obj.name_full
-        own = source == instancer.name_full and inst.matrix_world == instancer.matrix_world
-        if own and instancer.type in OWN_AS_INSTANCE:
+        if own_type and source == name and inst.matrix_world == instancer.matrix_world:
             continue  # a curve's or a text's own surface, which the depsgraph yields so
         if key not in inventory.meshes and key not in inventory.unreadable:
             if obj.type in READABLE:
                 inventory.meshes[key] = mesh_arrays(data)
             else:
                 inventory.unreadable[key] = f"an instance of a {obj.type.lower()} object"
-        if source == instancer.name_full and key not in made.setdefault(source, []):
+        if source == name and key not in made.setdefault(source, []):
             made[source].append(key)
-        group = groups.setdefault((instancer.name_full, source, key), [])
+        group = groups.setdefault((name, source, key), [])
         group.append((tuple(inst.persistent_id), inst.matrix_world.copy()))
     for (instancer, source, key), members in sorted(groups.items(), key=lambda kv: kv[0][:2]):
         what = source
@@ -126,8 +133,10 @@ def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
             what = "geometry" if len(shapes) == 1 else f"geometry {shapes.index(key) + 1}"
         prototype = f"{instancer} / {what}"
         members.sort(key=lambda m: m[0])
-        # Every matrix of the prototype at once: a float32 Matrix's values are doubles.
-        matrices = np.array([m for _, m in members], dtype=np.float64).reshape(-1, 4, 4)
+        # Every matrix of the prototype at once: a float32 Matrix's values are doubles,
+        # read row by row (np.array on the Matrix objects costs three times as much).
+        rows = itertools.chain.from_iterable(itertools.chain.from_iterable(m for _, m in members))
+        matrices = np.fromiter(rows, np.float64, 16 * len(members)).reshape(-1, 4, 4)
         inventory.instances += [
             Instance(f"{prototype} #{k}", prototype, instancer, source, key, matrix)
             for k, matrix in enumerate(matrices)

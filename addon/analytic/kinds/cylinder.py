@@ -371,15 +371,11 @@ def _derived(c1: np.ndarray, c2: np.ndarray, radius: np.ndarray, height: np.ndar
     corners = (np.stack((c1, c2), axis=1)[:, :, None, :] + spread[:, None]).reshape(-1, 8, 3)
     centre = (c1 + c2) / 2
     reach = np.hypot(height / 2, radius).tolist()
+    # Rows by iteration (a view each), not by index: a scatter makes 10^5 of them.
+    rows = zip(height.tolist(), axis, e1, e2, corners, centre, reach, strict=True)
     return [
-        {
-            "height": float(height[k]),
-            "axis": axis[k],
-            "across": (e1[k], e2[k]),
-            "corners": corners[k],
-            "sphere": (centre[k], reach[k]),
-        }
-        for k in range(len(c1))
+        {"height": h, "axis": k, "across": (a, b), "corners": c, "sphere": (m, r)}
+        for h, k, a, b, c, m, r in rows
     ]
 
 
