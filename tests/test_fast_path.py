@@ -431,6 +431,39 @@ def test_small_spheres_batched_are_the_bits_of_their_own_kernels(rng, monkeypatc
     assert sum(len(js) for js, _, _ in run.batches) > 500
 
 
+def scatter_frame(rng, near: float):
+    """A perspective frame of 320 x 180 rays, its rays starting ``near`` along the view and
+    clipped at 40, and the camera's eye."""
+    grid = camera(rng, False, width=320, height=180)
+    grid = dataclasses.replace(grid, near=near, far=40.0)
+    return grid_rays(grid), grid.matrix[:3, 3]
+
+
+def among_others(rng, rays, shapes, big, behind, at_near, monkeypatch):
+    """``batched_and_alone`` on 500 small ``shapes`` with a ``big`` one and its twin, one
+    ``behind`` the camera, one ``at_near`` plane, small spheres and every other kind: the
+    big one hit, its twin never (it loses every pixel to the earlier), and many others."""
+    assert len(shapes) == 500
+    shapes += [big, big.renamed("twin of big"), behind, at_near]
+    shapes += [Sphere(f"s{k}", c, 0.2) for k, c in enumerate(rng.uniform(-4, 4, (50, 3)))]
+    shapes += random_shapes(rng, 12, ALL_KINDS)
+    batched = batched_and_alone(rays, shapes, monkeypatch)
+    hit = set(batched.hit_obj.tolist())
+    assert 500 in hit and len(hit) > 150
+    assert 501 not in hit
+    return batched
+
+
+def batch_took(rays, shapes, around) -> int:
+    """How many objects of ``around``'s kind the frame pass's batches took (their plans
+    never made); ``around``, round the camera, the batch does not take."""
+    run = image_pass.DepthPass(rays, shapes, "tight", Packed(shapes), rays)
+    kind = type(around)
+    pin = pixels.pinhole_of(rays)
+    assert not kind.frame_batch(pin, [around], np.array([[0, 10, 0, 10]])).taken.any()
+    return sum(len(js) for js, _, _ in run.batches if isinstance(shapes[js[0]], kind))
+
+
 @pytest.mark.parametrize("near", [0.0, 3.0])
 def test_small_boxes_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch, near):
     """Many small boxes (a scatter of cubes, turned and sheared) go to one batch of pixel
@@ -438,10 +471,7 @@ def test_small_boxes_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch,
     for bit, with a big box, spheres and other kinds among them, a box twice (the earlier
     keeps the pixel), boxes across the near plane and behind the camera, and the rays
     clipped by a far plane; a box around the camera is not the batch's."""
-    grid = camera(rng, False, width=320, height=180)
-    grid = dataclasses.replace(grid, near=near, far=40.0)
-    rays = grid_rays(grid)
-    eye = grid.matrix[:3, 3]
+    rays, eye = scatter_frame(rng, near)
     shapes = []
     for k in range(500):
         edges = random_rotation(rng) * rng.uniform(0.05, 0.5, 3)[:, None]
@@ -449,22 +479,12 @@ def test_small_boxes_batched_are_the_bits_of_their_own_kernels(rng, monkeypatch,
             edges = edges + rng.normal(0, 0.05, (3, 3))  # a parallelepiped
         shapes.append(Box(f"b{k}", rng.uniform(-4, 4, 3), edges))
     big = Box("big", (-1, -1, -1), np.eye(3) * 3)
-    shapes += [big, big.renamed("twin of big")]
-    shapes += [Box("behind", eye * 1.3, np.eye(3) * 0.5)]
-    shapes += [Box("at the near plane", eye * (1 - 3.0 / 20), np.eye(3) * 0.5)]
-    shapes += [Sphere(f"s{k}", c, 0.2) for k, c in enumerate(rng.uniform(-4, 4, (50, 3)))]
-    shapes += random_shapes(rng, 12, ALL_KINDS)
-    batched = batched_and_alone(rays, shapes, monkeypatch)
-    hit = set(batched.hit_obj.tolist())
-    assert 500 in hit and len(hit) > 150
-    assert 501 not in hit  # the twin loses every pixel to the big one
+    behind = Box("behind", eye * 1.3, np.eye(3) * 0.5)
+    at_near = Box("at the near plane", eye * (1 - 3.0 / 20), np.eye(3) * 0.5)
+    among_others(rng, rays, shapes, big, behind, at_near, monkeypatch)
     monkeypatch.undo()
-    run = image_pass.DepthPass(rays, shapes, "tight", Packed(shapes), rays)
-    boxes = [js for js, _, batch in run.batches if isinstance(shapes[js[0]], Box)]
-    assert sum(len(js) for js in boxes) > 400
     around = Box("around the camera", eye - 0.01, np.eye(3) * 0.02)
-    pin = pixels.pinhole_of(rays)
-    assert not Box.frame_batch(pin, [around], np.array([[0, 10, 0, 10]])).taken.any()
+    assert batch_took(rays, shapes, around) > 400
 
 
 @pytest.mark.parametrize("near", [0.0, 3.0])
@@ -475,10 +495,7 @@ def test_small_cylinders_batched_are_the_bits_of_their_own_kernels(rng, monkeypa
     the camera beyond either cap's plane and between them, a big cylinder, a cylinder
     twice (the earlier keeps the pixel), cylinders across the near plane and behind the
     camera, and the rays clipped by a far plane; one around the camera is not the batch's."""
-    grid = camera(rng, False, width=320, height=180)
-    grid = dataclasses.replace(grid, near=near, far=40.0)
-    rays = grid_rays(grid)
-    eye = grid.matrix[:3, 3]
+    rays, eye = scatter_frame(rng, near)
     shapes = []
     for k in range(500):
         c1 = rng.uniform(-4, 4, 3)
@@ -488,15 +505,9 @@ def test_small_cylinders_batched_are_the_bits_of_their_own_kernels(rng, monkeypa
         axis *= rng.uniform(0.1, 0.6) / np.linalg.norm(axis)
         shapes.append(Cylinder(f"c{k}", c1, c1 + axis, rng.uniform(0.05, 0.3), k % 3 != 0))
     big = Cylinder("big", (0, 0, -1.5), (0, 0, 1.5), 1.5)
-    shapes += [big, big.renamed("twin of big")]
-    shapes += [Cylinder("behind", eye * 1.3, eye * 1.35, 0.5)]
-    shapes += [Cylinder("at the near plane", eye * (1 - 3.0 / 20), eye * 0.84, 0.1)]
-    shapes += [Sphere(f"s{k}", c, 0.2) for k, c in enumerate(rng.uniform(-4, 4, (50, 3)))]
-    shapes += random_shapes(rng, 12, ALL_KINDS)
-    batched = batched_and_alone(rays, shapes, monkeypatch)
-    hit = set(batched.hit_obj.tolist())
-    assert 500 in hit and len(hit) > 150
-    assert 501 not in hit  # the twin loses every pixel to the big one
+    behind = Cylinder("behind", eye * 1.3, eye * 1.35, 0.5)
+    at_near = Cylinder("at the near plane", eye * (1 - 3.0 / 20), eye * 0.84, 0.1)
+    batched = among_others(rng, rays, shapes, big, behind, at_near, monkeypatch)
     small = batched.hit_obj < 500
     axes = np.array([shapes[j].axis for j in batched.hit_obj[small].tolist()])
     along = np.einsum("ij,ij->i", axes, batched.hit_normal[small])
@@ -504,9 +515,5 @@ def test_small_cylinders_batched_are_the_bits_of_their_own_kernels(rng, monkeypa
     assert (np.abs(along) < 1e-9).sum() > 1000
     assert (along > 1 - 1e-12).sum() > 100 and (along < -1 + 1e-12).sum() > 100
     monkeypatch.undo()
-    run = image_pass.DepthPass(rays, shapes, "tight", Packed(shapes), rays)
-    tubes = [js for js, _, batch in run.batches if isinstance(shapes[js[0]], Cylinder)]
-    assert sum(len(js) for js in tubes) > 400
     around = Cylinder("around the camera", eye - 0.01, eye + 0.01, 0.02)
-    pin = pixels.pinhole_of(rays)
-    assert not Cylinder.frame_batch(pin, [around], np.array([[0, 10, 0, 10]])).taken.any()
+    assert batch_took(rays, shapes, around) > 400

@@ -180,6 +180,8 @@ def goal(name: str, asked: int, value: float) -> str:
     want = GOALS[name].get(asked)
     if want is None:
         return f"{value:.2f}"
+    if value < 0:  # the stride-64 run took longer: no floor to measure from (see above)
+        return f"{value:.2f} (not measured)"
     return f"{value:.2f} ({'met' if value <= want else 'not met'}: ≤ {want:g})"
 
 
@@ -197,6 +199,13 @@ def markdown(results: dict) -> str:
         '(the median of 3 runs, 1 from 10^5 on), and the same at stride 64. "Beyond" is the '
         "Full-HD run less the stride-64 one: what the frame adds to starting Blender, "
         "reading the file and the per-instance work. The goals are the scatter issue's.",
+        "",
+        "From 10^5 instances on, a stride-64 run is not the floor it is meant to be: its "
+        "report lists all of its 510 rays with every object's cull decision, which the "
+        "listing works pair by pair (`judge/listing.py`: 510 rays × 10^6 objects = 5·10^8 "
+        "pairs, about 40 s of the stride-64 run at 10^6), while a Full-HD report lists a "
+        'sample of 100 rays. There "beyond" understates the frame\'s cost, and comes out '
+        "negative; the Full-HD columns are the time a user waits.",
         "",
         "| prototype | instances | `--compare none` stride 64 / Full HD, s | beyond, s "
         "| `--compare bvh` stride 64 / Full HD, s | beyond, s | peak memory (bvh, Full HD) "

@@ -180,6 +180,16 @@ class Pinhole:
         gc = (g @ self.axes) * self.scale
         return self.parts(gc[..., 0:1], gc[..., 1:2], gc[..., 2:3])
 
+    def scaled(self, g: np.ndarray) -> np.ndarray:
+        """Vectors ``g`` (..., 3) in the scaled camera axes ((g @ axes) * scale), coordinate
+        by coordinate, each a sum of products in one order: one vector's and a thousand's
+        are the same bits (a batch's and each object's own kernel's)."""
+        ax, out = self.axes, np.empty(np.shape(g))
+        for a in range(3):
+            along = g[..., 0] * ax[0, a] + g[..., 1] * ax[1, a] + g[..., 2] * ax[2, a]
+            out[..., a] = along * self.scale[a]
+        return out
+
     def parts(self, g0, g1, g2) -> tuple[np.ndarray, np.ndarray]:
         """(column, row) parts of g.L from g's coordinates in the scaled camera axes
         (g0, g1, g2 = (g @ axes) * scale): floats, or (k, 1) arrays for k vectors."""

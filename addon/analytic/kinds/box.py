@@ -392,12 +392,7 @@ def slab_terms(pin: Pinhole, grad: np.ndarray, apex: np.ndarray) -> tuple:
     rel = pin.origin - apex
     s0 = grad[..., 0] * rel[:, None, 0] + grad[..., 1] * rel[:, None, 1]
     s0 = s0 + grad[..., 2] * rel[:, None, 2]
-    ax, scale = pin.axes, pin.scale
-    gc = np.empty(grad.shape)
-    for a in range(3):
-        g = grad[..., 0] * ax[0, a] + grad[..., 1] * ax[1, a] + grad[..., 2] * ax[2, a]
-        gc[..., a] = g * scale[a]
-    return s0, gc
+    return s0, pin.scaled(grad)
 
 
 def _camera_inside(s0: np.ndarray) -> np.ndarray:

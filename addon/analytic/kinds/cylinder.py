@@ -596,12 +596,7 @@ def cylinder_terms(pin: Pinhole, c1, axis, e1, e2) -> tuple[np.ndarray, np.ndarr
     f = pin.origin - c1
     fz = dot_rows(f, axis)
     vectors = np.stack((e1, e2, axis, fz[:, None] * axis - f, cross_rows(f, axis)), axis=1)
-    ax, scale = pin.axes, pin.scale
-    g = np.empty(vectors.shape)
-    for a in range(3):
-        v = vectors[..., 0] * ax[0, a] + vectors[..., 1] * ax[1, a] + vectors[..., 2] * ax[2, a]
-        g[..., a] = v * scale[a]
-    return fz, g
+    return fz, pin.scaled(vectors)
 
 
 def camera_inside(pin: Pinhole, c1, axis, radius, height, fz) -> np.ndarray:
