@@ -294,6 +294,36 @@ def test_the_code_matrix_is_each_objects_own_cull(rng):
         assert read == {(j, int(i)) for j, idx in candidate_rays(rays, shapes) for i in idx}
 
 
+@pytest.mark.parametrize("near", [0.0, 3.0])
+@pytest.mark.parametrize("sheared", [False, True])
+@pytest.mark.parametrize("stride", [1, 7])
+def test_a_frames_listed_codes_are_the_code_matrix(rng, near, sheared, stride):
+    """The codes of a report's listed rays of a perspective frame, worked only on the
+    blocks' pairs and the pairs of objects wholly behind the camera, are code_matrix's on
+    those rays, bit for bit: candidates, spheres missed and spheres behind, with objects
+    across the near plane, behind the camera, off the frame and around it, on a stride
+    grid, and on a sheared camera (no blocks: every pair)."""
+    from addon.analytic.cull import BEHIND, BOUNDING_SPHERE, frame_codes
+
+    grid = dataclasses.replace(camera(rng, False, width=320, height=180, stride=stride), near=near)
+    if sheared:
+        grid.matrix[:3, 1] += 0.3 * grid.matrix[:3, 0]
+    rays = grid_rays(grid)
+    eye, back = grid.matrix[:3, 3], grid.matrix[:3, 2]
+    shapes = random_shapes(rng, 300, ALL_KINDS)
+    shapes += [
+        Sphere(f"behind {k}", eye + back * (2 + k) + rng.normal(size=3), 1.5) for k in range(20)
+    ]
+    shapes += [Sphere("across the near plane", eye - back * 3.0, 1.0), Sphere("around", eye, 2.0)]
+    shapes += [Sphere(f"off {k}", rng.normal(size=3) * 60, 0.5) for k in range(30)]
+    listed = np.unique(rng.integers(0, rays.n, 400))
+    codes = frame_codes(rays, listed, shapes)
+    plain = code_matrix(rays.subset(listed), shapes, "tight")
+    assert codes.tobytes() == plain.tobytes()
+    for code in (0, BOUNDING_SPHERE, BEHIND):
+        assert (codes == code).sum() > 100, code
+
+
 def test_few_rays_on_many_objects_keep_every_hit_and_the_frames_nearest(rng):
     """A stride-64 frame of a scene of thousands of objects (more pairs than KEEP_CODES):
     the trace keeps every hit and the cull codes (keeps_codes), and its nearest hits and

@@ -41,12 +41,8 @@ def sphere_blocks(grid: Grid, centre: np.ndarray, radius: np.ndarray) -> np.ndar
     """
     m = len(centre)
     full = np.tile([0, grid.rows, 0, grid.cols], (m, 1))
-    unit_axes, scale = grid.unit_axes
-    origin = grid.matrix[:3, 3]
     z_plane = grid.corners[0, 2]  # the frame plane, z < 0 in front of the camera
-    local = (np.asarray(centre).reshape(-1, 3) - origin) @ unit_axes / scale  # camera space
-    r = np.asarray(radius, dtype=np.float64) / scale.min()
-    x, y, z = local.T
+    x, y, z, r = camera_balls(grid, centre, radius)
     ahead = z + r <= 0.01 * z_plane  # well in front: the projection is bounded
     with np.errstate(invalid="ignore", divide="ignore"):
         denom = z * z - r * r
@@ -58,8 +54,24 @@ def sphere_blocks(grid: Grid, centre: np.ndarray, radius: np.ndarray) -> np.ndar
     rows_f, cols_f = grid.pixel_of(np.stack([ends[0].ravel(), ends[1].ravel()]))
     outer = blocks_around(grid, rows_f.reshape(m, 2), cols_f.reshape(m, 2))
     outer[~ahead] = full[~ahead]
-    outer[z - r >= 0] = 0  # wholly behind the camera
+    outer[z - r >= 0] = 0  # wholly behind the camera (``wholly_behind``)
     return outer
+
+
+def camera_balls(grid: Grid, centre: np.ndarray, radius: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Balls in a perspective grid's camera space, its axes scaled to the frame: x, y, z
+    of their centres and a radius r (m,) that holds them (the axes' least scale)."""
+    unit_axes, scale = grid.unit_axes
+    local = (np.asarray(centre).reshape(-1, 3) - grid.matrix[:3, 3]) @ unit_axes / scale
+    x, y, z = local.T
+    return x, y, z, np.asarray(radius, dtype=np.float64) / scale.min()
+
+
+def wholly_behind(grid: Grid, centre: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Whether balls lie wholly behind the camera's plane (m,): ``sphere_blocks`` gives
+    them no pixel, though their rays' lines may pass within their radius behind them."""
+    _, _, z, r = camera_balls(grid, centre, radius)
+    return z - r >= 0
 
 
 # Pairs block_pairs gives at a time: their arrays stay within ~100 MB.

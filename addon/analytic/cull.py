@@ -26,7 +26,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from .blocks import block_pieces
+from .blocks import block_pairs, block_pieces, perspective_blocks, wholly_behind
 from .kinds import Bounds, ImageDisc, ImageEllipse, Kind, rect
 from .pixels import inside_runs, outside_disc
 from .rays import Rays, chunks
@@ -163,6 +163,39 @@ def code_matrix(rays: Rays, shapes: list[Kind], bounds: Bounds = "tight") -> np.
         return codes
     for j, shape in enumerate(shapes):
         codes[:, j] = cull_codes(rays, shape, bounds)
+    return codes
+
+
+def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> np.ndarray:
+    """code_matrix of the rays ``listed`` of a perspective frame (indices into ``rays``),
+    bit for bit, its bounding-sphere test worked only where it can pass or say BEHIND:
+    a ray whose pixel lies outside an object's block (``perspective_blocks``: every pixel
+    whose ray's line passes within the bounding radius, and a pixel more) misses the
+    sphere, unless the sphere lies wholly behind the camera (no block), whose pairs are
+    all tested. The cost grows with the blocks' pixels, not with rays x objects (a report's
+    510 rays of a stride-64 frame on 10^6 objects are 5 10^8 pairs)."""
+    listed = np.asarray(listed, dtype=np.int64)
+    m = len(shapes)
+    codes = np.full((len(listed), m), BOUNDING_SPHERE, np.int8)
+    spheres = [s.bounding_sphere() for s in shapes]
+    centres = np.array([c for c, _ in spheres], dtype=np.float64).reshape(-1, 3)
+    radii = np.array([r for _, r in spheres], dtype=np.float64)
+    outer, _ = perspective_blocks(rays, shapes, np.zeros(m, bool))
+    place = np.full(rays.n, -1, np.int64)  # a frame pixel's place among the listed rays
+    place[listed] = np.arange(len(listed))
+    found_q, found_j = [], []
+    for row, col, j in block_pairs(outer):
+        q = place[row * rays.shape[1] + col]
+        found_q.append(q[q >= 0])
+        found_j.append(j[q >= 0])
+    if rays.grid.unit_axes is not None:
+        behind = np.flatnonzero(wholly_behind(rays.grid, centres, radii))
+        found_q.append(np.repeat(np.arange(len(listed)), len(behind)))
+        found_j.append(np.tile(behind, len(listed)))
+    q, j = np.concatenate(found_q), np.concatenate(found_j)
+    if len(q):  # sphere_codes' arithmetic pair by pair: its bits
+        o, d = rays.o_at(listed[q]), rays.d_at(listed[q])
+        codes[q, j] = sphere_test(centres[j].T - o, d, radii[j] * radii[j], (len(q),))
     return codes
 
 

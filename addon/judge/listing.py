@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..analytic.cull import code_matrix
+from ..analytic.cull import code_matrix, frame_codes
 from ..analytic.tracer import Trace, trace
 from .answer import NO_HIT
 from .compare import Comparison
@@ -55,8 +55,11 @@ def listing(result: Trace, cmp: Comparison | None) -> Listing:
     if result.complete and result.cull_codes is not None:
         detail, at = result, listed
     else:
-        subset = result.rays.subset(listed)
-        codes = code_matrix(subset, result.shapes, result.bounds)
+        rays, subset = result.rays, result.rays.subset(listed)
+        if rays.grid is not None and not rays.parallel:  # a perspective frame's blocks
+            codes = frame_codes(rays, listed, result.shapes)
+        else:
+            codes = code_matrix(subset, result.shapes, result.bounds)
         detail = trace(subset, result.shapes, result.bounds, True, codes=codes)
         at = np.arange(len(listed))
     distance = None
