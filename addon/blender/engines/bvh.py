@@ -74,12 +74,6 @@ def _node_group(targets: bpy.types.Collection, prototypes: list[tuple]) -> bpy.t
     face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
     nodes, links = group.nodes, group.links
 
-    def attribute(name: str, kind: str):
-        node = nodes.new("GeometryNodeInputNamedAttribute")
-        node.data_type = kind
-        node.inputs["Name"].default_value = name
-        return node.outputs["Attribute"]
-
     def store_oid(geometry, value):
         store = nodes.new("GeometryNodeStoreNamedAttribute")
         store.data_type, store.domain = "INT", "INSTANCE"
@@ -115,8 +109,8 @@ def _node_group(targets: bpy.types.Collection, prototypes: list[tuple]) -> bpy.t
         links.new(shape.outputs["Geometry"], place.inputs["Instance"])
         move = nodes.new("GeometryNodeSetInstanceTransform")
         links.new(place.outputs[0], move.inputs["Instances"])
-        links.new(attribute("xf", "FLOAT4X4"), move.inputs["Transform"])
-        links.new(store_oid(move.outputs[0], attribute("iid", "INT")), join.inputs[0])
+        links.new(_named(group, "xf", "FLOAT4X4"), move.inputs["Transform"])
+        links.new(store_oid(move.outputs[0], _named(group, "iid", "INT")), join.inputs[0])
     realize = nodes.new("GeometryNodeRealizeInstances")
     links.new(join.outputs[0], realize.inputs[0])
     cast = nodes.new("GeometryNodeRaycast")
@@ -131,29 +125,109 @@ def _node_group(targets: bpy.types.Collection, prototypes: list[tuple]) -> bpy.t
         ("Ray Length", "len", "FLOAT"),
         ("Attribute", "oid", "INT"),
     ):
-        links.new(attribute(name, kind), cast.inputs[socket])
-    # One capture of every output: the rays are cast once for all of them.
+        links.new(_named(group, name, kind), cast.inputs[socket])
+    outs = (("hit", "BOOLEAN", "Is Hit"), ("pos", "VECTOR", "Hit Position"))
+    outs += (("nrm", "VECTOR", "Hit Normal"), ("oid", "INT", "Attribute"))
+    links.new(_captured(group, inputs.outputs[0], cast, outs), outputs.inputs[0])
+    return group
+
+
+def _captured(group: bpy.types.NodeTree, points, cast, outs: tuple):
+    """The ``points`` geometry with the Raycast node ``cast``'s outputs ``outs`` ((name,
+    kind, socket), ...) stored on it by name: one capture of them all, so that the rays
+    are cast once for all of them."""
+    nodes, links = group.nodes, group.links
     capture = nodes.new("GeometryNodeCaptureAttribute")
     capture.domain = "POINT"
-    links.new(inputs.outputs[0], capture.inputs["Geometry"])
+    links.new(points, capture.inputs["Geometry"])
     geometry = capture.outputs["Geometry"]
-    for name, kind, socket in (
-        ("hit", "BOOLEAN", "Is Hit"),
-        ("pos", "VECTOR", "Hit Position"),
-        ("nrm", "VECTOR", "Hit Normal"),
-        ("oid", "INT", "Attribute"),
-    ):
+    kinds = {"BOOLEAN": "BOOLEAN", "VECTOR": "FLOAT_VECTOR", "INT": "INT", "FLOAT": "FLOAT"}
+    for name, kind, socket in outs:
         capture.capture_items.new(kind, name)
         links.new(cast.outputs[socket], capture.inputs[name])
         store = nodes.new("GeometryNodeStoreNamedAttribute")
-        store.data_type = {"BOOLEAN": "BOOLEAN", "VECTOR": "FLOAT_VECTOR", "INT": "INT"}[kind]
+        store.data_type = kinds[kind]
         store.domain = "POINT"
         store.inputs["Name"].default_value = name
         links.new(geometry, store.inputs["Geometry"])
         links.new(capture.outputs[name], store.inputs["Value"])
         geometry = store.outputs["Geometry"]
-    links.new(geometry, outputs.inputs[0])
-    return group
+    return geometry
+
+
+def _named(group: bpy.types.NodeTree, name: str, kind: str):
+    """A Named Attribute node's output."""
+    node = group.nodes.new("GeometryNodeInputNamedAttribute")
+    node.data_type = kind
+    node.inputs["Name"].default_value = name
+    return node.outputs["Attribute"]
+
+
+@contextmanager
+def own_space_caster(scene: bpy.types.Scene, view_layer, verts: np.ndarray, tris: np.ndarray):
+    """A caster of rays on a prototype's mesh alone, in its own space, for
+    ``instanced.cast_instances``: f(o, d, length) of k rays ((k, 3), (k, 3), (k,)) ->
+    whether each hits, where (k, 3), the face's normal (k, 3) and the distance along d
+    (in units of |d|: the node goes along d / |d|), all k at once by the Raycast node
+    (Blender's BVH on the mesh, in C++: 0.3 us a ray here, a BVHTree.ray_cast call from
+    Python 3 us). A temporary mesh object of the rays, a node group and the prototype's
+    object (not linked to the scene), removed on the way out."""
+    made: list = []
+    try:
+        proto = bpy.data.objects.new(NAME, _mesh_of(verts, tris))
+        made += [proto, proto.data]
+        group = bpy.data.node_groups.new(NAME, "GeometryNodeTree")
+        made.append(group)
+        face = group.interface
+        face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+        face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+        nodes, links = group.nodes, group.links
+        inputs, outputs = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+        shape = nodes.new("GeometryNodeObjectInfo")
+        shape.inputs["Object"].default_value, shape.transform_space = proto, "ORIGINAL"
+        cast = nodes.new("GeometryNodeRaycast")
+        links.new(shape.outputs["Geometry"], cast.inputs["Target Geometry"])
+        links.new(_named(group, "dir", "FLOAT_VECTOR"), cast.inputs["Ray Direction"])
+        links.new(_named(group, "len", "FLOAT"), cast.inputs["Ray Length"])
+        outs = (("hit", "BOOLEAN", "Is Hit"), ("pos", "VECTOR", "Hit Position"))
+        outs += (("nrm", "VECTOR", "Hit Normal"), ("dist", "FLOAT", "Hit Distance"))
+        links.new(_captured(group, inputs.outputs[0], cast, outs), outputs.inputs[0])
+        ray_obj = bpy.data.objects.new(NAME, bpy.data.meshes.new(NAME))
+        made.append(ray_obj)
+        ray_obj.modifiers.new(NAME, "NODES").node_group = group
+        scene.collection.objects.link(ray_obj)
+
+        def cast_all(o: np.ndarray, d: np.ndarray, length: np.ndarray) -> tuple:
+            k = len(o)
+            old, mesh = ray_obj.data, bpy.data.meshes.new(NAME)
+            mesh.vertices.add(k)
+            mesh.attributes.new("dir", "FLOAT_VECTOR", "POINT")
+            mesh.attributes.new("len", "FLOAT", "POINT")
+            flat = np.ascontiguousarray(o, dtype=np.float32).ravel()
+            mesh.attributes["position"].data.foreach_set("vector", flat)
+            flat = np.ascontiguousarray(d, dtype=np.float32).ravel()
+            mesh.attributes["dir"].data.foreach_set("vector", flat)
+            flat = np.minimum(length, 3.0e38).astype(np.float32)
+            mesh.attributes["len"].data.foreach_set("value", flat)
+            mesh.update()
+            ray_obj.data = mesh
+            bpy.data.meshes.remove(old)
+            view_layer.depsgraph.update()
+            got = ray_obj.evaluated_get(view_layer.depsgraph).data
+            scale = np.sqrt((d * d).sum(axis=1))
+            return (
+                _read(got, "hit", bool, 1),
+                _read(got, "pos", np.float32, 3).astype(np.float64),
+                _read(got, "nrm", np.float32, 3).astype(np.float64),
+                _read(got, "dist", np.float32, 1) / scale,
+            )
+
+        yield cast_all
+    finally:
+        made = [m for m in made if _alive(m)]
+        if len(made) and _alive(made[-1]) and isinstance(made[-1], bpy.types.Object):
+            made.append(made[-1].data)  # the ray object's mesh of the last cast
+        bpy.data.batch_remove(list({id(m): m for m in made}.values()))
 
 
 @contextmanager
@@ -291,8 +365,8 @@ def nodes_ray_cast(
     ``ray_cast.iter_scene_ray_cast`` does: an instance is named as the inventory names
     it, and a hit on what is not modelled is UNMODELLED.
 
-    Instances are realized for the Raycast node, or cast on a tree per prototype
-    (``instanced``) when that takes less time by their triangles and their rays' pairs
+    Instances are realized for the Raycast node, or cast on each prototype's mesh in its own
+    space (``instanced``) when that takes less time by their triangles and their rays' pairs
     (``realize`` None), or as ``realize`` says."""
     start = time.perf_counter()
     n = len(rays)
@@ -338,7 +412,10 @@ def nodes_ray_cast(
         best[hit] = np.einsum("ki,ki->k", point[hit] - rays.origins[hit], rays.directions[hit])
         for key, members in groups.items():
             verts, tris = inventory.meshes[key]
-            ray, inst, at, nrm = cast_instances(rays, verts, tris, matrices[key], best, pairs[key])
+            with own_space_caster(scene, view_layer, verts, tris) as cast_all:
+                ray, inst, at, nrm = cast_instances(
+                    rays, verts, matrices[key], best, cast_all, pairs[key]
+                )
             place = count + np.array([k for k, _ in members], np.int64)[inst]
             member[ray], obj[ray], point[ray], normal[ray] = place, kinds[place], at, nrm
         yield n

@@ -1,36 +1,37 @@
-"""Blender's ray casting on instances without realizing them: a mathutils BVHTree per
-prototype, in its own space, cast along each ray that may reach one of its instances.
+"""Blender's ray casting on instances without realizing them: the Raycast node on each
+prototype's mesh alone, in its own space, fed every ray that may reach one of its
+instances at once.
 
 Realizing a scatter for the Raycast node copies every instance's triangles (10^4 UV
 spheres: 9.8 million triangles, 16 s and 2.7 GB before a ray is cast). Scene.ray_cast
-casts in each object's own space on its own tree; so does this: each prototype's tree is
-built once, each (ray, instance) pair whose ray meets the instance's bounding ball (the
-prototype mesh's own ball under the instance's matrix: from the mesh, not from what the
-analysis fitted) is mapped into the prototype's space and cast there, and a ray keeps its
+casts in each object's own space on its own tree; so does this: each (ray, instance)
+pair whose ray meets the instance's bounding ball (the prototype mesh's own ball under
+the instance's matrix: from the mesh, not from what the analysis fitted) is mapped into
+the prototype's space, and all of them are cast there in one evaluation of the node
+(``bvh.own_space_caster``: Blender's BVH on the mesh, built once), and a ray keeps its
 nearest hit. The pairs are the pixels of each ball's block on a camera frame (elsewhere
-every pair), each tested exactly, nearest ball first; a pair that misses the mesh's own
-box (its bounds in its own space), or whose box starts beyond the ray's best hit so far,
-is not cast. BVHTree.ray_cast has no batch form: a Python
-call a pair (``PAIR_SECONDS``).
+every pair), each tested exactly; a pair that misses the mesh's own box (its bounds in
+its own space), or enters it beyond the ray's best hit on the other objects, is not
+cast. (A mathutils BVHTree.ray_cast call a pair, the route before, cost ten times as
+much: 3 us a pair from Python against 0.3 us in the node, measured here.)
 """
 
 from __future__ import annotations
 
-import gc
-import itertools
-
 import numpy as np
-from mathutils.bvhtree import BVHTree
 
 from ...analytic.blocks import block_pairs, sphere_blocks
 from ...analytic.rays import Rays
+from ...analytic.vec import norm_rows
 
-# Measured here (2 cores, bpy 5.0.1): a BVHTree.ray_cast call with its mapping ~3-5 us a
-# pair; realizing instances for the Raycast node and building its tree ~1.7 us a triangle.
-PAIR_SECONDS = 5e-6
+# Measured here (2 cores, bpy 5.0.1): a pair found, mapped and cast ~1.5 us (the whole
+# own-space route on a 10^4-cylinder scatter's 2.2 million pairs: 3.3 s; the node's cast
+# itself 0.3 us of it); realizing instances for the Raycast node, building its tree and
+# casting the frame ~1.7 us a triangle (the same scatter's 1.3 million: 2.2 s).
+PAIR_SECONDS = 1.5e-6
 TRIANGLE_SECONDS = 1.7e-6
-# Pairs cast a batch (their arrays and lists made at once): ~30 MB.
-CAST_BATCH = 1 << 16
+# Pairs cast an evaluation of the node (their arrays made at once): ~250 MB.
+CAST_BATCH = 1 << 20
 # The balls and boxes are grown by this much of the ball's radius: the tree's
 # single-precision vertices.
 BALL_MARGIN = 1e-5
@@ -168,79 +169,49 @@ def _frame_pairs(rays: Rays, blocks: np.ndarray, centres: np.ndarray, radii: np.
 def cast_instances(
     rays: Rays,
     verts: np.ndarray,
-    tris: np.ndarray,
     matrices: np.ndarray,
     best_t: np.ndarray,
+    cast_all,
     pairs: tuple | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Rays cast on a prototype's mesh (``verts``, ``tris``) at each of ``matrices``: per
-    ray that hits one nearer than ``best_t`` (updated in place), its ray index, the
-    instance's index, the world point and the unit world normal (M^-T of the face's)."""
+    """Rays cast on a prototype's mesh (``verts``) at each of ``matrices``, by ``cast_all``
+    (``bvh.own_space_caster``'s: rays in the mesh's own space, all at once): per ray that
+    hits one nearer than ``best_t`` (updated in place), its ray index, the instance's
+    index, the world point and the unit world normal (M^-T of the face's).
+
+    Each pair's ray starts where it enters the mesh's own box (the mesh's bounds, not the
+    fitted primitive's: what Blender is asked does not depend on the analysis; a pair
+    that misses it, or enters it beyond its ray's best hit, is not cast: at 10^4 instances
+    on a Full-HD frame that dropped 41 % of a cube scatter's pairs and 15 % of a
+    cylinder's), so that its single-precision coordinates are the mesh's size, not the
+    camera's distance. Of a ray's hits the nearest is kept, the nearest ball's on a tie."""
     matrices = np.asarray(matrices, dtype=np.float64).reshape(-1, 4, 4)
     ray, inst, start = pairs if pairs is not None else prototype_pairs(rays, verts, matrices)
     none = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3))
     if not len(ray):
         return none
-    tree = BVHTree.FromPolygons(verts.tolist(), tris.tolist(), all_triangles=True)
     box_lo, box_hi = own_box(verts)
     inv = np.linalg.inv(matrices)
-    cast = tree.ray_cast
-    best = best_t.tolist()  # a list's items are read faster than an array's
-    hit_k, locs, nrms = [], [], []
-    collecting = gc.isenabled()
-    gc.disable()  # millions of small lists: the collector would walk them again and again
-    try:
-        for lo in range(0, len(ray), CAST_BATCH):
-            at = slice(lo, lo + CAST_BATCH)
-            r, i = ray[at], inst[at]
-            o, d = _own_rays(rays, r, inv[i])
-            t_max = np.broadcast_to(rays.t_max_at(r), len(r))
-            # A pair begins where its ray enters the mesh's own box (the mesh's, not the
-            # fitted primitive's: what Blender is asked does not depend on the analysis),
-            # inf if it misses it: at 10^4 instances on a Full-HD frame that dropped 41 %
-            # of a cube scatter's pairs and 15 % of a cylinder's (a sphere's ball is the
-            # tighter of the two).
-            begins = np.maximum(start[at], box_entry(o, d, box_lo, box_hi, t_max))
-            # Those that begin beyond their ray's nearest hit before this batch never
-            # cast: dropped here, before they are made into lists.
-            live = np.flatnonzero(begins < np.fromiter(map(best.__getitem__, r.tolist()), float))
-            o, d, t_max = o[live], d[live], t_max[live]
-            scale = np.sqrt((d * d).sum(axis=1))  # own units per world unit along the ray
-            reach = np.minimum(t_max * scale, 3.0e38)
-            rows = zip(
-                (lo + live).tolist(),
-                r[live].tolist(),
-                begins[live].tolist(),
-                o.tolist(),
-                d.tolist(),
-                reach.tolist(),
-                scale.tolist(),
-                strict=True,
-            )
-            for k, q, s0, ok, dk, far, sc in rows:
-                if s0 >= best[q]:
-                    continue  # it begins beyond the nearest hit so far
-                loc, nrm, _face, dist = cast(ok, dk, far)
-                if loc is None:
-                    continue
-                t = dist / sc
-                if t < best[q]:
-                    best[q] = t
-                    hit_k.append(k)
-                    locs.append(loc[:])
-                    nrms.append(nrm[:])
-    finally:
-        if collecting:
-            gc.enable()
-    if not hit_k:
-        return none
-    k = np.array(hit_k)
-    # The last hit kept for a ray is its nearest (its best only ever shrinks).
-    last = np.flatnonzero(np.r_[ray[k][1:] != ray[k][:-1], True])
-    k = k[last]
-    best_t[ray[k]] = np.array(best)[ray[k]]
-    loc = _rows(locs)[last]
-    nrm = _rows(nrms)[last]
+    found = []  # (pair, t, own point, own normal) of each batch's hits
+    for lo in range(0, len(ray), CAST_BATCH):
+        at = slice(lo, lo + CAST_BATCH)
+        r, i = ray[at], inst[at]
+        o, d = _own_rays(rays, r, inv[i])
+        t_max = np.broadcast_to(rays.t_max_at(r), len(r))
+        begins = np.maximum(start[at], box_entry(o, d, box_lo, box_hi, t_max))
+        live = np.flatnonzero(begins < best_t[r])
+        o, d, t_max, b = o[live], d[live], t_max[live], begins[live]
+        hit, loc, nrm, dist = cast_all(o + b[:, None] * d, d, (t_max - b) * norm_rows(d))
+        t = b[hit] + dist[hit]
+        found.append((lo + live[hit], t, loc[hit], nrm[hit]))
+    k, t, loc, nrm = (np.concatenate(part) for part in zip(*found, strict=True))
+    # Per ray its nearest hit, of equal ones the first pair's (the nearest ball's) ...
+    order = np.lexsort((k, t, ray[k]))
+    first = order[np.r_[True, ray[k[order]][1:] != ray[k[order]][:-1]]] if len(order) else order
+    # ... where it is nearer than what the ray hit before.
+    keep = first[t[first] < best_t[ray[k[first]]]]
+    k, loc, nrm = k[keep], loc[keep], nrm[keep]
+    best_t[ray[k]] = t[keep]
     m = matrices[inst[k]]
     point = np.einsum("kij,kj->ki", m[:, :3, :3], loc) + m[:, :3, 3]
     world_n = np.einsum("kji,kj->ki", inv[inst[k], :3, :3], nrm)  # M^-T n
@@ -248,13 +219,7 @@ def cast_instances(
     return ray[k], inst[k], point, world_n
 
 
-def _rows(triples: list) -> np.ndarray:
-    """A list of 3-tuples as an (n, 3) array (np.array on tuples costs five times more)."""
-    flat = np.fromiter(itertools.chain.from_iterable(triples), np.float64, 3 * len(triples))
-    return flat.reshape(-1, 3)
-
-
 def realizing_costs_more(triangles: int, pairs: int) -> bool:
     """Whether realizing the instances for the Raycast node would take longer than casting
-    their pairs one by one (``TRIANGLE_SECONDS``, ``PAIR_SECONDS``)."""
+    their pairs in their prototypes' spaces (``TRIANGLE_SECONDS``, ``PAIR_SECONDS``)."""
     return triangles * TRIANGLE_SECONDS > pairs * PAIR_SECONDS
