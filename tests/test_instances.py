@@ -300,3 +300,36 @@ def test_instances_leave_the_file_as_it_was(validated, tmp_path):
     assert not [o for o in bpy.data.objects if "Analytic Raycast (temporary)" in o.name]
     assert not [m for m in bpy.data.meshes if "Analytic Raycast (temporary)" in m.name]
     assert np.isfinite(len(bpy.data.objects))
+
+
+def test_instances_at_one_place_keep_their_own_names_across_frames():
+    """Two collection instances at one place (the same mesh under the same matrix: one
+    recognition for both) and a third elsewhere: each instance's primitive carries its
+    own name, the coinciding two are two primitives, and recognising the scene again
+    with the same memo (a later frame) renames none of the earlier frame's."""
+    from addon.blender.recognise import recognise_scene
+
+    scene = fresh()
+    balls = bpy.data.collections.new("Balls")
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.5, segments=32, ring_count=16)
+    ball = bpy.context.object
+    scene.collection.objects.unlink(ball)
+    balls.objects.link(ball)
+    for name, at in (("A", (0, 0, 0)), ("B", (0, 0, 0)), ("C", (2, 0, 0))):
+        empty = bpy.data.objects.new(name, None)
+        empty.instance_type, empty.instance_collection = "COLLECTION", balls
+        empty.location = at
+        scene.collection.objects.link(empty)
+    bpy.context.view_layer.update()
+    memo: dict = {}
+    frames = []
+    for _ in range(2):
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        found = [o for o in recognise_scene(scene, depsgraph, memo=memo) if o.shape is not None]
+        frames.append(found)
+        assert len(found) == 3
+        assert all(o.shape.name == o.name for o in found)
+        assert len({id(o.shape) for o in found}) == 3
+        centres = sorted(tuple(np.round(o.shape.center, 6)) for o in found)
+        assert centres == [(0, 0, 0), (0, 0, 0), (2, 0, 0)]
+    assert all(o.shape.name == o.name for o in frames[0])  # the first frame's as they were

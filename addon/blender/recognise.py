@@ -149,9 +149,13 @@ def recognise_scene(
     found = recognised(pieces, share, memo)
     slots = {id(obj): at for shared in users.values() for at, obj in shared}
     parted: dict[int, list] = {}
+    # The primitives an instance has taken under its own name: placed for it alone, they
+    # are renamed where they are (10^6 copies cost seconds); one met again (an instance
+    # of the same mesh and matrix, or another frame's, from the memo) is copied.
+    claimed = memo.setdefault("claimed", set()) if memo is not None else set()
     for piece, each in zip(pieces, found, strict=True):
         for owner, (one, defects) in zip(piece.owners, each, strict=True):
-            made = owned_object(owner, one, defects, piece)
+            made = owned_object(owner, one, defects, piece, claimed)
             if isinstance(owner, Instance):
                 out.append(made)
             elif piece.parts == 1:
@@ -232,11 +236,15 @@ def with_defects(piece: Piece, found: list, share: Share | None) -> list[tuple]:
     return out
 
 
-def owned_object(owner, found: Recognition, defects: tuple, piece: Piece) -> SceneObject:
-    """The analysis's view of an object, an instance, or a part of either."""
-    made = (
-        instance_object(owner, found) if isinstance(owner, Instance) else scene_object(owner, found)
-    )
+def owned_object(
+    owner, found: Recognition, defects: tuple, piece: Piece, claimed: set | None = None
+) -> SceneObject:
+    """The analysis's view of an object, an instance, or a part of either (``claimed``:
+    see instance_object)."""
+    if isinstance(owner, Instance):
+        made = instance_object(owner, found, claimed)
+    else:
+        made = scene_object(owner, found)
     if piece.parts == 1 and not piece.loose:  # most objects and instances: nothing to add
         return replace(made, defects=defects) if defects else made
     detail = dict(made.detail or {})
@@ -253,9 +261,17 @@ def owned_object(owner, found: Recognition, defects: tuple, piece: Piece) -> Sce
     return replace(made, name=name, shape=shape, reason=reason, detail=detail, defects=defects)
 
 
-def instance_object(inst: Instance, found: Recognition) -> SceneObject:
-    """The analysis's view of one instance, under its own name."""
-    shape = found.shape.renamed(inst.name) if found.shape is not None else None
+def instance_object(inst: Instance, found: Recognition, claimed: set | None = None) -> SceneObject:
+    """The analysis's view of one instance, under its own name: its primitive renamed in
+    place the first time it is met, if ``claimed`` (the ids of those renamed so) is given
+    and the primitive is not in it; else a renamed copy."""
+    shape = found.shape
+    if shape is not None and shape.name != inst.name:
+        if claimed is not None and id(shape) not in claimed:
+            claimed.add(id(shape))
+            shape.__dict__["name"] = inst.name  # placed for this instance alone
+        else:
+            shape = shape.renamed(inst.name)
     detail = {
         **(found.detail or {}),
         "prototype": inst.prototype,
