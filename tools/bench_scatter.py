@@ -201,11 +201,11 @@ def markdown(results: dict) -> str:
         "reading the file and the per-instance work. The goals are the scatter issue's.",
         "",
         "From 10^5 instances on, a stride-64 run is not the floor it is meant to be: its "
-        "report lists all of its 510 rays with every object's cull decision, which the "
-        "listing works pair by pair (`judge/listing.py`: 510 rays × 10^6 objects = 5·10^8 "
-        "pairs, about 40 s of the stride-64 run at 10^6), while a Full-HD report lists a "
-        'sample of 100 rays. There "beyond" understates the frame\'s cost, and comes out '
-        "negative; the Full-HD columns are the time a user waits.",
+        "report lists all of its 510 rays with every object's cull decision, a table of "
+        "510 × 10^6 codes at 10^6 instances read ray by ray (`judge/listing.py`, "
+        "`outputs/report.py`), while a Full-HD report lists a sample of 100 rays. There "
+        '"beyond" understates the frame\'s cost, and can come out negative; the Full-HD '
+        "columns are the time a user waits.",
         "",
         "| prototype | instances | `--compare none` stride 64 / Full HD, s | beyond, s "
         "| `--compare bvh` stride 64 / Full HD, s | beyond, s | peak memory (bvh, Full HD) "
