@@ -216,3 +216,94 @@ def test_the_balls_stretch_bounds_the_largest_singular_value(rng):
     )
     exact = np.linalg.svd(turns, compute_uv=False)[:, 0]
     assert np.allclose(largest_stretch(turns), exact, rtol=1e-11, atol=0)
+
+
+def geometry_scatter(scales: np.ndarray, ball: bool = False) -> bpy.types.Scene:
+    """A Geometry Nodes scatter of geometry (Object Info with As Instance off: its
+    instances name the instancer, which has no mesh of its own to ask): a cube (or a UV
+    sphere, ``ball``) on a row of points, each scaled by its row of ``scales`` (a mirrored
+    or stretched one among them), the prototype out of the render."""
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    scene = bpy.context.scene
+    if ball:
+        bpy.ops.mesh.primitive_uv_sphere_add(radius=0.5, segments=32, ring_count=16)
+    else:
+        bpy.ops.mesh.primitive_cube_add(size=1.0)
+    proto = bpy.context.object
+    proto.name, proto.hide_render = "Proto", True
+    proto.hide_set(True)
+    n = len(scales)
+    points = bpy.data.meshes.new("Points")
+    points.vertices.add(n)
+    at = np.stack([np.linspace(-0.4, 0.4, n) * (n - 1), np.zeros(n), np.zeros(n)], axis=1)
+    points.attributes["position"].data.foreach_set("vector", at.ravel())
+    points.attributes.new("scl", "FLOAT_VECTOR", "POINT")
+    points.attributes["scl"].data.foreach_set("vector", np.asarray(scales, float).ravel())
+    holder = bpy.data.objects.new("Scatter", points)
+    scene.collection.objects.link(holder)
+    group = bpy.data.node_groups.new("scatter", "GeometryNodeTree")
+    group.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    group.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    nodes, links = group.nodes, group.links
+    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    info = nodes.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value, info.transform_space = proto, "ORIGINAL"
+    scale = nodes.new("GeometryNodeInputNamedAttribute")
+    scale.data_type, scale.inputs["Name"].default_value = "FLOAT_VECTOR", "scl"
+    place = nodes.new("GeometryNodeInstanceOnPoints")
+    links.new(given.outputs[0], place.inputs["Points"])
+    links.new(info.outputs["Geometry"], place.inputs["Instance"])
+    links.new(scale.outputs["Attribute"], place.inputs["Scale"])
+    links.new(place.outputs[0], out.inputs[0])
+    holder.modifiers.new("Scatter", "NODES").node_group = group
+    away = (0.4 * (n - 1) + 0.5) / 0.36  # the row fills the frame's width (a 50 mm lens)
+    look_at(scene, tuple(np.array([0.15, -0.8, 0.6]) * away), (0, 0, 0), size=(160, 120))
+    bpy.context.view_layer.update()
+    return scene
+
+
+def test_mirrored_geometry_instances_keep_outward_normals_on_the_realized_route(
+    empty_scene, monkeypatch
+):
+    """A node tree's geometry instanced with mirrored scales: the realized instances'
+    normals, turned as this Blender turns mirrored windings (found on a hit of the
+    prototype's own mesh, there being no object to ask), are the own-space route's."""
+    from addon.blender.engines import bvh
+
+    monkeypatch.setattr(bvh, "KEEPS_WINDING", {})  # found here, not by an earlier test
+    s = 0.55
+    scales = np.array([[s, s, s], [-s, s, s], [s, -s, -s], [s, s, s], [-s, -s, -s]])
+    scene = geometry_scatter(scales)
+    inventory = scene_instances(scene, bpy.context.evaluated_depsgraph_get())
+    assert {inst.source for inst in inventory.instances} == {"Scatter"}
+    names = [inst.name for inst in inventory.instances]
+    rays = camera_rays(scene)
+    realized = nearest(scene, rays, inventory, names, nodes_ray_cast, realize=True)
+    own = nearest(scene, rays, inventory, names, nodes_ray_cast, realize=False)
+    assert_same_hits(realized, own, rays)
+    # The own-space route's normals point out of the cubes (away from their centres).
+    hit = np.array([x is not None for x in own.name])
+    centres = np.array(
+        [inventory.instances[names.index(x)].matrix[:3, 3] for x in np.array(own.name)[hit]]
+    )
+    assert np.all(np.einsum("ki,ki->k", own.normal[hit], own.point[hit] - centres) > 0)
+
+
+def test_stretched_geometry_instances_get_face_normals_from_scene_ray_cast(
+    empty_scene, monkeypatch
+):
+    """Scene.ray_cast's normals on a node tree's geometry under a non-uniform scale are
+    mapped back to the faces' (this Blender's convention found on a hit of the
+    prototype's own mesh, there being no object to ask): the own-space route's normals."""
+    from addon.blender.engines import ray_cast
+
+    monkeypatch.setattr(ray_cast, "CONVENTION", {})
+    scales = np.array([[0.5, 0.5, 0.5], [0.3, 0.7, 1.1], [0.6, 0.3, 0.5]])
+    scene = geometry_scatter(scales, ball=True)  # a ball's normals show the mapping
+    inventory = scene_instances(scene, bpy.context.evaluated_depsgraph_get())
+    names = [inst.name for inst in inventory.instances]
+    rays = camera_rays(scene, stride=2)
+    truth = nearest(scene, rays, inventory, names, iter_scene_ray_cast)
+    own = nearest(scene, rays, inventory, names, nodes_ray_cast, realize=False)
+    assert_same_hits(truth, own, rays)

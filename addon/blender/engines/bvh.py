@@ -25,7 +25,6 @@ from contextlib import contextmanager
 
 import bpy
 import numpy as np
-from mathutils import Vector
 
 from ...analytic.rays import Rays
 from ...judge.answer import NO_HIT, UNMODELLED, OtherHits
@@ -38,6 +37,7 @@ from .instanced import (
     prototype_pairs,
     realizing_costs_more,
 )
+from .probe import local_normal
 
 # Object types whose evaluated geometry ray_cast hits, and empties that instance geometry.
 SURFACES = {"MESH", "CURVE", "SURFACE", "FONT", "META", "CURVES", "POINTCLOUD", "VOLUME"}
@@ -468,10 +468,11 @@ def _realized_cast(
         mirrored = np.linalg.det(lin) < 0 if len(lin) else np.zeros(0, bool)
         flip = np.zeros(n, bool)
         flip[member >= 0] = mirrored[member[member >= 0]]
-        probes = [(t, np.array(t.matrix_world, dtype=np.float64)) for t in targets] + [
+        probes = [(t, np.array(t.matrix_world, dtype=np.float64), None) for t in targets] + [
             (
                 bpy.data.objects.get(inst.source) if inst.source != inst.instancer else None,
                 inst.matrix,
+                inventory.meshes.get(inst.key),  # geometry a node tree makes: no object
             )
             for inst in inventory.instances
         ]
@@ -486,24 +487,21 @@ KEEPS_WINDING: dict[str, bool] = {}
 
 def keeps_winding(depsgraph, probes: list, rays: Rays, member, flip, normal) -> bool:
     """Whether the normals of hits on mirrored geometry (``flip``) point against Blender's
-    own face normals: Object.ray_cast in the space of the object hit (``probes``: per
-    member, the object whose mesh it is and the matrix it is placed by) gives a hit's
-    local normal n, and its face normal in the world is M^-T n."""
+    own face normals: the mesh hit, in its own space (``probes``: per member, the object
+    whose mesh it is, the matrix it is placed by, and the prototype's mesh arrays for
+    geometry a node tree makes; ``probe.local_normal``), gives a hit's local normal n,
+    and its face normal in the world is M^-T n."""
     version = bpy.app.version_string
     if version in KEEPS_WINDING:
         return KEEPS_WINDING[version]
     rows = np.flatnonzero(flip)
     for i in rows[np.linspace(0, len(rows) - 1, min(len(rows), 16)).astype(int)]:
-        obj, m = probes[member[i]]
-        if obj is None:
-            continue
+        obj, m, mesh = probes[member[i]]
         inv = np.linalg.inv(m)
         o = inv[:3, :3] @ rays.origins[i] + inv[:3, 3]
-        hit, _loc, local, _face = obj.evaluated_get(depsgraph).ray_cast(
-            Vector(o), Vector(inv[:3, :3] @ rays.directions[i])
-        )
-        if hit:
-            KEEPS_WINDING[version] = bool(normal[i] @ (inv[:3, :3].T @ np.array(local)) < 0)
+        local = local_normal(depsgraph, obj, mesh, o, inv[:3, :3] @ rays.directions[i])
+        if local is not None:
+            KEEPS_WINDING[version] = bool(normal[i] @ (inv[:3, :3].T @ local) < 0)
             return KEEPS_WINDING[version]
     return False
 

@@ -14,6 +14,7 @@ from ...analytic.rays import Rays
 from ...judge.answer import NO_HIT, UNMODELLED, OtherHits
 from ..instances import Inventory, flat_matrix
 from ..tags import overlay_objects
+from .probe import local_normal
 
 CHUNK = 2048  # rays between progress reports
 
@@ -79,6 +80,7 @@ def iter_scene_ray_cast(
     instances = inventory.by_matrix()
     skip = set(inventory.not_rendered)
     frames: dict[tuple, int] = {}  # the matrices hits came with, by (object, matrix)
+    made: dict[tuple, tuple] = {}  # of those, geometry a node tree makes: its mesh arrays
     frame_of = np.full(n, -1)
     with overlays_hidden(scene, view_layer) as depsgraph:
         for lo in range(0, n, CHUNK):
@@ -111,7 +113,11 @@ def iter_scene_ray_cast(
                         on_instance[i] = True
                         k = instances.get((name, flat_matrix(matrix)))
                         if k is not None:
-                            name = inventory.instances[k].name
+                            inst = inventory.instances[k]
+                            name = inst.name
+                            if inst.source == inst.instancer:  # geometry a node tree makes
+                                key = (ob.name_full, tuple(map(tuple, matrix)))
+                                made[key] = inventory.meshes.get(inst.key)
                         j = index.get(name, UNMODELLED) if k is not None else UNMODELLED
                     names[i] = name
                     obj[i] = j
@@ -120,7 +126,7 @@ def iter_scene_ray_cast(
                     key = (ob.name_full, tuple(map(tuple, matrix)))
                     frame_of[i] = frames.setdefault(key, len(frames))
             yield min(lo + CHUNK, n)
-        face_normals(scene, depsgraph, rays, frames, frame_of, normal)
+        face_normals(scene, depsgraph, rays, frames, frame_of, normal, made)
     unmodelled_instance = on_instance & (obj == UNMODELLED)
     return OtherHits(obj, names, point, normal, time.perf_counter() - start, unmodelled_instance)
 
@@ -130,51 +136,59 @@ def iter_scene_ray_cast(
 CONVENTION: dict[str, str] = {}
 
 
-def face_normals(scene, depsgraph, rays: Rays, frames: dict, frame_of, normal) -> None:
+def face_normals(
+    scene, depsgraph, rays: Rays, frames: dict, frame_of, normal, made: dict | None = None
+) -> None:
     """Blender's normals as the world normals of the faces hit, renormalised in double.
 
     Blender 4.2 to 5.0 map a hit's local face normal by the object's matrix M, not by its
     inverse transpose: under a non-uniform scale the normal returned is not the face's
     (50 degrees off on a squashed sphere, measured); 5.3 maps it right. Where M is no
-    similarity, ``convention`` asks a hit object itself (``Object.ray_cast``, in object
-    space, gives the local normal) which one this Blender uses, and the normals are mapped
+    similarity, ``convention`` asks the mesh hit itself (in its own space it gives the
+    local normal: ``probe.local_normal``; ``made`` has the mesh arrays of the frames'
+    geometry a node tree makes) which one this Blender uses, and the normals are mapped
     back: the face normal is (M M^T)^-1 n for n = M n_local.
     """
+    made = made or {}
     for (name, matrix), k in frames.items():
         m = np.array(matrix, dtype=np.float64)[:3, :3]
         rows = np.flatnonzero(frame_of == k)
         gram = m @ m.T
         if np.allclose(gram, np.eye(3) * np.trace(gram) / 3, rtol=1e-6, atol=0):
             continue  # a similarity maps normals like vectors: nothing to do
-        if convention(scene, depsgraph, name, matrix, rays, rows, normal) == "matrix":
+        mesh = made.get((name, matrix))
+        if convention(scene, depsgraph, name, matrix, rays, rows, normal, mesh) == "matrix":
             normal[rows] = normal[rows] @ np.linalg.inv(gram).T
     hit = frame_of >= 0
     normal[hit] /= np.linalg.norm(normal[hit], axis=1)[:, None]
 
 
-def convention(scene, depsgraph, name: str, matrix, rays: Rays, rows, normal) -> str | None:
+def convention(
+    scene, depsgraph, name: str, matrix, rays: Rays, rows, normal, mesh: tuple | None = None
+) -> str | None:
     """This Blender's convention, probed on hits ``rows`` of the object ``name`` (under
-    ``matrix``: its own, or an instance's) if not known yet; None while no hit tells the
+    ``matrix``: its own, or an instance's; ``mesh``: the arrays of geometry a node tree
+    makes, which has no object of its own) if not known yet; None while no hit tells the
     two apart (a normal along one of the object's scaled axes is mapped alike by both:
     then it needs no mapping back either)."""
     version = bpy.app.version_string
     if version in CONVENTION:
         return CONVENTION[version]
     # Not only the scene's objects: an instanced collection's need not be linked to it.
-    obj = next((o for o in bpy.data.objects if o.name_full == name), None)
-    if obj is None:
+    obj = (
+        None
+        if mesh is not None
+        else next((o for o in bpy.data.objects if o.name_full == name), None)
+    )
+    if obj is None and mesh is None:
         return None
     m = np.array(matrix, dtype=np.float64)
     inv = np.linalg.inv(m)
-    evaluated = obj.evaluated_get(depsgraph)
     for i in rows[np.linspace(0, len(rows) - 1, min(len(rows), 16)).astype(int)]:
         o = inv[:3, :3] @ rays.origins[i] + inv[:3, 3]
-        hit, _loc, local, _face = evaluated.ray_cast(
-            Vector(o), Vector(inv[:3, :3] @ rays.directions[i])
-        )
-        if not hit:
+        local = local_normal(depsgraph, obj, mesh, o, inv[:3, :3] @ rays.directions[i])
+        if local is None:
             continue
-        local = np.array(local)
         by_matrix, by_inverse = m[:3, :3] @ local, inv[:3, :3].T @ local
         by_matrix /= np.linalg.norm(by_matrix)
         by_inverse /= np.linalg.norm(by_inverse)
