@@ -68,10 +68,7 @@ def _node_group(targets: bpy.types.Collection, prototypes: list[tuple]) -> bpy.t
     instances (T + its place in the inventory). ``prototypes`` are (prototype object,
     points object) pairs: a prototype's mesh placed at each point's "xf" matrix, tagged
     with its "iid"."""
-    group = bpy.data.node_groups.new(NAME, "GeometryNodeTree")
-    face = group.interface
-    face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
-    face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    group = _geometry_group()
     nodes, links = group.nodes, group.links
 
     def store_oid(geometry, value):
@@ -132,6 +129,15 @@ def _node_group(targets: bpy.types.Collection, prototypes: list[tuple]) -> bpy.t
     return group
 
 
+def _geometry_group() -> bpy.types.NodeTree:
+    """A temporary Geometry Nodes group of one geometry in and one out."""
+    group = bpy.data.node_groups.new(NAME, "GeometryNodeTree")
+    face = group.interface
+    face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    return group
+
+
 def _captured(group: bpy.types.NodeTree, points, cast, outs: tuple):
     """The ``points`` geometry with the Raycast node ``cast``'s outputs ``outs`` ((name,
     kind, socket), ...) stored on it by name: one capture of them all, so that the rays
@@ -176,11 +182,8 @@ def own_space_caster(scene: bpy.types.Scene, view_layer, verts: np.ndarray, tris
     try:
         proto = bpy.data.objects.new(NAME, _mesh_of(verts, tris))
         made += [proto, proto.data]
-        group = bpy.data.node_groups.new(NAME, "GeometryNodeTree")
+        group = _geometry_group()
         made.append(group)
-        face = group.interface
-        face.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
-        face.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
         nodes, links = group.nodes, group.links
         inputs, outputs = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
         shape = nodes.new("GeometryNodeObjectInfo")
