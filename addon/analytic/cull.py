@@ -186,8 +186,9 @@ def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> np.ndarra
     found_q, found_j = [], []
     for row, col, j in block_pairs(outer):
         q = place[row * rays.shape[1] + col]
-        found_q.append(q[q >= 0])
-        found_j.append(j[q >= 0])
+        listed_here = q >= 0
+        found_q.append(q[listed_here])
+        found_j.append(j[listed_here])
     if rays.grid.unit_axes is not None:
         behind = np.flatnonzero(wholly_behind(rays.grid, centres, radii))
         found_q.append(np.repeat(np.arange(len(listed)), len(behind)))

@@ -172,13 +172,14 @@ def _named(group: bpy.types.NodeTree, name: str, kind: str):
 @contextmanager
 def own_space_caster(scene: bpy.types.Scene, view_layer, verts: np.ndarray, tris: np.ndarray):
     """A caster of rays on a prototype's mesh alone, in its own space, for
-    ``instanced.cast_instances``: f(o, d, length) of k rays ((k, 3), (k, 3), (k,)) ->
-    whether each hits, where (k, 3), the face's normal (k, 3) and the distance along d
-    (in units of |d|: the node goes along d / |d|), all k at once by the Raycast node
+    ``instanced.cast_instances``: f(o, d, length) of k rays ((k, 3), (k, 3), (k,), the
+    length along d / |d|) -> whether each hits, where (k, 3), the face's normal (k, 3)
+    and the distance along d / |d| (k,), all k at once by the Raycast node
     (Blender's BVH on the mesh, in C++: 0.3 us a ray here, a BVHTree.ray_cast call from
     Python 3 us). A temporary mesh object of the rays, a node group and the prototype's
     object (not linked to the scene), removed on the way out."""
     made: list = []
+    ray_obj = None
     try:
         proto = bpy.data.objects.new(NAME, _mesh_of(verts, tris))
         made += [proto, proto.data]
@@ -217,19 +218,18 @@ def own_space_caster(scene: bpy.types.Scene, view_layer, verts: np.ndarray, tris
             bpy.data.meshes.remove(old)
             view_layer.depsgraph.update()
             got = ray_obj.evaluated_get(view_layer.depsgraph).data
-            scale = np.sqrt((d * d).sum(axis=1))
             return (
                 _read(got, "hit", bool, 1),
                 _read(got, "pos", np.float32, 3).astype(np.float64),
                 _read(got, "nrm", np.float32, 3).astype(np.float64),
-                _read(got, "dist", np.float32, 1) / scale,
+                _read(got, "dist", np.float32, 1).astype(np.float64),
             )
 
         yield cast_all
     finally:
         made = [m for m in made if _alive(m)]
-        if len(made) and _alive(made[-1]) and isinstance(made[-1], bpy.types.Object):
-            made.append(made[-1].data)  # the ray object's mesh of the last cast
+        if ray_obj is not None and _alive(ray_obj):
+            made.append(ray_obj.data)  # the mesh of the last cast
         bpy.data.batch_remove(list({id(m): m for m in made}.values()))
 
 

@@ -201,8 +201,9 @@ def cast_instances(
         begins = np.maximum(start[at], box_entry(o, d, box_lo, box_hi, t_max))
         live = np.flatnonzero(begins < best_t[r])
         o, d, t_max, b = o[live], d[live], t_max[live], begins[live]
-        hit, loc, nrm, dist = cast_all(o + b[:, None] * d, d, (t_max - b) * norm_rows(d))
-        t = b[hit] + dist[hit]
+        scale = norm_rows(d)  # own units per world unit along the ray
+        hit, loc, nrm, dist = cast_all(o + b[:, None] * d, d, (t_max - b) * scale)
+        t = b[hit] + dist[hit] / scale[hit]
         found.append((lo + live[hit], t, loc[hit], nrm[hit]))
     k, t, loc, nrm = (np.concatenate(part) for part in zip(*found, strict=True))
     # Per ray its nearest hit, of equal ones the first pair's (the nearest ball's) ...

@@ -107,6 +107,7 @@ def iter_scene_ray_cast(
                     hit = False
                 if hit:
                     name = ob.name_full
+                    key = (name, tuple(map(tuple, matrix)))
                     if matrix == own.get(name):
                         j = index.get(name, UNMODELLED)
                     else:  # an instance: by its matrix
@@ -116,14 +117,12 @@ def iter_scene_ray_cast(
                             inst = inventory.instances[k]
                             name = inst.name
                             if inst.source == inst.instancer:  # geometry a node tree makes
-                                key = (ob.name_full, tuple(map(tuple, matrix)))
                                 made[key] = inventory.meshes.get(inst.key)
                         j = index.get(name, UNMODELLED) if k is not None else UNMODELLED
                     names[i] = name
                     obj[i] = j
                     point[i] = loc
                     normal[i] = nrm
-                    key = (ob.name_full, tuple(map(tuple, matrix)))
                     frame_of[i] = frames.setdefault(key, len(frames))
             yield min(lo + CHUNK, n)
         face_normals(scene, depsgraph, rays, frames, frame_of, normal, made)
