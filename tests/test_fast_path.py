@@ -10,6 +10,7 @@ from helpers.cameras import camera
 from helpers.shapes import ALL_KINDS, random_rotation, random_shapes
 
 from addon.analytic import image_pass, pixels
+from addon.analytic.blocks import frame_pairs
 from addon.analytic.cull import code_matrix, inside_run, outside
 from addon.analytic.image_pass import TWO_THREADS, trace_frame
 from addon.analytic.kinds import Box, Cylinder, Sphere, table_name
@@ -407,7 +408,11 @@ def test_each_objects_hits_are_counted_alike_on_every_route(rng, ortho):
 
 def batched_and_alone(rays, shapes, monkeypatch):
     """The frame pass with its batches, asserted to be, figure by figure and bit for bit,
-    the pass with every object on its own plan, kernel and collection; the batched one."""
+    the pass with every object on its own plan, kernel and collection; the batched one.
+    The batches' pairs come a few thousand at a time, made and worked a set ahead on a
+    thread (``workers.one_ahead``), so that a twin and its original, and most objects'
+    neighbours, enter from different sets."""
+    monkeypatch.setattr(image_pass, "AHEAD_PAIRS", 4096)
     batched = trace(rays, shapes, complete=False)
     monkeypatch.setattr(image_pass, "SMALL_BLOCK", 0)
     monkeypatch.setattr(image_pass, "SMALL_HITS", -1)  # every object's hits its own
@@ -547,3 +552,45 @@ def test_small_cylinders_batched_are_the_bits_of_their_own_kernels(rng, monkeypa
     monkeypatch.undo()
     around = Cylinder("around the camera", eye - 0.01, eye + 0.01, 0.02)
     assert batch_took(rays, shapes, around) > 400
+
+
+def test_frame_pairs_are_each_blocks_pixels_with_their_columns_and_rows(rng):
+    """frame_pairs gives every pixel of every block once, block after block and row by
+    row (block_pairs' order), in batches of whole blocks, and each pair's column and row
+    entries are its block's and its own column's and row's: what the batches' kernels
+    gather their column and row terms by."""
+    r0, c0 = rng.integers(0, 60, 400), rng.integers(0, 60, 400)
+    blocks = np.stack([r0, r0 + rng.integers(0, 7, 400), c0, c0 + rng.integers(0, 9, 400)], 1)
+    blocks[5] = (3, 1, 2, 9)  # rows the wrong way round: no pixel
+    blocks[6] = (3, 9, 4, 4)  # no column
+    area = np.maximum(blocks[:, 1] - blocks[:, 0], 0) * np.maximum(blocks[:, 3] - blocks[:, 2], 0)
+    seen = []
+    for p in frame_pairs(blocks, size=300):
+        b = blocks[p.j]
+        assert (p.rows >= b[:, 0]).all() and (p.rows < b[:, 1]).all()
+        assert (p.cols >= b[:, 2]).all() and (p.cols < b[:, 3]).all()
+        assert np.array_equal(p.col_cols[p.at_col], p.cols)
+        assert np.array_equal(p.col_j[p.at_col], p.j)
+        assert np.array_equal(p.row_rows[p.at_row], p.rows)
+        assert np.array_equal(p.row_j[p.at_row], p.j)
+        assert len(p.col_j) == (blocks[np.unique(p.j), 3] - blocks[np.unique(p.j), 2]).sum()
+        seen.append(p.j * 10**4 + p.rows * 100 + p.cols)
+    key = np.concatenate(seen)
+    assert len(key) == area.sum() and (np.diff(key) > 0).all()  # each once, in order
+
+
+def test_the_nearest_pair_of_each_pixel_is_the_sorts(rng):
+    """Scratch.nearest picks, per pixel, the nearest pair and of equal ones the earliest
+    object's, as a sort by (pixel, distance, object) does, ties included, and leaves its
+    buffers as it found them."""
+    n, k = 500, 20000
+    pix = rng.integers(0, n, k)
+    obj = rng.permutation(k)  # each (pixel, object) once
+    t = rng.integers(1, 6, k).astype(float)  # many ties
+    scratch = image_pass.Scratch(n)
+    for _ in range(2):
+        got = scratch.nearest(pix, obj, t)
+        order = np.lexsort((obj, t, pix))
+        first = order[np.r_[True, pix[order][1:] != pix[order][:-1]]]
+        assert np.array_equal(np.sort(got), np.sort(first))
+        assert np.isinf(scratch.t).all() and (scratch.obj == np.iinfo(np.int64).max).all()

@@ -16,6 +16,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from .kinds import Bounds, Kind, rect
+from .pixels import Pairs
 from .rays import CHUNK, Grid, Rays
 
 MARGIN = 1  # pixels
@@ -82,20 +83,52 @@ def block_pairs(blocks: np.ndarray, size: int = PAIR_BATCH) -> Iterator[tuple]:
     """The pixels of blocks (m, 4: rows [r0, r1), columns [c0, c1)) as (row, column,
     block) index arrays, by batches of whole blocks of about ``size`` pixels, each block's
     pixels row by row."""
+    for p in frame_pairs(blocks, size):
+        yield p.rows, p.cols, p.j
+
+
+def frame_pairs(blocks: np.ndarray, size: int = PAIR_BATCH) -> Iterator[Pairs]:
+    """``block_pairs`` as ``pixels.Pairs`` (``j`` the block), with each batch's blocks'
+    columns and rows. Made from the rows' entries, each repeated along its block's
+    width: a pixel's column is its place in its row, with no division."""
     blocks = np.asarray(blocks, dtype=np.int64).reshape(-1, 4)
     height = np.maximum(blocks[:, 1] - blocks[:, 0], 0)
     width = np.maximum(blocks[:, 3] - blocks[:, 2], 0)
     area = height * width
+    height, width = np.where(area > 0, height, 0), np.where(area > 0, width, 0)
     ends = np.cumsum(area)
     lo = 0
     while lo < len(blocks):
         base = int(ends[lo - 1]) if lo else 0
         hi = max(int(np.searchsorted(ends, base + size, side="right")), lo + 1)
-        which = np.repeat(np.arange(lo, hi), area[lo:hi])
-        k = np.arange(len(which)) - np.repeat(ends[lo:hi] - area[lo:hi] - base, area[lo:hi])
-        w = np.maximum(width[which], 1)
-        yield blocks[which, 0] + k // w, blocks[which, 2] + k % w, which
+        span, w, h = np.arange(lo, hi), width[lo:hi], height[lo:hi]
+        col_j, col_at = _entries(span, w)
+        row_j, row_at = _entries(span, h)
+        row_w = width[row_j]  # each row entry's pixels
+        at_row = np.repeat(np.arange(len(row_j)), row_w)
+        row_start = np.cumsum(row_w) - row_w  # of each row entry's first pair
+        first_col = np.cumsum(w) - w  # each block's first column entry
+        row_rows, j = blocks[row_j, 0] + row_at, row_j[at_row]
+        p = np.arange(len(at_row))
+        yield Pairs(
+            row_rows[at_row],
+            p + (blocks[row_j, 2] - row_start)[at_row],
+            j,
+            blocks[col_j, 2] + col_at,
+            col_j,
+            p + (first_col[row_j - lo] - row_start)[at_row],
+            row_rows,
+            row_j,
+            at_row,
+        )
         lo = hi
+
+
+def _entries(span: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For blocks ``span`` of ``counts`` columns (or rows) each: each entry's block and
+    its place in the block."""
+    which = np.repeat(span, counts)
+    return which, np.arange(len(which)) - np.repeat(np.cumsum(counts) - counts, counts)
 
 
 def perspective_blocks(

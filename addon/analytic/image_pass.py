@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import cull, pixels, workers
-from .blocks import block, block_pairs, box_blocks, perspective_blocks
+from .blocks import block, box_blocks, frame_pairs, perspective_blocks
 from .kinds import Bounds, ImageDisc, ImageEllipse, Kind, rect
 from .packed import Packed, intersect_one
 from .rays import Rays
@@ -32,6 +32,9 @@ from .workers import each
 # (docs/BENCHMARKS.md has the measurements behind both).
 BAND = 1 << 16
 TWO_THREADS = 1 << 18
+# Pairs a batch makes and works at a time: two such sets are alive at once (one entering,
+# the next being made), each about 100 bytes a pair.
+AHEAD_PAIRS = 1 << 20
 
 
 @dataclass
@@ -251,7 +254,7 @@ class DepthPass:
         m = len(shapes)
         skip, batched = np.zeros(m, bool), np.zeros(m, bool)
         self.batches: list[tuple[np.ndarray, np.ndarray, object]] = []
-        blocks = None
+        blocks = batch_blocks = None
         if not rays.parallel:
             outer, inner = perspective_blocks(rays, shapes, np.zeros(m, bool))
             blocks = (outer, inner)
@@ -274,14 +277,15 @@ class DepthPass:
             self.batches, batch_blocks = ortho_batches(axes, shapes)
             for js, _, _ in self.batches:
                 batched[js] = True
-        self.plans = [
-            Plan(tuple(batch_blocks[j]), tuple(batch_blocks[j]), None, None)
-            if in_batch
-            else NOTHING
-            if out
-            else plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
-            for j, (out, in_batch) in enumerate(zip(skip.tolist(), batched.tolist(), strict=True))
-        ]
+        # Batched and skipped objects share one empty plan: a scatter's 10^5 plans would
+        # cost more than its batches. Every object's block is in ``blocks`` (m, 4).
+        self.plans = [NOTHING] * m
+        self.blocks = np.zeros((m, 4), np.int64)
+        if batched.any():
+            self.blocks[batched] = batch_blocks[batched]
+        for j in np.flatnonzero(~skip & ~batched).tolist():
+            self.plans[j] = plan(rays, shapes, j, bounds, packed, views, axes, pin, blocks)
+            self.blocks[j] = self.plans[j].block
         made = pending.result() if pending is not None else buffers(rays.shape)
         self.depth, self.winner, self.part, self.candidates = made
 
@@ -341,31 +345,57 @@ class DepthPass:
     def batch(self, objects: np.ndarray, places: np.ndarray, batch) -> None:
         """One kind's batch (``pixels.FrameBatch``) of the objects ``objects`` (indices
         into the scene's; ``places`` theirs among the objects the batch was made of), by
-        pairs of pixels and objects, into the depth buffer."""
+        pairs of pixels and objects, into the depth buffer. The next pairs are made and
+        worked on a helper thread while the last enter (``workers.one_ahead``)."""
+
+        def worked(pairs):
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                return pairs, batch.run(pairs.of(places))
+
         cols = self.depth.shape[1]
         depth, winner = self.depth.reshape(-1), self.winner.reshape(-1)
         part, candidates = self.part.reshape(-1), self.candidates.reshape(-1)
         ends = None if self.ends is None else self.ends.reshape(-1)
-        for rows, cs, local in block_pairs(np.array([self.plans[j].block for j in objects])):
-            t, pt, ok = batch.run(rows, cs, places[local])
-            pix, obj = rows * cols + cs, objects[local]
-            candidates += np.bincount(pix[ok], minlength=len(candidates)).astype(candidates.dtype)
-            self.seen[np.unique(obj[ok])] = True
+        scratch = Scratch(len(depth))
+        made = frame_pairs(self.blocks[objects], AHEAD_PAIRS)
+        for pairs, (t, pt, ok) in workers.one_ahead(worked, made):
+            pix, obj = pairs.rows * cols + pairs.cols, objects[pairs.j]
+            np.add.at(candidates, pix[ok], candidates.dtype.type(1))  # (ufunc.at's fast path)
+            self.seen[obj[ok]] = True
             hit = ok & (t < (np.inf if ends is None else ends if len(ends) == 1 else ends[pix]))
-            self.hits += np.bincount(obj[hit], minlength=len(self.hits))
+            np.add.at(self.hits, obj[hit], self.hits.dtype.type(1))
             pix, obj, t = pix[hit], obj[hit], t[hit]
             pt = np.broadcast_to(pt, hit.shape)[hit]
-            # Per pixel the nearest pair, of equal ones the earliest object's ...
-            order = np.lexsort((obj, t, pix))
-            first = order[np.r_[True, pix[order][1:] != pix[order][:-1]]] if len(order) else order
+            first = scratch.nearest(pix, obj, t)
             pix, obj, t, pt = pix[first], obj[first], t[first], pt[first]
-            # ... and it enters where it is nearer than what is there, or as near and earlier.
+            # It enters where it is nearer than what is there, or as near and earlier.
             wins = (t < depth[pix]) | ((t == depth[pix]) & (obj < winner[pix]))
             pix = pix[wins]
             depth[pix], winner[pix], part[pix] = t[wins], obj[wins], pt[wins]
 
     def image(self) -> DepthImage:
         return DepthImage(self.depth, self.winner, self.part, self.candidates, self.seen, self.hits)
+
+
+class Scratch:
+    """Two frame-sized buffers for ``nearest``, made once for a batch's pair batches and
+    put back as they were found after each."""
+
+    def __init__(self, n: int):
+        self.t, self.obj = np.full(n, np.inf), np.full(n, np.iinfo(np.int64).max)
+
+    def nearest(self, pix: np.ndarray, obj: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Of pairs (pixel ``pix``, object ``obj``, distance ``t``), each pair once, the
+        one of each pixel that is nearest, and of equal ones the earliest object's: their
+        indices. Two minima scattered over the pixels (``ufunc.at``), not a sort."""
+        best, first = self.t, self.obj
+        np.minimum.at(best, pix, t)
+        level = np.flatnonzero(t == best[pix])  # the nearest of their pixel
+        at = pix[level]
+        np.minimum.at(first, at, obj[level].astype(np.int64))
+        chosen = level[obj[level] == first[at]]
+        best[pix], first[at] = np.inf, np.iinfo(np.int64).max
+        return chosen
 
 
 @dataclass
@@ -393,7 +423,7 @@ class Collector:
     parameters gathered per hit: the same bits, the kind's surface working element by
     element, without a few dozen numpy calls an object."""
 
-    def __init__(self, rays: Rays, packed: Packed, image: DepthImage, blocks: list[tuple]):
+    def __init__(self, rays: Rays, packed: Packed, image: DepthImage, blocks: np.ndarray):
         self.o, self.d = rays.o, rays.d
         self.packed, self.image, self.blocks = packed, image, blocks
         # Every object's winners at once, each object's in frame order: the winner image
@@ -445,6 +475,8 @@ class Collector:
             return
         obj = self.owner[here]
         params = self.packed.take(g, self.packed.local[obj])
+        if here[-1] - here[0] + 1 == len(here):  # one run (a scatter of one kind): a slice
+            here = slice(int(here[0]), int(here[-1]) + 1)
         self.fill(here, self.won[here], obj, self.packed.classes[g], params)
 
     def fill(self, here, pix: np.ndarray, obj, cls, params: dict) -> None:
@@ -520,7 +552,7 @@ def trace_frame(
         )
     run.run()
     ended = time.perf_counter()
-    collect = Collector(rays, exact, run.image(), [p.block for p in run.plans])
+    collect = Collector(rays, exact, run.image(), run.blocks)
     return run.image(), collect.run(2 if two else 1), ended
 
 

@@ -25,7 +25,7 @@ along its C columns and R rows, (rows, cols) a block's image.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -281,19 +281,23 @@ def ball_terms(pin: Pinhole, centres, radii) -> BallTerms:
     return BallTerms(a0, a1, a2, k, -a2, r, r2)
 
 
-def ball_pairs(pin: Pinhole, terms: BallTerms, rows, cols, j) -> tuple[np.ndarray, np.ndarray]:
-    """``conic``'s m.L and disc (the same products in the same order: its bits) on pairs
-    of frame pixels (``rows``, ``cols`` (p,)) and balls ``j`` (p,) of ``terms``."""
-    a0, a1, a2, r2 = terms.a0[j], terms.a1[j], terms.a2[j], terms.r2[j]
+def ball_pairs(pin: Pinhole, terms: BallTerms, p: Pairs) -> tuple[np.ndarray, np.ndarray]:
+    """``conic``'s m.L and disc (the same products in the same order: its bits) on
+    ``Pairs`` of frame pixels and balls of ``terms``, each part on its block's columns or
+    rows."""
     s0, s1, s2 = pin.scale.tolist()
-    x, y, z = pin.x[cols], pin.y[rows], pin.z
-    col = a2 * s0 * x - a0 * s2 * z
-    row = a1 * s2 * z - a2 * s1 * y
-    disc = (r2 * pin.n[0][cols] - col * col) + (r2 * pin.n[1][rows] - row * row)
-    c3 = -a1 * s0 * x + a0 * s1 * y
+    z, jc, jr = pin.z, p.col_j, p.row_j
+    x, y = pin.x[p.col_cols], pin.y[p.row_rows]
+    a0, a1, a2, r2 = terms.a0[jc], terms.a1[jc], terms.a2[jc], terms.r2[jc]
+    col = a2 * s0 * x - a0 * s2 * z  # (m x L) . Y: the column alone
+    disc_c = r2 * pin.n[0][p.col_cols] - col * col
+    mixed_c, ml_c = -a1 * s0 * x, a0 * s0 * x + a2 * s2 * z
+    a0, a1, a2, r2 = terms.a0[jr], terms.a1[jr], terms.a2[jr], terms.r2[jr]
+    row = a1 * s2 * z - a2 * s1 * y  # (m x L) . X: the row alone
+    disc = p.summed(disc_c, r2 * pin.n[1][p.row_rows] - row * row)
+    c3 = p.summed(mixed_c, a0 * s1 * y)  # the third component, column part + row part
     disc -= c3 * c3
-    ml = (a0 * s0 * x + a2 * s2 * z) + a1 * s1 * y
-    return ml, disc
+    return p.summed(ml_c, a1 * s1 * y), disc
 
 
 def conic(pin: Pinhole, centre: np.ndarray, radius: float) -> Conic | None:
@@ -393,17 +397,43 @@ class FrameKernel:
     culls: bool = False
 
 
+@dataclass
+class Pairs:
+    """Pairs of frame pixels and objects, an object's block of pixels at a time (p pairs),
+    with what their blocks share: each block's columns (q entries of an object and a
+    frame column) and its rows (s entries of an object and a frame row). A term of the
+    column alone is worked once an entry and gathered to the pairs by ``at_col``, one of
+    the row alone by ``at_row``: a block of w x h pixels costs w + h of those, not w h."""
+
+    rows: np.ndarray  # (p,) frame rows
+    cols: np.ndarray  # (p,) frame columns
+    j: np.ndarray  # (p,) objects, among those given the batch
+    col_cols: np.ndarray  # (q,) the frame column of each (object, column) entry
+    col_j: np.ndarray  # (q,) its object
+    at_col: np.ndarray  # (p,) each pair's column entry
+    row_rows: np.ndarray  # (s,) the frame row of each (object, row) entry
+    row_j: np.ndarray  # (s,)
+    at_row: np.ndarray  # (p,)
+
+    def summed(self, col_part: np.ndarray, row_part: np.ndarray) -> np.ndarray:
+        """A column part (q,) plus a row part (s,) on the pairs (p,)."""
+        return col_part[self.at_col] + row_part[self.at_row]
+
+    def of(self, names: np.ndarray) -> Pairs:
+        """The same pairs with their objects renamed: object i becomes ``names[i]``."""
+        return replace(self, j=names[self.j], col_j=names[self.col_j], row_j=names[self.row_j])
+
+
 @dataclass(frozen=True)
 class FrameBatch:
-    """A kind's kernel over many small objects of a perspective frame at once, by pairs:
-    ``taken`` (m,) says which of the objects given it works (the others keep their own
-    blocks and kernels); ``run(rows, cols, objects)`` on pairs of frame pixels (rows,
-    cols: (p,) indices into the frame) and objects (p,) among those given gives (t, part,
-    ok), each (p,) or part one int8: the bits each object's own frame kernel gives there,
-    ok the rays its bounding-sphere test passes."""
+    """A kind's kernel over many small objects of a frame at once, by pairs: ``taken``
+    (m,) says which of the objects given it works (the others keep their own blocks and
+    kernels); ``run(pairs)`` on ``Pairs`` of frame pixels and objects among those given
+    gives (t, part, ok), each (p,) or part one int8: the bits each object's own frame
+    kernel gives there, ok the rays its bounding-sphere (or disc) test passes."""
 
     taken: np.ndarray
-    run: Callable[[np.ndarray, np.ndarray, np.ndarray], tuple]
+    run: Callable[[Pairs], tuple]
 
 
 def choose(

@@ -46,3 +46,27 @@ def in_order(work, items, threads: int | None = None, ahead: int = 8):
                 yield window.popleft().result()
         while window:
             yield window.popleft().result()
+
+
+_END = object()
+
+
+def one_ahead(work, items, threads: int | None = None):
+    """work(item) for each item, in order, the next item made and worked on a helper
+    thread while the caller uses the last one's result: a pipeline of two, for work
+    whose results must be taken in order (a depth buffer's) but can be made beforehand."""
+    threads = THREADS if threads is None else threads
+    if threads <= 1:
+        yield from map(work, items)
+        return
+    it = iter(items)
+
+    def step():
+        item = next(it, _END)
+        return _END if item is _END else work(item)
+
+    with ThreadPoolExecutor(1) as pool:
+        pending = pool.submit(step)
+        while (done := pending.result()) is not _END:
+            pending = pool.submit(step)
+            yield done

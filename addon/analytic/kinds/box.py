@@ -180,13 +180,13 @@ class Box(Kind):
         x_all, y_all, z, near = pin.x, pin.y, pin.z, pin.near
         n0, n1 = pin.n
 
-        def run(rows, cols, j):
-            ml, disc = ball_pairs(pin, terms, rows, cols, j)
+        def run(p):
+            ml, disc = ball_pairs(pin, terms, p)
             ok = (ml > 0) & (disc > 0)
             t, part = np.full(len(ok), np.inf), np.zeros(len(ok), np.int8)
             # The slabs only where the bounding sphere's test passes: no other pair enters.
             at = np.flatnonzero(ok)
-            t[at], part[at] = slabs(rows[at], cols[at], j[at])
+            t[at], part[at] = slabs(p.rows[at], p.cols[at], p.j[at])
             return t, part, ok
 
         def slabs(rows, cols, j):

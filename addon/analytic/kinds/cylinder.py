@@ -226,12 +226,12 @@ class Cylinder(Kind):
         x_all, y_all, z, near = pin.x, pin.y, pin.z, pin.near
         n0, n1 = pin.n
 
-        def run(rows, cols, j):
-            ml, disc = ball_pairs(pin, terms, rows, cols, j)
+        def run(p):
+            ml, disc = ball_pairs(pin, terms, p)
             ok = (ml > 0) & (disc > 0)
             t, part = np.full(len(ok), np.inf), np.full(len(ok), np.int8(SIDE))
             at = np.flatnonzero(ok)  # the side and caps only where the sphere's test passes
-            t[at], part[at] = pairs(rows[at], cols[at], j[at])
+            t[at], part[at] = pairs(p.rows[at], p.cols[at], p.j[at])
             return t, part, ok
 
         def pairs(rows, cols, j):

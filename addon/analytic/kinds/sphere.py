@@ -26,7 +26,6 @@ from ..pixels import (
     ball_pairs,
     ball_terms,
     inside_runs,
-    outside_disc,
 )
 from ..vec import diff_of_squares, dot, first_positive, length, norm, roots, unit_rows
 from .ball import along, ball_hit, ortho_ball
@@ -113,13 +112,13 @@ class Sphere(Kind):
         taken = pin.balls_beyond_near(terms) & (k > 1e-9 * r2) & (k > INSIDE * r2)
         n0, n1, near = pin.n[0], pin.n[1], pin.near
 
-        def run(rows, cols, j):
-            ml, disc = ball_pairs(pin, terms, rows, cols, j)
+        def run(p):
+            ml, disc = ball_pairs(pin, terms, p)
             ok = (ml > 0) & (disc > 0)
-            t = k[j] / (ml + np.sqrt(disc))  # persp_sphere's near root, then pin.distance
+            t = k[p.j] / (ml + np.sqrt(disc))  # persp_sphere's near root, then pin.distance
             if near:
                 t -= near
-            t *= np.sqrt(n0[cols] + n1[rows])
+            t *= np.sqrt(n0[p.cols] + n1[p.rows])
             return np.where(ok, t, np.inf), np.int8(0), ok
 
         return FrameBatch(taken, run)
@@ -140,11 +139,16 @@ class Sphere(Kind):
         xr, yr, br = along(axes.uvw, axes.rows)
         x_all, y_all, r2 = axes.x, axes.y, r * r
 
-        def run(rows, cols, j):
-            ok = ~outside_disc(x_all[cols] - cu[j], y_all[rows] - cv[j], r[j])
-            g = (f0[cols] - c[j, 0], f1[cols] - c[j, 1], f2[cols] - c[j, 2])
+        def run(p):
+            # outside_disc's and ortho_ball's terms, the column's on the blocks' columns
+            jc, jr, cols, rows = p.col_j, p.row_j, p.col_cols, p.row_rows
+            dx, dy = x_all[cols] - cu[jc], y_all[rows] - cv[jr]
+            ok = ~(p.summed(dx * dx, dy * dy) >= r2[p.j])
+            g = (f0[cols] - c[jc, 0], f1[cols] - c[jc, 1], f2[cols] - c[jc, 2])
             xc, yc, bc = along(axes.uvw, g)
-            return ball_hit(xc + xr[rows], yc + yr[rows], bc + br[rows], r2[j]), np.int8(0), ok
+            pr = p.rows
+            xc, yc, bc = xc[p.at_col], yc[p.at_col], bc[p.at_col]
+            return ball_hit(xc + xr[pr], yc + yr[pr], bc + br[pr], r2[p.j]), np.int8(0), ok
 
         return blocks, FrameBatch(taken, run)
 
