@@ -222,17 +222,18 @@ def with_defects(piece: Piece, found: list, share: Share | None) -> list[tuple]:
         missing = holes(
             next(f.shape for f in found if f.shape is not None), piece.verts, piece.tris
         )
-    inward_by_hand: dict[bool, int] = {}
+    by_hand: dict[bool, tuple] = {}  # the defects in words, per handedness
     out = []
     hands = np.linalg.det(np.asarray(piece.matrices, dtype=np.float64)[:, :3, :3]) < 0
     for matrix, one, mirrored in zip(piece.matrices, found, hands.tolist(), strict=True):
         if one.shape is None:
             out.append((one, ()))
             continue
-        if mirrored not in inward_by_hand:
+        if mirrored not in by_hand:
             world = piece.verts @ matrix[:3, :3].T + matrix[:3, 3]
-            inward_by_hand[mirrored] = inward_faces(one.shape, world, piece.tris, mirrored)
-        out.append((one, tuple(describe(inward_by_hand[mirrored], len(piece.tris), missing))))
+            inward = inward_faces(one.shape, world, piece.tris, mirrored)
+            by_hand[mirrored] = tuple(describe(inward, len(piece.tris), missing))
+        out.append((one, by_hand[mirrored]))
     return out
 
 
