@@ -214,7 +214,9 @@ def sphere_codes(o: np.ndarray, d: np.ndarray, centres: np.ndarray, radii: np.nd
 
 def candidates_of(codes: np.ndarray) -> list[tuple[int, np.ndarray]]:
     """candidate_rays() read off a code matrix: (object, its candidate rays) in object order."""
-    obj, ray = np.nonzero(codes.T == CANDIDATE)  # object-major, rays increasing
+    ray, obj = np.nonzero(codes == CANDIDATE)  # row-major: read in memory order, then
+    order = np.lexsort((ray, obj))  # object-major, rays increasing (a transposed scan of
+    obj, ray = obj[order], ray[order]  # 510 x 10^6 codes costs seconds)
     cuts = np.flatnonzero(np.diff(obj)) + 1
     objs, idx = np.split(obj, cuts), np.split(ray, cuts)
     return [(int(o[0]), r) for o, r in zip(objs, idx, strict=True) if len(o)]

@@ -168,15 +168,18 @@ def ray_entry(verdict: Verdict, q: int, names: list[str], cull_list: bool) -> di
     if trace.rays.shape is not None:
         entry["pixel"] = trace.rays.grid_pixel(i).tolist()  # [row, column], row 0 at the top
     codes = detail.cull_codes[k]
-    culled = np.flatnonzero(codes)
-    counts = np.bincount(codes[culled], minlength=len(REASONS))
+    counts = np.bincount(codes, minlength=len(REASONS))  # one pass over 10^6 objects' codes
+    counts[0] = 0  # the candidates: listed, not counted
     entry |= {
         "origin": trace.rays.origins[i].tolist(),
         "direction": trace.rays.given[i].tolist(),
         "candidates": [names[j] for j in np.flatnonzero(codes == 0).tolist()],
         "culled_by": {REASONS[c]: int(counts[c]) for c in np.flatnonzero(counts).tolist()},
         "culled": (
-            [{"object": names[j], "reason": REASONS[int(codes[j])]} for j in culled.tolist()]
+            [
+                {"object": names[j], "reason": REASONS[int(codes[j])]}
+                for j in np.flatnonzero(codes).tolist()
+            ]
             if cull_list
             else None
         ),
