@@ -218,6 +218,48 @@ def test_the_balls_stretch_bounds_the_largest_singular_value(rng):
     assert np.allclose(largest_stretch(turns), exact, rtol=1e-11, atol=0)
 
 
+def test_own_space_rays_and_box_entries_are_the_plain_arithmetics(rng):
+    """The own-space route maps each pair's ray by its instance's inverse an entry at a
+    time and finds where it enters the mesh's box a coordinate at a time (not through
+    (k, 4, 4) and (k, 3) temporaries): the matrix products numpy makes, and the entry a
+    ray's slabs give one by one, rays along the box's faces and from inside included."""
+    from addon.blender.engines.instanced import _mapped, box_entry
+
+    m = rng.standard_normal((50, 4, 4))
+    m[:, 3] = (0, 0, 0, 1)
+    i = rng.integers(0, 50, 3000)
+    v = rng.standard_normal((3, 3000))
+    expect = np.einsum("kij,jk->ki", m[i, :3, :3], v)
+    assert np.allclose(_mapped(m, i, v, 0.0), expect, rtol=1e-13, atol=1e-13)
+    assert np.allclose(_mapped(m, i, v, 1.0), expect + m[i, :3, 3], rtol=1e-13, atol=1e-13)
+    shared = v[:, :1]  # one vector for all: a perspective camera's origin
+    assert np.allclose(_mapped(m, i, shared, 1.0)[7], m[i[7], :3, :3] @ v[:, 0] + m[i[7], :3, 3])
+
+    lo, hi = np.array([-1.0, -2.0, -0.5]), np.array([1.0, 2.0, 0.5])
+    o = rng.uniform(-4, 4, (4000, 3))
+    d = rng.standard_normal((4000, 3))
+    d[:400, 0] = 0.0  # along the x slab: all of t or none
+    o[400:800] = rng.uniform(-0.4, 0.4, (400, 3))  # from inside
+    t_max = rng.uniform(0.5, 20, 4000)
+    got = box_entry(o, d, lo, hi, t_max)
+
+    def plain(o, d, t_max):
+        near, far = -np.inf, np.inf
+        for a in range(3):
+            if d[a] == 0:
+                if not lo[a] <= o[a] <= hi[a]:
+                    return np.inf
+                continue
+            ta, tb = (lo[a] - o[a]) / d[a], (hi[a] - o[a]) / d[a]
+            near, far = max(near, min(ta, tb)), min(far, max(ta, tb))
+        return max(near, 0.0) if near <= far and far >= 0 and near <= t_max else np.inf
+
+    expect = np.array([plain(*args) for args in zip(o, d, t_max, strict=True)])
+    assert np.array_equal(got, expect)
+    assert np.isfinite(got[:400]).any() and np.isinf(got[:400]).any()
+    assert (got[400:800] == 0).all()
+
+
 def geometry_scatter(scales: np.ndarray, ball: bool = False) -> bpy.types.Scene:
     """A Geometry Nodes scatter of geometry (Object Info with As Instance off: its
     instances name the instancer, which has no mesh of its own to ask): a cube (or a UV

@@ -24,12 +24,17 @@ from ...analytic.blocks import block_pairs, sphere_blocks
 from ...analytic.rays import Rays
 from ...analytic.vec import norm_rows
 
-# Measured here (2 cores, bpy 5.0.1): a pair found, mapped and cast ~1.5 us (the whole
-# own-space route on a 10^4-cylinder scatter's 2.2 million pairs: 3.3 s; the node's cast
-# itself 0.3 us of it); realizing instances for the Raycast node, building its tree and
-# casting the frame ~1.7 us a triangle (the same scatter's 1.3 million: 2.2 s).
-PAIR_SECONDS = 1.5e-6
-TRIANGLE_SECONDS = 1.7e-6
+# Measured here (2 cores, bpy 5.0.1, each route cold in a process of its own, as the
+# command line runs it) on Full-HD Geometry Nodes scatters of 10^4 and 10^5 cubes,
+# cylinders and spheres: a pair found, mapped and cast 0.7-1.1 us (the whole own-space
+# route: 2.2 million pairs of 10^4 cylinders 2.0 s, 1.4 million of 10^4 spheres 1.6 s,
+# 2.6 million of 10^5 cubes 2.2 s; the node's cast itself about 0.2 us of it); realizing
+# the instances for the Raycast node 0.6 s for the frame's rays and 1.1 us a triangle
+# (10^4 cubes' 0.12 million: 0.77 s, 10^5 cubes' 1.2 million: 2.1 s, 10^4 spheres' 9.8
+# million: 11.6 s).
+PAIR_SECONDS = 0.9e-6
+TRIANGLE_SECONDS = 1.1e-6
+REALIZE_SECONDS = 0.6
 # Pairs cast an evaluation of the node (their arrays made at once): ~250 MB.
 CAST_BATCH = 1 << 20
 # The balls and boxes are grown by this much of the ball's radius: the tree's
@@ -64,18 +69,14 @@ def largest_stretch(lin: np.ndarray) -> np.ndarray:
 
 
 def candidate_pairs(rays: Rays, centres: np.ndarray, radii: np.ndarray) -> tuple:
-    """The (ray, instance) pairs whose ray meets an instance's ball, by ray and from the
-    nearest ball: ray indices, instance indices, and where along the ray it enters the
-    ball (0 from inside). On a perspective frame every ball's pixel block at once
+    """The (ray, instance) pairs whose ray meets an instance's ball, instance by instance:
+    ray indices, instance indices, and where along the ray it enters the ball (0 from
+    inside). On a perspective frame every ball's pixel block at once
     (``blocks.sphere_blocks``), else every pair (``_dense_pairs``), each tested exactly."""
     grid = rays.grid
     if grid is None or grid.ortho or grid.unit_axes is None:
-        found = _dense_pairs(rays, centres, radii)
-    else:
-        found = _frame_pairs(rays, sphere_blocks(grid, centres, radii), centres, radii)
-    ray, inst, start = found
-    order = np.lexsort((start, ray))
-    return ray[order], inst[order], start[order]
+        return _dense_pairs(rays, centres, radii)
+    return _frame_pairs(rays, sphere_blocks(grid, centres, radii), centres, radii)
 
 
 def prototype_pairs(rays: Rays, verts: np.ndarray, matrices: np.ndarray) -> tuple:
@@ -95,24 +96,39 @@ def own_box(verts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def box_entry(o: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray, t_max) -> np.ndarray:
     """Where rays ``o`` + t ``d`` (k, 3) enter the box [``lo``, ``hi``] (0 from inside),
     inf for those that miss it before ``t_max``: by slabs, a slab along a ray being all
-    of t or none."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ta, tb = (lo - o) / d, (hi - o) / d
-    flat = d == 0
-    inside = (o >= lo) & (o <= hi)
-    near = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(ta, tb)).max(axis=1)
-    far = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(ta, tb)).min(axis=1)
+    of t or none; a coordinate at a time (a million pairs' (k, 3) temporaries are fresh
+    memory pages, slower to touch than the arithmetic)."""
+    near, far = np.full(len(o), -np.inf), np.full(len(o), np.inf)
+    for a in range(3):
+        oa, da = o[:, a], d[:, a]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ta, tb = (lo[a] - oa) / da, (hi[a] - oa) / da
+        flat, inside = da == 0, (oa >= lo[a]) & (oa <= hi[a])
+        np.maximum(
+            near, np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(ta, tb)), near
+        )
+        np.minimum(far, np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(ta, tb)), far)
     meets = (near <= far) & (far >= 0) & (near <= t_max)
     return np.where(meets, np.maximum(near, 0.0), np.inf)
 
 
-def _own_rays(rays: Rays, r: np.ndarray, inv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rays ``r`` in their instances' own spaces (``inv`` (k, 4, 4) the inverses of the
-    instances' matrices): origins and directions (k, 3), t the world t."""
-    o = np.broadcast_to(rays.o_at(r), (3, len(r)))
-    o = np.einsum("kij,jk->ki", inv[:, :3, :3], o) + inv[:, :3, 3]
-    d = np.einsum("kij,jk->ki", inv[:, :3, :3], np.broadcast_to(rays.d_at(r), (3, len(r))))
-    return o, d
+def _own_rays(rays: Rays, r: np.ndarray, inv: np.ndarray, i: np.ndarray) -> tuple:
+    """Rays ``r`` in their instances' ``i`` own spaces (``inv`` (m, 4, 4) the inverses of
+    the instances' matrices): origins and directions (k, 3), t the world t."""
+    o, d = rays.o_at(r), rays.d_at(r)  # (3, k), or (3, 1) shared
+    return _mapped(inv, i, o, 1.0), _mapped(inv, i, d, 0.0)
+
+
+def _mapped(m: np.ndarray, i: np.ndarray, v: np.ndarray, w: float) -> np.ndarray:
+    """(M_i (v, w))[:3] of each (k, 3): matrices ``m`` (n, 4, 4) gathered an entry at a
+    time (not as (k, 4, 4): 128 bytes a pair), vectors ``v`` (3, k) or (3, 1)."""
+    out = np.empty((len(i), 3))
+    for a in range(3):
+        row = m[:, a]
+        out[:, a] = row[i, 0] * v[0] + row[i, 1] * v[1] + row[i, 2] * v[2]
+        if w:
+            out[:, a] += row[i, 3]
+    return out
 
 
 # Pairs of rays and balls _dense_pairs tests at a time, and beyond which rays that form
@@ -196,7 +212,7 @@ def cast_instances(
     for lo in range(0, len(ray), CAST_BATCH):
         at = slice(lo, lo + CAST_BATCH)
         r, i = ray[at], inst[at]
-        o, d = _own_rays(rays, r, inv[i])
+        o, d = _own_rays(rays, r, inv, i)
         t_max = np.broadcast_to(rays.t_max_at(r), len(r))
         begins = np.maximum(start[at], box_entry(o, d, box_lo, box_hi, t_max))
         live = np.flatnonzero(begins < best_t[r])
@@ -206,21 +222,23 @@ def cast_instances(
         t = b[hit] + dist[hit] / scale[hit]
         found.append((lo + live[hit], t, loc[hit], nrm[hit]))
     k, t, loc, nrm = (np.concatenate(part) for part in zip(*found, strict=True))
-    # Per ray its nearest hit, of equal ones the first pair's (the nearest ball's) ...
-    order = np.lexsort((k, t, ray[k]))
+    # Per ray its nearest hit, of equal ones the nearest ball's, and of those the first
+    # instance's ...
+    order = np.lexsort((k, start[k], t, ray[k]))
     first = order[np.r_[True, ray[k[order]][1:] != ray[k[order]][:-1]]] if len(order) else order
     # ... where it is nearer than what the ray hit before.
     keep = first[t[first] < best_t[ray[k[first]]]]
     k, loc, nrm = k[keep], loc[keep], nrm[keep]
     best_t[ray[k]] = t[keep]
-    m = matrices[inst[k]]
-    point = np.einsum("kij,kj->ki", m[:, :3, :3], loc) + m[:, :3, 3]
-    world_n = np.einsum("kji,kj->ki", inv[inst[k], :3, :3], nrm)  # M^-T n
+    i = inst[k]
+    point = _mapped(matrices, i, loc.T, 1.0)
+    world_n = _mapped(np.swapaxes(inv, 1, 2), i, nrm.T, 0.0)  # M^-T n
     world_n /= np.linalg.norm(world_n, axis=1)[:, None]
-    return ray[k], inst[k], point, world_n
+    return ray[k], i, point, world_n
 
 
 def realizing_costs_more(triangles: int, pairs: int) -> bool:
     """Whether realizing the instances for the Raycast node would take longer than casting
-    their pairs in their prototypes' spaces (``TRIANGLE_SECONDS``, ``PAIR_SECONDS``)."""
-    return triangles * TRIANGLE_SECONDS > pairs * PAIR_SECONDS
+    their pairs in their prototypes' spaces (``REALIZE_SECONDS``, ``TRIANGLE_SECONDS``,
+    ``PAIR_SECONDS``)."""
+    return REALIZE_SECONDS + triangles * TRIANGLE_SECONDS > pairs * PAIR_SECONDS
