@@ -92,8 +92,10 @@ NOTHING = Plan((0, 0, 0, 0), (0, 0, 0, 0), None, None)
 # 0.9 s batched at 4,096 and 0.56 s at 1,024).
 SMALL_BLOCK = 1024
 # An object of at most this many hits, of a kind that batches, is collected with its kind's
-# others (``Collector``): its own surface call costs about 40 us, a hit's share 0.1 us.
-SMALL_HITS = 256
+# others (``Collector``): its own surface call costs about 40 us, a hit's share 0.1 us,
+# and the objects collected on their own share two threads (measured here: 10^4 spheres
+# over a Full-HD frame collected in 0.25 s at 256, 0.10 s at 1,024; 10^3 and 10^5 alike).
+SMALL_HITS = 1024
 
 
 def batches_of(pin, shapes: list[Kind], blocks: np.ndarray, small: np.ndarray) -> list:
