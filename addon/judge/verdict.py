@@ -22,8 +22,28 @@ class Verdict:
     figures: ObjectFigures
     listing: Listing
     summary: dict
-    trades: list  # per object, its mesh's trade (None for one not read from a mesh)
+    trades: Trades  # per object, its mesh's trade (None for one not read from a mesh)
     warnings: list  # what the verdict itself says beyond the analysis (low coverage...)
+
+
+class Trades:
+    """Each object's mesh trade (``trade.trade``; None for one not read from a mesh),
+    worked when it is first asked for: a report names at most a hundred of a
+    prototype's instances, and 10^6 instances' trades cost seconds."""
+
+    def __init__(self, objects: list[SceneObject], gap: float | None, normal_deg: float | None):
+        self.objects, self.gap, self.normal_deg = objects, gap, normal_deg
+        self.made: dict[int, dict | None] = {}
+
+    def __len__(self) -> int:
+        return len(self.objects)
+
+    def __getitem__(self, j: int) -> dict | None:
+        if j not in self.made:
+            obj = self.objects[j]
+            known = obj.shape is not None and obj.deviation is not None
+            self.made[j] = trade(obj, self.gap, self.normal_deg) if known else None
+        return self.made[j]
 
 
 def judge(
@@ -42,12 +62,7 @@ def judge(
     than ``coarse_share`` of their size are coarse: said, and with ``coarse_uncovered``
     their rays count as not covered."""
     targets = targets or {}
-    trades = [
-        trade(obj, targets.get("gap"), targets.get("normal_deg"))
-        if obj.shape is not None and obj.deviation is not None
-        else None
-        for obj in objects
-    ]
+    trades = Trades(objects, targets.get("gap"), targets.get("normal_deg"))
     summary = summary_counts(result, comparison)
     coarse = coarse_objects(objects, coarse_share)
     cov = coverage(objects, result, comparison, coarse, coarse_uncovered)

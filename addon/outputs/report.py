@@ -102,12 +102,12 @@ def object_entries(verdict: Verdict) -> tuple[list, list]:
     that disagree, are flipped, have a defect or are not modelled, up to NAMED)."""
     index = {s.name: j for j, s in enumerate(verdict.trace.shapes)}
     objects, groups = [], {}
-    for obj, trade in zip(verdict.objects, verdict.trades, strict=True):
+    for k, obj in enumerate(verdict.objects):
         prototype = (obj.detail or {}).get("prototype")
         if prototype is None:
-            objects.append(_entry(verdict, obj, trade, index))
+            objects.append(_entry(verdict, obj, verdict.trades[k], index))
         else:
-            groups.setdefault(prototype, []).append((obj, trade))
+            groups.setdefault(prototype, []).append((obj, k))  # its trade only if named
     return objects, [_group(verdict, name, members, index) for name, members in groups.items()]
 
 
@@ -146,15 +146,15 @@ def _group(verdict: Verdict, prototype: str, members: list, index: dict) -> dict
             max_normal_error_deg=worst(fig.normal[0]),
         )
         bad = [
-            (int(fig.disagreements[index[o.name]]), o, t)
-            for o, t in members
+            (int(fig.disagreements[index[o.name]]), o, k)
+            for o, k in members
             if o.shape is not None
             and (fig.disagreements[index[o.name]] or fig.flipped[index[o.name]] or o.defects)
         ]
     else:
-        bad = [(0, o, t) for o, t in members if o.shape is not None and o.defects]
+        bad = [(0, o, k) for o, k in members if o.shape is not None and o.defects]
     bad.sort(key=lambda b: -b[0])
-    group["named"] = [_entry(verdict, o, t, index) for _, o, t in bad[:NAMED]]
+    group["named"] = [_entry(verdict, o, verdict.trades[k], index) for _, o, k in bad[:NAMED]]
     return group
 
 
