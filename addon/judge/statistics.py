@@ -16,29 +16,53 @@ from .compare import OCCLUDED, SILHOUETTE, Comparison
 
 def per_object(values: np.ndarray, owner: np.ndarray, m: int) -> tuple[list, list]:
     """The max and 99th percentile of ``values`` (n,) for each of objects 0..m-1 (``owner``
-    (n,), negative for none; None for an object with no value): one sort by object and
-    value for all of them, np.percentile's linear method (its bits) on each run."""
+    (n,), negative for none; None for an object with no value), np.percentile's linear
+    method (its bits) on each object's values. Of a run of at most a hundred values the
+    99th percentile lies between its two largest, found by scattered maxima (a scatter's
+    objects' runs); the longer runs are sorted, by object and value."""
     keep = (owner >= 0) & np.isfinite(values)
     owner, values = owner[keep], values[keep]
-    order = np.lexsort((values, owner))
-    ranked = values[order]
-    ends = np.searchsorted(owner[order], np.arange(m + 1))
-    count = np.diff(ends)
+    count = np.bincount(owner, minlength=m)
     present = np.flatnonzero(count)
-    start, n = ends[present], count[present]
+    n = count[present]
     virtual = (n - 1) * 0.99  # np.percentile(run, 99) of each run, as numpy works it
     below = np.floor(virtual)
     gamma = virtual - below
-    lo = start + np.minimum(below.astype(np.intp), n - 1)
-    hi = start + np.minimum(below.astype(np.intp) + 1, n - 1)
-    a, b = ranked[lo], ranked[hi]
+    top = np.full(m, -np.inf)
+    np.maximum.at(top, owner, values)
+    # Each run's second largest value: the run's largest taken out once (its first place).
+    at_top = np.flatnonzero(values == top[owner])
+    first = np.full(m, len(values))
+    np.minimum.at(first, owner[at_top], at_top)
+    rest = values.copy()
+    rest[first[present]] = -np.inf
+    second = np.full(m, -np.inf)
+    np.maximum.at(second, owner, rest)
+    b = top[present]
+    a = np.where(n > 1, second[present], b)  # ranks n - 2 and n - 1 (one value: both n - 1)
+    deep = np.flatnonzero(below < n - 2)  # runs of more than a hundred values
+    if len(deep):
+        a[deep], b[deep] = _ranked(values, owner, present[deep], below[deep])
     diff = b - a
     p99_run = np.where(gamma >= 0.5, b - diff * (1 - gamma), a + diff * gamma)
     maxima, p99 = [None] * m, [None] * m
-    tops = ranked[start + n - 1].tolist()
-    for j, top, p in zip(present.tolist(), tops, p99_run.tolist(), strict=True):
-        maxima[j], p99[j] = top, p
+    for j, t, p in zip(present.tolist(), top[present].tolist(), p99_run.tolist(), strict=True):
+        maxima[j], p99[j] = t, p
     return maxima, p99
+
+
+def _ranked(values: np.ndarray, owner: np.ndarray, which: np.ndarray, below: np.ndarray):
+    """The values of ranks ``below`` and ``below`` + 1 (capped at the last) of the runs of
+    the objects ``which`` (increasing): one sort by object and value."""
+    picked = np.isin(owner, which)
+    owner, values = owner[picked], values[picked]
+    order = np.lexsort((values, owner))
+    ranked = values[order]
+    ends = np.searchsorted(owner[order], np.r_[which, which[-1] + 1])
+    start, n = ends[:-1], np.diff(ends)
+    lo = start + np.minimum(below.astype(np.intp), n - 1)
+    hi = start + np.minimum(below.astype(np.intp) + 1, n - 1)
+    return ranked[lo], ranked[hi]
 
 
 def largest(values: np.ndarray) -> float | None:
