@@ -69,14 +69,14 @@ class Piece:
 
     verts: np.ndarray  # (V, 3) in the mesh's own space
     tris: np.ndarray  # (T, 3)
-    matrices: list
+    matrices: np.ndarray  # (n, 4, 4), a row per owner
     owners: list
     part: int = 0  # its number among the mesh's separate parts (1, 2 ...), 0 for the whole
     parts: int = 1
     loose: int = 0  # vertices of the mesh no face uses (left out)
 
 
-def pieces_of(verts, tris, matrices: list, owners: list) -> list[Piece]:
+def pieces_of(verts, tris, matrices: np.ndarray, owners: list) -> list[Piece]:
     """The mesh as the pieces it is recognised as: itself, or each of its separate parts."""
     split_up, loose = split(verts, tris)
     if len(split_up) <= 1:
@@ -135,7 +135,9 @@ def recognise_scene(
         verts, tris = evaluated_arrays(shared[0][1], depsgraph)
         if not len(tris) and all(obj.name_full in instancers for _, obj in shared):
             continue  # only instances of its own: they stand for it
-        matrices = [matrix_array(obj.evaluated_get(depsgraph).matrix_world) for _, obj in shared]
+        matrices = np.array(
+            [matrix_array(obj.evaluated_get(depsgraph).matrix_world) for _, obj in shared]
+        ).reshape(-1, 4, 4)
         pieces += pieces_of(verts, tris, matrices, [obj for _, obj in shared])
     # Then the instances, a prototype's at once: its mesh under each instance's matrix.
     prototypes: dict[int, list] = {}
@@ -143,7 +145,8 @@ def recognise_scene(
         prototypes.setdefault(inst.key, []).append(inst)
     for key, members in prototypes.items():
         if key in inventory.meshes:
-            pieces += pieces_of(*inventory.meshes[key], [i.matrix for i in members], members)
+            matrices = np.array([i.matrix for i in members]).reshape(-1, 4, 4)
+            pieces += pieces_of(*inventory.meshes[key], matrices, members)
         else:
             out += [SceneObject(i.name, None, inventory.unreadable[key]) for i in members]
     found = recognised(pieces, share, memo)
@@ -177,7 +180,8 @@ def recognised(pieces: list[Piece], share: Share | None, memo: dict | None) -> l
     keys = []
     for piece in pieces:
         mesh = hashlib.blake2b(piece.verts.tobytes() + piece.tris.tobytes()).digest()
-        keys.append([(mesh, np.asarray(m, np.float64).tobytes()) for m in piece.matrices])
+        flat = np.asarray(piece.matrices, np.float64).tobytes()  # 128 bytes a matrix
+        keys.append([(mesh, flat[k : k + 128]) for k in range(0, len(flat), 128)])
     known = memo.setdefault("found", {}) if memo is not None else {}
     todo = [i for i, ks in enumerate(keys) if not all(k in known for k in ks)]
     fresh = recognise_alike(

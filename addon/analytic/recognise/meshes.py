@@ -414,7 +414,11 @@ def _placed_jobs(meshes, bases, jobs) -> list[Recognition | None]:
         elif base >= 0 and v is bases[base].v:
             of_base.setdefault(base, []).append(q)
     for base, qs in of_base.items():
-        matrices = np.stack([np.asarray(meshes[jobs[q][0]][2][jobs[q][1]]) for q in qs])
+        mesh_of = {jobs[q][0] for q in qs}
+        if len(mesh_of) == 1:  # one mesh's matrices (a prototype's instances): as an array
+            matrices = np.asarray(meshes[mesh_of.pop()][2])[[jobs[q][1] for q in qs]]
+        else:
+            matrices = np.stack([np.asarray(meshes[jobs[q][0]][2][jobs[q][1]]) for q in qs])
         for q, found in zip(qs, placed(bases[base].fits.own, bases[base].v, matrices), strict=True):
             out[q] = found
     return out
