@@ -544,8 +544,8 @@ def trace_frame(
     The depth pass runs on one thread, object by object: numpy holds the GIL between
     calls, and its operations, on an object's block, are mostly too small for two threads
     to gain (see BAND); a batch's pairs, a million at a time, are made and worked on a
-    helper thread while the last million enter (``DepthPass.batch``). The hits are then collected by ``threads``, object by object; they
-    are the same for any ``threads``.
+    helper thread while the last million enter (``DepthPass.batch``). The hits are then
+    collected by ``threads``, object by object; they are the same for any ``threads``.
     """
     threads = workers.THREADS if threads is None else threads
     two = threads > 1 and rays.n >= TWO_THREADS
