@@ -333,3 +333,91 @@ def test_instances_at_one_place_keep_their_own_names_across_frames():
         centres = sorted(tuple(np.round(o.shape.center, 6)) for o in found)
         assert centres == [(0, 0, 0), (0, 0, 0), (2, 0, 0)]
     assert all(o.shape.name == o.name for o in frames[0])  # the first frame's as they were
+
+
+def test_the_inventory_reads_each_instance_as_the_depsgraph_yields_it():
+    """Linked duplicates (two objects, one mesh) instanced by Geometry Nodes, which yields
+    every instance through one temporary object, and by an instanced collection, scaled
+    and turned: each instance's source, prototype and matrix (bit for bit) are the ones a
+    plain read of each of the depsgraph's instances gives, in the order of their ids."""
+    from addon.blender.instances import scene_instances
+
+    scene = fresh()
+    protos = bpy.data.collections.new("Protos")
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.2, segments=12, ring_count=6)
+    first = away(bpy.context.object)
+    first.name = "First"
+    second = first.copy()  # the same mesh
+    second.name = "Second"
+    scene.collection.objects.unlink(first)
+    for obj in (first, second):
+        protos.objects.link(obj)
+    second.scale = (1.5, 1.5, 1.5)
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=4, y_subdivisions=3, size=4)
+    grid = bpy.context.object
+    grid.name = "Scatter"
+    grid.rotation_euler = (0.3, 0.2, 0.1)
+    group = node_group("scatter")
+    nodes, links = group.nodes, group.links
+    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    info = nodes.new("GeometryNodeCollectionInfo")
+    info.inputs["Collection"].default_value = protos
+    info.inputs["Separate Children"].default_value = True
+    info.inputs["Reset Children"].default_value = True
+    place = nodes.new("GeometryNodeInstanceOnPoints")
+    place.inputs["Pick Instance"].default_value = True
+    links.new(given.outputs[0], place.inputs["Points"])
+    links.new(info.outputs[0], place.inputs["Instance"])
+    links.new(nodes.new("GeometryNodeInputIndex").outputs[0], place.inputs["Instance Index"])
+    links.new(place.outputs[0], out.inputs[0])
+    grid.modifiers.new("Scatter", "NODES").node_group = group
+    empty = bpy.data.objects.new("Set", None)
+    empty.instance_type, empty.instance_collection = "COLLECTION", protos
+    empty.location, empty.rotation_euler = (0, 0, 3), (0.4, 0, 0.7)
+    scene.collection.objects.link(empty)
+    bpy.context.view_layer.update()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+
+    plain: dict = {}  # (instancer, source) -> [(persistent id, matrix)]
+    for inst in depsgraph.object_instances:
+        if inst.is_instance and inst.parent is not None and inst.show_self:
+            at = (inst.parent.original.name_full, inst.object.original.name_full)
+            matrix = np.array([list(row) for row in inst.matrix_world], dtype=np.float64)
+            plain.setdefault(at, []).append((tuple(inst.persistent_id), matrix))
+    inventory = scene_instances(scene, depsgraph)
+    read: dict = {}
+    for inst in inventory.instances:
+        read.setdefault((inst.instancer, inst.source), []).append(inst)
+    assert sorted(read) == sorted(plain)
+    assert {k: len(v) for k, v in plain.items()} == {
+        ("Scatter", "First"): 10,
+        ("Scatter", "Second"): 10,
+        ("Set", "First"): 1,
+        ("Set", "Second"): 1,
+    }
+    for at, members in plain.items():
+        members.sort(key=lambda m: m[0])
+        got = read[at]
+        assert [i.name for i in got] == [f"{at[0]} / {at[1]} #{k}" for k in range(len(got))]
+        assert all(i.prototype == f"{at[0]} / {at[1]}" for i in got)
+        assert len({i.key for i in got}) == 1
+        assert np.array_equal(np.array([i.matrix for i in got]), np.array([m for _, m in members]))
+    # the two sources share one mesh, and so one prototype's mesh read once
+    assert read[("Scatter", "First")][0].key == read[("Set", "Second")][0].key
+    assert len(inventory.meshes) == 1
+
+
+def test_matrix_values_are_each_matrix_s_values_bit_for_bit():
+    """The matrices read at once (a Matrix's storage where Blender lends it, else row by
+    row) are each Matrix's float32 values as doubles, row by row, whatever the route."""
+    from mathutils import Matrix
+
+    from addon.blender.instances import matrix_values
+
+    rng = np.random.default_rng(3)
+    matrices = [Matrix(rng.standard_normal((4, 4)).tolist()) for _ in range(50)]
+    matrices.append(Matrix.Translation((1e-30, -0.0, 3e30)) @ Matrix.Rotation(0.3, 4, "X"))
+    got = matrix_values(matrices)
+    assert got.dtype == np.float64 and got.shape == (51, 4, 4)
+    assert np.array_equal(got, np.array([[list(row) for row in m] for m in matrices]))
+    assert matrix_values([]).shape == (0, 4, 4)

@@ -162,3 +162,33 @@ def test_the_default_many_is_each_objects_own_call():
         assert np.array_equal(normals[which == j, : d.shape[1]], n)
         assert np.all(np.isinf(dist[which == j, d.shape[1] :]))
     assert dist.shape[1] > cans[1].surface_parts(points[:1])[0].shape[1]  # padded
+
+
+def test_quick_records_are_the_ones_their_constructors_make():
+    """SceneObject, Recognition and Deviation made quickly (10^6 instances' worth) hold the
+    fields their constructors set, every one of them: a field added to the class and not
+    to its ``quick`` fails here."""
+    from dataclasses import fields
+
+    from addon.analytic.model import SceneObject
+    from addon.analytic.recognise.mesh import Deviation, Recognition
+
+    shape = Sphere("Ball", np.array([1.0, 2.0, 3.0]), 0.5)
+    dev = Deviation(1e-3, 2e-9, 3.5, 0.25)
+    made = [
+        (Deviation.quick(1e-3, 2e-9, 3.5, 0.25), dev),
+        (
+            Recognition.quick(shape, None, dev, {"mesh": "uv_sphere"}),
+            Recognition(shape, None, dev, {"mesh": "uv_sphere"}),
+        ),
+        (
+            SceneObject.quick("Ball", shape, None, dev, {"a": 1}, ("a hole",)),
+            SceneObject("Ball", shape, None, dev, {"a": 1}, ("a hole",)),
+        ),
+        (SceneObject.quick("Ball", None, "why", None, None), SceneObject("Ball", None, "why")),
+    ]
+    for quick, plain in made:
+        assert type(quick) is type(plain)
+        assert vars(quick) == vars(plain)
+        assert set(vars(quick)) == {f.name for f in fields(plain)}
+        assert quick == plain

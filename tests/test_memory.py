@@ -85,3 +85,21 @@ def test_one_blas_thread_holds_inside_and_restores_what_was_there():
         assert get() == 2
     finally:
         put(before)
+
+
+def test_no_collections_holds_inside_and_restores_what_was_there():
+    import gc
+
+    was = gc.isenabled()
+    try:
+        for before in (True, False):
+            gc.enable() if before else gc.disable()
+            with memory.no_collections():
+                assert not gc.isenabled()
+            assert gc.isenabled() is before
+        gc.enable()
+        with pytest.raises(KeyError), memory.no_collections():  # an error inside: back too
+            raise KeyError("x")
+        assert gc.isenabled()
+    finally:
+        gc.enable() if was else gc.disable()

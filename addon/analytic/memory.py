@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import gc
 from collections.abc import Callable, Generator, Iterator
 from contextlib import contextmanager
 
@@ -117,6 +118,23 @@ def one_blas_thread() -> Iterator[None]:
         yield
     finally:
         put(before)
+
+
+@contextmanager
+def no_collections() -> Iterator[None]:
+    """Python's cyclic garbage collector off inside the block (and back as it was after).
+    Recognising a scatter makes about a dozen objects an instance, none in a cycle, and
+    each pass of the collector over them all costs as much as making them: 10^5
+    instances took 1.9 s with it, 1.0 s without (10^6: 19 s, 13 s). Only for blocks
+    that make many lasting objects and no cycles: what they leave to collect waits for
+    the collector's next pass."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
 
 
 @contextmanager

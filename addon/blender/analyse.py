@@ -11,6 +11,7 @@ import bpy
 import numpy as np
 
 from ..analytic.kinds import Bounds
+from ..analytic.memory import no_collections
 from ..analytic.model import SceneObject, supported
 from ..analytic.rays import Rays
 from ..analytic.recognise.meshes import NAMES, Share
@@ -58,8 +59,9 @@ def analysis_steps(
     clock = time.perf_counter
     t0 = clock()
     view_layer.update()  # evaluate edits made since the last update
-    inventory = scene_instances(scene, view_layer.depsgraph)
-    objects = recognise_scene(scene, view_layer.depsgraph, view_layer, share, inventory, memo)
+    with no_collections():  # 10^6 instances' objects, in no cycle
+        inventory = scene_instances(scene, view_layer.depsgraph)
+        objects = recognise_scene(scene, view_layer.depsgraph, view_layer, share, inventory, memo)
     notes = [] if supported(objects) else [nothing_to_check(scene, objects)]
     if notes:  # nothing to compare: no ray casting either
         compare_with = "none"

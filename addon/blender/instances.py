@@ -72,6 +72,25 @@ def flat_matrix(matrix) -> tuple:
     return tuple(float(x) for row in matrix for x in row)
 
 
+def matrix_values(matrices: list) -> np.ndarray:
+    """(n, 4, 4) float64 of mathutils Matrices, all at once: their float32 storage joined
+    where a Matrix lends it as a buffer (Blender 5.0: column by column, checked on the
+    first), else their values row by row (np.array on the Matrix objects costs three
+    times as much). 10^6 matrices: 0.03 s against 0.9 s."""
+    if not matrices:
+        return np.zeros((0, 4, 4))
+    try:
+        raw = np.frombuffer(b"".join(matrices), np.float32)
+    except (TypeError, BufferError):
+        raw = None
+    if raw is not None and raw.size == 16 * len(matrices):
+        out = raw.reshape(-1, 4, 4).transpose(0, 2, 1).astype(np.float64)
+        if out[0].tolist() == [list(row) for row in matrices[0]]:
+            return out
+    rows = itertools.chain.from_iterable(itertools.chain.from_iterable(matrices))
+    return np.fromiter(rows, np.float64, 16 * len(matrices)).reshape(-1, 4, 4)
+
+
 def not_rendered(scene: bpy.types.Scene) -> dict[str, str]:
     """The objects the viewport (and so Scene.ray_cast) shows where a render does not:
     emitters and instancers whose Show Instancer is off for renders, and a vertex or
@@ -98,34 +117,55 @@ def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
     inventory = Inventory(not_rendered=not_rendered(scene))
     groups: dict[tuple, list] = {}  # (instancer, source, key) -> [(persistent id, matrix)]
     made: dict[str, list[int]] = {}  # an instancer's own geometry's prototypes, in order
-    # Per instancer (by name), whether it is ours and whether its type's own surface comes
-    # as an instance of itself: read once, not once an instance (10^5 in a scatter).
-    instancers: dict[str, tuple[bool, bool]] = {}
+    # What an instancer (by its evaluated object) and an instanced object (by its
+    # original and its data) give every instance: read once, not once an instance (10^6
+    # in a scatter). The depsgraph yields every instance of geometry through one
+    # temporary object, so the object itself is no key.
+    instancers: dict = {}  # evaluated instancer -> (name, ours, own type's surface)
+    sources: dict = {}  # (original object, data pointer) -> (source name, group, own)
     for inst in depsgraph.object_instances:
-        if not inst.is_instance or inst.parent is None or not inst.show_self:
+        if not inst.is_instance:
             continue
-        instancer = inst.parent.original
-        name = instancer.name_full
-        if name not in instancers:
-            instancers[name] = (ours(instancer), instancer.type in OWN_AS_INSTANCE)
-        skip, own_type = instancers[name]
+        parent = inst.parent
+        if parent is None or not inst.show_self:
+            continue
+        of = instancers.get(parent)
+        if of is None:
+            instancer = parent.original
+            of = instancers[parent] = (
+                instancer.name_full,
+                ours(instancer),
+                instancer.type in OWN_AS_INSTANCE,
+                instancer,
+            )
+        name, skip, own_type, instancer = of
         if skip:
             continue
         obj = inst.object
         data = obj.data
         key = data.as_pointer() if data is not None else id(obj)
-        source = obj.original.name_full if obj.original is not None else obj.name_full
-        if own_type and source == name and inst.matrix_world == instancer.matrix_world:
-            continue  # a curve's or a text's own surface, which the depsgraph yields so
-        if key not in inventory.meshes and key not in inventory.unreadable:
-            if obj.type in READABLE:
-                inventory.meshes[key] = mesh_arrays(data)
-            else:
-                inventory.unreadable[key] = f"an instance of a {obj.type.lower()} object"
-        if source == name and key not in made.setdefault(source, []):
-            made[source].append(key)
-        group = groups.setdefault((name, source, key), [])
-        group.append((tuple(inst.persistent_id), inst.matrix_world.copy()))
+        original = obj.original
+        seen = sources.get((parent, original, key))
+        if seen is None:
+            source = original.name_full if original is not None else obj.name_full
+            own = own_type and source == name
+            if own and inst.matrix_world == instancer.matrix_world:
+                continue  # a curve's or a text's own surface, which the depsgraph yields so
+            if key not in inventory.meshes and key not in inventory.unreadable:
+                if obj.type in READABLE:
+                    inventory.meshes[key] = mesh_arrays(data)
+                else:
+                    inventory.unreadable[key] = f"an instance of a {obj.type.lower()} object"
+            if source == name and key not in made.setdefault(source, []):
+                made[source].append(key)
+            seen = sources[(parent, original, key)] = (
+                groups.setdefault((name, source, key), []),
+                own,
+            )
+        members, own = seen
+        if own and inst.matrix_world == instancer.matrix_world:
+            continue  # (as above)
+        members.append((tuple(inst.persistent_id), inst.matrix_world.copy()))
     for (instancer, source, key), members in sorted(groups.items(), key=lambda kv: kv[0][:2]):
         what = source
         if source == instancer:  # geometry its node tree makes: numbered by first sight
@@ -133,10 +173,7 @@ def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
             what = "geometry" if len(shapes) == 1 else f"geometry {shapes.index(key) + 1}"
         prototype = f"{instancer} / {what}"
         members.sort(key=lambda m: m[0])
-        # Every matrix of the prototype at once: a float32 Matrix's values are doubles,
-        # read row by row (np.array on the Matrix objects costs three times as much).
-        rows = itertools.chain.from_iterable(itertools.chain.from_iterable(m for _, m in members))
-        matrices = np.fromiter(rows, np.float64, 16 * len(members)).reshape(-1, 4, 4)
+        matrices = matrix_values([m for _, m in members])
         inventory.instances += [
             Instance(f"{prototype} #{k}", prototype, instancer, source, key, matrix)
             for k, matrix in enumerate(matrices)

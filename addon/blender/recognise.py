@@ -246,12 +246,19 @@ def owned_object(
 ) -> SceneObject:
     """The analysis's view of an object, an instance, or a part of either (``claimed``:
     see instance_object)."""
+    whole = piece.parts == 1 and not piece.loose  # most objects and instances: nothing to add
     if isinstance(owner, Instance):
-        made = instance_object(owner, found, claimed)
+        made = instance_object(owner, found, claimed, defects if whole else ())
+        if whole:
+            return made
     else:
         made = scene_object(owner, found)
-    if piece.parts == 1 and not piece.loose:  # most objects and instances: nothing to add
-        return replace(made, defects=defects) if defects else made
+    if whole:
+        if not defects:
+            return made
+        return SceneObject.quick(
+            made.name, made.shape, made.reason, made.deviation, made.detail, defects
+        )
     detail = dict(made.detail or {})
     if piece.loose:
         detail["loose_vertices"] = piece.loose  # no face uses them: never rendered
@@ -266,7 +273,9 @@ def owned_object(
     return replace(made, name=name, shape=shape, reason=reason, detail=detail, defects=defects)
 
 
-def instance_object(inst: Instance, found: Recognition, claimed: set | None = None) -> SceneObject:
+def instance_object(
+    inst: Instance, found: Recognition, claimed: set | None = None, defects: tuple = ()
+) -> SceneObject:
     """The analysis's view of one instance, under its own name: its primitive renamed in
     place the first time it is met, if ``claimed`` (the ids of those renamed so) is given
     and the primitive is not in it; else a renamed copy."""
@@ -283,4 +292,4 @@ def instance_object(inst: Instance, found: Recognition, claimed: set | None = No
         "instance_of": inst.source,
         "instancer": inst.instancer,
     }
-    return SceneObject(inst.name, shape, found.reason, found.deviation, detail)
+    return SceneObject.quick(inst.name, shape, found.reason, found.deviation, detail, defects)

@@ -46,6 +46,20 @@ class Deviation:
             "altitude": self.altitude,
         }
 
+    @classmethod
+    def quick(cls, surface: float, outside: float, normal_deg: float, altitude: float) -> Deviation:
+        """The same as ``Deviation(...)`` at a third of its cost (a frozen dataclass's
+        __init__ sets each field through object.__setattr__): for 10^6 instances."""
+        made = object.__new__(cls)
+        d = made.__dict__
+        d["surface"], d["outside"], d["normal_deg"], d["altitude"] = (
+            surface,
+            outside,
+            normal_deg,
+            altitude,
+        )
+        return made
+
 
 @dataclass(frozen=True)
 class Recognition:
@@ -55,6 +69,14 @@ class Recognition:
     reason: str | None = None
     deviation: Deviation | None = None
     detail: dict | None = None
+
+    @classmethod
+    def quick(cls, shape, reason, deviation, detail) -> Recognition:
+        """The same as ``Recognition(...)``, quicker (see ``Deviation.quick``)."""
+        made = object.__new__(cls)
+        d = made.__dict__
+        d["shape"], d["reason"], d["deviation"], d["detail"] = shape, reason, deviation, detail
+        return made
 
 
 class NotPrimitive(Exception):

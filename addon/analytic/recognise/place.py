@@ -81,17 +81,17 @@ def placed(own: Recognition, own_v: np.ndarray, matrices: np.ndarray) -> list[Re
             (s3 * dev.altitude).tolist(),
             strict=True,
         )
-        deviations = [Deviation(*f) for f in figures]
+        deviations = [Deviation.quick(*f) for f in figures]
     axes = None
     if "axis" in detail:  # the poles' axis, mapped
         axes = np.einsum("nij,j->ni", matrices[:, :3, :3], np.asarray(detail["axis"]))
         axes = (axes / np.linalg.norm(axes, axis=1)[:, None]).tolist()
+    reason, quick = own.reason, Recognition.quick
     for k, shape in zip(chosen.tolist(), shapes, strict=True):
         if shape is None:
             continue
         more = dict(detail)
         if axes is not None:
             more["axis"] = axes[k]
-        deviation = None if dev is None else deviations[k]
-        out[k] = Recognition(shape, own.reason, deviation, more or own.detail)
+        out[k] = quick(shape, reason, None if dev is None else deviations[k], more or own.detail)
     return out
