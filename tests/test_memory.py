@@ -103,3 +103,40 @@ def test_no_collections_holds_inside_and_restores_what_was_there():
         assert gc.isenabled()
     finally:
         gc.enable() if was else gc.disable()
+
+
+def test_recognising_leaves_nothing_in_a_cycle():
+    """Refusing a mesh raises in every kind's fit; the reasons are kept as words, not as
+    exceptions whose tracebacks hold the recogniser's frames (and so every caller's
+    objects, a scatter's 10^6 until a collection, or for good without the collector)."""
+    import gc
+
+    import bpy
+
+    from addon.blender.files import quiet
+    from addon.blender.recognise import recognise_scene
+
+    with quiet():
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+    bpy.ops.mesh.primitive_monkey_add()  # no primitive: every fit fails
+    bpy.ops.mesh.primitive_cone_add(vertices=7, location=(3, 0, 0))  # fits after a few fail
+    bpy.ops.mesh.primitive_uv_sphere_add(location=(-3, 0, 0))
+    scene = bpy.context.scene
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    was = gc.isenabled()
+    gc.collect()
+    gc.disable()
+    gc.set_debug(gc.DEBUG_SAVEALL)
+    try:
+        found = recognise_scene(scene, depsgraph)
+        assert sorted(o.kind for o in found) == ["cone", "sphere", "unsupported"]
+        del found
+        gc.collect()
+        kept = [
+            o for o in gc.garbage if isinstance(o, BaseException) or type(o).__name__ == "frame"
+        ]
+        assert kept == []
+    finally:
+        gc.set_debug(0)
+        gc.garbage.clear()
+        gc.enable() if was else gc.disable()

@@ -9,6 +9,7 @@ from pathlib import Path
 import bpy
 
 from ..analytic.inputs import InputError, read_rays
+from ..analytic.memory import no_collections
 from ..analytic.rays import Rays
 from ..analytic.recognise.meshes import Share
 from ..judge.verdict import judge
@@ -86,7 +87,17 @@ def validate_file(task: Task, share: Share | None = None, reopen: bool = True) -
     """The file's report (also written to ``task.report``) at the task's frame (or the
     file's own); InputError for a bad file. ``share`` shares recognition out (the command
     line's processes, ``farm.pool``); ``reopen`` False: the file is open already, as the
-    last task of this process left it (another frame of it)."""
+    last task of this process left it (another frame of it).
+
+    Python's cyclic collector is off meanwhile (``memory.no_collections``): a scatter's
+    10^6 instances are some 10^7 objects in no cycle, and its passes over them took a
+    fifth of the command (37 s against 29 s); what the file's work leaves in cycles
+    (a few hundred of Blender's and argparse's objects) waits for its next pass."""
+    with no_collections():
+        return _validated(task, share, reopen)
+
+
+def _validated(task: Task, share: Share | None, reopen: bool) -> dict:
     opts = task.options
     path = open_blend(task.file) if reopen else Path(task.file).resolve()
     if reopen:  # what earlier frames of another file recognised is not this file's

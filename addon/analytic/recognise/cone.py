@@ -221,7 +221,10 @@ def fit_cone(mesh: Mesh) -> Recognition:
             return _fit_along(mesh, unit_rows(n_end))
         except NotPrimitive as err:
             last = err  # the reason is the last end plane's (Unlikely: a quick test's)
-    raise last
+    try:
+        raise last
+    finally:  # its traceback holds this frame: kept in it, the two would be a cycle
+        del last
 
 
 def _fit_along(mesh: Mesh, n_end: np.ndarray) -> Recognition:

@@ -86,25 +86,29 @@ def recognise_welded(mesh: Mesh, matrix: np.ndarray) -> Recognition:
     except NotPrimitive as err:
         return Recognition(None, f"not {NAMES}: it {err}")
     local = np.linalg.inv(matrix)
-    reasons = {}
+    # Each kind's reason in words: an exception kept here would keep this frame through
+    # its traceback (a cycle, and with it every caller's objects until a collection).
+    reasons: dict = {}
+    unlikely = []  # the kinds a quick test rejected
     for rec in FITS:
         try:
             return with_altitude(rec.fit(mesh, local), mesh)
         except NotPrimitive as err:
-            reasons[rec] = err
+            reasons[rec] = str(err)
+            if isinstance(err, Unlikely):
+                unlikely.append(rec)
         except (np.linalg.LinAlgError, ValueError) as err:  # a degenerate fit
             reasons[rec] = f"degenerate ({err})"
     # None fits. A kind its quick tests rejected gets its full fit's reason.
     mesh.quick = False
-    for rec, err in reasons.items():
-        if isinstance(err, Unlikely):
-            try:
-                # only if a quick test was wrong: then it is
-                return with_altitude(rec.fit(mesh, local), mesh)
-            except NotPrimitive as full:
-                reasons[rec] = full
-            except (np.linalg.LinAlgError, ValueError) as full:
-                reasons[rec] = f"degenerate ({full})"
+    for rec in unlikely:
+        try:
+            # only if a quick test was wrong: then it is
+            return with_altitude(rec.fit(mesh, local), mesh)
+        except NotPrimitive as full:
+            reasons[rec] = str(full)
+        except (np.linalg.LinAlgError, ValueError) as full:
+            reasons[rec] = f"degenerate ({full})"
     what = f"{len(mesh.v)} vertices, {len(mesh.t)} triangles"
     why = "; ".join(f"{_named(rec)}: {err}" for rec, err in reasons.items())
     return Recognition(None, f"not {NAMES} ({what}; {why})")
