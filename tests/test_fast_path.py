@@ -10,7 +10,7 @@ from helpers.cameras import camera
 from helpers.shapes import ALL_KINDS, random_rotation, random_shapes
 
 from addon.analytic import image_pass, pixels
-from addon.analytic.blocks import frame_pairs
+from addon.analytic.blocks import bounding_balls, frame_pairs
 from addon.analytic.cull import code_matrix, inside_run, outside
 from addon.analytic.image_pass import TWO_THREADS, trace_frame
 from addon.analytic.kinds import Box, Cylinder, Sphere, table_name
@@ -495,7 +495,8 @@ def batch_took(rays, shapes, around) -> int:
     run = image_pass.DepthPass(rays, shapes, "tight", Packed(shapes), rays)
     kind = type(around)
     pin = pixels.pinhole_of(rays)
-    assert not kind.frame_batch(pin, [around], np.array([[0, 10, 0, 10]])).taken.any()
+    balls = bounding_balls([around])
+    assert not kind.frame_batch(pin, [around], np.array([[0, 10, 0, 10]]), balls).taken.any()
     return sum(len(js) for js, _, _ in run.batches if isinstance(shapes[js[0]], kind))
 
 
@@ -594,3 +595,28 @@ def test_the_nearest_pair_of_each_pixel_is_the_sorts(rng):
         first = order[np.r_[True, pix[order][1:] != pix[order][:-1]]]
         assert np.array_equal(np.sort(got), np.sort(first))
         assert np.isinf(scratch.t).all() and (scratch.obj == np.iinfo(np.int64).max).all()
+
+
+def test_objects_by_class_and_their_balls_read_once_are_the_plain_ones(rng):
+    """``by_class`` groups objects as a plain loop does (all of one kind, mixed kinds, a
+    subset), and a Packed's bounding balls (read off its parameters where a kind can)
+    are every object's ``bounding_sphere()``, bit for bit, in double and in single."""
+    from addon.analytic.kinds import by_class
+
+    mixed = random_shapes(rng, 40, ALL_KINDS)
+    spheres = random_shapes(rng, 30, ("sphere",))
+    for shapes in (mixed, spheres):
+        for among in (None, np.flatnonzero(rng.random(len(shapes)) < 0.5)):
+            at = range(len(shapes)) if among is None else among.tolist()
+            plain: dict = {}
+            for j in at:
+                plain.setdefault(type(shapes[j]), []).append(j)
+            got = by_class(shapes, among)
+            assert list(got) == list(plain)  # the classes in the order first met
+            assert {c: v.tolist() for c, v in got.items()} == plain
+        for dtype in (np.float64, np.float32):
+            centres, radii = Packed(shapes, dtype).balls()
+            for j, s in enumerate(shapes):
+                c, r = s.bounding_sphere()
+                assert np.array_equal(centres[j], c) and radii[j] == r, (j, dtype)
+    assert by_class(mixed, np.zeros(0, int)) == {}

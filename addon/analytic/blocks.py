@@ -131,21 +131,34 @@ def _entries(span: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return which, np.arange(len(which)) - np.repeat(np.cumsum(counts) - counts, counts)
 
 
+def bounding_balls(shapes: list[Kind]) -> tuple[np.ndarray, np.ndarray]:
+    """Every object's bounding sphere (``Kind.bounding_sphere``): centres (m, 3), radii
+    (m,). Worked once a frame: the blocks and the batches both read them."""
+    if not shapes:
+        return np.zeros((0, 3)), np.zeros(0)
+    balls = [s.bounding_sphere() for s in shapes]
+    centres = np.array([c for c, _ in balls], dtype=np.float64)
+    return centres, np.array([r for _, r in balls], dtype=np.float64)
+
+
 def perspective_blocks(
-    rays: Rays, shapes: list[Kind], inner_of: np.ndarray | None = None
+    rays: Rays,
+    shapes: list[Kind],
+    inner_of: np.ndarray | None = None,
+    balls: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The blocks (m, 4) of a perspective frame for every object at once: where its bounding
     sphere projects (the seed's test may pass there, ``sphere_blocks``), and within that
     where a box around it projects (a ray may hit it there), for the objects ``inner_of``
-    (m,) bool names (all by default; the others' inner block is their outer one)."""
+    (m,) bool names (all by default; the others' inner block is their outer one).
+    ``balls``: ``bounding_balls(shapes)``, when the caller has them."""
     grid = rays.grid
     m = len(shapes)
     full = np.tile([0, grid.rows, 0, grid.cols], (m, 1))
     if grid.unit_axes is None or not m:  # a sheared camera: every pixel is tested
         return full, full.copy()
-    spheres = [s.bounding_sphere() for s in shapes]
-    centre = np.array([c for c, _ in spheres])
-    outer = sphere_blocks(grid, centre, np.array([radius for _, radius in spheres]))
+    centre, radius = balls if balls is not None else bounding_balls(shapes)
+    outer = sphere_blocks(grid, centre, radius)
     inner = outer.copy()
     which = np.arange(m) if inner_of is None else np.flatnonzero(inner_of)
     if len(which):

@@ -26,7 +26,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from .blocks import block_pairs, block_pieces, perspective_blocks, wholly_behind
+from .blocks import block_pairs, block_pieces, bounding_balls, perspective_blocks, wholly_behind
 from .kinds import Bounds, ImageDisc, ImageEllipse, Kind, rect
 from .pixels import inside_runs, outside_disc
 from .rays import Rays, chunks
@@ -177,10 +177,8 @@ def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> np.ndarra
     listed = np.asarray(listed, dtype=np.int64)
     m = len(shapes)
     codes = np.full((len(listed), m), BOUNDING_SPHERE, np.int8)
-    spheres = [s.bounding_sphere() for s in shapes]
-    centres = np.array([c for c, _ in spheres], dtype=np.float64).reshape(-1, 3)
-    radii = np.array([r for _, r in spheres], dtype=np.float64)
-    outer, _ = perspective_blocks(rays, shapes, np.zeros(m, bool))
+    centres, radii = balls = bounding_balls(shapes)
+    outer, _ = perspective_blocks(rays, shapes, np.zeros(m, bool), balls)
     place = np.full(rays.n, -1, np.int64)  # a frame pixel's place among the listed rays
     place[listed] = np.arange(len(listed))
     found_q, found_j = [], []

@@ -21,7 +21,7 @@ import numpy as np
 
 from . import cull, pixels, workers
 from .blocks import block, box_blocks, frame_pairs, perspective_blocks
-from .kinds import Bounds, ImageDisc, ImageEllipse, Kind, rect
+from .kinds import Bounds, ImageDisc, ImageEllipse, Kind, by_class, rect
 from .packed import Packed, intersect_one
 from .rays import Rays
 from .workers import each
@@ -98,17 +98,18 @@ SMALL_BLOCK = 1024
 SMALL_HITS = 1024
 
 
-def batches_of(pin, shapes: list[Kind], blocks: np.ndarray, small: np.ndarray) -> list:
+def batches_of(
+    pin, shapes: list[Kind], blocks: np.ndarray, small: np.ndarray, balls: tuple
+) -> list:
     """Per kind with a batch (``Kind.frame_batch``), the small objects it takes (indices
     into ``shapes``, in order), their places among the objects it was given, and the
-    batch: [(objects, places, FrameBatch)]."""
-    by_kind: dict[type, list[int]] = {}
-    for j in np.flatnonzero(small).tolist():
-        by_kind.setdefault(type(shapes[j]), []).append(j)
+    batch: [(objects, places, FrameBatch)]. ``balls``: ``bounding_balls(shapes)``."""
+    centres, radii = balls
     out = []
-    for cls, js in by_kind.items():
-        idx = np.array(js)
-        made = cls.frame_batch(pin, [shapes[j] for j in js], blocks[idx])
+    for cls, idx in by_class(shapes, np.flatnonzero(small)).items():
+        made = cls.frame_batch(
+            pin, [shapes[j] for j in idx.tolist()], blocks[idx], (centres[idx], radii[idx])
+        )
         if made is not None and made.taken.any():
             out.append((idx[made.taken], np.flatnonzero(made.taken), made))
     return out
@@ -118,14 +119,11 @@ def ortho_batches(axes, shapes: list[Kind]) -> tuple[list, np.ndarray]:
     """On an orthographic frame, per kind with a batch there (``Kind.ortho_batch``), the
     objects of small blocks it takes (as ``batches_of``), and their blocks (m, 4)."""
     blocks = np.zeros((len(shapes), 4), np.int64)
-    by_kind: dict[type, list[int]] = {}
-    for j, s in enumerate(shapes):
-        if type(s).ortho_batch is not Kind.ortho_batch:
-            by_kind.setdefault(type(s), []).append(j)
     out = []
-    for cls, js in by_kind.items():
-        idx = np.array(js)
-        made_blocks, made = cls.ortho_batch(axes, [shapes[j] for j in js])
+    for cls, idx in by_class(shapes).items():
+        if cls.ortho_batch is Kind.ortho_batch:
+            continue
+        made_blocks, made = cls.ortho_batch(axes, [shapes[j] for j in idx.tolist()])
         area = np.maximum(made_blocks[:, 1] - made_blocks[:, 0], 0) * np.maximum(
             made_blocks[:, 3] - made_blocks[:, 2], 0
         )
@@ -258,7 +256,8 @@ class DepthPass:
         self.batches: list[tuple[np.ndarray, np.ndarray, object]] = []
         blocks = batch_blocks = None
         if not rays.parallel:
-            outer, inner = perspective_blocks(rays, shapes, np.zeros(m, bool))
+            balls = packed.balls()  # the blocks' and the batches'
+            outer, inner = perspective_blocks(rays, shapes, np.zeros(m, bool), balls)
             blocks = (outer, inner)
             if axes is None:
                 area = np.maximum(outer[:, 1] - outer[:, 0], 0) * np.maximum(
@@ -267,7 +266,7 @@ class DepthPass:
                 skip = area == 0
                 if pin is not None and packed.exact:
                     small = ~skip & (area <= SMALL_BLOCK)
-                    self.batches = batches_of(pin, shapes, outer, small)
+                    self.batches = batches_of(pin, shapes, outer, small, balls)
                     for js, _, _ in self.batches:
                         batched[js] = True
             own = np.flatnonzero(~skip & ~batched)

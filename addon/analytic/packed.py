@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kinds import KINDS, Kind
+from .blocks import bounding_balls
+from .kinds import KINDS, Kind, by_class
 
 
 class Packed:
@@ -26,25 +27,46 @@ class Packed:
         self.local = np.zeros(m, np.int64)
         self.classes: list[type[Kind]] = []
         self.params: list[dict] = []
+        self.members: list[np.ndarray] = []  # each group's objects
         self._one: dict = {}
-        classes = [type(s) for s in shapes]
+        self._balls: tuple | None = None
+        of_class = by_class(self.shapes)
         for cls in KINDS.values():  # the table's order: groups are the same for the same kinds
-            members = [j for j, c in enumerate(classes) if c is cls]
-            if not members:
+            members = of_class.get(cls)
+            if members is None:
                 continue
             g = len(self.classes)
             self.group[members] = g
             self.local[members] = np.arange(len(members))
-            packed = cls.pack([shapes[j] for j in members])
+            one = len(members) == m  # all of one kind: the list as it is
+            packed = cls.pack(self.shapes if one else [shapes[j] for j in members.tolist()])
             self.classes.append(cls)
             self.params.append({k: _as(v, dtype) for k, v in packed.items()})
-        unknown = set(classes) - set(KINDS.values())
+            self.members.append(members)
+        unknown = set(of_class) - set(KINDS.values())
         if unknown:
             raise ValueError(f"unknown primitive kinds {sorted(c.__name__ for c in unknown)}")
 
     @property
     def groups(self) -> range:
         return range(len(self.classes))
+
+    def balls(self) -> tuple[np.ndarray, np.ndarray]:
+        """``blocks.bounding_balls`` of the objects (centres (m, 3), radii (m,)), read off
+        the parameters where a kind can (``Kind.packed_balls``: 10^6 spheres' are there
+        already), the same values; made once."""
+        if self._balls is None:
+            m = len(self.shapes)
+            centres, radii = np.zeros((m, 3)), np.zeros(m)
+            for g, cls in enumerate(self.classes):
+                at = self.members[g]
+                read = cls.packed_balls(self.params[g]) if self.exact else None
+                if read is not None:
+                    centres[at], radii[at] = read[0].T, read[1]
+                else:
+                    centres[at], radii[at] = bounding_balls([self.shapes[j] for j in at.tolist()])
+            self._balls = centres, radii
+        return self._balls
 
     def take(self, g: int, local: np.ndarray) -> dict:
         """Group g's parameters of the objects ``local`` (one per pair)."""

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 import re
 
+import numpy as np
+
 from .base import (
     BOUNDS_MODES,
     LENGTHS,
@@ -57,6 +59,24 @@ READERS: dict[str, type[Kind]] = {
 }
 
 
+def by_class(shapes: list[Kind], among: np.ndarray | None = None) -> dict[type, np.ndarray]:
+    """The indices (increasing) of the objects of each class, in the order the classes are
+    first met, among ``among`` (indices, increasing) or all: one pass over a scatter's
+    10^6 objects, none when they are all of one class (the common case)."""
+    at = np.arange(len(shapes)) if among is None else np.asarray(among, dtype=np.int64)
+    if not len(at):
+        return {}
+    classes = (
+        [type(shapes[j]) for j in at.tolist()] if among is not None else list(map(type, shapes))
+    )
+    if len(set(classes)) == 1:
+        return {classes[0]: at}
+    out: dict[type, list[int]] = {}
+    for j, c in zip(at.tolist(), classes, strict=True):
+        out.setdefault(c, []).append(j)
+    return {c: np.array(js, dtype=np.int64) for c, js in out.items()}
+
+
 def kind_class(name: str) -> type[Kind]:
     """The class of a row of ``KINDS``; ValueError for one that is not in the table."""
     try:
@@ -73,6 +93,7 @@ __all__ = [
     "READERS",
     "Bounds",
     "Box",
+    "by_class",
     "Cone",
     "Cylinder",
     "Disc",

@@ -211,7 +211,7 @@ class Kind:
     - ``image_outline(u, v, w, bounds)``: a disc or an ellipse holding the projection along
       w (None);
     - ``frame_kernel(frame)``: a kernel using a camera frame's structure (None: generic);
-    - ``frame_batch(pin, shapes, blocks)``: staticmethod, one kernel for many small
+    - ``frame_batch(pin, shapes, blocks, balls)``: staticmethod, one kernel for many small
       objects of the kind on a perspective frame, by pixel pairs (None: none);
     - ``ortho_batch(axes, shapes)``: staticmethod, the same on an orthographic frame,
       with the objects' blocks (None: none);
@@ -294,6 +294,12 @@ class Kind:
         raise NotImplementedError
 
     @staticmethod
+    def packed_balls(p: dict) -> tuple[np.ndarray, np.ndarray] | None:
+        """Their ``bounding_sphere()``s read off their double-precision ``pack``, the same
+        values: centres (3, m), radii (m,); None where the kind has no such reading."""
+        return None
+
+    @staticmethod
     def hit(p: dict, o, d) -> tuple[np.ndarray, np.ndarray]:
         """The first hit of rays ``o``, ``d`` (3, ...) (unit directions) with the objects of
         ``p`` (``pack``'s, per ray or broadcast): t (...), inf for a miss, and the part hit
@@ -312,10 +318,11 @@ class Kind:
         return None
 
     @staticmethod
-    def frame_batch(pin, shapes: list, blocks: np.ndarray):
+    def frame_batch(pin, shapes: list, blocks: np.ndarray, balls: tuple):
         """For ``shapes`` of the kind on a perspective frame (``pixels.Pinhole`` ``pin``,
-        their blocks (m, 4)), a ``pixels.FrameBatch`` working those it can by pairs of
-        pixels and objects, the same bits as their frame kernels; None for none."""
+        their blocks (m, 4), their bounding spheres ``balls``: centres (m, 3), radii
+        (m,)), a ``pixels.FrameBatch`` working those it can by pairs of pixels and
+        objects, the same bits as their frame kernels; None for none."""
         return None
 
     @staticmethod

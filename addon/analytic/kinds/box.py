@@ -163,14 +163,13 @@ class Box(Kind):
         return FrameKernel(persp_box(pin, s0[0].tolist(), gc[0]))
 
     @staticmethod
-    def frame_batch(pin, shapes, blocks) -> FrameBatch:
+    def frame_batch(pin, shapes, blocks, balls) -> FrameBatch:
         """persp_box's arithmetic pair by pair (the same products in the same order: its
         bits), for the boxes it would take: their bounding spheres wholly beyond the near
         plane, the camera outside them; ``ok`` their bounding spheres' test (``conic``'s)."""
         grad = np.array([b.grad for b in shapes])
         s0, gc = slab_terms(pin, grad, np.array([b.apex for b in shapes]))
-        spheres = [b.bounding_sphere() for b in shapes]
-        terms = ball_terms(pin, [c for c, _ in spheres], [r for _, r in spheres])
+        terms = ball_terms(pin, *balls)
         taken = pin.balls_beyond_near(terms) & (terms.k > 1e-9 * terms.r2) & ~_camera_inside(s0)
         # Each box's slabs in persp_box's order: those the camera is outside of first.
         order = np.argsort((s0 >= 0) & (s0 <= 1), axis=1, kind="stable")

@@ -208,14 +208,13 @@ class Cylinder(Kind):
         return FrameKernel(persp_cylinder(pin, self, float(fz[0]), parts))
 
     @staticmethod
-    def frame_batch(pin, shapes, blocks) -> FrameBatch:
+    def frame_batch(pin, shapes, blocks, balls) -> FrameBatch:
         """persp_cylinder's arithmetic pair by pair (the same products in the same order:
         its bits), for the cylinders it would take: their bounding spheres wholly beyond
         the near plane, the camera outside them; ``ok`` their bounding spheres' test."""
         c1, axis, e1, e2, radius, height, capped = _arrays(shapes)
         fz, g = cylinder_terms(pin, c1, axis, e1, e2)
-        spheres = [c.bounding_sphere() for c in shapes]
-        terms = ball_terms(pin, [c for c, _ in spheres], [r for _, r in spheres])
+        terms = ball_terms(pin, *balls)
         taken = pin.balls_beyond_near(terms) & (terms.k > 1e-9 * terms.r2)
         taken &= ~camera_inside(pin, c1, axis, radius, height, fz)
         # The cap facing the camera, where capped: its plane's z less the camera's, and code.

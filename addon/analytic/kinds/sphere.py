@@ -86,6 +86,10 @@ class Sphere(Kind):
         }
 
     @staticmethod
+    def packed_balls(p):
+        return p["center"], p["radius"]
+
+    @staticmethod
     def hit(p, o, d):
         return sphere_t(o, d, p["center"], p["radius"])
 
@@ -104,10 +108,10 @@ class Sphere(Kind):
         return FrameKernel(persp_sphere(pin, test), culls=True)
 
     @staticmethod
-    def frame_batch(pin, shapes, blocks) -> FrameBatch:
+    def frame_batch(pin, shapes, blocks, balls) -> FrameBatch:
         """persp_sphere's arithmetic pair by pair, for the spheres it would take: wholly
         beyond the near plane, the camera outside (``conic``'s terms, the same bits)."""
-        terms = ball_terms(pin, [s.center for s in shapes], [s.radius for s in shapes])
+        terms = ball_terms(pin, *balls)  # a sphere's own
         k, r2 = terms.k, terms.r2
         taken = pin.balls_beyond_near(terms) & (k > 1e-9 * r2) & (k > INSIDE * r2)
         n0, n1, near = pin.n[0], pin.n[1], pin.near
