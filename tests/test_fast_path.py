@@ -304,7 +304,7 @@ def test_a_frames_listed_codes_are_the_code_matrix(rng, near, sheared, stride):
     those rays, bit for bit: candidates, spheres missed and spheres behind, with objects
     across the near plane, behind the camera, off the frame and around it, on a stride
     grid, and on a sheared camera (no blocks: every pair)."""
-    from addon.analytic.cull import BEHIND, BOUNDING_SPHERE, frame_codes
+    from addon.analytic.cull import BEHIND, BOUNDING_SPHERE, candidates_of, frame_codes
 
     grid = dataclasses.replace(camera(rng, False, width=320, height=180, stride=stride), near=near)
     if sheared:
@@ -318,9 +318,12 @@ def test_a_frames_listed_codes_are_the_code_matrix(rng, near, sheared, stride):
     shapes += [Sphere("across the near plane", eye - back * 3.0, 1.0), Sphere("around", eye, 2.0)]
     shapes += [Sphere(f"off {k}", rng.normal(size=3) * 60, 0.5) for k in range(30)]
     listed = np.unique(rng.integers(0, rays.n, 400))
-    codes = frame_codes(rays, listed, shapes)
+    codes, found = frame_codes(rays, listed, shapes)
     plain = code_matrix(rays.subset(listed), shapes, "tight")
     assert codes.tobytes() == plain.tobytes()
+    read = candidates_of(plain)
+    assert [j for j, _ in found] == [j for j, _ in read]
+    assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(found, read, strict=True))
     for code in (0, BOUNDING_SPHERE, BEHIND):
         assert (codes == code).sum() > 100, code
 

@@ -166,9 +166,11 @@ def code_matrix(rays: Rays, shapes: list[Kind], bounds: Bounds = "tight") -> np.
     return codes
 
 
-def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> np.ndarray:
+def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> tuple[np.ndarray, list]:
     """code_matrix of the rays ``listed`` of a perspective frame (indices into ``rays``),
-    bit for bit, its bounding-sphere test worked only where it can pass or say BEHIND:
+    and its ``candidates_of`` (read off the pairs tested, not off the whole table: 510 x
+    10^6 codes took 2 s to scan), bit for bit, its bounding-sphere test worked only where
+    it can pass or say BEHIND:
     a ray whose pixel lies outside an object's block (``perspective_blocks``: every pixel
     whose ray's line passes within the bounding radius, and a pixel more) misses the
     sphere, unless the sphere lies wholly behind the camera (no block), whose pairs are
@@ -195,7 +197,11 @@ def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> np.ndarra
     if len(q):  # sphere_codes' arithmetic pair by pair: its bits
         o, d = rays.o_at(listed[q]), rays.d_at(listed[q])
         codes[q, j] = sphere_test(centres[j].T - o, d, radii[j] * radii[j], (len(q),))
-    return codes
+    # Only a pair tested can be a candidate: those, object-major, each pair once.
+    kept = codes[q, j] == CANDIDATE
+    key = np.unique(j[kept] * max(len(listed), 1) + q[kept])
+    obj, ray = np.divmod(key, max(len(listed), 1))
+    return codes, _by_object(obj, ray)
 
 
 # Pairs a slab of code_matrix works on at once (each a few vectors of doubles).
@@ -214,7 +220,11 @@ def candidates_of(codes: np.ndarray) -> list[tuple[int, np.ndarray]]:
     """candidate_rays() read off a code matrix: (object, its candidate rays) in object order."""
     ray, obj = np.nonzero(codes == CANDIDATE)  # row-major: read in memory order, then
     order = np.lexsort((ray, obj))  # object-major, rays increasing (a transposed scan of
-    obj, ray = obj[order], ray[order]  # 510 x 10^6 codes costs seconds)
+    return _by_object(obj[order], ray[order])  # 510 x 10^6 codes costs seconds)
+
+
+def _by_object(obj: np.ndarray, ray: np.ndarray) -> list[tuple[int, np.ndarray]]:
+    """Candidate pairs sorted object-major (rays increasing) as candidates_of gives them."""
     cuts = np.flatnonzero(np.diff(obj)) + 1
     objs, idx = np.split(obj, cuts), np.split(ray, cuts)
     return [(int(o[0]), r) for o, r in zip(objs, idx, strict=True) if len(o)]

@@ -158,6 +158,7 @@ def trace(
     complete: bool | None = None,
     precision: str = "double",
     codes: np.ndarray | None = None,
+    candidates: list | None = None,
 ) -> Trace:
     """Cull every (ray, object) pair, intersect the survivors, keep hits and nearest.
 
@@ -166,7 +167,8 @@ def trace(
     ``precision`` "single" intersects in float32 (faster, less exact): only on request;
     culling, points and normals stay in double, from the single-precision distances.
     ``codes``: the pairs' cull codes (``cull.code_matrix``) when the caller has them
-    (every hit is then kept, and the codes).
+    (every hit is then kept, and the codes); ``candidates``: their ``cull.candidates_of``,
+    when the caller has that too.
     """
     if bounds not in ("exercise", "tight"):
         raise ValueError(f"bounds must be 'exercise' or 'tight', not {bounds!r}")
@@ -184,7 +186,7 @@ def trace(
                 codes = None
             spent = time.perf_counter() - start
     if codes is not None:
-        result = _complete(rays, shapes, bounds, True, PRECISIONS[precision], codes)
+        result = _complete(rays, shapes, bounds, True, PRECISIONS[precision], codes, candidates)
     else:
         run = _complete if complete else _nearest
         result = run(rays, shapes, bounds, small and complete, PRECISIONS[precision])
@@ -202,17 +204,17 @@ def _complete(
     keep_codes: bool,
     dtype,
     codes: np.ndarray | None = None,
+    candidates: list | None = None,
 ) -> Trace:
     clock = time.perf_counter
     t0 = clock()
     n, m = len(rays), len(shapes)
     if codes is None and keep_codes:
         codes = cull.code_matrix(rays, shapes, bounds)
-    found = (
-        cull.candidates_of(codes)
-        if codes is not None
-        else cull.candidate_rays(rays, shapes, bounds)
-    )
+    if codes is None:
+        found = cull.candidate_rays(rays, shapes, bounds)
+    else:
+        found = candidates if candidates is not None else cull.candidates_of(codes)
     found = list(found)
     pair_ray = np.concatenate([idx for _, idx in found] + [np.zeros(0, int)])
     pair_obj = np.concatenate([np.full(len(idx), j) for j, idx in found] + [np.zeros(0, int)])

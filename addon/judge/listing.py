@@ -56,11 +56,12 @@ def listing(result: Trace, cmp: Comparison | None) -> Listing:
         detail, at = result, listed
     else:
         rays, subset = result.rays, result.rays.subset(listed)
+        found = None
         if rays.grid is not None and not rays.parallel:  # a perspective frame's blocks
-            codes = frame_codes(rays, listed, result.shapes)
+            codes, found = frame_codes(rays, listed, result.shapes)
         else:
             codes = code_matrix(subset, result.shapes, result.bounds)
-        detail = trace(subset, result.shapes, result.bounds, True, codes=codes)
+        detail = trace(subset, result.shapes, result.bounds, True, codes=codes, candidates=found)
         at = np.arange(len(listed))
     distance = None
     if cmp is not None:
