@@ -177,12 +177,15 @@ def recognise_scene(
 def recognised(pieces: list[Piece], share: Share | None, memo: dict | None) -> list[list]:
     """Each piece's recognitions with their defects (``with_defects``): from ``memo``
     where the piece's mesh and matrices are the ones recognised before, else anew."""
+    if memo is None:  # one frame: nothing to look up or keep (10^6 keys cost a second)
+        fresh = recognise_alike([(p.verts, p.tris, p.matrices) for p in pieces], {}, share)
+        return [with_defects(p, each, share) for p, each in zip(pieces, fresh, strict=True)]
     keys = []
     for piece in pieces:
         mesh = hashlib.blake2b(piece.verts.tobytes() + piece.tris.tobytes()).digest()
         flat = np.asarray(piece.matrices, np.float64).tobytes()  # 128 bytes a matrix
         keys.append([(mesh, flat[k : k + 128]) for k in range(0, len(flat), 128)])
-    known = memo.setdefault("found", {}) if memo is not None else {}
+    known = memo.setdefault("found", {})
     todo = [i for i, ks in enumerate(keys) if not all(k in known for k in ks)]
     fresh = recognise_alike(
         [(pieces[i].verts, pieces[i].tris, pieces[i].matrices) for i in todo], {}, share
@@ -190,11 +193,11 @@ def recognised(pieces: list[Piece], share: Share | None, memo: dict | None) -> l
     for i, each in zip(todo, fresh, strict=True):
         for key, one in zip(keys[i], with_defects(pieces[i], each, share), strict=True):
             known[key] = one
-    if memo is not None:  # the objects recognised anew, that an earlier frame had
-        seen = memo.setdefault("names", set())
-        names = [name_of(owner) for i in todo for owner in pieces[i].owners]
-        memo["again"] = sorted(n for n in names if n in seen)
-        seen.update(names)
+    # the objects recognised anew, that an earlier frame had
+    seen = memo.setdefault("names", set())
+    names = [name_of(owner) for i in todo for owner in pieces[i].owners]
+    memo["again"] = sorted(n for n in names if n in seen)
+    seen.update(names)
     return [[known[key] for key in ks] for ks in keys]
 
 
