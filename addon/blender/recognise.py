@@ -157,6 +157,13 @@ def recognise_scene(
     # of the same mesh and matrix, or another frame's, from the memo) is copied.
     claimed = memo.setdefault("claimed", set()) if memo is not None else set()
     for piece, each in zip(pieces, found, strict=True):
+        if piece.parts == 1 and not piece.loose and isinstance(piece.owners[0], Instance):
+            # a prototype's instances (a piece's owners are all instances or all objects)
+            out += [
+                instance_object(owner, one, claimed, defects)
+                for owner, (one, defects) in zip(piece.owners, each, strict=True)
+            ]
+            continue
         for owner, (one, defects) in zip(piece.owners, each, strict=True):
             made = owned_object(owner, one, defects, piece, claimed)
             if isinstance(owner, Instance):
