@@ -221,6 +221,8 @@ class Kind:
       many objects at once (each object's own call);
     - ``moved_all(lin, t)``, ``offset_all(shapes, distances, shell)``: many moved or
       offset at once, in arrays (``moved`` or ``offset`` on each);
+    - ``packed_balls(p)``: staticmethod, the ``bounding_sphere()``s of many read off their
+      ``pack`` (None: each object's own call);
     - ``two_sided``: class attribute, a flat kind whose normals face the ray (False).
 
     Given, not implemented: ``describe()``, ``renamed(name)``, ``distance(points)``.
