@@ -65,6 +65,19 @@ def scatter_scene(flipped_at: int | None) -> None:
         protos.objects.link(ball)
     bpy.ops.mesh.primitive_grid_add(x_subdivisions=8, y_subdivisions=8, size=5)
     grid = bpy.context.object
+    nodes, links, place = picking_scatter(grid, protos)
+    pick = nodes.new("FunctionNodeCompare")
+    pick.data_type, pick.operation = "INT", "EQUAL"
+    pick.inputs["B"].default_value = -1 if flipped_at is None else flipped_at
+    links.new(nodes.new("GeometryNodeInputIndex").outputs[0], pick.inputs["A"])
+    links.new(pick.outputs[0], place.inputs["Instance Index"])
+    look_at(scene, (0, -1.5, 9), (0, 0, 0), size=SIZE)
+
+
+def picking_scatter(grid: bpy.types.Object, protos: bpy.types.Collection) -> tuple:
+    """``grid`` named Scatter, a Geometry Nodes Instance on Points of the children of
+    ``protos``, each point picking one by the Instance Index the caller links into the
+    node it returns: (nodes, links, the Instance on Points node)."""
     grid.name = "Scatter"
     group = node_group("scatter")
     nodes, links = group.nodes, group.links
@@ -75,16 +88,11 @@ def scatter_scene(flipped_at: int | None) -> None:
     info.inputs["Reset Children"].default_value = True
     place = nodes.new("GeometryNodeInstanceOnPoints")
     place.inputs["Pick Instance"].default_value = True
-    pick = nodes.new("FunctionNodeCompare")
-    pick.data_type, pick.operation = "INT", "EQUAL"
-    pick.inputs["B"].default_value = -1 if flipped_at is None else flipped_at
-    links.new(nodes.new("GeometryNodeInputIndex").outputs[0], pick.inputs["A"])
     links.new(given.outputs[0], place.inputs["Points"])
     links.new(info.outputs[0], place.inputs["Instance"])
-    links.new(pick.outputs[0], place.inputs["Instance Index"])
     links.new(place.outputs[0], out.inputs[0])
     grid.modifiers.new("Scatter", "NODES").node_group = group
-    look_at(scene, (0, -1.5, 9), (0, 0, 0), size=SIZE)
+    return nodes, links, place
 
 
 def collection_scene() -> None:
@@ -355,22 +363,9 @@ def test_the_inventory_reads_each_instance_as_the_depsgraph_yields_it():
     second.scale = (1.5, 1.5, 1.5)
     bpy.ops.mesh.primitive_grid_add(x_subdivisions=4, y_subdivisions=3, size=4)
     grid = bpy.context.object
-    grid.name = "Scatter"
     grid.rotation_euler = (0.3, 0.2, 0.1)
-    group = node_group("scatter")
-    nodes, links = group.nodes, group.links
-    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
-    info = nodes.new("GeometryNodeCollectionInfo")
-    info.inputs["Collection"].default_value = protos
-    info.inputs["Separate Children"].default_value = True
-    info.inputs["Reset Children"].default_value = True
-    place = nodes.new("GeometryNodeInstanceOnPoints")
-    place.inputs["Pick Instance"].default_value = True
-    links.new(given.outputs[0], place.inputs["Points"])
-    links.new(info.outputs[0], place.inputs["Instance"])
+    nodes, links, place = picking_scatter(grid, protos)  # First, Second, First...
     links.new(nodes.new("GeometryNodeInputIndex").outputs[0], place.inputs["Instance Index"])
-    links.new(place.outputs[0], out.inputs[0])
-    grid.modifiers.new("Scatter", "NODES").node_group = group
     empty = bpy.data.objects.new("Set", None)
     empty.instance_type, empty.instance_collection = "COLLECTION", protos
     empty.location, empty.rotation_euler = (0, 0, 3), (0.4, 0, 0.7)
