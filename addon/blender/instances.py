@@ -122,7 +122,7 @@ def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
     # in a scatter). The depsgraph yields every instance of geometry through one
     # temporary object, so the object itself is no key.
     instancers: dict = {}  # evaluated instancer -> (name, ours, own type's surface)
-    sources: dict = {}  # (original object, data pointer) -> (source name, group, own)
+    sources: dict = {}  # (instancer, original, data pointer) -> (its group, own surface?)
     for inst in depsgraph.object_instances:
         if not inst.is_instance:
             continue
