@@ -104,10 +104,10 @@ def box_entry(o: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray, t_ma
         with np.errstate(divide="ignore", invalid="ignore"):
             ta, tb = (lo[a] - oa) / da, (hi[a] - oa) / da
         flat, inside = da == 0, (oa >= lo[a]) & (oa <= hi[a])
-        np.maximum(
-            near, np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(ta, tb)), near
-        )
-        np.minimum(far, np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(ta, tb)), far)
+        enter = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(ta, tb))
+        leave = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(ta, tb))
+        np.maximum(near, enter, out=near)  # (numpy 2 deprecates a third positional out)
+        np.minimum(far, leave, out=far)
     meets = (near <= far) & (far >= 0) & (near <= t_max)
     return np.where(meets, np.maximum(near, 0.0), np.inf)
 
