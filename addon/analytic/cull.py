@@ -198,9 +198,8 @@ def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> tuple[np.
         o, d = rays.o_at(listed[q]), rays.d_at(listed[q])
         codes[q, j] = sphere_test(centres[j].T - o, d, radii[j] * radii[j], (len(q),))
     # Only a pair tested can be a candidate: those, object-major, each pair once.
-    kept = codes[q, j] == CANDIDATE
-    key = np.unique(j[kept] * max(len(listed), 1) + q[kept])
-    obj, ray = np.divmod(key, max(len(listed), 1))
+    kept, width = codes[q, j] == CANDIDATE, max(len(listed), 1)
+    obj, ray = np.divmod(np.unique(j[kept] * width + q[kept]), width)
     return codes, _by_object(obj, ray)
 
 

@@ -122,7 +122,7 @@ def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
     # in a scatter). The depsgraph yields every instance of geometry through one
     # temporary object, so the object itself is no key.
     instancers: dict = {}  # evaluated instancer -> (name, ours, own type's surface)
-    sources: dict = {}  # (instancer, original, data pointer) -> (its group, own surface?)
+    sources: dict = {}  # (instancer, original, data pointer) -> [name, own surface?, group]
     for inst in depsgraph.object_instances:
         if not inst.is_instance:
             continue
@@ -148,9 +148,11 @@ def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
         seen = sources.get((parent, original, key))
         if seen is None:
             source = original.name_full if original is not None else obj.name_full
-            own = own_type and source == name
-            if own and inst.matrix_world == instancer.matrix_world:
-                continue  # a curve's or a text's own surface, which the depsgraph yields so
+            seen = sources[(parent, original, key)] = [source, own_type and source == name, None]
+        source, own, members = seen
+        if own and inst.matrix_world == instancer.matrix_world:
+            continue  # a curve's or a text's own surface, which the depsgraph yields so
+        if members is None:  # the first instance kept of this source: its prototype
             if key not in inventory.meshes and key not in inventory.unreadable:
                 if obj.type in READABLE:
                     inventory.meshes[key] = mesh_arrays(data)
@@ -158,13 +160,7 @@ def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
                     inventory.unreadable[key] = f"an instance of a {obj.type.lower()} object"
             if source == name and key not in made.setdefault(source, []):
                 made[source].append(key)
-            seen = sources[(parent, original, key)] = (
-                groups.setdefault((name, source, key), []),
-                own,
-            )
-        members, own = seen
-        if own and inst.matrix_world == instancer.matrix_world:
-            continue  # (as above)
+            members = seen[2] = groups.setdefault((name, source, key), [])
         members.append((tuple(inst.persistent_id), inst.matrix_world.copy()))
     for (instancer, source, key), members in sorted(groups.items(), key=lambda kv: kv[0][:2]):
         what = source

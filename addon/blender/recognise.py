@@ -183,7 +183,8 @@ def recognise_scene(
 
 def recognised(pieces: list[Piece], share: Share | None, memo: dict | None) -> list[list]:
     """Each piece's recognitions with their defects (``with_defects``): from ``memo``
-    where the piece's mesh and matrices are the ones recognised before, else anew."""
+    where the piece's mesh and matrices are the ones recognised before, else anew (all
+    of them without a memo)."""
     if memo is None:  # one frame: nothing to look up or keep (10^6 keys cost a second)
         fresh = recognise_alike([(p.verts, p.tris, p.matrices) for p in pieces], {}, share)
         return [with_defects(p, each, share) for p, each in zip(pieces, fresh, strict=True)]
@@ -256,14 +257,11 @@ def owned_object(
 ) -> SceneObject:
     """The analysis's view of an object, an instance, or a part of either (``claimed``:
     see instance_object)."""
-    whole = piece.parts == 1 and not piece.loose  # most objects and instances: nothing to add
     if isinstance(owner, Instance):
-        made = instance_object(owner, found, claimed, defects if whole else ())
-        if whole:
-            return made
+        made = instance_object(owner, found, claimed)
     else:
         made = scene_object(owner, found)
-    if whole:
+    if piece.parts == 1 and not piece.loose:  # most objects and instances: nothing to add
         if not defects:
             return made
         return SceneObject.quick(
