@@ -304,7 +304,15 @@ def test_a_frames_listed_codes_are_the_code_matrix(rng, near, sheared, stride):
     those rays, bit for bit: candidates, spheres missed and spheres behind, with objects
     across the near plane, behind the camera, off the frame and around it, on a stride
     grid, and on a sheared camera (no blocks: every pair)."""
-    from addon.analytic.cull import BEHIND, BOUNDING_SPHERE, candidates_of, frame_codes
+    from addon.analytic.cull import (
+        BEHIND,
+        BOUNDING_SPHERE,
+        REASONS,
+        candidates_of,
+        dense_row,
+        frame_codes,
+        ray_codes,
+    )
 
     grid = dataclasses.replace(camera(rng, False, width=320, height=180, stride=stride), near=near)
     if sheared:
@@ -318,14 +326,24 @@ def test_a_frames_listed_codes_are_the_code_matrix(rng, near, sheared, stride):
     shapes += [Sphere("across the near plane", eye - back * 3.0, 1.0), Sphere("around", eye, 2.0)]
     shapes += [Sphere(f"off {k}", rng.normal(size=3) * 60, 0.5) for k in range(30)]
     listed = np.unique(rng.integers(0, rays.n, 400))
-    codes, found = frame_codes(rays, listed, shapes)
+    pairs, found = frame_codes(rays, listed, shapes)
     plain = code_matrix(rays.subset(listed), shapes, "tight")
+    codes = pairs.dense()
     assert codes.tobytes() == plain.tobytes()
+    if not sheared:  # the pairs tested, not the whole table
+        assert len(pairs.code) < codes.size // 4
     read = candidates_of(plain)
     assert [j for j, _ in found] == [j for j, _ in read]
     assert all(np.array_equal(a, b) for (_, a), (_, b) in zip(found, read, strict=True))
     for code in (0, BOUNDING_SPHERE, BEHIND):
         assert (codes == code).sum() > 100, code
+    # A report's ray entry reads a row of either form alike.
+    for q in range(0, len(listed), 7):
+        counts, candidates = ray_codes(pairs, q)
+        assert counts.tolist() == ray_codes(plain, q)[0].tolist()
+        assert counts.tolist() == np.bincount(plain[q], minlength=len(REASONS)).tolist()
+        assert candidates.tolist() == np.flatnonzero(plain[q] == 0).tolist()
+        assert dense_row(pairs, q).tobytes() == plain[q].tobytes()
 
 
 def test_few_rays_on_many_objects_keep_every_hit_and_the_frames_nearest(rng):

@@ -23,6 +23,7 @@ block (``blocks``): every other pixel is outside it by construction.
 from __future__ import annotations
 
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -166,11 +167,57 @@ def code_matrix(rays: Rays, shapes: list[Kind], bounds: Bounds = "tight") -> np.
     return codes
 
 
-def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> tuple[np.ndarray, list]:
-    """code_matrix of the rays ``listed`` of a perspective frame (indices into ``rays``),
-    and its ``candidates_of`` (read off the pairs tested, not off the whole table: 510 x
-    10^6 codes took 2 s to scan), bit for bit, its bounding-sphere test worked only where
-    it can pass or say BEHIND:
+@dataclass
+class PairCodes:
+    """A code_matrix of few rays over many objects held as the pairs tested (sorted ray by
+    ray, objects increasing); every other pair's code is ``rest``. A stride-64 frame's 510
+    rays on 10^6 objects test a few thousand pairs: their table would be 510 MB."""
+
+    shape: tuple[int, int]  # (rays, objects), as the code_matrix's
+    ray: np.ndarray  # (k,) the pairs tested
+    obj: np.ndarray
+    code: np.ndarray  # (k,) int8
+    rest: int = BOUNDING_SPHERE
+
+    def row(self, q: int) -> tuple[np.ndarray, np.ndarray]:
+        """The objects tested on ray ``q`` (increasing) and their codes."""
+        lo, hi = np.searchsorted(self.ray, [q, q + 1])
+        return self.obj[lo:hi], self.code[lo:hi]
+
+    def dense(self) -> np.ndarray:
+        """The whole code_matrix."""
+        codes = np.full(self.shape, self.rest, np.int8)
+        codes[self.ray, self.obj] = self.code
+        return codes
+
+
+def ray_codes(codes: np.ndarray | PairCodes, q: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row ``q`` of a code_matrix (dense or PairCodes): how many objects each reason
+    culled (``REASONS`` order; candidates at 0) and the candidates, in object order."""
+    if isinstance(codes, PairCodes):
+        obj, code = codes.row(q)
+        counts = np.bincount(code, minlength=len(REASONS))
+        counts[codes.rest] += codes.shape[1] - len(obj)
+        return counts, obj[code == CANDIDATE]
+    row = codes[q]
+    counts = np.bincount(row, minlength=len(REASONS))  # one pass over the objects' codes
+    return counts, np.flatnonzero(row == CANDIDATE)
+
+
+def dense_row(codes: np.ndarray | PairCodes, q: int) -> np.ndarray:
+    """Row ``q`` of a code_matrix, dense or PairCodes, as codes per object."""
+    if isinstance(codes, PairCodes):
+        obj, code = codes.row(q)
+        row = np.full(codes.shape[1], codes.rest, np.int8)
+        row[obj] = code
+        return row
+    return codes[q]
+
+
+def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> tuple[PairCodes, list]:
+    """code_matrix of the rays ``listed`` of a perspective frame (indices into ``rays``)
+    as the pairs tested (``PairCodes``), and its ``candidates_of``, bit for bit, its
+    bounding-sphere test worked only where it can pass or say BEHIND:
     a ray whose pixel lies outside an object's block (``perspective_blocks``: every pixel
     whose ray's line passes within the bounding radius, and a pixel more) misses the
     sphere, unless the sphere lies wholly behind the camera (no block), whose pairs are
@@ -178,12 +225,11 @@ def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> tuple[np.
     510 rays of a stride-64 frame on 10^6 objects are 5 10^8 pairs)."""
     listed = np.asarray(listed, dtype=np.int64)
     m = len(shapes)
-    codes = np.full((len(listed), m), BOUNDING_SPHERE, np.int8)
     centres, radii = balls = bounding_balls(shapes)
     outer, _ = perspective_blocks(rays, shapes, np.zeros(m, bool), balls)
     place = np.full(rays.n, -1, np.int64)  # a frame pixel's place among the listed rays
     place[listed] = np.arange(len(listed))
-    found_q, found_j = [], []
+    found_q, found_j = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
     for row, col, j in block_pairs(outer):
         q = place[row * rays.shape[1] + col]
         listed_here = q >= 0
@@ -193,14 +239,18 @@ def frame_codes(rays: Rays, listed: np.ndarray, shapes: list[Kind]) -> tuple[np.
         behind = np.flatnonzero(wholly_behind(rays.grid, centres, radii))
         found_q.append(np.repeat(np.arange(len(listed)), len(behind)))
         found_j.append(np.tile(behind, len(listed)))
-    q, j = np.concatenate(found_q), np.concatenate(found_j)
+    # Each pair once, ray-major (objects increasing): PairCodes' order.
+    width = max(m, 1)
+    q, j = np.divmod(np.unique(np.concatenate(found_q) * width + np.concatenate(found_j)), width)
+    code = np.zeros(0, np.int8)
     if len(q):  # sphere_codes' arithmetic pair by pair: its bits
         o, d = rays.o_at(listed[q]), rays.d_at(listed[q])
-        codes[q, j] = sphere_test(centres[j].T - o, d, radii[j] * radii[j], (len(q),))
-    # Only a pair tested can be a candidate: those, object-major, each pair once.
-    kept, width = codes[q, j] == CANDIDATE, max(len(listed), 1)
-    obj, ray = np.divmod(np.unique(j[kept] * width + q[kept]), width)
-    return codes, _by_object(obj, ray)
+        code = sphere_test(centres[j].T - o, d, radii[j] * radii[j], (len(q),))
+    codes = PairCodes((len(listed), m), q, j, code.astype(np.int8, copy=False))
+    # Only a pair tested can be a candidate: those, object-major.
+    kept = code == CANDIDATE
+    order = np.lexsort((q[kept], j[kept]))
+    return codes, _by_object(j[kept][order], q[kept][order])
 
 
 # Pairs a slab of code_matrix works on at once (each a few vectors of doubles).

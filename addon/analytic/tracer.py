@@ -46,7 +46,8 @@ class Trace:
     candidate_objects: np.ndarray  # (m,) bool: some ray survived culling for the object
     complete: bool
     precision: str = "double"  # "single" only when asked for
-    cull_codes: np.ndarray | None = None  # (n_rays, n_objects) cull.REASONS codes, small runs
+    # (n_rays, n_objects) cull.REASONS codes of small runs (a listing's: cull.PairCodes)
+    cull_codes: np.ndarray | cull.PairCodes | None = None
     timings: dict = field(default_factory=dict)
     # (m,) how many rays hit each object, nearest or not (counted by a nearest-only pass as
     # it goes; a complete trace's are its hits): the same on every route.

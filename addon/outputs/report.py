@@ -14,7 +14,7 @@ import os
 import numpy as np
 
 from .. import __version__
-from ..analytic.cull import REASONS
+from ..analytic.cull import REASONS, dense_row, ray_codes
 from ..analytic.tracer import Trace
 from ..judge.answer import NO_HIT
 from ..judge.compare import STATUS
@@ -167,22 +167,21 @@ def ray_entry(verdict: Verdict, q: int, names: list[str], cull_list: bool) -> di
     entry = {"index": i}
     if trace.rays.shape is not None:
         entry["pixel"] = trace.rays.grid_pixel(i).tolist()  # [row, column], row 0 at the top
-    codes = detail.cull_codes[k]
-    counts = np.bincount(codes, minlength=len(REASONS))  # one pass over 10^6 objects' codes
+    counts, candidates = ray_codes(detail.cull_codes, k)
     counts[0] = 0  # the candidates: listed, not counted
+    culled = None
+    if cull_list:
+        codes = dense_row(detail.cull_codes, k)
+        culled = [
+            {"object": names[j], "reason": REASONS[int(codes[j])]}
+            for j in np.flatnonzero(codes).tolist()
+        ]
     entry |= {
         "origin": trace.rays.origins[i].tolist(),
         "direction": trace.rays.given[i].tolist(),
-        "candidates": [names[j] for j in np.flatnonzero(codes == 0).tolist()],
+        "candidates": [names[j] for j in candidates.tolist()],
         "culled_by": {REASONS[c]: int(counts[c]) for c in np.flatnonzero(counts).tolist()},
-        "culled": (
-            [
-                {"object": names[j], "reason": REASONS[int(codes[j])]}
-                for j in np.flatnonzero(codes).tolist()
-            ]
-            if cull_list
-            else None
-        ),
+        "culled": culled,
     }
     hits = detail.hits_of(k)
     entry["hits"] = [_hit(detail, h) for h in range(hits.start, hits.stop)]
