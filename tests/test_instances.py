@@ -416,3 +416,179 @@ def test_matrix_values_are_each_matrix_s_values_bit_for_bit():
     assert got.dtype == np.float64 and got.shape == (51, 4, 4)
     assert np.array_equal(got, np.array([[list(row) for row in m] for m in matrices]))
     assert matrix_values([]).shape == (0, 4, 4)
+
+
+def made_meshes_scatter() -> bpy.types.Object:
+    """A turned, scaled and moved grid named Scatter whose node tree instances, on each
+    point, turned and scaled a point's own way, one of two meshes it makes (a cube, a UV
+    sphere: a Geometry to Instance picked by the point's index)."""
+    fresh()
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=9, y_subdivisions=7, size=6)
+    grid = bpy.context.object
+    grid.name = "Scatter"
+    grid.location, grid.rotation_euler, grid.scale = (
+        (0.3, -1.1, 0.7),
+        (0.3, 0.2, 0.9),
+        (1.3, 0.8, 1.1),
+    )
+    group = node_group("made")
+    nodes, links = group.nodes, group.links
+    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    both = nodes.new("GeometryNodeGeometryToInstance")
+    links.new(nodes.new("GeometryNodeMeshCube").outputs[0], both.inputs[0])
+    links.new(nodes.new("GeometryNodeMeshUVSphere").outputs[0], both.inputs[0])
+    place = nodes.new("GeometryNodeInstanceOnPoints")
+    place.inputs["Pick Instance"].default_value = True
+    turn = nodes.new("FunctionNodeRandomValue")
+    turn.data_type = "FLOAT_VECTOR"
+    links.new(given.outputs[0], place.inputs["Points"])
+    links.new(both.outputs[0], place.inputs["Instance"])
+    links.new(nodes.new("GeometryNodeInputIndex").outputs[0], place.inputs["Instance Index"])
+    links.new(turn.outputs[0], place.inputs["Rotation"])
+    place.inputs["Scale"].default_value = (0.2, 0.3, 0.25)
+    links.new(place.outputs[0], out.inputs[0])
+    grid.modifiers.new("Scatter", "NODES").node_group = group
+    bpy.context.view_layer.update()
+    return grid
+
+
+def same_inventories(a, b) -> None:
+    """Two inventories name, place and mesh every instance alike (keys aside)."""
+    assert len(a.instances) == len(b.instances)
+    for x, y in zip(a.instances, b.instances, strict=True):
+        assert (x.name, x.prototype, x.instancer, x.source) == (
+            y.name,
+            y.prototype,
+            y.instancer,
+            y.source,
+        )
+        assert x.matrix.tobytes() == y.matrix.tobytes()
+        for p, q in zip(a.meshes[x.key], b.meshes[y.key], strict=True):
+            assert p.tobytes() == q.tobytes()
+    assert a.unreadable == b.unreadable == {}
+
+
+def test_a_node_trees_meshes_read_as_arrays_are_the_depsgraphs_instances():
+    """A scatter of two meshes its node tree makes, each instance turned its own way under
+    a turned, scaled grid: read as arrays (Blender 5.0 on), the inventory is the one read
+    one depsgraph instance at a time, matrices bit for bit (the float64 product rounded
+    once differs), names and meshes alike."""
+    from addon.blender import node_instances as nodes_read
+    from addon.blender.instances import scene_instances
+
+    made_meshes_scatter()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    read = nodes_read.node_instances(bpy.context.scene, depsgraph)
+    if bpy.app.version < nodes_read.FROM:
+        assert read is None
+        return
+    assert [len(r.matrices) for r in read] == [40, 40]  # sphere, cube, sphere ...
+    assert [len(r.mesh[0]) for r in read] == [482, 8]
+    arrays = scene_instances(bpy.context.scene, depsgraph)
+    one_by_one = scene_instances(bpy.context.scene, depsgraph, arrays=False)
+    same_inventories(arrays, one_by_one)
+    assert arrays.instances[0].name == "Scatter / geometry 1 #0"
+    assert arrays.instances[-1].name == "Scatter / geometry 2 #39"
+
+
+def test_instances_the_arrays_do_not_tell_are_read_from_the_depsgraph(monkeypatch):
+    """The arrays are read only where they are the whole story: beside an instanced
+    collection, and where an object the node tree instances has instances of its own, the
+    depsgraph is read; a product that rounds otherwise than Blender's is caught by the
+    check. An object instanced as such is read as arrays, as the depsgraph has it."""
+    from addon.blender import node_instances as nodes_read
+    from addon.blender.instances import scene_instances
+
+    if bpy.app.version < nodes_read.FROM:
+        pytest.skip("the arrays are read from Blender 5.0 on")
+    grid = made_meshes_scatter()
+    scene = bpy.context.scene
+
+    def read():
+        return nodes_read.node_instances(scene, bpy.context.evaluated_depsgraph_get())
+
+    assert read() is not None
+
+    def rounded_once(a, t):
+        return (np.asarray(a, np.float64) @ np.asarray(t, np.float64)).astype(np.float32)
+
+    with monkeypatch.context() as patch:
+        patch.setattr(nodes_read, "product", rounded_once)
+        assert read() is None
+    empty = bpy.data.objects.new("Set", None)
+    group = bpy.data.collections.new("Group")
+    bpy.ops.mesh.primitive_cube_add(size=0.5)
+    cube = bpy.context.object
+    scene.collection.objects.unlink(cube)
+    group.objects.link(cube)
+    empty.instance_type, empty.instance_collection = "COLLECTION", group
+    scene.collection.objects.link(empty)
+    bpy.context.view_layer.update()
+    assert read() is None
+    bpy.data.objects.remove(empty)
+    bpy.context.view_layer.update()
+    assert read() is not None
+    tree = grid.modifiers["Scatter"].node_group
+    info = tree.nodes.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value = cube
+    info.inputs["As Instance"].default_value = True
+    tree.links.new(info.outputs["Geometry"], tree.nodes["Instance on Points"].inputs["Instance"])
+    bpy.context.view_layer.update()
+    assert [r.source.name for r in read()] == ["Cube"]
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    arrays = scene_instances(scene, depsgraph)
+    same_inventories(arrays, scene_instances(scene, depsgraph, arrays=False))
+    assert arrays.instances[-1].name == "Scatter / Cube #79"
+    inner = node_group("inner")  # the cube's own instances: nested in the scatter's
+    place = inner.nodes.new("GeometryNodeInstanceOnPoints")
+    inner.links.new(inner.nodes.new("NodeGroupInput").outputs[0], place.inputs["Points"])
+    inner.links.new(inner.nodes.new("GeometryNodeMeshCube").outputs[0], place.inputs["Instance"])
+    inner.links.new(place.outputs[0], inner.nodes.new("NodeGroupOutput").inputs[0])
+    cube.modifiers.new("Inner", "NODES").node_group = inner
+    bpy.context.view_layer.update()
+    assert read() is None
+
+
+def test_a_node_trees_objects_read_as_arrays_are_the_depsgraphs_instances():
+    """A scatter of the children of a collection (two objects sharing one mesh, one of
+    them scaled, and a sphere with a modifier), picked point by point under a turned
+    grid: read as arrays, the inventory is the depsgraph's, matrices bit for bit, each
+    instance named for its object and the shared mesh read once."""
+    from addon.blender import node_instances as nodes_read
+    from addon.blender.instances import scene_instances
+
+    if bpy.app.version < nodes_read.FROM:
+        pytest.skip("the arrays are read from Blender 5.0 on")
+    scene = fresh()
+    protos = bpy.data.collections.new("Protos")
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.2, segments=12, ring_count=6)
+    first = away(bpy.context.object)
+    first.name = "First"
+    second = first.copy()  # the same mesh
+    second.name = "Second"
+    second.scale = (1.5, 1.5, 1.5)
+    bpy.ops.mesh.primitive_ico_sphere_add(radius=0.3, subdivisions=1)
+    third = away(bpy.context.object)
+    third.name = "Third"
+    third.modifiers.new("Smooth", "SUBSURF").levels = 1
+    for obj in (first, third):
+        scene.collection.objects.unlink(obj)
+    for obj in (first, second, third):
+        protos.objects.link(obj)
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=5, y_subdivisions=4, size=4)
+    grid = bpy.context.object
+    grid.rotation_euler, grid.location = (0.3, 0.2, 0.1), (0.5, 0, 1)
+    nodes, links, place = picking_scatter(grid, protos)  # First, Second, Third, First ...
+    links.new(nodes.new("GeometryNodeInputIndex").outputs[0], place.inputs["Instance Index"])
+    bpy.context.view_layer.update()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    read = nodes_read.node_instances(scene, depsgraph)
+    assert [(r.source.name, len(r.matrices), len(r.mesh[0])) for r in read] == [
+        ("First", 10, 62),
+        ("Second", 10, 62),
+        ("Third", 10, 62),  # an icosahedron subdivided once: 12 + 30 + 20
+    ]
+    arrays = scene_instances(scene, depsgraph)
+    same_inventories(arrays, scene_instances(scene, depsgraph, arrays=False))
+    assert arrays.instances[0].name == "Scatter / First #0"
+    assert len(arrays.meshes) == 2

@@ -25,6 +25,7 @@ import bpy
 import numpy as np
 
 from .convert import mesh_arrays
+from .node_instances import node_instances
 from .tags import ours
 
 # Object types whose instances carry a mesh the recogniser can read.
@@ -111,10 +112,42 @@ def not_rendered(scene: bpy.types.Scene) -> dict[str, str]:
     return out
 
 
-def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
+def scene_instances(scene: bpy.types.Scene, depsgraph, arrays: bool = True) -> Inventory:
     """Every instance the depsgraph yields (not our overlays'), with its prototype's mesh
-    read once; instances of other object types are listed as unreadable prototypes."""
+    read once; instances of other object types are listed as unreadable prototypes. A
+    scatter's node tree's instances are read as arrays where that is the whole story
+    (``node_instances``; ``arrays`` False: never), else one depsgraph instance at a time."""
     inventory = Inventory(not_rendered=not_rendered(scene))
+    read = node_instances(scene, depsgraph) if arrays else None
+    if read is None:
+        groups, made = depsgraph_groups(depsgraph, inventory)
+    else:  # every instance a node tree's, of its own meshes or of mesh objects
+        groups, made = {}, {}
+        for group in read:
+            name = group.instancer.name_full
+            source = name if group.source is None else group.source.name_full
+            inventory.meshes.setdefault(group.key, group.mesh)
+            if group.source is None:
+                made.setdefault(name, []).append(group.key)
+            groups[(name, source, group.key)] = group.matrices.astype(np.float64)
+    for (instancer, source, key), matrices in sorted(groups.items(), key=lambda kv: kv[0][:2]):
+        what = source
+        if source == instancer:  # geometry its node tree makes: numbered by first sight
+            shapes = made[source]
+            what = "geometry" if len(shapes) == 1 else f"geometry {shapes.index(key) + 1}"
+        prototype = f"{instancer} / {what}"
+        inventory.instances += [
+            Instance(f"{prototype} #{k}", prototype, instancer, source, key, matrix)
+            for k, matrix in enumerate(matrices)
+        ]
+    return inventory
+
+
+def depsgraph_groups(depsgraph, inventory: Inventory) -> tuple[dict, dict]:
+    """The depsgraph's instances one at a time: (instancer, source, key) -> their world
+    matrices (n, 4, 4) in the order of their persistent ids, and each instancer's own
+    geometry's prototypes in the order first met; the prototypes' meshes go into
+    ``inventory`` (or why they are not read)."""
     groups: dict[tuple, list] = {}  # (instancer, source, key) -> [(persistent id, matrix)]
     made: dict[str, list[int]] = {}  # an instancer's own geometry's prototypes, in order
     # What an instancer (by its evaluated object) and an instanced object (by its
@@ -162,16 +195,7 @@ def scene_instances(scene: bpy.types.Scene, depsgraph) -> Inventory:
                 made[source].append(key)
             members = seen[2] = groups.setdefault((name, source, key), [])
         members.append((tuple(inst.persistent_id), inst.matrix_world.copy()))
-    for (instancer, source, key), members in sorted(groups.items(), key=lambda kv: kv[0][:2]):
-        what = source
-        if source == instancer:  # geometry its node tree makes: numbered by first sight
-            shapes = made[source]
-            what = "geometry" if len(shapes) == 1 else f"geometry {shapes.index(key) + 1}"
-        prototype = f"{instancer} / {what}"
+    for members in groups.values():
         members.sort(key=lambda m: m[0])
-        matrices = matrix_values([m for _, m in members])
-        inventory.instances += [
-            Instance(f"{prototype} #{k}", prototype, instancer, source, key, matrix)
-            for k, matrix in enumerate(matrices)
-        ]
-    return inventory
+    matrices = {key: matrix_values([m for _, m in members]) for key, members in groups.items()}
+    return matrices, made
