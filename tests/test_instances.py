@@ -592,3 +592,26 @@ def test_a_node_trees_objects_read_as_arrays_are_the_depsgraphs_instances():
     same_inventories(arrays, scene_instances(scene, depsgraph, arrays=False))
     assert arrays.instances[0].name == "Scatter / First #0"
     assert len(arrays.meshes) == 2
+
+
+@pytest.mark.parametrize("hidden", ["hide_viewport", "hide_set", "excluded"])
+def test_a_scatter_the_viewport_leaves_out_has_no_instances(hidden):
+    """A scatter disabled or hidden in the viewport, or in an excluded collection, is not
+    evaluated: no instances (as Scene.ray_cast sees it), by either reading."""
+    from addon.blender.instances import scene_instances
+
+    grid = made_meshes_scatter()
+    if hidden == "hide_viewport":
+        grid.hide_viewport = True
+    elif hidden == "hide_set":
+        grid.hide_set(True)
+    else:
+        box = bpy.data.collections.new("Box")
+        bpy.context.scene.collection.children.link(box)
+        bpy.context.scene.collection.objects.unlink(grid)
+        box.objects.link(grid)
+        bpy.context.view_layer.layer_collection.children["Box"].exclude = True
+    bpy.context.view_layer.update()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    for arrays in (True, False):
+        assert scene_instances(bpy.context.scene, depsgraph, arrays).instances == []

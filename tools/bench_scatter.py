@@ -201,11 +201,11 @@ def markdown(results: dict) -> str:
         "reading the file and the per-instance work. The goals are the scatter issue's.",
         "",
         "From 10^5 instances on, a stride-64 run is not the floor it is meant to be: its "
-        "report lists all of its 510 rays with every object's cull decision, a table of "
-        "510 × 10^6 codes at 10^6 instances read ray by ray (`judge/listing.py`, "
-        "`outputs/report.py`), while a Full-HD report lists a sample of 100 rays. There "
-        '"beyond" understates the frame\'s cost, and can come out negative; the Full-HD '
-        "columns are the time a user waits.",
+        "report lists all of its 510 rays, each traced again against every object it may "
+        "meet (`judge/listing.py`), while a Full-HD report lists a sample of 100; and the "
+        "per-instance work, recognition above all, differs from run to run by more than "
+        'the frame costs. At 10^6 "beyond" is within that noise and can come out '
+        "negative; the Full-HD columns are the time a user waits.",
         "",
         "| prototype | instances | `--compare none` stride 64 / Full HD, s | beyond, s "
         "| `--compare bvh` stride 64 / Full HD, s | beyond, s | peak memory (bvh, Full HD) "

@@ -99,13 +99,15 @@ def node_instances(scene: bpy.types.Scene, depsgraph) -> list[NodeInstances] | N
             return None  # instances of another kind (also where its instancer is hidden)
         if not any(m.type == "NODES" for m in obj.modifiers):
             continue  # nothing but a node tree makes an object's instances here
+        if obj not in shown:
+            return None  # hidden, excluded or disabled in the viewport: not evaluated
         ob = obj.evaluated_get(depsgraph)
         geometry = ob.evaluated_geometry()  # its point cloud and meshes live as long as it
         held.append(geometry)
         points = geometry.instances_pointcloud()
         if points is None or not len(points.points):
             continue
-        if obj not in shown or obj.type != "MESH":
+        if obj.type != "MESH":
             return None
         if ours(obj):
             continue
