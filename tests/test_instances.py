@@ -615,3 +615,126 @@ def test_a_scatter_the_viewport_leaves_out_has_no_instances(hidden):
     depsgraph = bpy.context.evaluated_depsgraph_get()
     for arrays in (True, False):
         assert scene_instances(bpy.context.scene, depsgraph, arrays).instances == []
+
+
+def test_distributed_objects_read_as_arrays_are_the_depsgraphs_instances():
+    """Points distributed on faces (their "id" attribute: the depsgraph's persistent ids,
+    so its order and names) each instancing an object as Object Info's "As Instance"
+    gives it (a GeometrySet of one instance of it), under a mirrored, turned host: read
+    as arrays, the inventory is the depsgraph's. A curve joined into the tree's output
+    (the depsgraph yields it as an instance of its own) leaves the reading to the
+    depsgraph."""
+    from addon.blender import node_instances as nodes_read
+    from addon.blender.instances import scene_instances
+
+    if bpy.app.version < nodes_read.FROM:
+        pytest.skip("the arrays are read from Blender 5.0 on")
+    scene = fresh()
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.2, segments=16, ring_count=8)
+    ball = away(bpy.context.object)
+    ball.name = "Ball"
+    bpy.ops.mesh.primitive_plane_add(size=4)
+    ground = bpy.context.object
+    ground.name = "Ground"
+    ground.scale, ground.rotation_euler = (-1.0, 1.2, 0.8), (0.2, 0.1, 0.4)
+    group = node_group("strewn")
+    nodes, links = group.nodes, group.links
+    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    strew = nodes.new("GeometryNodeDistributePointsOnFaces")
+    strew.inputs["Density"].default_value = 12.0
+    info = nodes.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value = ball
+    info.inputs["As Instance"].default_value = True
+    place = nodes.new("GeometryNodeInstanceOnPoints")
+    links.new(given.outputs[0], strew.inputs["Mesh"])
+    links.new(strew.outputs["Points"], place.inputs["Points"])
+    links.new(strew.outputs["Rotation"], place.inputs["Rotation"])
+    links.new(info.outputs["Geometry"], place.inputs["Instance"])
+    links.new(place.outputs[0], out.inputs[0])
+    ground.modifiers.new("Strewn", "NODES").node_group = group
+    bpy.context.view_layer.update()
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    read = nodes_read.node_instances(scene, depsgraph)
+    assert read is not None and [r.source.name for r in read] == ["Ball"]
+    assert len(read[0].matrices) > 100
+    arrays = scene_instances(scene, depsgraph)
+    same_inventories(arrays, scene_instances(scene, depsgraph, arrays=False))
+    join = nodes.new("GeometryNodeJoinGeometry")
+    links.new(place.outputs[0], join.inputs[0])
+    links.new(nodes.new("GeometryNodeCurvePrimitiveCircle").outputs[0], join.inputs[0])
+    links.new(join.outputs[0], out.inputs[0])
+    bpy.context.view_layer.update()
+    assert nodes_read.node_instances(scene, bpy.context.evaluated_depsgraph_get()) is None
+
+
+def test_instances_scaled_to_nothing_are_checked_by_both_engines(tmp_path):
+    """Every fifth instance of a scatter scaled to 0 (a common way to hide one): no
+    surface, no inverse. Both engines run to the end and agree; the rest are checked."""
+    from addon.blender.engines.instanced import inverses
+
+    grid = made_meshes_scatter()
+    nodes, links = (
+        grid.modifiers["Scatter"].node_group.nodes,
+        grid.modifiers["Scatter"].node_group.links,
+    )
+    every, at_most, size = (nodes.new("ShaderNodeMath") for _ in range(3))
+    every.operation, at_most.operation, size.operation = "MODULO", "MINIMUM", "MULTIPLY"
+    every.inputs[1].default_value, at_most.inputs[1].default_value = 5.0, 1.0
+    size.inputs[1].default_value = 0.25
+    links.new(nodes.new("GeometryNodeInputIndex").outputs[0], every.inputs[0])
+    links.new(every.outputs[0], at_most.inputs[0])
+    links.new(at_most.outputs[0], size.inputs[0])
+    links.new(size.outputs[0], nodes["Instance on Points"].inputs["Scale"])
+    look_at(bpy.context.scene, (0.3, -9, 7), (0.3, -1.1, 0.7), size=SIZE)
+    path = tmp_path / "hidden.blend"
+    save_copy(path)
+    for engine in ("bvh", "ray_cast"):
+        report = tmp_path / f"{engine}.json"
+        done = run_cli("validate", path, "--report", report, "--compare", engine, "--quiet")
+        assert done.returncode == 0, done.stderr
+        assert "Traceback" not in done.stderr and "RuntimeWarning" not in done.stderr
+        summary = json.loads(report.read_text())["summary"]
+        assert summary["passed"] and summary["ray_cast_hits"] > 1000, summary
+    matrices = np.stack([np.eye(4), np.diag([0.0, 0.0, 0.0, 1.0]), np.diag([2.0, 3.0, 4.0, 1.0])])
+    inv, flat = inverses(matrices)
+    assert flat.tolist() == [False, True, False] and not inv[1].any()
+    assert np.array_equal(inv[2], np.linalg.inv(matrices[2]))
+
+
+def test_an_instance_at_its_instancers_own_matrix_is_told_from_the_instancer(tmp_path):
+    """A ground grid kept beside the cubes its node tree puts on its points, one on the
+    point at its origin: that instance's matrix is the grid's own. Scene.ray_cast names
+    the grid for both; a hit on that cube is the cube's (its own mesh cast alone says
+    which), so both engines pass and agree."""
+    scene = fresh()
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=4, y_subdivisions=4, size=6)
+    grid = bpy.context.object
+    grid.name = "Ground"
+    group = node_group("keep")
+    nodes, links = group.nodes, group.links
+    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    cube = nodes.new("GeometryNodeMeshCube")
+    cube.inputs["Size"].default_value = (0.6, 0.6, 0.6)
+    place = nodes.new("GeometryNodeInstanceOnPoints")
+    join = nodes.new("GeometryNodeJoinGeometry")
+    links.new(given.outputs[0], place.inputs["Points"])
+    links.new(cube.outputs[0], place.inputs["Instance"])
+    links.new(given.outputs[0], join.inputs[0])
+    links.new(place.outputs[0], join.inputs[0])
+    links.new(join.outputs[0], out.inputs[0])
+    grid.modifiers.new("Keep", "NODES").node_group = group
+    look_at(scene, (5, -6, 5), (0, 0, 0), size=SIZE)
+    path = tmp_path / "ground.blend"
+    save_copy(path)
+    summaries = {}
+    for engine in ("bvh", "ray_cast"):
+        report = tmp_path / f"{engine}.json"
+        done = run_cli("validate", path, "--report", report, "--compare", engine, "--quiet")
+        assert done.returncode == 0, done.stderr
+        summaries[engine] = json.loads(report.read_text())["summary"]
+    for summary in summaries.values():
+        assert summary["passed"] and summary["disagreements"] == 0, summary
+        assert summary["coverage"]["share"] == 1.0, summary["coverage"]
+    a, b = summaries["bvh"], summaries["ray_cast"]
+    assert abs(a["ray_cast_hits"] - b["ray_cast_hits"]) <= 0.001 * a["rays"]
+    assert a["ray_cast_hits"] > 1000

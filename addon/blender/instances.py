@@ -25,14 +25,11 @@ import bpy
 import numpy as np
 
 from .convert import mesh_arrays
-from .node_instances import node_instances
+from .node_instances import OWN_AS_INSTANCE, node_instances
 from .tags import ours
 
 # Object types whose instances carry a mesh the recogniser can read.
 READABLE = {"MESH"}
-# Object types whose own evaluated surface the depsgraph yields as an instance of
-# themselves (at their own matrix): that is the object, not an instance of it.
-OWN_AS_INSTANCE = {"CURVE", "SURFACE", "FONT", "META"}
 
 
 @dataclass
@@ -129,7 +126,8 @@ def scene_instances(scene: bpy.types.Scene, depsgraph, arrays: bool = True) -> I
             inventory.meshes.setdefault(group.key, group.mesh)
             if group.source is None:
                 made.setdefault(name, []).append(group.key)
-            groups[(name, source, group.key)] = group.matrices.astype(np.float64)
+            by_id = np.lexsort(group.ids.T[::-1])  # persistent ids' order, as below
+            groups[(name, source, group.key)] = group.matrices[by_id].astype(np.float64)
     for (instancer, source, key), matrices in sorted(groups.items(), key=lambda kv: kv[0][:2]):
         what = source
         if source == instancer:  # geometry its node tree makes: numbered by first sight

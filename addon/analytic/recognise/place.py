@@ -74,10 +74,12 @@ def placed(own: Recognition, own_v: np.ndarray, matrices: np.ndarray) -> list[Re
     shapes = own.shape.moved_all(lin[chosen], moves[chosen])
     if dev is not None:  # each one's deviation, worked for all at once
         s1, s3 = sv[:, 0], sv[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):  # (s3 = 0: not chosen)
+            turn = np.minimum(90.0, dev.normal_deg + np.degrees(2 * spread / s3))
         figures = zip(
             (s1 * dev.surface + gaps).tolist(),
             (s1 * dev.outside + gaps).tolist(),
-            np.minimum(90.0, dev.normal_deg + np.degrees(2 * spread / s3)).tolist(),
+            turn.tolist(),
             (s3 * dev.altitude).tolist(),
             strict=True,
         )
@@ -85,7 +87,8 @@ def placed(own: Recognition, own_v: np.ndarray, matrices: np.ndarray) -> list[Re
     axes = None
     if "axis" in detail:  # the poles' axis, mapped
         axes = np.einsum("nij,j->ni", matrices[:, :3, :3], np.asarray(detail["axis"]))
-        axes = (axes / np.linalg.norm(axes, axis=1)[:, None]).tolist()
+        with np.errstate(divide="ignore", invalid="ignore"):  # (a matrix scaled to 0)
+            axes = (axes / np.linalg.norm(axes, axis=1)[:, None]).tolist()
     reason, quick = own.reason, Recognition.quick
     for k, shape in zip(chosen.tolist(), shapes, strict=True):
         if shape is None:

@@ -203,11 +203,16 @@ def cast_instances(
     camera's distance. Of a ray's hits the nearest is kept, the nearest ball's on a tie."""
     matrices = np.asarray(matrices, dtype=np.float64).reshape(-1, 4, 4)
     ray, inst, start = pairs if pairs is not None else prototype_pairs(rays, verts, matrices)
+    # An instance scaled to nothing (a common way to hide one) has no surface to hit,
+    # and no inverse: its pairs are not cast.
+    inv, flat = inverses(matrices)
+    if flat.any():
+        live = ~flat[inst]
+        ray, inst, start = ray[live], inst[live], start[live]
     none = np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3))
     if not len(ray):
         return none
     box_lo, box_hi = own_box(verts)
-    inv = np.linalg.inv(matrices)
     found = []  # (pair, t, own point, own normal) of each batch's hits
     for lo in range(0, len(ray), CAST_BATCH):
         at = slice(lo, lo + CAST_BATCH)
@@ -235,6 +240,16 @@ def cast_instances(
     world_n = _mapped(np.swapaxes(inv, 1, 2), i, nrm.T, 0.0)  # M^-T n
     world_n /= np.linalg.norm(world_n, axis=1)[:, None]
     return ray[k], i, point, world_n
+
+
+def inverses(matrices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The inverses of (m, 4, 4) matrices, and which are singular (their inverse left 0):
+    np.linalg.inv refuses a whole stack for one singular matrix."""
+    det = np.linalg.det(matrices)  # (the LU factors inv works from: 0 exactly where it fails)
+    flat = ~np.isfinite(det) | (det == 0)
+    inv = np.zeros_like(matrices)
+    inv[~flat] = np.linalg.inv(matrices[~flat])
+    return inv, flat
 
 
 def realizing_costs_more(triangles: int, pairs: int) -> bool:

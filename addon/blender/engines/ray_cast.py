@@ -108,7 +108,11 @@ def iter_scene_ray_cast(
                 if hit:
                     name = ob.name_full
                     key = (name, tuple(map(tuple, matrix)))
-                    if matrix == own.get(name):
+                    mine = matrix == own.get(name)
+                    if mine and instances and (name, flat_matrix(matrix)) in instances:
+                        # an instance at its object's own matrix: which of the two was hit
+                        mine = own_surface_hit(depsgraph, ob, matrix, o, d, loc)
+                    if mine:
                         j = index.get(name, UNMODELLED)
                     else:  # an instance: by its matrix
                         on_instance[i] = True
@@ -128,6 +132,18 @@ def iter_scene_ray_cast(
         face_normals(scene, depsgraph, rays, frames, frame_of, normal, made)
     unmodelled_instance = on_instance & (obj == UNMODELLED)
     return OtherHits(obj, names, point, normal, time.perf_counter() - start, unmodelled_instance)
+
+
+def own_surface_hit(depsgraph, ob, matrix, o, d, loc) -> bool:
+    """Whether Scene.ray_cast's hit ``loc`` (of the ray ``o`` + t ``d``) on ``ob`` under its
+    own ``matrix`` is on the object's own surface, not on an instance of it placed at that
+    very matrix (a node tree's instance at its grid's centre): the object's own mesh cast
+    alone (Object.ray_cast, in its space) meets the ray there too."""
+    inv = matrix.inverted_safe()
+    hit, local, _normal, _face = ob.original.ray_cast(
+        inv @ o, inv.to_3x3() @ d, depsgraph=depsgraph
+    )
+    return hit and (matrix @ local - loc).length <= 1e-5 * (1.0 + loc.length)
 
 
 # How this Blender's Scene.ray_cast maps a hit's local normal to the world: "matrix" (M n,
