@@ -3,8 +3,9 @@
 
 Exit status: 0 all rays agree with Blender's ray_cast (or ``cast`` ran, or there was
 nothing to check: said on stderr), 1 some disagree, 2 bad input (one line on stderr
-naming the problem, no output written). ``--exit-zero`` (validate, merge): 0 once the
-reports are written, whatever they say; still 2 when one could not be.
+naming the problem, no output written), 3 a fault of this program (a bug: no verdict;
+one line, then the traceback to report). ``--exit-zero`` (validate, merge): 0 once the
+reports are written, whatever they say; still 2 when one could not be, 3 on a fault.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from .outputs.request import COMPARE
 PROG = "analytic-raycast"
 # The engines of Blender's answer, as the last line names them.
 ENGINE_NAMES = {"bvh": "Blender's BVH", "ray_cast": "Scene.ray_cast"}
-OK, DISAGREE, BAD_INPUT = 0, 1, 2
+OK, DISAGREE, BAD_INPUT, FAULT = 0, 1, 2, 3
 
 
 class Parser(argparse.ArgumentParser):
@@ -634,6 +635,13 @@ def main(argv: list[str] | None = None, inside_blender: bool = False) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; nothing more written", file=sys.stderr)
         return 130
+    except Exception as err:  # a bug, not a verdict: never the exit status of a FAIL
+        import traceback
+
+        print(f"{PROG}: internal error (a bug, no verdict): {type(err).__name__}: {err}",
+              file=sys.stderr)  # fmt: skip
+        traceback.print_exc()
+        return FAULT
 
 
 if __name__ == "__main__":

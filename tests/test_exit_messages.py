@@ -25,3 +25,25 @@ def test_what_is_printed_at_exit_goes_to_stderr():
     )
     assert done.stdout == "said while running\n"
     assert done.stderr == "printed at exit\n"
+
+
+FAULTY = """
+import sys
+import addon.cli as cli
+def broken(args):
+    raise RuntimeError("a broken invariant")
+cli.run_merge = broken
+sys.exit(cli.main(["merge", "in.json", "--out", "out.json", "--exit-zero"]))
+"""
+
+
+def test_a_fault_of_the_program_is_no_verdict():
+    """A bug (an exception no check expected) exits 3, not 1 (a FAIL) nor 0 (with
+    --exit-zero): one line saying so, then the traceback to report."""
+    done = subprocess.run([sys.executable, "-c", FAULTY], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 3, done.stderr
+    first = done.stderr.splitlines()[0]
+    assert first == (
+        "analytic-raycast: internal error (a bug, no verdict): RuntimeError: a broken invariant"
+    )
+    assert "Traceback" in done.stderr and done.stdout == ""

@@ -153,15 +153,22 @@ def vertices_scene() -> None:
     look_at(scene, (2, -6, 3), (0, 0, 0), size=SIZE)
 
 
+def tree_on_grid(name: str, cuts: int, size: float) -> tuple:
+    """A fresh scene's grid ``name`` (``cuts`` subdivisions a side) with a node tree of
+    its own as a Nodes modifier: (scene, nodes, links, group input, group output)."""
+    scene = fresh()
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=cuts, y_subdivisions=cuts, size=size)
+    grid = bpy.context.object
+    grid.name = name
+    group = node_group(name.lower())
+    grid.modifiers.new(name, "NODES").node_group = group
+    nodes = group.nodes
+    return scene, nodes, group.links, nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+
+
 def node_made_scene() -> None:
     """A node tree making cones and ico spheres of its own (no object instanced)."""
-    scene = fresh()
-    bpy.ops.mesh.primitive_grid_add(x_subdivisions=3, y_subdivisions=3, size=3)
-    maker = bpy.context.object
-    maker.name = "Maker"
-    group = node_group("maker")
-    nodes, links = group.nodes, group.links
-    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    scene, nodes, links, given, out = tree_on_grid("Maker", 3, 3)
     join = nodes.new("GeometryNodeJoinGeometry")
     for k, kind in enumerate(("GeometryNodeMeshCone", "GeometryNodeMeshIcoSphere")):
         shape = nodes.new(kind)
@@ -180,7 +187,6 @@ def node_made_scene() -> None:
         move.inputs["Translation"].default_value = (0, 0, 0.6 * k)
         links.new(move.outputs[0], join.inputs[0])
     links.new(join.outputs[0], out.inputs[0])
-    maker.modifiers.new("Make", "NODES").node_group = group
     look_at(scene, (2, -6, 5), (0, 0, 0.3), size=SIZE)
 
 
@@ -343,14 +349,9 @@ def test_instances_at_one_place_keep_their_own_names_across_frames():
     assert all(o.shape.name == o.name for o in frames[0])  # the first frame's as they were
 
 
-def test_the_inventory_reads_each_instance_as_the_depsgraph_yields_it():
-    """Linked duplicates (two objects, one mesh) instanced by Geometry Nodes, which yields
-    every instance through one temporary object, and by an instanced collection, scaled
-    and turned: each instance's source, prototype and matrix (bit for bit) are the ones a
-    plain read of each of the depsgraph's instances gives, in the order of their ids."""
-    from addon.blender.instances import scene_instances
-
-    scene = fresh()
+def linked_pair(scene: bpy.types.Scene) -> tuple:
+    """A collection Protos (not the scene's) of two objects sharing one UV sphere's mesh,
+    First and Second, out of the render and the viewport: (protos, first, second)."""
     protos = bpy.data.collections.new("Protos")
     bpy.ops.mesh.primitive_uv_sphere_add(radius=0.2, segments=12, ring_count=6)
     first = away(bpy.context.object)
@@ -360,6 +361,18 @@ def test_the_inventory_reads_each_instance_as_the_depsgraph_yields_it():
     scene.collection.objects.unlink(first)
     for obj in (first, second):
         protos.objects.link(obj)
+    return protos, first, second
+
+
+def test_the_inventory_reads_each_instance_as_the_depsgraph_yields_it():
+    """Linked duplicates (two objects, one mesh) instanced by Geometry Nodes, which yields
+    every instance through one temporary object, and by an instanced collection, scaled
+    and turned: each instance's source, prototype and matrix (bit for bit) are the ones a
+    plain read of each of the depsgraph's instances gives, in the order of their ids."""
+    from addon.blender.instances import scene_instances
+
+    scene = fresh()
+    protos, first, second = linked_pair(scene)
     second.scale = (1.5, 1.5, 1.5)
     bpy.ops.mesh.primitive_grid_add(x_subdivisions=4, y_subdivisions=3, size=4)
     grid = bpy.context.object
@@ -560,21 +573,14 @@ def test_a_node_trees_objects_read_as_arrays_are_the_depsgraphs_instances():
     if bpy.app.version < nodes_read.FROM:
         pytest.skip("the arrays are read from Blender 5.0 on")
     scene = fresh()
-    protos = bpy.data.collections.new("Protos")
-    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.2, segments=12, ring_count=6)
-    first = away(bpy.context.object)
-    first.name = "First"
-    second = first.copy()  # the same mesh
-    second.name = "Second"
+    protos, first, second = linked_pair(scene)
     second.scale = (1.5, 1.5, 1.5)
     bpy.ops.mesh.primitive_ico_sphere_add(radius=0.3, subdivisions=1)
     third = away(bpy.context.object)
     third.name = "Third"
     third.modifiers.new("Smooth", "SUBSURF").levels = 1
-    for obj in (first, third):
-        scene.collection.objects.unlink(obj)
-    for obj in (first, second, third):
-        protos.objects.link(obj)
+    scene.collection.objects.unlink(third)
+    protos.objects.link(third)
     bpy.ops.mesh.primitive_grid_add(x_subdivisions=5, y_subdivisions=4, size=4)
     grid = bpy.context.object
     grid.rotation_euler, grid.location = (0.3, 0.2, 0.1), (0.5, 0, 1)
@@ -594,10 +600,12 @@ def test_a_node_trees_objects_read_as_arrays_are_the_depsgraphs_instances():
     assert len(arrays.meshes) == 2
 
 
-@pytest.mark.parametrize("hidden", ["hide_viewport", "hide_set", "excluded"])
+@pytest.mark.parametrize("hidden", ["hide_viewport", "hide_set", "excluded", "collection eye"])
 def test_a_scatter_the_viewport_leaves_out_has_no_instances(hidden):
     """A scatter disabled or hidden in the viewport, or in an excluded collection, is not
-    evaluated: no instances (as Scene.ray_cast sees it), by either reading."""
+    evaluated; in a collection hidden in the view layer (its eye) it is, and the depsgraph
+    yields its instances, but Scene.ray_cast does not see them: no instances, by either
+    reading."""
     from addon.blender.instances import scene_instances
 
     grid = made_meshes_scatter()
@@ -610,7 +618,11 @@ def test_a_scatter_the_viewport_leaves_out_has_no_instances(hidden):
         bpy.context.scene.collection.children.link(box)
         bpy.context.scene.collection.objects.unlink(grid)
         box.objects.link(grid)
-        bpy.context.view_layer.layer_collection.children["Box"].exclude = True
+        layer = bpy.context.view_layer.layer_collection.children["Box"]
+        if hidden == "excluded":
+            layer.exclude = True
+        else:
+            layer.hide_viewport = True
     bpy.context.view_layer.update()
     depsgraph = bpy.context.evaluated_depsgraph_get()
     for arrays in (True, False):
@@ -667,6 +679,24 @@ def test_distributed_objects_read_as_arrays_are_the_depsgraphs_instances():
     assert nodes_read.node_instances(scene, bpy.context.evaluated_depsgraph_get()) is None
 
 
+def both_engines(tmp_path, name: str) -> tuple[dict, dict]:
+    """The scene as built, saved and validated by the command line with each engine: both
+    run to the end and agree (summary counts within 0.1 % of the rays); their summaries."""
+    path = tmp_path / f"{name}.blend"
+    save_copy(path)
+    summaries = []
+    for engine in ("bvh", "ray_cast"):
+        report = tmp_path / f"{name}-{engine}.json"
+        done = run_cli("validate", path, "--report", report, "--compare", engine, "--quiet")
+        assert done.returncode in (0, 1), done.stderr
+        assert "Traceback" not in done.stderr and "RuntimeWarning" not in done.stderr
+        summaries.append(json.loads(report.read_text())["summary"])
+    a, b = summaries
+    for key in ("ray_cast_hits", "disagreements"):
+        assert abs(a[key] - b[key]) <= 0.001 * a["rays"], (key, a[key], b[key])
+    return a, b
+
+
 def test_instances_scaled_to_nothing_are_checked_by_both_engines(tmp_path):
     """Every fifth instance of a scatter scaled to 0 (a common way to hide one): no
     surface, no inverse. Both engines run to the end and agree; the rest are checked."""
@@ -686,14 +716,7 @@ def test_instances_scaled_to_nothing_are_checked_by_both_engines(tmp_path):
     links.new(at_most.outputs[0], size.inputs[0])
     links.new(size.outputs[0], nodes["Instance on Points"].inputs["Scale"])
     look_at(bpy.context.scene, (0.3, -9, 7), (0.3, -1.1, 0.7), size=SIZE)
-    path = tmp_path / "hidden.blend"
-    save_copy(path)
-    for engine in ("bvh", "ray_cast"):
-        report = tmp_path / f"{engine}.json"
-        done = run_cli("validate", path, "--report", report, "--compare", engine, "--quiet")
-        assert done.returncode == 0, done.stderr
-        assert "Traceback" not in done.stderr and "RuntimeWarning" not in done.stderr
-        summary = json.loads(report.read_text())["summary"]
+    for summary in both_engines(tmp_path, "hidden"):
         assert summary["passed"] and summary["ray_cast_hits"] > 1000, summary
     matrices = np.stack([np.eye(4), np.diag([0.0, 0.0, 0.0, 1.0]), np.diag([2.0, 3.0, 4.0, 1.0])])
     inv, flat = inverses(matrices)
@@ -706,13 +729,7 @@ def test_an_instance_at_its_instancers_own_matrix_is_told_from_the_instancer(tmp
     point at its origin: that instance's matrix is the grid's own. Scene.ray_cast names
     the grid for both; a hit on that cube is the cube's (its own mesh cast alone says
     which), so both engines pass and agree."""
-    scene = fresh()
-    bpy.ops.mesh.primitive_grid_add(x_subdivisions=4, y_subdivisions=4, size=6)
-    grid = bpy.context.object
-    grid.name = "Ground"
-    group = node_group("keep")
-    nodes, links = group.nodes, group.links
-    given, out = nodes.new("NodeGroupInput"), nodes.new("NodeGroupOutput")
+    scene, nodes, links, given, out = tree_on_grid("Ground", 4, 6)
     cube = nodes.new("GeometryNodeMeshCube")
     cube.inputs["Size"].default_value = (0.6, 0.6, 0.6)
     place = nodes.new("GeometryNodeInstanceOnPoints")
@@ -722,19 +739,56 @@ def test_an_instance_at_its_instancers_own_matrix_is_told_from_the_instancer(tmp
     links.new(given.outputs[0], join.inputs[0])
     links.new(place.outputs[0], join.inputs[0])
     links.new(join.outputs[0], out.inputs[0])
-    grid.modifiers.new("Keep", "NODES").node_group = group
     look_at(scene, (5, -6, 5), (0, 0, 0), size=SIZE)
-    path = tmp_path / "ground.blend"
-    save_copy(path)
-    summaries = {}
-    for engine in ("bvh", "ray_cast"):
-        report = tmp_path / f"{engine}.json"
-        done = run_cli("validate", path, "--report", report, "--compare", engine, "--quiet")
-        assert done.returncode == 0, done.stderr
-        summaries[engine] = json.loads(report.read_text())["summary"]
-    for summary in summaries.values():
+    for summary in both_engines(tmp_path, "ground"):
         assert summary["passed"] and summary["disagreements"] == 0, summary
-        assert summary["coverage"]["share"] == 1.0, summary["coverage"]
-    a, b = summaries["bvh"], summaries["ray_cast"]
-    assert abs(a["ray_cast_hits"] - b["ray_cast_hits"]) <= 0.001 * a["rays"]
-    assert a["ray_cast_hits"] > 1000
+        assert summary["coverage"]["share"] == 1.0 and summary["ray_cast_hits"] > 1000
+
+
+def test_an_instanced_collection_holding_a_scatter_is_checked_by_both_engines(tmp_path):
+    """A collection holding a scatter object (its own mesh empty: all instances), placed
+    by an instancing empty: the scatter's empty mesh is a prototype with nothing to hit.
+    Both engines run to the end, pass and agree."""
+    grid = made_meshes_scatter()
+    scene = bpy.context.scene
+    field = bpy.data.collections.new("Field")
+    scene.collection.objects.unlink(grid)
+    field.objects.link(grid)
+    empty = bpy.data.objects.new("Place", None)
+    empty.instance_type, empty.instance_collection = "COLLECTION", field
+    empty.location = (0.5, 0.2, -0.3)
+    scene.collection.objects.link(empty)
+    look_at(scene, (0.3, -9, 7), (0.3, -1.1, 0.7), size=SIZE)
+    for summary in both_engines(tmp_path, "field"):
+        assert summary["passed"] and summary["ray_cast_hits"] > 1000, summary
+
+
+def test_instances_of_an_object_whose_tree_adds_a_curve_are_checked(tmp_path):
+    """A ball whose own node tree joins a curve to it, scattered as an instance: each
+    instance is a mesh and a curve of one source at one matrix. Scene.ray_cast hits the
+    mesh; both engines check every hit (coverage 1) and agree."""
+    scene = fresh()
+    bpy.ops.mesh.primitive_uv_sphere_add(radius=0.3, segments=16, ring_count=8)
+    ball = away(bpy.context.object)
+    ball.name = "Ball"
+    ring = node_group("ring")
+    join = ring.nodes.new("GeometryNodeJoinGeometry")
+    ring.links.new(ring.nodes.new("NodeGroupInput").outputs[0], join.inputs[0])
+    ring.links.new(ring.nodes.new("GeometryNodeCurvePrimitiveCircle").outputs[0], join.inputs[0])
+    ring.links.new(join.outputs[0], ring.nodes.new("NodeGroupOutput").inputs[0])
+    ball.modifiers.new("Ring", "NODES").node_group = ring
+    bpy.ops.mesh.primitive_grid_add(x_subdivisions=4, y_subdivisions=4, size=4)
+    grid = bpy.context.object
+    group = node_group("balls")
+    info = group.nodes.new("GeometryNodeObjectInfo")
+    info.inputs["Object"].default_value = ball
+    info.inputs["As Instance"].default_value = True
+    place = group.nodes.new("GeometryNodeInstanceOnPoints")
+    group.links.new(group.nodes.new("NodeGroupInput").outputs[0], place.inputs["Points"])
+    group.links.new(info.outputs["Geometry"], place.inputs["Instance"])
+    group.links.new(place.outputs[0], group.nodes.new("NodeGroupOutput").inputs[0])
+    grid.modifiers.new("Balls", "NODES").node_group = group
+    look_at(scene, (3, -5, 5), (0, 0, 0), size=SIZE)
+    for summary in both_engines(tmp_path, "rings"):
+        assert summary["passed"] and summary["coverage"]["share"] == 1.0, summary["coverage"]
+        assert summary["ray_cast_hits"] > 1000

@@ -9,7 +9,10 @@ instances share (one pointer for all 500 instances of one sphere), read as array
 Scene.ray_cast hits these instances with their own matrices; both engines and the
 recogniser take them from here, so that all three name an instance alike:
 "Scatter / Sphere #17", numbered in the order of their persistent ids (stable from run to
-run for an unchanged file).
+run for an unchanged file); a mesh a node tree makes is "Scatter / geometry #3", and
+where one source gives several meshes (a tree making two, or a scatter object instanced
+in a collection: its own mesh and its tree's) they are numbered by first sight
+("Place / Scatter geometry 2 #3").
 
 What renders decides what is analysed: an emitter whose Show Emitter is off for renders,
 and the children of a vertex or face instancer at their own places, are not in a render;
@@ -25,7 +28,7 @@ import bpy
 import numpy as np
 
 from .convert import mesh_arrays
-from .node_instances import OWN_AS_INSTANCE, node_instances
+from .node_instances import OWN_AS_INSTANCE, node_instances, visible
 from .tags import ours
 
 # Object types whose instances carry a mesh the recogniser can read.
@@ -61,8 +64,19 @@ class Inventory:
 
     def by_matrix(self) -> dict[tuple, int]:
         """Each instance's place in ``instances`` by (source, matrix) as ray_cast returns
-        them with a hit."""
-        return {(inst.source, inst.flat): k for k, inst in enumerate(self.instances)}
+        them with a hit; where a mesh and a curve (say) of one source share a matrix (an
+        object whose node tree adds a curve, instanced), the mesh's: ray_cast hits meshes."""
+        out: dict[tuple, int] = {}
+        for k, inst in enumerate(self.instances):
+            at = (inst.source, inst.flat)
+            held = out.get(at)  # the last one met wins, unless it is no mesh and that was
+            if (
+                held is None
+                or inst.key in self.meshes
+                or self.instances[held].key not in self.meshes
+            ):
+                out[at] = k
+        return out
 
 
 def flat_matrix(matrix) -> tuple:
@@ -124,15 +138,17 @@ def scene_instances(scene: bpy.types.Scene, depsgraph, arrays: bool = True) -> I
             name = group.instancer.name_full
             source = name if group.source is None else group.source.name_full
             inventory.meshes.setdefault(group.key, group.mesh)
-            if group.source is None:
-                made.setdefault(name, []).append(group.key)
+            made.setdefault((name, source), []).append(group.key)
             by_id = np.lexsort(group.ids.T[::-1])  # persistent ids' order, as below
             groups[(name, source, group.key)] = group.matrices[by_id].astype(np.float64)
     for (instancer, source, key), matrices in sorted(groups.items(), key=lambda kv: kv[0][:2]):
-        what = source
-        if source == instancer:  # geometry its node tree makes: numbered by first sight
-            shapes = made[source]
-            what = "geometry" if len(shapes) == 1 else f"geometry {shapes.index(key) + 1}"
+        # Geometry its node tree makes is "geometry"; where one source gives several meshes
+        # (those, or a scatter instanced in a collection: its own and its tree's), they
+        # are numbered by first sight.
+        shapes = made[(instancer, source)]
+        what = "geometry" if source == instancer else source
+        if len(shapes) > 1:
+            what = f"{'' if source == instancer else source + ' '}geometry {shapes.index(key) + 1}"
         prototype = f"{instancer} / {what}"
         inventory.instances += [
             Instance(f"{prototype} #{k}", prototype, instancer, source, key, matrix)
@@ -147,7 +163,7 @@ def depsgraph_groups(depsgraph, inventory: Inventory) -> tuple[dict, dict]:
     geometry's prototypes in the order first met; the prototypes' meshes go into
     ``inventory`` (or why they are not read)."""
     groups: dict[tuple, list] = {}  # (instancer, source, key) -> [(persistent id, matrix)]
-    made: dict[str, list[int]] = {}  # an instancer's own geometry's prototypes, in order
+    made: dict[tuple, list[int]] = {}  # (instancer, source) -> its meshes, in order met
     # What an instancer (by its evaluated object) and an instanced object (by its
     # original and its data) give every instance: read once, not once an instance (10^6
     # in a scatter). The depsgraph yields every instance of geometry through one
@@ -165,7 +181,7 @@ def depsgraph_groups(depsgraph, inventory: Inventory) -> tuple[dict, dict]:
             instancer = parent.original
             of = instancers[parent] = (
                 instancer.name_full,
-                ours(instancer),
+                ours(instancer) or not visible(instancer, depsgraph),
                 instancer.type in OWN_AS_INSTANCE,
                 instancer,
             )
@@ -189,8 +205,8 @@ def depsgraph_groups(depsgraph, inventory: Inventory) -> tuple[dict, dict]:
                     inventory.meshes[key] = mesh_arrays(data)
                 else:
                     inventory.unreadable[key] = f"an instance of a {obj.type.lower()} object"
-            if source == name and key not in made.setdefault(source, []):
-                made[source].append(key)
+            if key not in made.setdefault((name, source), []):
+                made[(name, source)].append(key)
             members = seen[2] = groups.setdefault((name, source, key), [])
         members.append((tuple(inst.persistent_id), inst.matrix_world.copy()))
     for members in groups.values():

@@ -71,6 +71,12 @@ def product(a: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
+def visible(instancer: bpy.types.Object, depsgraph) -> bool:
+    """Whether Scene.ray_cast sees an instancer's instances: not where its collection is
+    hidden in the view layer (the eye), although the depsgraph still yields them."""
+    return instancer.visible_get(view_layer=depsgraph.view_layer)
+
+
 def other_components(geometry) -> bool:
     """A GeometrySet holds something but a mesh and instances (the depsgraph yields each
     as an instance of its own)."""
@@ -197,6 +203,7 @@ def node_instances(scene: bpy.types.Scene, depsgraph) -> list[NodeInstances] | N
     out: list[NodeInstances] = []
     held = []  # every geometry read, alive to the end: its meshes' pointers are its keys
     firsts: dict = {}  # instancer -> its first CHECKED instances: [(matrix, id, vertices)]
+    hidden: set = set()  # instancers whose instances are left out
     for obj in scene.objects:
         if obj.instance_type != "NONE" or len(obj.particle_systems):
             return None  # instances of another kind (also where its instancer is hidden)
@@ -204,7 +211,8 @@ def node_instances(scene: bpy.types.Scene, depsgraph) -> list[NodeInstances] | N
             continue  # nothing but a node tree makes an object's instances here
         if obj not in shown:
             return None  # hidden, excluded or disabled in the viewport: not evaluated
-        if ours(obj):
+        if ours(obj) or not visible(obj, depsgraph):
+            hidden.add(obj)  # its instances are not the scene's (as the depsgraph read)
             continue
         geometry = obj.evaluated_get(depsgraph).evaluated_geometry()
         held.append(geometry)  # its point cloud and meshes live as long as it
@@ -231,7 +239,7 @@ def node_instances(scene: bpy.types.Scene, depsgraph) -> list[NodeInstances] | N
         mine.sort(key=lambda g: tuple(g.places[0].tolist()))  # by first sight
         out += mine
         firsts[obj] = first_instances(mine)
-    return out if agrees(depsgraph, firsts) else None
+    return out if agrees(depsgraph, firsts, hidden) else None
 
 
 def first_instances(groups: list[NodeInstances]) -> list[tuple]:
@@ -246,12 +254,13 @@ def first_instances(groups: list[NodeInstances]) -> list[tuple]:
     return [row[1:] for row in rows[:CHECKED]]
 
 
-def agrees(depsgraph, firsts: dict) -> bool:
+def agrees(depsgraph, firsts: dict, hidden: set = frozenset()) -> bool:
     """The depsgraph's first CHECKED instances (all, if fewer) are the arrays'
     (``firsts``: each instancer's first instances, in the depsgraph's order, as (matrix,
     persistent id, vertices)): the same matrices bit for bit, the same ids and number of
     vertices. A curve's or a text's own surface, which the depsgraph yields as an
-    instance of itself, is passed as the depsgraph read passes it."""
+    instance of itself, is passed as the depsgraph read passes it, and so are the
+    instances of ``hidden`` instancers."""
     seen: dict = {}  # instancer -> instances met
     checked = 0
     for inst in depsgraph.object_instances:
@@ -259,7 +268,7 @@ def agrees(depsgraph, firsts: dict) -> bool:
             continue
         instancer, obj = inst.parent.original, inst.object
         if instancer not in firsts:
-            if ours(instancer):
+            if instancer in hidden or ours(instancer):
                 continue
             own = instancer.type in OWN_AS_INSTANCE and obj.original == instancer
             if own and inst.matrix_world == instancer.matrix_world:

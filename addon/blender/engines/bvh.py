@@ -278,10 +278,13 @@ def _temporary(scene: bpy.types.Scene, targets: list, inventory: Inventory, cent
 
 
 def _by_prototype(inventory: Inventory) -> dict[int, list[tuple[int, np.ndarray]]]:
-    """The readable instances by prototype: (their place in the inventory, their matrix)."""
+    """The readable instances by prototype: (their place in the inventory, their matrix);
+    not those of a mesh without a triangle (nothing to hit: an empty mesh a node tree
+    passes on, an instanced scatter's own)."""
     out: dict[int, list] = {}
+    meshes = inventory.meshes
     for k, inst in enumerate(inventory.instances):
-        if inst.key in inventory.meshes:
+        if inst.key in meshes and len(meshes[inst.key][1]):
             out.setdefault(inst.key, []).append((k, inst.matrix))
     return out
 

@@ -111,7 +111,7 @@ def iter_scene_ray_cast(
                     mine = matrix == own.get(name)
                     if mine and instances and (name, flat_matrix(matrix)) in instances:
                         # an instance at its object's own matrix: which of the two was hit
-                        mine = own_surface_hit(depsgraph, ob, matrix, o, d, loc)
+                        mine = own_surface_hit(depsgraph, view_layer, ob, matrix, o, d, loc)
                     if mine:
                         j = index.get(name, UNMODELLED)
                     else:  # an instance: by its matrix
@@ -120,8 +120,10 @@ def iter_scene_ray_cast(
                         if k is not None:
                             inst = inventory.instances[k]
                             name = inst.name
-                            if inst.source == inst.instancer:  # geometry a node tree makes
-                                made[key] = inventory.meshes.get(inst.key)
+                            # its mesh as read: geometry a node tree makes has no object
+                            # of its own (nor has it when the tree's object is instanced
+                            # in a collection: that object's own mesh is another)
+                            made[key] = inventory.meshes.get(inst.key)
                         j = index.get(name, UNMODELLED) if k is not None else UNMODELLED
                     names[i] = name
                     obj[i] = j
@@ -134,11 +136,14 @@ def iter_scene_ray_cast(
     return OtherHits(obj, names, point, normal, time.perf_counter() - start, unmodelled_instance)
 
 
-def own_surface_hit(depsgraph, ob, matrix, o, d, loc) -> bool:
+def own_surface_hit(depsgraph, view_layer, ob, matrix, o, d, loc) -> bool:
     """Whether Scene.ray_cast's hit ``loc`` (of the ray ``o`` + t ``d``) on ``ob`` under its
     own ``matrix`` is on the object's own surface, not on an instance of it placed at that
-    very matrix (a node tree's instance at its grid's centre): the object's own mesh cast
-    alone (Object.ray_cast, in its space) meets the ray there too."""
+    very matrix (a node tree's instance at its grid's centre; a hidden prototype's at its
+    own place): the object is seen, and its own mesh cast alone (Object.ray_cast, in its
+    space) meets the ray there too."""
+    if not ob.original.visible_get(view_layer=view_layer):
+        return False
     inv = matrix.inverted_safe()
     hit, local, _normal, _face = ob.original.ray_cast(
         inv @ o, inv.to_3x3() @ d, depsgraph=depsgraph
