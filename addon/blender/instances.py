@@ -159,8 +159,8 @@ def scene_instances(scene: bpy.types.Scene, depsgraph, arrays: bool = True) -> I
 
 def depsgraph_groups(depsgraph, inventory: Inventory) -> tuple[dict, dict]:
     """The depsgraph's instances one at a time: (instancer, source, key) -> their world
-    matrices (n, 4, 4) in the order of their persistent ids, and each instancer's own
-    geometry's prototypes in the order first met; the prototypes' meshes go into
+    matrices (n, 4, 4) in the order of their persistent ids, and (instancer, source) ->
+    its meshes (keys) in the order first met; the prototypes' meshes go into
     ``inventory`` (or why they are not read)."""
     groups: dict[tuple, list] = {}  # (instancer, source, key) -> [(persistent id, matrix)]
     made: dict[tuple, list[int]] = {}  # (instancer, source) -> its meshes, in order met
